@@ -30,6 +30,7 @@
 #include <Eigen/Core>
 #include <Eigen/Jacobi>
 
+#include "gpmpc/core/qp/detail/triangular_solve.hpp"
 #include "gpmpc/core/qp/qp_types.hpp"
 
 namespace gpmpc::core {
@@ -136,8 +137,19 @@ class ActiveSetQp {
   bool try_append(int c, Scalar sign, bool equality, Scalar multiplier) noexcept;
   void append(int c, Scalar sign, bool equality, Scalar multiplier, Scalar norm_w2) noexcept;
   void remove(int k) noexcept;
-  // x, y = L'x and the multipliers u of the manifold minimum of the working set.
-  void solve_on_working_set() noexcept;
+  // y = L'x and the multipliers u of the manifold minimum of the working
+  // set; x too if with_x (else update_x() computes it when it is needed).
+  void solve_on_working_set(bool with_x) noexcept;
+  // x = L^-T y unless current, then the refinement step that a new working
+  // set solution may need.
+  void update_x() noexcept;
+  // v = L^-1 v and v = L^-T v.
+  void solve_with_factor(VectorN& v) const noexcept {
+    qp_detail::solve_lower_in_place(l_storage_.data(), n_, inverse_diagonal_.data(), n_, v.data());
+  }
+  void solve_with_factor_transpose(VectorN& v) const noexcept {
+    qp_detail::solve_lower_transpose_in_place(l_storage_.data(), n_, inverse_diagonal_.data(), n_, v.data());
+  }
   // Removes inequalities with multipliers below -dual_tolerance, most
   // negative first, re-solving after each; clamps the rest at >= 0.
   // Returns false if a limit was hit (status_ is set).
@@ -165,6 +177,7 @@ class ActiveSetQp {
 
   // Problem vectors (bounds of rows divided by the row norms).
   VectorN g_, lb_, ub_;
+  VectorN inverse_diagonal_;  // n: 1 / diag(L)
   VectorM lba_, uba_;          // m: as given
   VectorM row_norm_;           // m: 2-norm of each row of A (0 for a zero row)
   VectorM row_inverse_norm_;   // m: 1 / row_norm_ (0 for a zero row)
@@ -177,7 +190,10 @@ class ActiveSetQp {
   VectorN x_scan_;             // n: x at the last full scan
   Scalar x_scan_norm_ = 0.0;   // |x_scan_|
   bool scan_reference_valid_ = false;
-  bool y_current_ = false;     // y_ = L'x_ (x_ not moved since solve_on_working_set)
+  // The iterate is y_ = L'x; x_ = L^-T y_ only when x_current_.
+  bool x_current_ = false;
+  // The working set was re-solved and its residual not yet checked.
+  bool refinement_pending_ = false;
 
   // Iterates and work vectors.
   VectorN y0_;  // n: -L^-1 g, so that x0 = L^-T y0 is the unconstrained minimum

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "gpmpc/core/qp/active_set_qp.hpp"
+#include "gpmpc/core/qp/detail/triangular_solve.hpp"
 
 namespace gpmpc::core {
 
@@ -138,6 +139,8 @@ QpError ActiveSetQp<kMaxN, kMaxM>::set_matrices(const Eigen::MatrixBase<DerivedH
     }
     return QpError::kNotPositiveDefinite;
   }
+  inverse_diagonal_.resize(n_);
+  for (int j = 0; j < n_; ++j) inverse_diagonal_[j] = 1.0 / L(j, j);
 
   // Rows get unit 2-norm so that one tolerance fits position rows (entries
   // ~1e-4) and torque rows alike.
@@ -293,17 +296,17 @@ void ActiveSetQp<kMaxN, kMaxM>::reset_working_set() noexcept {
 
 template <int kMaxN, int kMaxM>
 void ActiveSetQp<kMaxN, kMaxM>::transform_normal(int c, Scalar sign) noexcept {
-  const auto L = factor();
   if (is_bound(c)) {
     // L^-1 e_c vanishes above c: solve only the trailing block.
     const int tail = n_ - c;
-    w_.head(c).setZero();
-    w_.tail(tail).setZero();
+    w_.setZero();
     w_[c] = sign;
-    L.bottomRightCorner(tail, tail).template triangularView<Eigen::Lower>().solveInPlace(w_.tail(tail));
+    const Eigen::Index corner = static_cast<Eigen::Index>(c) * n_ + c;
+    qp_detail::solve_lower_in_place(l_storage_.data() + corner, n_, inverse_diagonal_.data() + c, tail,
+                                    w_.data() + c);
   } else {
     w_ = rows().row(c - n_).transpose() * sign;
-    L.template triangularView<Eigen::Lower>().solveInPlace(w_);
+    solve_with_factor(w_);
   }
 }
 
@@ -392,8 +395,7 @@ void ActiveSetQp<kMaxN, kMaxM>::remove(int k) noexcept {
 }
 
 template <int kMaxN, int kMaxM>
-void ActiveSetQp<kMaxN, kMaxM>::solve_on_working_set() noexcept {
-  const auto L = factor();
+void ActiveSetQp<kMaxN, kMaxM>::solve_on_working_set(bool with_x) noexcept {
   if (q_ == 0) {
     y_ = y0_;
   } else {
@@ -408,11 +410,21 @@ void ActiveSetQp<kMaxN, kMaxM>::solve_on_working_set() noexcept {
     y_ = y0_;
     y_.noalias() += Q * v_.head(q_);
   }
-  x_ = y_;
-  L.transpose().template triangularView<Eigen::Upper>().solveInPlace(x_);
+  x_current_ = false;
   last_scan_current_ = false;
-  y_current_ = true;
-  if (q_ == 0) return;
+  refinement_pending_ = q_ > 0;
+  if (with_x) update_x();
+}
+
+template <int kMaxN, int kMaxM>
+void ActiveSetQp<kMaxN, kMaxM>::update_x() noexcept {
+  if (!x_current_) {
+    x_ = y_;
+    solve_with_factor_transpose(x_);
+    x_current_ = true;
+  }
+  if (!refinement_pending_) return;
+  refinement_pending_ = false;
 
   // One step of iterative refinement when the working set is not met to
   // working precision (nearly dependent rows): residual b - N'x, then
@@ -430,7 +442,7 @@ void ActiveSetQp<kMaxN, kMaxM>::solve_on_working_set() noexcept {
   R.template triangularView<Eigen::Upper>().solveInPlace(work_q_.head(q_));
   u_.head(q_) += work_q_.head(q_);
   x_ = y_;
-  L.transpose().template triangularView<Eigen::Upper>().solveInPlace(x_);
+  solve_with_factor_transpose(x_);
 }
 
 template <int kMaxN, int kMaxM>
@@ -462,7 +474,7 @@ bool ActiveSetQp<kMaxN, kMaxM>::restore_dual_feasibility() noexcept {
     if (limit_reached()) return false;
     remove(worst);
     ++iterations_;
-    solve_on_working_set();
+    solve_on_working_set(false);
   }
   for (int k = 0; k < q_; ++k) {
     if (!active_equality_[k] && u_[k] < 0.0) u_[k] = 0.0;
@@ -621,7 +633,8 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
   rows_scanned_ = 0;
   last_scan_current_ = false;
   scan_reference_valid_ = false;
-  y_current_ = false;
+  x_current_ = false;
+  refinement_pending_ = false;
   if (!is_set_up()) {
     result_.status = QpStatus::kNotSetUp;
     result_.iterations = 0;
@@ -637,19 +650,19 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
   const bool consistent = prepare_problem();
 
   // Unconstrained minimum: x0 = -H^-1 g = L^-T y0 with y0 = -L^-1 g.
-  const auto L = factor();
   y0_ = -g_;
-  L.template triangularView<Eigen::Lower>().solveInPlace(y0_);
+  solve_with_factor(y0_);
 
   if (!consistent) {
     status_ = QpStatus::kInfeasible;
-    solve_on_working_set();
+    solve_on_working_set(true);
     finish();
     return result_;
   }
 
   add_initial_constraints();
-  solve_on_working_set();
+  // With x, so that the multipliers the warm start is judged by are refined.
+  solve_on_working_set(true);
   if (!restore_dual_feasibility()) {
     finish();
     return result_;
@@ -657,6 +670,7 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
 
   const Scalar tol_ratio = 1e-12;
   for (;;) {
+    update_x();
     if (!x_.allFinite()) {
       status_ = QpStatus::kNumericalFailure;
       break;
@@ -694,10 +708,11 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
           blocking = k;
         }
       }
-      // Primal step length: the step that makes p active.
+      // Primal step length: the step that makes p active. The iterate is
+      // kept as y = L'x, where p's slack is w'y (w = L^-1 sign n_p).
       Scalar t_primal = qp_detail::kInf;
       if (!dependent) {
-        const Scalar slack = sign * normal_dot(p, x_) - rhs_p;
+        const Scalar slack = w_.dot(y_) - rhs_p;
         t_primal = std::max(-slack, 0.0) / (norm_w2 * norm_w2);
       }
       if (blocking < 0 && !std::isfinite(t_primal)) {
@@ -705,19 +720,20 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
         break;
       }
       const Scalar t = std::min(t_dual, t_primal);
-      if (!dependent && t > 0.0) {
-        z_ = w2_;
-        L.transpose().template triangularView<Eigen::Upper>().solveInPlace(z_);
-        x_.noalias() += t * z_;
+      const bool full_step = t_primal <= t_dual;
+      // The primal step is x += t L^-T w2, i.e. y += t w2. A full step's
+      // iterate is recomputed from the factors below instead.
+      if (!dependent && t > 0.0 && !full_step) {
+        y_.noalias() += t * w2_;
+        x_current_ = false;
         last_scan_current_ = false;
-        y_current_ = false;
       }
       u_.head(q_).noalias() -= t * r_.head(q_);
       u_p += t;
       ++iterations_;
-      if (t_primal <= t_dual) {
+      if (full_step) {
         append(p, sign, lower_of(p) == upper_of(p), u_p, norm_w2);
-        solve_on_working_set();
+        solve_on_working_set(true);
         added = true;
       } else {
         remove(blocking);
@@ -733,6 +749,7 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
 
 template <int kMaxN, int kMaxM>
 void ActiveSetQp<kMaxN, kMaxM>::finish() noexcept {
+  update_x();
   Result& res = result_;
   res.status = status_;
   res.iterations = iterations_;
@@ -766,7 +783,7 @@ void ActiveSetQp<kMaxN, kMaxM>::finish() noexcept {
 
   // Objective and stationarity through the factor: H x = L (L'x).
   const auto L = factor();
-  if (y_current_ && !res.x_from_guess) {
+  if (!res.x_from_guess) {
     work_n_ = y_;
   } else {
     work_n_.noalias() = L.transpose().template triangularView<Eigen::Upper>() * res.x;

@@ -1,0 +1,101 @@
+// Triangular solves with the QP's Cholesky factor L (column-major, lower).
+//
+// The solver does one or two of these per iteration at n = 40..180, where
+// a column-by-column solve is bound by its dependency chain (each unknown
+// waits for the one before, through a division) rather than by arithmetic:
+// measured at n = 40, Eigen's solveInPlace took 0.63 us for L'x = b and
+// 0.43 us for L x = b. These take four unknowns per block, so the chain is
+// paid once per block, multiply by the reciprocal diagonal instead of
+// dividing, and vectorise the rest of each block (0.24 and 0.16-0.20 us).
+#pragma once
+
+#include <Eigen/Core>
+
+namespace gpmpc::core::qp_detail {
+
+// Solves L x = b in place (x holds b on entry). L is n x n lower
+// triangular, column-major with leading dimension ld; inverse_diagonal[j]
+// is 1 / L(j, j).
+inline void solve_lower_in_place(const double* L, Eigen::Index ld, const double* inverse_diagonal, int n,
+                                 double* x) noexcept {
+  int j = 0;
+  for (; j + 4 <= n; j += 4) {
+    const double* c0 = L + static_cast<Eigen::Index>(j) * ld;
+    const double* c1 = c0 + ld;
+    const double* c2 = c1 + ld;
+    const double* c3 = c2 + ld;
+    const double x0 = x[j] * inverse_diagonal[j];
+    const double x1 = (x[j + 1] - x0 * c0[j + 1]) * inverse_diagonal[j + 1];
+    const double x2 = (x[j + 2] - x0 * c0[j + 2] - x1 * c1[j + 2]) * inverse_diagonal[j + 2];
+    const double x3 =
+        (x[j + 3] - x0 * c0[j + 3] - x1 * c1[j + 3] - x2 * c2[j + 3]) * inverse_diagonal[j + 3];
+    x[j] = x0;
+    x[j + 1] = x1;
+    x[j + 2] = x2;
+    x[j + 3] = x3;
+    for (int i = j + 4; i < n; ++i) x[i] -= x0 * c0[i] + x1 * c1[i] + x2 * c2[i] + x3 * c3[i];
+  }
+  for (; j < n; ++j) {
+    const double* column = L + static_cast<Eigen::Index>(j) * ld;
+    const double xj = x[j] * inverse_diagonal[j];
+    x[j] = xj;
+    for (int i = j + 1; i < n; ++i) x[i] -= xj * column[i];
+  }
+}
+
+// Solves L'x = b in place, L as above. Works upwards from the last
+// unknown; each block's dot products with the unknowns below it are
+// vectorised over four rows at a time.
+inline void solve_lower_transpose_in_place(const double* L, Eigen::Index ld, const double* inverse_diagonal,
+                                           int n, double* x) noexcept {
+  using Lanes = Eigen::Array4d;
+  using ConstLanes = Eigen::Map<const Lanes>;
+  int j = n;
+  // The n % 4 last unknowns one at a time, so that the blocks end at 0.
+  for (int k = 0; k < n % 4; ++k) {
+    --j;
+    const double* column = L + static_cast<Eigen::Index>(j) * ld;
+    double sum = 0.0;
+    for (int i = j + 1; i < n; ++i) sum += column[i] * x[i];
+    x[j] = (x[j] - sum) * inverse_diagonal[j];
+  }
+  while (j >= 4) {
+    j -= 4;  // unknowns j .. j+3
+    const double* c0 = L + static_cast<Eigen::Index>(j) * ld;
+    const double* c1 = c0 + ld;
+    const double* c2 = c1 + ld;
+    const double* c3 = c2 + ld;
+    Lanes a0 = Lanes::Zero();
+    Lanes a1 = Lanes::Zero();
+    Lanes a2 = Lanes::Zero();
+    Lanes a3 = Lanes::Zero();
+    int i = j + 4;
+    for (; i + 4 <= n; i += 4) {
+      const Lanes xi = ConstLanes(x + i);
+      a0 += ConstLanes(c0 + i) * xi;
+      a1 += ConstLanes(c1 + i) * xi;
+      a2 += ConstLanes(c2 + i) * xi;
+      a3 += ConstLanes(c3 + i) * xi;
+    }
+    double s0 = a0.sum();
+    double s1 = a1.sum();
+    double s2 = a2.sum();
+    double s3 = a3.sum();
+    for (; i < n; ++i) {
+      s0 += c0[i] * x[i];
+      s1 += c1[i] * x[i];
+      s2 += c2[i] * x[i];
+      s3 += c3[i] * x[i];
+    }
+    const double x3 = (x[j + 3] - s3) * inverse_diagonal[j + 3];
+    const double x2 = (x[j + 2] - s2 - c2[j + 3] * x3) * inverse_diagonal[j + 2];
+    const double x1 = (x[j + 1] - s1 - c1[j + 2] * x2 - c1[j + 3] * x3) * inverse_diagonal[j + 1];
+    const double x0 = (x[j] - s0 - c0[j + 1] * x1 - c0[j + 2] * x2 - c0[j + 3] * x3) * inverse_diagonal[j];
+    x[j] = x0;
+    x[j + 1] = x1;
+    x[j + 2] = x2;
+    x[j + 3] = x3;
+  }
+}
+
+}  // namespace gpmpc::core::qp_detail
