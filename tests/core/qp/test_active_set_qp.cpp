@@ -73,6 +73,7 @@ TEST_CASE("Random QPs satisfy KKT and warm start from the optimum needs at most 
   const auto& warm = solver->solve();
   require_kkt(p, warm);
   REQUIRE(warm.iterations <= 1);
+  REQUIRE_FALSE(warm.warm_start_dropped);
   REQUIRE((warm.x - cold.x).lpNorm<Eigen::Infinity>() <= 1e-9 * (1.0 + cold.x.lpNorm<Eigen::Infinity>()));
   REQUIRE(std::abs(warm.objective - cold.objective) <= 1e-10 * std::max(1.0, std::abs(cold.objective)));
   REQUIRE(warm.working_set == cold.working_set);
@@ -97,11 +98,61 @@ TEST_CASE("Warm start from a wrong working set converges to the cold optimum", "
   std::uniform_int_distribution<int> pick(0, 3);
   for (int j = 0; j < p.n; ++j) wrong.set_bound(j, static_cast<ActiveSide>(pick(rng) % 3));
   for (int i = 0; i < p.m; ++i) wrong.set_row(i, static_cast<ActiveSide>(pick(rng)));
+  // Both when a stale start is dropped (the default) and when it is kept.
+  const double stale_fraction = GENERATE(0.25, 1.0);
+  CAPTURE(stale_fraction);
+  gpmpc::core::QpSettings settings;
+  settings.stale_warm_start_fraction = stale_fraction;
+  REQUIRE(solver->set_settings(settings) == QpError::kNone);
   solver->warm_start(wrong);
   const auto& warm = solver->solve();
   require_kkt(p, warm);
   REQUIRE(std::abs(warm.objective - cold.objective) <= 1e-9 * std::max(1.0, std::abs(cold.objective)));
   REQUIRE((warm.x - cold.x).lpNorm<Eigen::Infinity>() <= 1e-7 * (1.0 + cold.x.lpNorm<Eigen::Infinity>()));
+  if (stale_fraction >= 1.0) REQUIRE_FALSE(warm.warm_start_dropped);
+}
+
+TEST_CASE("A warm start that loses most of its constraints is dropped for a cold start", "[qp]") {
+  std::mt19937 rng(29);
+  const auto p = random_qp(rng, options_for(30, 90));
+  auto solver = std::make_unique<Solver>();
+  load(*solver, p);
+  solver->cold_start();
+  const auto cold = solver->solve();
+  require_kkt(p, cold);
+  REQUIRE(cold.active_count >= 4);
+
+  // Every optimal inequality on its other side: each gets a negative
+  // multiplier (or is absent), so the whole set is stale.
+  Solver::Working flipped(p.n, p.m);
+  const auto other = [](ActiveSide side) {
+    return side == ActiveSide::kLower ? ActiveSide::kUpper
+                                      : (side == ActiveSide::kUpper ? ActiveSide::kLower : side);
+  };
+  for (int j = 0; j < p.n; ++j) flipped.set_bound(j, other(cold.working_set.bound(j)));
+  for (int i = 0; i < p.m; ++i) flipped.set_row(i, other(cold.working_set.row(i)));
+
+  solver->warm_start(flipped);
+  const auto dropped = solver->solve();
+  require_kkt(p, dropped);
+  REQUIRE(dropped.warm_start_dropped);
+  REQUIRE(std::abs(dropped.objective - cold.objective) <= 1e-9 * std::max(1.0, std::abs(cold.objective)));
+
+  gpmpc::core::QpSettings keep;
+  keep.stale_warm_start_fraction = 1.0;
+  REQUIRE(solver->set_settings(keep) == QpError::kNone);
+  solver->warm_start(flipped);
+  const auto kept = solver->solve();
+  require_kkt(p, kept);
+  REQUIRE_FALSE(kept.warm_start_dropped);
+  REQUIRE(std::abs(kept.objective - cold.objective) <= 1e-9 * std::max(1.0, std::abs(cold.objective)));
+
+  // A start that loses fewer than stale_warm_start_min_drops is kept.
+  gpmpc::core::QpSettings strict;
+  strict.stale_warm_start_min_drops = 1000;
+  REQUIRE(solver->set_settings(strict) == QpError::kNone);
+  solver->warm_start(flipped);
+  REQUIRE_FALSE(solver->solve().warm_start_dropped);
 }
 
 TEST_CASE("Warm start from a primal point converges to the cold optimum", "[qp]") {

@@ -129,6 +129,15 @@ TEST_CASE("Set-up errors are reported and solve() says not set up", "[qp]") {
   bad = QpSettings{};
   bad.max_iterations = -1;
   REQUIRE(solver->set_settings(bad) == QpError::kBadSettings);
+  bad = QpSettings{};
+  bad.stale_warm_start_fraction = 1.5;
+  REQUIRE(solver->set_settings(bad) == QpError::kBadSettings);
+  bad = QpSettings{};
+  bad.stale_warm_start_fraction = -0.1;
+  REQUIRE(solver->set_settings(bad) == QpError::kBadSettings);
+  bad = QpSettings{};
+  bad.stale_warm_start_min_drops = 0;
+  REQUIRE(solver->set_settings(bad) == QpError::kBadSettings);
 }
 
 TEST_CASE("Statuses and errors have distinct names", "[qp]") {

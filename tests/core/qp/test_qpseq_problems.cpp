@@ -1,7 +1,9 @@
 // Every shared QP sequence, cold and warm along the sequence, against the
 // files' reference optima and the KKT conditions.
+#include <algorithm>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <catch2/catch.hpp>
 
@@ -72,7 +74,7 @@ SequenceSummary check_sequence(const std::string& path) {
     // and lands on the same point.
     cold->warm_start(rc.working_set);
     const auto& again = cold->solve();
-    const bool same = again.status == QpStatus::kOptimal && again.iterations <= 1 &&
+    const bool same = again.status == QpStatus::kOptimal && again.iterations <= 1 && !again.warm_start_dropped &&
                       std::abs(again.objective - rw.objective) <=
                           kObjectiveTolerance * std::max(1.0, std::abs(rw.objective));
     if (!same) {
@@ -115,4 +117,45 @@ TEST_CASE("Shared gpmpc windows: every problem matches its reference optimum", "
     CAPTURE(s.cold_iterations, s.warm_iterations);
     REQUIRE(s.warm_iterations < s.cold_iterations);
   }
+}
+
+TEST_CASE("Shared sequence small: stale unshifted warm starts are dropped, and that pays", "[qp][qpseq]") {
+  // Unshifted, the previous working set is stale where the active
+  // constraints move one stage per step (problems 216-230).
+  const auto problems = gpmpc::qpseq::read_qpseq_file(shared_file("small.qpseq.gz"));
+  gpmpc::core::QpSettings keep_all;
+  keep_all.stale_warm_start_fraction = 1.0;
+  auto dropping = std::make_unique<Solver>();
+  auto keeping = std::make_unique<Solver>(keep_all);
+  int dropped = 0;
+  long dropping_iterations = 0;  // over the problems where a start was dropped
+  long keeping_iterations = 0;
+  std::vector<int> dropping_counts;
+  std::vector<int> keeping_counts;
+  for (const auto& p : problems) {
+    for (auto* solver : {dropping.get(), keeping.get()}) {
+      REQUIRE(solver->set_matrices(p.H, p.A) == QpError::kNone);
+      REQUIRE(solver->set_vectors(p.g, p.lb, p.ub, p.lbA, p.ubA) == QpError::kNone);
+    }
+    const auto& d = dropping->solve();
+    const auto& k = keeping->solve();
+    REQUIRE(check_solution(p, d, "dropping stale starts"));
+    REQUIRE(check_solution(p, k, "keeping every start"));
+    REQUIRE_FALSE(k.warm_start_dropped);
+    dropping_counts.push_back(d.iterations);
+    keeping_counts.push_back(k.iterations);
+    if (d.warm_start_dropped) {
+      ++dropped;
+      dropping_iterations += d.iterations;
+      keeping_iterations += k.iterations;
+    }
+  }
+  const auto p99 = [](std::vector<int> counts) {
+    std::sort(counts.begin(), counts.end());
+    return counts[static_cast<std::size_t>(0.99 * static_cast<double>(counts.size() - 1))];
+  };
+  CAPTURE(dropped, dropping_iterations, keeping_iterations, p99(dropping_counts), p99(keeping_counts));
+  REQUIRE(dropped > 0);
+  REQUIRE(dropping_iterations < keeping_iterations);
+  REQUIRE(p99(dropping_counts) < p99(keeping_counts));
 }

@@ -127,7 +127,9 @@ class ActiveSetQp {
 
   bool prepare_problem() noexcept;
   void reset_working_set() noexcept;
-  void add_initial_constraints() noexcept;
+  void add_equalities() noexcept;
+  // The warm start's working set, or the constraints active at its primal point.
+  void add_warm_start_constraints() noexcept;
   // Factorisation update: w = L^-1 n for normal n = sign * n_c.
   void transform_normal(int c, Scalar sign) noexcept;
   // Splits w_ into basis coefficients d_ and orthogonal part w2_; returns |w2|.
@@ -194,6 +196,7 @@ class ActiveSetQp {
   bool x_current_ = false;
   // The working set was re-solved and its residual not yet checked.
   bool refinement_pending_ = false;
+  bool warm_start_dropped_ = false;
 
   // Iterates and work vectors.
   VectorN y0_;  // n: -L^-1 g, so that x0 = L^-T y0 is the unconstrained minimum

@@ -73,6 +73,18 @@ struct QpSettings {
   // which cannot be violated (rows have unit norm); the choice of
   // constraint and the iterates are the same either way.
   bool full_violation_scan = false;
+  // A warm start is stale when making its multipliers non-negative removes
+  // at least stale_warm_start_min_drops of its inequalities and more than
+  // stale_warm_start_fraction of them (for example the last step's working
+  // set, not shifted along the horizon, while the active constraints move
+  // one stage per step). The solve then goes on from the unconstrained
+  // minimum, as the constraints the stale set keeps lead the dual iterates
+  // astray: on the shared small sequence, unshifted, 21 iterations at p99
+  // against 30 when every warm start is kept; a shifted set was never
+  // dropped there. fraction in [0, 1] (1: keep every warm start),
+  // min_drops >= 1.
+  double stale_warm_start_fraction = 0.25;
+  int stale_warm_start_min_drops = 4;
 };
 
 // KKT residuals of the returned point, in the problem's own units:
@@ -157,6 +169,9 @@ struct QpResult {
   // (x_from_guess), else the last iterate (x_feasible false).
   bool x_feasible = false;
   bool x_from_guess = false;
+  // The warm start was judged stale and dropped
+  // (QpSettings::stale_warm_start_fraction).
+  bool warm_start_dropped = false;
   KktResiduals kkt;
   int iterations = 0;        // active-set changes in this solve
   int active_count = 0;      // constraints in the working set

@@ -23,7 +23,8 @@ inline bool settings_valid(const QpSettings& s) noexcept {
   return s.max_iterations >= 0 && positive(s.time_budget_s) && positive(s.primal_tolerance) &&
          std::isfinite(s.primal_tolerance) && positive(s.dual_tolerance) &&
          std::isfinite(s.dual_tolerance) && positive(s.dependency_tolerance) &&
-         s.dependency_tolerance < 1.0;
+         s.dependency_tolerance < 1.0 && s.stale_warm_start_fraction >= 0.0 &&
+         s.stale_warm_start_fraction <= 1.0 && s.stale_warm_start_min_drops >= 1;
 }
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -483,7 +484,7 @@ bool ActiveSetQp<kMaxN, kMaxM>::restore_dual_feasibility() noexcept {
 }
 
 template <int kMaxN, int kMaxM>
-void ActiveSetQp<kMaxN, kMaxM>::add_initial_constraints() noexcept {
+void ActiveSetQp<kMaxN, kMaxM>::add_equalities() noexcept {
   // Equalities first and for good: their multipliers are free.
   for (int j = 0; j < n_; ++j) {
     if (lb_[j] == ub_[j]) try_append(j, 1.0, true, 0.0);
@@ -491,6 +492,10 @@ void ActiveSetQp<kMaxN, kMaxM>::add_initial_constraints() noexcept {
   for (int i = 0; i < m_; ++i) {
     if (row_norm_[i] > 0.0 && lba_[i] == uba_[i]) try_append(n_ + i, 1.0, true, 0.0);
   }
+}
+
+template <int kMaxN, int kMaxM>
+void ActiveSetQp<kMaxN, kMaxM>::add_warm_start_constraints() noexcept {
   if (start_kind_ == StartKind::kCold) return;
 
   const auto add_side = [this](int c, ActiveSide side) {
@@ -635,12 +640,14 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
   scan_reference_valid_ = false;
   x_current_ = false;
   refinement_pending_ = false;
+  warm_start_dropped_ = false;
   if (!is_set_up()) {
     result_.status = QpStatus::kNotSetUp;
     result_.iterations = 0;
     result_.rows_scanned = 0;
     result_.x_feasible = false;
     result_.x_from_guess = false;
+    result_.warm_start_dropped = false;
     result_.solve_time_s = qp_detail::monotonic_seconds() - start_time_s_;
     return result_;
   }
@@ -660,12 +667,25 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
     return result_;
   }
 
-  add_initial_constraints();
+  add_equalities();
+  const int equalities = q_;
+  add_warm_start_constraints();
+  const int warm_inequalities = q_ - equalities;
   // With x, so that the multipliers the warm start is judged by are refined.
   solve_on_working_set(true);
   if (!restore_dual_feasibility()) {
     finish();
     return result_;
+  }
+  const int dropped = warm_inequalities - (q_ - equalities);
+  if (dropped >= settings_.stale_warm_start_min_drops &&
+      dropped > settings_.stale_warm_start_fraction * warm_inequalities) {
+    // A stale working set: its survivors lead the dual iterates astray, so
+    // start again from the equalities alone. The drops stay counted.
+    warm_start_dropped_ = true;
+    reset_working_set();
+    add_equalities();
+    solve_on_working_set(true);
   }
 
   const Scalar tol_ratio = 1e-12;
@@ -755,6 +775,7 @@ void ActiveSetQp<kMaxN, kMaxM>::finish() noexcept {
   res.iterations = iterations_;
   res.rows_scanned = rows_scanned_;
   res.active_count = q_;
+  res.warm_start_dropped = warm_start_dropped_;
   res.x = x_;
   res.lambda_bounds.setZero(n_);
   res.lambda_rows.setZero(m_);
