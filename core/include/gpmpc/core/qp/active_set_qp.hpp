@@ -30,7 +30,7 @@
 #include <Eigen/Core>
 #include <Eigen/Jacobi>
 
-#include "gpmpc/core/qp/detail/triangular_solve.hpp"
+#include "gpmpc/core/qp/detail/kernels.hpp"
 #include "gpmpc/core/qp/qp_types.hpp"
 
 namespace gpmpc::core {
@@ -132,8 +132,9 @@ class ActiveSetQp {
   void add_warm_start_constraints() noexcept;
   // Factorisation update: w = L^-1 n for normal n = sign * n_c.
   void transform_normal(int c, Scalar sign) noexcept;
-  // Splits w_ into basis coefficients d_ and orthogonal part w2_; returns |w2|.
-  Scalar orthogonalize() noexcept;
+  // Splits w_ (of norm norm_w) into basis coefficients d_ and orthogonal
+  // part w2_; returns |w2|.
+  Scalar orthogonalize(Scalar norm_w) noexcept;
   // Appends c to the working set (w_, d_, w2_ computed for it). Returns
   // false if its normal is linearly dependent on the working set.
   bool try_append(int c, Scalar sign, bool equality, Scalar multiplier) noexcept;
@@ -184,12 +185,13 @@ class ActiveSetQp {
   VectorM row_norm_;           // m: 2-norm of each row of A (0 for a zero row)
   VectorM row_inverse_norm_;   // m: 1 / row_norm_ (0 for a zero row)
   VectorM row_lb_, row_ub_;    // m: normalised row bounds
-  VectorM row_values_;         // m: normalised A x at the last scan
+  VectorM row_values_;         // m: normalised A x (a partial scan: its rows' values, in order)
   // m: a lower bound on the distance of each row's value to its nearer
   // bound at any x within |x - x_scan_| of x_scan_, minus that distance
   // (negative or zero: the row must be evaluated in the next scan).
   VectorM row_margin_;
   VectorN x_scan_;             // n: x at the last full scan
+  std::array<int, kMaxM> scan_rows_{};  // the rows a partial scan evaluates
   Scalar x_scan_norm_ = 0.0;   // |x_scan_|
   bool scan_reference_valid_ = false;
   // The iterate is y_ = L'x; x_ = L^-T y_ only when x_current_.

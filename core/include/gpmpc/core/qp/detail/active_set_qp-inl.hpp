@@ -7,7 +7,7 @@
 #include <limits>
 
 #include "gpmpc/core/qp/active_set_qp.hpp"
-#include "gpmpc/core/qp/detail/triangular_solve.hpp"
+#include "gpmpc/core/qp/detail/kernels.hpp"
 
 namespace gpmpc::core {
 
@@ -35,6 +35,9 @@ constexpr double kRefinementThreshold = 1e-14;
 // Rows skipped by a violation scan keep this relative margin (times
 // 1 + |x|) for the rounding of their dot products.
 constexpr double kScanRoundingMargin = 1e-12;
+// A Gram-Schmidt pass that leaves less than this fraction of a vector's
+// norm is repeated.
+constexpr double kReorthogonalizeBelow = 0.7071067811865476;
 
 // Sum of squares of a contiguous array, four lanes at a time: Eigen's
 // reduction of a short dynamic row spends more on set-up than on the sum.
@@ -312,22 +315,29 @@ void ActiveSetQp<kMaxN, kMaxM>::transform_normal(int c, Scalar sign) noexcept {
 }
 
 template <int kMaxN, int kMaxM>
-typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::orthogonalize() noexcept {
+typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::orthogonalize(Scalar norm_w) noexcept {
   w2_ = w_;
   if (q_ == 0) return w2_.norm();
-  const auto Q = basis();
-  // Classical Gram-Schmidt twice: keeps the basis orthonormal to working
-  // precision at the price of one more pass.
-  d_.head(q_).noalias() = Q.transpose() * w2_;
-  w2_.noalias() -= Q * d_.head(q_);
-  work_q_.head(q_).noalias() = Q.transpose() * w2_;
-  w2_.noalias() -= Q * work_q_.head(q_);
-  d_.head(q_) += work_q_.head(q_);
   if (q_ >= n_) {
+    d_.head(q_).noalias() = basis().transpose() * w_;
     w2_.setZero();
     return 0.0;
   }
-  return w2_.norm();
+  const auto Q = basis();
+  // Classical Gram-Schmidt, with a second pass only when the first one
+  // cancelled much of w ("twice is enough"; the test of Daniel, Gragg,
+  // Kaufman and Stewart, 1976): the remainder is then orthogonal to the
+  // basis to working precision.
+  d_.head(q_).noalias() = Q.transpose() * w2_;
+  w2_.noalias() -= Q * d_.head(q_);
+  Scalar norm_w2 = w2_.norm();
+  if (norm_w2 < qp_detail::kReorthogonalizeBelow * norm_w) {
+    work_q_.head(q_).noalias() = Q.transpose() * w2_;
+    w2_.noalias() -= Q * work_q_.head(q_);
+    d_.head(q_) += work_q_.head(q_);
+    norm_w2 = w2_.norm();
+  }
+  return norm_w2;
 }
 
 template <int kMaxN, int kMaxM>
@@ -351,7 +361,7 @@ bool ActiveSetQp<kMaxN, kMaxM>::try_append(int c, Scalar sign, bool equality, Sc
   if (q_ >= n_) return false;
   transform_normal(c, sign);
   const Scalar norm_w = w_.norm();
-  const Scalar norm_w2 = orthogonalize();
+  const Scalar norm_w2 = orthogonalize(norm_w);
   if (!(norm_w2 > settings_.dependency_tolerance * norm_w)) return false;
   append(c, sign, equality, multiplier, norm_w2);
   return true;
@@ -579,7 +589,10 @@ int ActiveSetQp<kMaxN, kMaxM>::most_violated(Scalar* sign) noexcept {
       moved = (x_ - x_scan_).norm();
       moved += qp_detail::kScanRoundingMargin * (1.0 + x_scan_norm_ + moved);
       to_evaluate = 0;
-      for (int i = 0; i < m_; ++i) to_evaluate += row_margin_[i] > moved ? 0 : 1;
+      for (int i = 0; i < m_; ++i) {
+        scan_rows_[static_cast<std::size_t>(to_evaluate)] = i;
+        to_evaluate += row_margin_[i] > moved ? 0 : 1;
+      }
     }
     const auto distance_to_bounds = [](Scalar value, Scalar lower, Scalar upper) {
       return std::min(value - lower, upper - value);
@@ -600,9 +613,10 @@ int ActiveSetQp<kMaxN, kMaxM>::most_violated(Scalar* sign) noexcept {
       x_scan_norm_ = x_.norm();
       scan_reference_valid_ = true;
     } else {
-      for (int i = 0; i < m_; ++i) {
-        if (row_margin_[i] > moved) continue;
-        const Scalar value = rows().row(i).dot(x_);
+      qp_detail::dot_rows(a_storage_.data(), n_, scan_rows_.data(), to_evaluate, x_.data(), row_values_.data());
+      for (int k = 0; k < to_evaluate; ++k) {
+        const int i = scan_rows_[static_cast<std::size_t>(k)];
+        const Scalar value = row_values_[k];
         consider(n_ + i, value, row_lb_[i], row_ub_[i]);
         // Valid for any later x: its distance to x_scan_ is compared
         // against this margin, and |x_later - x| <= |x_later - x_scan_| + moved.
@@ -711,7 +725,7 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
     Scalar u_p = 0.0;
     bool added = false;
     while (!added) {
-      const Scalar norm_w2 = orthogonalize();
+      const Scalar norm_w2 = orthogonalize(norm_w);
       const bool dependent = !(norm_w2 > settings_.dependency_tolerance * norm_w);
       r_.head(q_) = d_.head(q_);
       r_storage_.topLeftCorner(q_, q_).template triangularView<Eigen::Upper>().solveInPlace(r_.head(q_));

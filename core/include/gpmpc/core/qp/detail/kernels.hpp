@@ -1,4 +1,6 @@
-// Triangular solves with the QP's Cholesky factor L (column-major, lower).
+// Kernels of the QP solver's iterations: triangular solves with its
+// Cholesky factor L (column-major, lower) and dot products with a subset
+// of the rows of A.
 //
 // The solver does one or two of these per iteration at n = 40..180, where
 // a column-by-column solve is bound by its dependency chain (each unknown
@@ -95,6 +97,57 @@ inline void solve_lower_transpose_in_place(const double* L, Eigen::Index ld, con
     x[j + 1] = x1;
     x[j + 2] = x2;
     x[j + 3] = x3;
+  }
+}
+
+// out[k] = A.row(rows[k]) . x for k < count, A row-major with n columns:
+// four rows at a time, sharing each load of x (the violation scan
+// evaluates a scattered subset of the rows).
+inline void dot_rows(const double* A, int n, const int* rows, int count, const double* x, double* out) noexcept {
+  using Lanes = Eigen::Array4d;
+  using ConstLanes = Eigen::Map<const Lanes>;
+  const auto row = [A, n](int i) { return A + static_cast<Eigen::Index>(i) * n; };
+  int k = 0;
+  for (; k + 4 <= count; k += 4) {
+    const double* r0 = row(rows[k]);
+    const double* r1 = row(rows[k + 1]);
+    const double* r2 = row(rows[k + 2]);
+    const double* r3 = row(rows[k + 3]);
+    Lanes a0 = Lanes::Zero();
+    Lanes a1 = Lanes::Zero();
+    Lanes a2 = Lanes::Zero();
+    Lanes a3 = Lanes::Zero();
+    int j = 0;
+    for (; j + 4 <= n; j += 4) {
+      const Lanes xj = ConstLanes(x + j);
+      a0 += ConstLanes(r0 + j) * xj;
+      a1 += ConstLanes(r1 + j) * xj;
+      a2 += ConstLanes(r2 + j) * xj;
+      a3 += ConstLanes(r3 + j) * xj;
+    }
+    double s0 = a0.sum();
+    double s1 = a1.sum();
+    double s2 = a2.sum();
+    double s3 = a3.sum();
+    for (; j < n; ++j) {
+      s0 += r0[j] * x[j];
+      s1 += r1[j] * x[j];
+      s2 += r2[j] * x[j];
+      s3 += r3[j] * x[j];
+    }
+    out[k] = s0;
+    out[k + 1] = s1;
+    out[k + 2] = s2;
+    out[k + 3] = s3;
+  }
+  for (; k < count; ++k) {
+    const double* r = row(rows[k]);
+    Lanes a = Lanes::Zero();
+    int j = 0;
+    for (; j + 4 <= n; j += 4) a += ConstLanes(r + j) * ConstLanes(x + j);
+    double sum = a.sum();
+    for (; j < n; ++j) sum += r[j] * x[j];
+    out[k] = sum;
   }
 }
 

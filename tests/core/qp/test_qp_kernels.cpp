@@ -7,7 +7,7 @@
 #include <Eigen/Core>
 #include <catch2/catch.hpp>
 
-#include "gpmpc/core/qp/detail/triangular_solve.hpp"
+#include "gpmpc/core/qp/detail/kernels.hpp"
 
 namespace {
 
