@@ -154,9 +154,10 @@ class ActiveSetQp {
     qp_detail::solve_lower_transpose_in_place(l_storage_.data(), n_, inverse_diagonal_.data(), n_, v.data());
   }
   // Removes inequalities with multipliers below -dual_tolerance, most
-  // negative first, re-solving after each; clamps the rest at >= 0.
-  // Returns false if a limit was hit (status_ is set).
-  bool restore_dual_feasibility() noexcept;
+  // negative first, re-solving after each; clamps the rest at >= 0. Stops
+  // early, without clamping, after stop_after_drops removals. Returns false
+  // if a limit was hit (status_ is set).
+  bool restore_dual_feasibility(int stop_after_drops = kMaxConstraints + 1) noexcept;
   // The most violated inactive constraint (or -1) and its side; also
   // records the largest scaled violation of x over all constraints.
   int most_violated(Scalar* sign) noexcept;

@@ -441,10 +441,16 @@ void ActiveSetQp<kMaxN, kMaxM>::update_x() noexcept {
   // working precision (nearly dependent rows): residual b - N'x, then
   // v += R^-T res, u += R^-1 (R^-T res), y += Q (R^-T res).
   const auto R = r_storage_.topLeftCorner(q_, q_);
-  Scalar worst = 0.0;
+  int active_rows = 0;
   for (int k = 0; k < q_; ++k) {
+    if (!is_bound(active_id_[k])) scan_rows_[static_cast<std::size_t>(active_rows++)] = active_id_[k] - n_;
+  }
+  qp_detail::dot_rows(a_storage_.data(), n_, scan_rows_.data(), active_rows, x_.data(), work_n_.data());
+  Scalar worst = 0.0;
+  for (int k = 0, row = 0; k < q_; ++k) {
     const int c = active_id_[k];
-    work_q_[k] = active_rhs_[k] - active_sign_[k] * normal_dot(c, x_);
+    const Scalar value = is_bound(c) ? x_[c] : work_n_[row++];
+    work_q_[k] = active_rhs_[k] - active_sign_[k] * value;
     worst = std::max(worst, std::abs(work_q_[k]) / std::max(1.0, std::abs(active_rhs_[k])));
   }
   if (!(worst > qp_detail::kRefinementThreshold)) return;
@@ -471,8 +477,9 @@ bool ActiveSetQp<kMaxN, kMaxM>::limit_reached() noexcept {
 }
 
 template <int kMaxN, int kMaxM>
-bool ActiveSetQp<kMaxN, kMaxM>::restore_dual_feasibility() noexcept {
-  for (;;) {
+bool ActiveSetQp<kMaxN, kMaxM>::restore_dual_feasibility(int stop_after_drops) noexcept {
+  for (int drops = 0;; ++drops) {
+    if (drops >= stop_after_drops) return true;
     int worst = -1;
     Scalar worst_value = -settings_.dual_tolerance;
     for (int k = 0; k < q_; ++k) {
@@ -687,15 +694,18 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
   const int warm_inequalities = q_ - equalities;
   // With x, so that the multipliers the warm start is judged by are refined.
   solve_on_working_set(true);
-  if (!restore_dual_feasibility()) {
+  // The set is stale once this many of its inequalities have left.
+  const int stale_drops = std::max(
+      settings_.stale_warm_start_min_drops,
+      static_cast<int>(std::floor(settings_.stale_warm_start_fraction * warm_inequalities)) + 1);
+  if (!restore_dual_feasibility(stale_drops)) {
     finish();
     return result_;
   }
-  const int dropped = warm_inequalities - (q_ - equalities);
-  if (dropped >= settings_.stale_warm_start_min_drops &&
-      dropped > settings_.stale_warm_start_fraction * warm_inequalities) {
-    // A stale working set: its survivors lead the dual iterates astray, so
-    // start again from the equalities alone. The drops stay counted.
+  if (warm_inequalities - (q_ - equalities) >= stale_drops) {
+    // A stale working set: the constraints it keeps lead the dual iterates
+    // astray, so start again from the equalities alone (the drops so far
+    // stay counted as iterations).
     warm_start_dropped_ = true;
     reset_working_set();
     add_equalities();
