@@ -79,7 +79,7 @@ struct QpSettings {
   // set, not shifted along the horizon, while the active constraints move
   // one stage per step). The solve then goes on from the unconstrained
   // minimum, as the constraints the stale set keeps lead the dual iterates
-  // astray: on the shared small sequence, unshifted, 21 iterations at p99
+  // astray: on the shared small sequence, unshifted, 19 iterations at p99
   // against 30 when every warm start is kept; a shifted set was never
   // dropped there. fraction in [0, 1] (1: keep every warm start),
   // min_drops >= 1.
