@@ -1,7 +1,9 @@
-// The blocked triangular solves against Eigen's, on every remainder of the
-// block size, and on a trailing block of a larger factor (as the solver
-// uses them for a bound's normal).
+// The solver's kernels against Eigen: the blocked triangular solves on every
+// remainder of the block size and on a trailing block of a larger factor (as
+// the solver uses them for a bound's normal), and the dot products of listed rows.
+#include <cmath>
 #include <random>
+#include <vector>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -71,5 +73,28 @@ TEST_CASE("the lower solve works on a trailing block with the full leading dimen
     const Eigen::VectorXd reference = block.triangularView<Eigen::Lower>().solve(b);
     CHECK((x.tail(tail) - reference).norm() <= 1e-10 * (1.0 + reference.norm()));
     CHECK(x.head(start).isZero(0.0));
+  }
+}
+
+TEST_CASE("dot products of listed rows match Eigen's", "[qp][kernels]") {
+  std::mt19937 rng(13);
+  for (int n : {1, 3, 4, 5, 8, 11, 40}) {
+    const int m = 23;
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> A(m, n);
+    for (int i = 0; i < m; ++i) A.row(i) = random_vector(n, rng).transpose();
+    const Eigen::VectorXd x = random_vector(n, rng);
+    for (int count : {0, 1, 3, 4, 5, 9, 23}) {
+      CAPTURE(n, count);
+      std::vector<int> rows(static_cast<std::size_t>(count));
+      std::uniform_int_distribution<int> pick(0, m - 1);
+      for (auto& r : rows) r = pick(rng);
+      std::vector<double> out(static_cast<std::size_t>(count) + 1, -7.0);  // one guard element
+      gpmpc::core::qp_detail::dot_rows(A.data(), n, rows.data(), count, x.data(), out.data());
+      for (int k = 0; k < count; ++k) {
+        const double reference = A.row(rows[static_cast<std::size_t>(k)]).dot(x);
+        CHECK(std::abs(out[static_cast<std::size_t>(k)] - reference) <= 1e-12 * (1.0 + std::abs(reference)));
+      }
+      CHECK(out[static_cast<std::size_t>(count)] == -7.0);
+    }
   }
 }

@@ -15,6 +15,41 @@
 
 namespace gpmpc::core::qp_detail {
 
+// sums[k] = v_k[begin..end) . x[begin..end) for the four vectors v_0..v_3,
+// four lanes at a time, each load of x shared by the four.
+inline void four_dot_products(const double* v0, const double* v1, const double* v2, const double* v3,
+                              const double* x, int begin, int end, double* sums) noexcept {
+  using Lanes = Eigen::Array4d;
+  using ConstLanes = Eigen::Map<const Lanes>;
+  Lanes a0 = Lanes::Zero();
+  Lanes a1 = Lanes::Zero();
+  Lanes a2 = Lanes::Zero();
+  Lanes a3 = Lanes::Zero();
+  int i = begin;
+  for (; i + 4 <= end; i += 4) {
+    const Lanes xi = ConstLanes(x + i);
+    a0 += ConstLanes(v0 + i) * xi;
+    a1 += ConstLanes(v1 + i) * xi;
+    a2 += ConstLanes(v2 + i) * xi;
+    a3 += ConstLanes(v3 + i) * xi;
+  }
+  double s0 = a0.sum();
+  double s1 = a1.sum();
+  double s2 = a2.sum();
+  double s3 = a3.sum();
+  for (; i < end; ++i) {
+    s0 += v0[i] * x[i];
+    s1 += v1[i] * x[i];
+    s2 += v2[i] * x[i];
+    s3 += v3[i] * x[i];
+  }
+  // Stored last: sums may alias x.
+  sums[0] = s0;
+  sums[1] = s1;
+  sums[2] = s2;
+  sums[3] = s3;
+}
+
 // Solves L x = b in place (x holds b on entry). L is n x n lower
 // triangular, column-major with leading dimension ld; inverse_diagonal[j]
 // is 1 / L(j, j).
@@ -50,8 +85,6 @@ inline void solve_lower_in_place(const double* L, Eigen::Index ld, const double*
 // vectorised over four rows at a time.
 inline void solve_lower_transpose_in_place(const double* L, Eigen::Index ld, const double* inverse_diagonal,
                                            int n, double* x) noexcept {
-  using Lanes = Eigen::Array4d;
-  using ConstLanes = Eigen::Map<const Lanes>;
   int j = n;
   // The n % 4 last unknowns one at a time, so that the blocks end at 0.
   for (int k = 0; k < n % 4; ++k) {
@@ -67,32 +100,12 @@ inline void solve_lower_transpose_in_place(const double* L, Eigen::Index ld, con
     const double* c1 = c0 + ld;
     const double* c2 = c1 + ld;
     const double* c3 = c2 + ld;
-    Lanes a0 = Lanes::Zero();
-    Lanes a1 = Lanes::Zero();
-    Lanes a2 = Lanes::Zero();
-    Lanes a3 = Lanes::Zero();
-    int i = j + 4;
-    for (; i + 4 <= n; i += 4) {
-      const Lanes xi = ConstLanes(x + i);
-      a0 += ConstLanes(c0 + i) * xi;
-      a1 += ConstLanes(c1 + i) * xi;
-      a2 += ConstLanes(c2 + i) * xi;
-      a3 += ConstLanes(c3 + i) * xi;
-    }
-    double s0 = a0.sum();
-    double s1 = a1.sum();
-    double s2 = a2.sum();
-    double s3 = a3.sum();
-    for (; i < n; ++i) {
-      s0 += c0[i] * x[i];
-      s1 += c1[i] * x[i];
-      s2 += c2[i] * x[i];
-      s3 += c3[i] * x[i];
-    }
-    const double x3 = (x[j + 3] - s3) * inverse_diagonal[j + 3];
-    const double x2 = (x[j + 2] - s2 - c2[j + 3] * x3) * inverse_diagonal[j + 2];
-    const double x1 = (x[j + 1] - s1 - c1[j + 2] * x2 - c1[j + 3] * x3) * inverse_diagonal[j + 1];
-    const double x0 = (x[j] - s0 - c0[j + 1] * x1 - c0[j + 2] * x2 - c0[j + 3] * x3) * inverse_diagonal[j];
+    double s[4];
+    four_dot_products(c0, c1, c2, c3, x, j + 4, n, s);
+    const double x3 = (x[j + 3] - s[3]) * inverse_diagonal[j + 3];
+    const double x2 = (x[j + 2] - s[2] - c2[j + 3] * x3) * inverse_diagonal[j + 2];
+    const double x1 = (x[j + 1] - s[1] - c1[j + 2] * x2 - c1[j + 3] * x3) * inverse_diagonal[j + 1];
+    const double x0 = (x[j] - s[0] - c0[j + 1] * x1 - c0[j + 2] * x2 - c0[j + 3] * x3) * inverse_diagonal[j];
     x[j] = x0;
     x[j + 1] = x1;
     x[j + 2] = x2;
@@ -113,32 +126,7 @@ inline void dot_rows(const double* A, int n, const int* rows, int count, const d
     const double* r1 = row(rows[k + 1]);
     const double* r2 = row(rows[k + 2]);
     const double* r3 = row(rows[k + 3]);
-    Lanes a0 = Lanes::Zero();
-    Lanes a1 = Lanes::Zero();
-    Lanes a2 = Lanes::Zero();
-    Lanes a3 = Lanes::Zero();
-    int j = 0;
-    for (; j + 4 <= n; j += 4) {
-      const Lanes xj = ConstLanes(x + j);
-      a0 += ConstLanes(r0 + j) * xj;
-      a1 += ConstLanes(r1 + j) * xj;
-      a2 += ConstLanes(r2 + j) * xj;
-      a3 += ConstLanes(r3 + j) * xj;
-    }
-    double s0 = a0.sum();
-    double s1 = a1.sum();
-    double s2 = a2.sum();
-    double s3 = a3.sum();
-    for (; j < n; ++j) {
-      s0 += r0[j] * x[j];
-      s1 += r1[j] * x[j];
-      s2 += r2[j] * x[j];
-      s3 += r3[j] * x[j];
-    }
-    out[k] = s0;
-    out[k + 1] = s1;
-    out[k + 2] = s2;
-    out[k + 3] = s3;
+    four_dot_products(r0, r1, r2, r3, x, 0, n, out + k);
   }
   for (; k < count; ++k) {
     const double* r = row(rows[k]);
