@@ -74,7 +74,9 @@ class ActiveSetQp {
   // The next solve() starts from this working set (for example the last
   // result's, shifted one horizon step by the caller). Constraints that are
   // absent in the new problem or linearly dependent are skipped, and those
-  // whose multipliers come out negative are removed.
+  // whose multipliers come out negative are removed; if that removes many
+  // of them the set is stale and the solve starts cold instead
+  // (QpSettings::stale_warm_start_fraction, QpResult::warm_start_dropped).
   void warm_start(const Working& working_set) noexcept;
   // The next solve() starts from the constraints active at x (within
   // 1e3 * primal_tolerance, scaled like the violation). A dual method cannot
@@ -207,7 +209,7 @@ class ActiveSetQp {
   VectorN y_;   // n: L'x
   VectorN w_;   // n: L^-1 n_p of the entering constraint
   VectorN w2_;  // n: part of w_ orthogonal to the basis
-  VectorN z_;   // n: primal step direction L^-T w2
+  VectorN z_;   // n: scratch (the stationarity residual)
   VectorN work_n_;     // n: scratch
   ActiveVector d_;     // q: basis coefficients of w_
   ActiveVector r_;     // q: dual step direction R^-1 d
