@@ -44,6 +44,12 @@ if(GPMPC_NATIVE_ARCH)
     message(FATAL_ERROR "GPMPC_NATIVE_ARCH: ${CMAKE_CXX_COMPILER_ID} does not accept -march=native")
   endif()
   add_compile_options(-march=native)
+  # GCC 12 reports -Wmaybe-uninitialized and -Warray-bounds inside its own
+  # AVX-512 intrinsics (avx512fintrin.h) when it inlines Eigen's vectorised
+  # code; they stay warnings, not errors, with this option only.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-error=maybe-uninitialized -Wno-error=array-bounds)
+  endif()
 endif()
 
 include(cmake/GpmpcWarnings.cmake)
