@@ -44,11 +44,13 @@ if(GPMPC_NATIVE_ARCH)
     message(FATAL_ERROR "GPMPC_NATIVE_ARCH: ${CMAKE_CXX_COMPILER_ID} does not accept -march=native")
   endif()
   add_compile_options(-march=native)
-  # GCC 12 reports -Wmaybe-uninitialized and -Warray-bounds inside its own
+  # GCC 12 reports -W(maybe-)uninitialized and -Warray-bounds inside its own
   # AVX-512 intrinsics (avx512fintrin.h) when it inlines Eigen's vectorised
-  # code; they stay warnings, not errors, with this option only.
+  # code, about 2300 times in a full build. They are off with this option
+  # only; the default build (the one CI runs, with -Werror) still checks
+  # the same code for them.
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-    add_compile_options(-Wno-error=maybe-uninitialized -Wno-error=array-bounds)
+    add_compile_options(-Wno-maybe-uninitialized -Wno-uninitialized -Wno-array-bounds)
   endif()
 endif()
 
