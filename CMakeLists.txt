@@ -30,12 +30,13 @@ option(GPMPC_CHECK_NO_MALLOC
 
 option(GPMPC_FUZZ "Build the libFuzzer targets of fuzz/ (clang; implies ASan and UBSan)" OFF)
 
-# Eigen and the QP solver's kernels run about 1.5-2x faster with the build
+# Eigen and the QP solver's kernels run about 1.2-1.5x faster with the build
 # machine's vector instructions (AVX2, AVX-512, FMA) than with x86-64's
-# baseline SSE2 (figures in core/include/gpmpc/core/qp/README.md). Off by
-# default, so that the binaries run on any x86-64 machine; every target
-# must then be built with the same setting, as Eigen's object layout
-# depends on it.
+# baseline SSE2 (the fastest of 5 solves on the shared QP sequences; figures
+# in core/include/gpmpc/core/qp/README.md). Off by default, so that the
+# binaries run on any x86-64 machine. It applies to every target at once:
+# code built with and without it must not be mixed, as Eigen's object
+# layout depends on it.
 option(GPMPC_NATIVE_ARCH "Compile for the build machine's CPU (-march=native); the binaries may not run elsewhere" OFF)
 if(GPMPC_NATIVE_ARCH)
   include(CheckCXXCompilerFlag)
