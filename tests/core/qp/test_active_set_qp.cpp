@@ -132,27 +132,27 @@ TEST_CASE("A warm start that loses most of its constraints is dropped for a cold
   for (int j = 0; j < p.n; ++j) flipped.set_bound(j, other(cold.working_set.bound(j)));
   for (int i = 0; i < p.m; ++i) flipped.set_row(i, other(cold.working_set.row(i)));
 
-  solver->warm_start(flipped);
-  const auto dropped = solver->solve();
-  require_kkt(p, dropped);
-  REQUIRE(dropped.warm_start_dropped);
-  REQUIRE(std::abs(dropped.objective - cold.objective) <= 1e-9 * std::max(1.0, std::abs(cold.objective)));
+  // Solves from the flipped set with these settings; the optimum is the
+  // cold one whether the start is dropped or kept.
+  const auto solve_flipped = [&](const gpmpc::core::QpSettings& settings) {
+    REQUIRE(solver->set_settings(settings) == QpError::kNone);
+    solver->warm_start(flipped);
+    const auto result = solver->solve();
+    require_kkt(p, result);
+    REQUIRE(std::abs(result.objective - cold.objective) <= 1e-9 * std::max(1.0, std::abs(cold.objective)));
+    return result.warm_start_dropped;
+  };
+
+  REQUIRE(solve_flipped(gpmpc::core::QpSettings{}));
 
   gpmpc::core::QpSettings keep;
   keep.stale_warm_start_fraction = 1.0;
-  REQUIRE(solver->set_settings(keep) == QpError::kNone);
-  solver->warm_start(flipped);
-  const auto kept = solver->solve();
-  require_kkt(p, kept);
-  REQUIRE_FALSE(kept.warm_start_dropped);
-  REQUIRE(std::abs(kept.objective - cold.objective) <= 1e-9 * std::max(1.0, std::abs(cold.objective)));
+  REQUIRE_FALSE(solve_flipped(keep));
 
   // A start that loses fewer than stale_warm_start_min_drops is kept.
   gpmpc::core::QpSettings strict;
   strict.stale_warm_start_min_drops = 1000;
-  REQUIRE(solver->set_settings(strict) == QpError::kNone);
-  solver->warm_start(flipped);
-  REQUIRE_FALSE(solver->solve().warm_start_dropped);
+  REQUIRE_FALSE(solve_flipped(strict));
 }
 
 TEST_CASE("Warm start from a primal point converges to the cold optimum", "[qp]") {
