@@ -5,6 +5,7 @@
 #include <memory>
 #include <random>
 
+#include <Eigen/QR>
 #include <catch2/catch.hpp>
 
 #include "gpmpc/core/qp/active_set_qp.hpp"
@@ -153,6 +154,60 @@ TEST_CASE("A warm start that loses most of its constraints is dropped for a cold
   gpmpc::core::QpSettings strict;
   strict.stale_warm_start_min_drops = 1000;
   REQUIRE_FALSE(solve_flipped(strict));
+}
+
+TEST_CASE("A warm start is judged stale by the exact count of its negative multipliers", "[qp]") {
+  // H = I and orthonormal rows o_i: in the coordinates xi = O x the
+  // objective is 1/2 |xi|^2 + c'xi, and with xi_i >= 0 (i < 12) in the
+  // working set row i's multiplier is c_i. The warm start holds rows 0..11
+  // (and a duplicate of row 0, which is dependent); c_i = -1 for `negative`
+  // of them. Row 12 is an equality (xi_12 = 0.5), orthogonal to the rest.
+  const int n = 20;
+  const int m = 14;
+  std::mt19937 rng(43);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Eigen::MatrixXd random(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) random(i, j) = normal(rng);
+  const Eigen::MatrixXd O = Eigen::HouseholderQR<Eigen::MatrixXd>(random).householderQ();
+  const auto negative = GENERATE(0, 3, 4, 6);
+  const auto fraction = GENERATE(0.25, 0.34);
+  CAPTURE(negative, fraction);
+
+  gpmpc::qpseq::QpProblem p;
+  p.n = n;
+  p.m = m;
+  p.H = Eigen::MatrixXd::Identity(n, n);
+  p.lb = Eigen::VectorXd::Constant(n, -gpmpc::test::kInf);
+  p.ub = Eigen::VectorXd::Constant(n, gpmpc::test::kInf);
+  p.A.resize(m, n);
+  p.lbA = Eigen::VectorXd::Zero(m);
+  p.ubA = Eigen::VectorXd::Constant(m, gpmpc::test::kInf);
+  for (int i = 0; i < 13; ++i) p.A.row(i) = O.row(i);
+  p.A.row(13) = O.row(0);
+  p.lbA[12] = p.ubA[12] = 0.5;
+  Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
+  for (int i = 0; i < 12; ++i) c[i] = i < negative ? -1.0 : 1.0;
+  p.g = O.transpose() * c;
+
+  Solver::Working start(n, m);
+  for (int i = 0; i < 12; ++i) start.set_row(i, ActiveSide::kLower);
+  start.set_row(13, ActiveSide::kLower);
+
+  gpmpc::core::QpSettings settings;
+  settings.stale_warm_start_fraction = fraction;
+  auto solver = std::make_unique<Solver>(settings);
+  load(*solver, p);
+  solver->warm_start(start);
+  const auto& r = solver->solve();
+  require_kkt(p, r);
+  // Stale: at least 4 negatives and more than fraction * 12 of them.
+  const bool stale = negative >= 4 && negative > static_cast<int>(std::floor(fraction * 12.0));
+  REQUIRE(r.warm_start_dropped == stale);
+  // Kept, the negatives leave one by one; dropped, the 12 - negative rows
+  // with positive multipliers enter one by one.
+  REQUIRE(r.iterations == (stale ? 12 - negative : negative));
+  REQUIRE(r.active_count == 12 - negative + 1);
 }
 
 TEST_CASE("Warm start from a primal point converges to the cold optimum", "[qp]") {

@@ -130,8 +130,19 @@ class ActiveSetQp {
   bool prepare_problem() noexcept;
   void reset_working_set() noexcept;
   void add_equalities() noexcept;
-  // The warm start's working set, or the constraints active at its primal point.
-  void add_warm_start_constraints() noexcept;
+  // Lists the warm start's constraints (its working set, or those active
+  // at its primal point) that are absent from the working set.
+  void list_warm_start_candidates() noexcept;
+  // Appends the listed candidates unless previewing them finds the set
+  // stale; returns whether it was.
+  bool add_warm_start_constraints() noexcept;
+  // Whether making the multipliers of the listed candidates (with the
+  // equalities in the working set) non-negative would remove
+  // stale_warm_start_min_drops of them and more than
+  // stale_warm_start_fraction. Works on their Gram matrix, not on the
+  // factorisation, so that a stale set costs no basis updates. Needs the
+  // candidates' L^-1 n in the basis columns q_.. q_ + candidate_count_ - 1.
+  bool warm_start_is_stale() noexcept;
   // Factorisation update: w = L^-1 n for normal n = sign * n_c.
   void transform_normal(int c, Scalar sign) noexcept;
   // Splits w_ (of norm norm_w) into basis coefficients d_ and orthogonal
@@ -156,10 +167,9 @@ class ActiveSetQp {
     qp_detail::solve_lower_transpose_in_place(l_storage_.data(), n_, inverse_diagonal_.data(), n_, v.data());
   }
   // Removes inequalities with multipliers below -dual_tolerance, most
-  // negative first, re-solving after each; clamps the rest at >= 0. Stops
-  // early, without clamping, after stop_after_drops removals. Returns false
-  // if a limit was hit (status_ is set).
-  bool restore_dual_feasibility(int stop_after_drops = kMaxConstraints + 1) noexcept;
+  // negative first, re-solving after each; clamps the rest at >= 0.
+  // Returns false if a limit was hit (status_ is set).
+  bool restore_dual_feasibility() noexcept;
   // The most violated inactive constraint (or -1) and its side; also
   // records the largest scaled violation of x over all constraints.
   int most_violated(Scalar* sign) noexcept;
@@ -223,6 +233,19 @@ class ActiveSetQp {
   std::array<Scalar, kMaxN> active_rhs_{};   // sign * normalised bound
   std::array<bool, kMaxN> active_equality_{};
   std::array<ActiveSide, kMaxConstraints> side_of_{};  // per constraint id
+
+  // Warm start candidates, and the norms of their L^-1 n.
+  int candidate_count_ = 0;
+  std::array<int, kMaxConstraints> candidate_id_{};
+  std::array<Scalar, kMaxConstraints> candidate_sign_{};
+  std::array<Scalar, kMaxN> candidate_norm_{};
+  // The preview's triangular factor of the candidates' Gram matrix
+  // (kMaxN x kMaxN, upper), its right-hand side and multipliers, and the
+  // candidate each of its columns stands for.
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> preview_r_;
+  ActiveVector preview_rhs_;
+  ActiveVector preview_u_;
+  std::array<int, kMaxN> preview_candidate_{};
 
   StartKind start_kind_ = StartKind::kCold;
   Working start_set_;

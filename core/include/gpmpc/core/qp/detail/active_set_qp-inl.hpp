@@ -38,6 +38,28 @@ constexpr double kScanRoundingMargin = 1e-12;
 // A Gram-Schmidt pass that leaves less than this fraction of a vector's
 // norm is repeated.
 constexpr double kReorthogonalizeBelow = 0.7071067811865476;
+// The warm start preview counts a candidate as dependent below this
+// squared relative residual: its Gram matrix resolves no finer.
+constexpr double kPreviewDependency = 1e-12;
+
+// Removes column k of the size x size upper triangle R (ld any), leaving
+// a size - 1 triangle: the columns after k move left, and Givens rotations
+// of rows j, j + 1 restore the triangle; rotate(j, rotation) is called for
+// each, for whatever else must turn with R.
+template <typename Triangle, typename Rotate>
+void remove_triangle_column(Triangle& R, int size, int k, Rotate rotate) noexcept {
+  for (int j = k; j + 1 < size; ++j) R.col(j).head(j + 2) = R.col(j + 1).head(j + 2);
+  for (int j = k; j + 1 < size; ++j) {
+    Eigen::JacobiRotation<double> rotation;
+    double diagonal = 0.0;
+    rotation.makeGivens(R(j, j), R(j + 1, j), &diagonal);
+    R(j, j) = diagonal;
+    R(j + 1, j) = 0.0;
+    const int right = size - 2 - j;  // columns j+1 .. size-2
+    if (right > 0) R.block(0, j + 1, size, right).applyOnTheLeft(j, j + 1, rotation.adjoint());
+    rotate(j, rotation);
+  }
+}
 
 // Sum of squares of a contiguous array, four lanes at a time: Eigen's
 // reduction of a short dynamic row spends more on set-up than on the sum.
@@ -70,11 +92,15 @@ ActiveSetQp<kMaxN, kMaxM>::ActiveSetQp(const QpSettings& settings)
       l_storage_(static_cast<Eigen::Index>(kMaxN) * kMaxN),
       a_storage_(static_cast<Eigen::Index>(kMaxM) * kMaxN),
       q_storage_(static_cast<Eigen::Index>(kMaxN) * kMaxN),
-      r_storage_(kMaxN, kMaxN) {
+      r_storage_(kMaxN, kMaxN),
+      preview_r_(kMaxN, kMaxN) {
   l_storage_.setZero();
   a_storage_.setZero();
   q_storage_.setZero();
   r_storage_.setZero();
+  preview_r_.setZero();
+  preview_rhs_.setZero(kMaxN);
+  preview_u_.setZero(kMaxN);
   d_.setZero(kMaxN);
   r_.setZero(kMaxN);
   u_.setZero(kMaxN);
@@ -371,30 +397,18 @@ template <int kMaxN, int kMaxM>
 void ActiveSetQp<kMaxN, kMaxM>::remove(int k) noexcept {
   const int q = q_;
   side_of_[active_id_[k]] = ActiveSide::kInactive;
-  // Dropping column k of R leaves it upper Hessenberg from column k on;
-  // Givens rotations restore the triangle and rotate the basis alike, so
-  // that basis * R is still L^-1 N.
   for (int j = k; j + 1 < q; ++j) {
-    r_storage_.col(j).head(j + 2) = r_storage_.col(j + 1).head(j + 2);
     active_id_[j] = active_id_[j + 1];
     active_sign_[j] = active_sign_[j + 1];
     active_rhs_[j] = active_rhs_[j + 1];
     active_equality_[j] = active_equality_[j + 1];
     u_[j] = u_[j + 1];
   }
+  // The basis turns with R, so that basis * R is still L^-1 N.
   MatrixMap Q(q_storage_.data(), n_, q);
-  for (int j = k; j + 1 < q; ++j) {
-    Eigen::JacobiRotation<Scalar> rotation;
-    Scalar diagonal = 0.0;
-    rotation.makeGivens(r_storage_(j, j), r_storage_(j + 1, j), &diagonal);
-    r_storage_(j, j) = diagonal;
-    r_storage_(j + 1, j) = 0.0;
-    const int right = q - 2 - j;  // columns j+1 .. q-2
-    if (right > 0) {
-      r_storage_.block(0, j + 1, q, right).applyOnTheLeft(j, j + 1, rotation.adjoint());
-    }
+  qp_detail::remove_triangle_column(r_storage_, q, k, [&Q](int j, const Eigen::JacobiRotation<Scalar>& rotation) {
     Q.applyOnTheRight(j, j + 1, rotation);
-  }
+  });
   --q_;
   // Keep R's diagonal positive: flip the sign of a column pair if needed.
   for (int j = k; j < q_; ++j) {
@@ -477,9 +491,8 @@ bool ActiveSetQp<kMaxN, kMaxM>::limit_reached() noexcept {
 }
 
 template <int kMaxN, int kMaxM>
-bool ActiveSetQp<kMaxN, kMaxM>::restore_dual_feasibility(int stop_after_drops) noexcept {
-  for (int drops = 0;; ++drops) {
-    if (drops >= stop_after_drops) return true;
+bool ActiveSetQp<kMaxN, kMaxM>::restore_dual_feasibility() noexcept {
+  for (;;) {
     int worst = -1;
     Scalar worst_value = -settings_.dual_tolerance;
     for (int k = 0; k < q_; ++k) {
@@ -512,16 +525,18 @@ void ActiveSetQp<kMaxN, kMaxM>::add_equalities() noexcept {
 }
 
 template <int kMaxN, int kMaxM>
-void ActiveSetQp<kMaxN, kMaxM>::add_warm_start_constraints() noexcept {
+void ActiveSetQp<kMaxN, kMaxM>::list_warm_start_candidates() noexcept {
+  candidate_count_ = 0;
   if (start_kind_ == StartKind::kCold) return;
 
   const auto add_side = [this](int c, ActiveSide side) {
     if (side_of_[c] != ActiveSide::kInactive) return;
-    if (side == ActiveSide::kLower && std::isfinite(lower_of(c))) {
-      try_append(c, 1.0, false, 0.0);
-    } else if (side == ActiveSide::kUpper && std::isfinite(upper_of(c))) {
-      try_append(c, -1.0, false, 0.0);
-    }
+    const bool lower = side == ActiveSide::kLower && std::isfinite(lower_of(c));
+    const bool upper = side == ActiveSide::kUpper && std::isfinite(upper_of(c));
+    if (!lower && !upper) return;
+    const auto k = static_cast<std::size_t>(candidate_count_++);
+    candidate_id_[k] = c;
+    candidate_sign_[k] = lower ? 1.0 : -1.0;
   };
 
   if (start_kind_ == StartKind::kWorkingSet) {
@@ -555,6 +570,128 @@ void ActiveSetQp<kMaxN, kMaxM>::add_warm_start_constraints() noexcept {
     } else if (near(row_values_[i], row_ub_[i])) {
       add_side(n_ + i, ActiveSide::kUpper);
     }
+  }
+}
+
+template <int kMaxN, int kMaxM>
+bool ActiveSetQp<kMaxN, kMaxM>::add_warm_start_constraints() noexcept {
+  list_warm_start_candidates();
+  const int count = candidate_count_;
+  const int first_column = q_;
+  // The candidates' L^-1 n go into the free basis columns (when they fit),
+  // for the preview and then for the appends.
+  const bool fits = count <= n_ - q_;
+  if (fits) {
+    for (int j = 0; j < count; ++j) {
+      const auto k = static_cast<std::size_t>(j);
+      transform_normal(candidate_id_[k], candidate_sign_[k]);
+      candidate_norm_[k] = w_.norm();
+      basis_column(first_column + j) = w_;
+    }
+    if (count >= settings_.stale_warm_start_min_drops && warm_start_is_stale()) return true;
+  }
+  for (int j = 0; j < count && q_ < n_; ++j) {
+    const auto k = static_cast<std::size_t>(j);
+    Scalar norm_w = 0.0;
+    if (fits) {
+      // Column first_column + j is at or after the next basis column q_.
+      w_ = basis_column(first_column + j);
+      norm_w = candidate_norm_[k];
+    } else {
+      transform_normal(candidate_id_[k], candidate_sign_[k]);
+      norm_w = w_.norm();
+    }
+    const Scalar norm_w2 = orthogonalize(norm_w);
+    if (norm_w2 > settings_.dependency_tolerance * norm_w) {
+      append(candidate_id_[k], candidate_sign_[k], false, 0.0, norm_w2);
+    }
+  }
+  return false;
+}
+
+template <int kMaxN, int kMaxM>
+bool ActiveSetQp<kMaxN, kMaxM>::warm_start_is_stale() noexcept {
+  // With W = L^-1 N of the candidates and the equalities' basis Q_E (e
+  // columns), the candidates' multipliers at the minimum on the working
+  // set are u = G^-1 h, for the Gram matrix G = W'W - P'P of the parts of
+  // W orthogonal to Q_E (P = Q_E'W) and h = b - W'y0 - P'v_E, v_E being
+  // the equalities' R_E^-T b_E - Q_E'y0. G = R'R is factorised in
+  // candidate order, skipping dependent candidates as the appends would.
+  const int e = q_;
+  const int count = candidate_count_;
+  const ConstMatrixMap W(q_storage_.data() + static_cast<Eigen::Index>(e) * n_, n_, count);
+  const ConstMatrixMap QE(q_storage_.data(), n_, e);
+  auto& R = preview_r_;
+  // G's upper triangle, four dot products at a time.
+  for (int j = 0; j < count; ++j) {
+    const Scalar* wj = W.col(j).data();
+    for (int i = 0; i <= j; i += 4) {
+      const auto column = [&W, i, j](int k) { return W.col(std::min(i + k, j)).data(); };
+      Scalar sums[4];
+      qp_detail::four_dot_products(column(0), column(1), column(2), column(3), wj, 0, n_, sums);
+      for (int k = 0; k < 4 && i + k <= j; ++k) R(i + k, j) = sums[k];
+    }
+    preview_rhs_[j] = (candidate_sign_[static_cast<std::size_t>(j)] > 0.0
+                           ? lower_of(candidate_id_[static_cast<std::size_t>(j)])
+                           : -upper_of(candidate_id_[static_cast<std::size_t>(j)])) -
+                      W.col(j).dot(y0_);
+  }
+  if (e > 0) {
+    // P is kept below the rows G uses (count + e <= n).
+    auto P = preview_r_.block(count, 0, e, count);
+    for (int k = 0; k < e; ++k) work_q_[k] = active_rhs_[static_cast<std::size_t>(k)];
+    r_storage_.topLeftCorner(e, e).transpose().template triangularView<Eigen::Lower>().solveInPlace(work_q_.head(e));
+    work_q_.head(e).noalias() -= QE.transpose() * y0_;
+    for (int j = 0; j < count; ++j) {
+      P.col(j).noalias() = QE.transpose() * W.col(j);
+      for (int i = 0; i <= j; ++i) R(i, j) -= P.col(i).dot(P.col(j));
+      preview_rhs_[j] -= P.col(j).dot(work_q_.head(e));
+    }
+  }
+  // G = R'R, column by column in place (accepted candidates move left).
+  int size = 0;
+  for (int j = 0; j < count; ++j) {
+    for (int i = 0; i < size; ++i) {
+      Scalar sum = R(preview_candidate_[static_cast<std::size_t>(i)], j);
+      for (int l = 0; l < i; ++l) sum -= R(l, i) * z_[l];
+      z_[i] = sum / R(i, i);
+    }
+    const Scalar pivot = R(j, j) - z_.head(size).squaredNorm();
+    const Scalar norm_j = candidate_norm_[static_cast<std::size_t>(j)];
+    const Scalar threshold =
+        std::max(settings_.dependency_tolerance * settings_.dependency_tolerance, qp_detail::kPreviewDependency) *
+        norm_j * norm_j;
+    if (!(pivot > threshold)) continue;
+    R.col(size).head(size) = z_.head(size);
+    R(size, size) = std::sqrt(pivot);
+    preview_rhs_[size] = preview_rhs_[j];
+    preview_candidate_[static_cast<std::size_t>(size)] = j;
+    ++size;
+  }
+  const int stale_drops = std::max(settings_.stale_warm_start_min_drops,
+                                   static_cast<int>(std::floor(settings_.stale_warm_start_fraction * size)) + 1);
+  if (size < stale_drops) return false;
+  // As restore_dual_feasibility() would: drop the most negative multiplier
+  // and re-solve, until none is negative or the set counts as stale.
+  for (int drops = 0;;) {
+    const auto R_used = R.topLeftCorner(size, size);
+    preview_u_.head(size) = preview_rhs_.head(size);
+    R_used.transpose().template triangularView<Eigen::Lower>().solveInPlace(preview_u_.head(size));
+    R_used.template triangularView<Eigen::Upper>().solveInPlace(preview_u_.head(size));
+    int worst = -1;
+    Scalar worst_value = -settings_.dual_tolerance;
+    for (int k = 0; k < size; ++k) {
+      if (preview_u_[k] < worst_value) {
+        worst_value = preview_u_[k];
+        worst = k;
+      }
+    }
+    if (worst < 0) return false;
+    if (++drops >= stale_drops) return true;
+    // h just loses the entry; R is re-triangularised.
+    for (int k = worst; k + 1 < size; ++k) preview_rhs_[k] = preview_rhs_[k + 1];
+    qp_detail::remove_triangle_column(R, size, worst, [](int, const Eigen::JacobiRotation<Scalar>&) {});
+    --size;
   }
 }
 
@@ -689,27 +826,11 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
   }
 
   add_equalities();
-  const int equalities = q_;
-  add_warm_start_constraints();
-  const int warm_inequalities = q_ - equalities;
-  // With x, so that the multipliers the warm start is judged by are refined.
+  warm_start_dropped_ = add_warm_start_constraints();
   solve_on_working_set(true);
-  // The set is stale once this many of its inequalities have left.
-  const int stale_drops = std::max(
-      settings_.stale_warm_start_min_drops,
-      static_cast<int>(std::floor(settings_.stale_warm_start_fraction * warm_inequalities)) + 1);
-  if (!restore_dual_feasibility(stale_drops)) {
+  if (!restore_dual_feasibility()) {
     finish();
     return result_;
-  }
-  if (warm_inequalities - (q_ - equalities) >= stale_drops) {
-    // A stale working set: the constraints it keeps lead the dual iterates
-    // astray, so start again from the equalities alone (the drops so far
-    // stay counted as iterations).
-    warm_start_dropped_ = true;
-    reset_working_set();
-    add_equalities();
-    solve_on_working_set(true);
   }
 
   const Scalar tol_ratio = 1e-12;
