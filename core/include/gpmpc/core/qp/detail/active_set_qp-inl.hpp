@@ -834,6 +834,9 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
   }
 
   const Scalar tol_ratio = 1e-12;
+  // Whether y_ and u_ come from the factors (solve_on_working_set) rather
+  // than from the steps' updates.
+  bool from_factors = true;
   for (;;) {
     update_x();
     if (!x_.allFinite()) {
@@ -843,8 +846,16 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
     Scalar sign = 1.0;
     const int p = most_violated(&sign);
     if (p < 0) {
-      status_ = QpStatus::kOptimal;
-      break;
+      if (from_factors) {
+        status_ = QpStatus::kOptimal;
+        break;
+      }
+      // The steps' updates carry rounding: the optimum is confirmed on the
+      // minimum recomputed from the factors (and refined).
+      solve_on_working_set(true);
+      from_factors = true;
+      if (!restore_dual_feasibility()) break;
+      continue;
     }
     if (limit_reached()) break;
 
@@ -855,6 +866,7 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
     const Scalar rhs_p = sign > 0.0 ? lower_of(p) : -upper_of(p);
     Scalar u_p = 0.0;
     bool added = false;
+    bool resolve = false;
     while (!added) {
       const Scalar norm_w2 = orthogonalize(norm_w);
       const bool dependent = !(norm_w2 > settings_.dependency_tolerance * norm_w);
@@ -874,21 +886,27 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
         }
       }
       // Primal step length: the step that makes p active. The iterate is
-      // kept as y = L'x, where p's slack is w'y (w = L^-1 sign n_p).
+      // kept as y = L'x, where p's slack is w'y (w = L^-1 sign n_p), and
+      // moves by t w2 (x by t L^-T w2): w2 is orthogonal to the working
+      // set's L^-1 n, and w'w2 = |w2|^2.
       Scalar t_primal = qp_detail::kInf;
       if (!dependent) {
         const Scalar slack = w_.dot(y_) - rhs_p;
         t_primal = std::max(-slack, 0.0) / (norm_w2 * norm_w2);
       }
       if (blocking < 0 && !std::isfinite(t_primal)) {
+        // Before p is declared unreachable, make sure that its violation
+        // is not the updates' rounding.
+        if (!from_factors) {
+          resolve = true;
+          break;
+        }
         status_ = QpStatus::kInfeasible;
         break;
       }
       const Scalar t = std::min(t_dual, t_primal);
       const bool full_step = t_primal <= t_dual;
-      // The primal step is x += t L^-T w2, i.e. y += t w2. A full step's
-      // iterate is recomputed from the factors below instead.
-      if (!dependent && t > 0.0 && !full_step) {
+      if (!dependent && t > 0.0) {
         y_.noalias() += t * w2_;
         x_current_ = false;
         last_scan_current_ = false;
@@ -896,14 +914,20 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
       u_.head(q_).noalias() -= t * r_.head(q_);
       u_p += t;
       ++iterations_;
+      from_factors = false;
       if (full_step) {
         append(p, sign, lower_of(p) == upper_of(p), u_p, norm_w2);
-        solve_on_working_set(true);
         added = true;
       } else {
         remove(blocking);
         if (limit_reached()) break;
       }
+    }
+    if (resolve) {
+      solve_on_working_set(true);
+      from_factors = true;
+      if (!restore_dual_feasibility()) break;
+      continue;
     }
     if (!added) break;
     if (!restore_dual_feasibility()) break;
