@@ -61,6 +61,21 @@ void remove_triangle_column(Triangle& R, int size, int k, Rotate rotate) noexcep
   }
 }
 
+constexpr Eigen::Index kCacheLine = 64;
+
+// Asks for `count` cache lines of data[0, bytes), starting at line
+// `first`, to be brought into the caches (a hint; no effect elsewhere).
+inline void prefetch_lines(const char* data, Eigen::Index bytes, Eigen::Index first, Eigen::Index count) noexcept {
+#if defined(__GNUC__)
+  const Eigen::Index end = std::min(bytes, (first + count) * kCacheLine);
+  for (Eigen::Index offset = first * kCacheLine; offset < end; offset += kCacheLine) {
+    __builtin_prefetch(data + offset, 0, 2);
+  }
+#else
+  (void)data, (void)bytes, (void)first, (void)count;
+#endif
+}
+
 // Sum of squares of a contiguous array, four lanes at a time: Eigen's
 // reduction of a short dynamic row spends more on set-up than on the sum.
 inline double squared_norm(const double* values, int size) noexcept {
@@ -139,12 +154,22 @@ QpError ActiveSetQp<kMaxN, kMaxM>::set_matrices(const Eigen::MatrixBase<DerivedH
   // there rather than element by element.
   MatrixMap L = cholesky_storage();
   L.template triangularView<Eigen::Lower>() = H.template triangularView<Eigen::Lower>();
+  // A is read right after the factorisation, which works on H alone: its
+  // lines are requested from memory meanwhile, a share per column.
+  const char* a_lines = nullptr;
+  Eigen::Index a_bytes = 0;
+  if constexpr (static_cast<bool>(DerivedA::Flags & Eigen::DirectAccessBit)) {
+    a_lines = reinterpret_cast<const char*>(A.derived().data());
+    a_bytes = static_cast<Eigen::Index>(sizeof(Scalar)) * A.size();
+  }
+  const Eigen::Index lines_per_column = (a_bytes / qp_detail::kCacheLine + n_) / n_;
   bool factored = false;
   if (n_ < qp_detail::kBlockedCholeskyFrom) {
     // Left-looking, one matrix-vector product per column: faster than the
     // blocked factorisation below this size (measured: n = 90, 23 vs 35 us).
     factored = true;
     for (int j = 0; j < n_ && factored; ++j) {
+      qp_detail::prefetch_lines(a_lines, a_bytes, j * lines_per_column, lines_per_column);
       const int below = n_ - j;
       if (j > 0) L.col(j).tail(below).noalias() -= L.bottomLeftCorner(below, j) * L.row(j).head(j).transpose();
       const Scalar pivot = L(j, j);
