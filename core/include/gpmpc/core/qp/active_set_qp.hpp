@@ -74,8 +74,9 @@ class ActiveSetQp {
   // The next solve() starts from this working set (for example the last
   // result's, shifted one horizon step by the caller). Constraints that are
   // absent in the new problem or linearly dependent are skipped, and those
-  // whose multipliers come out negative are removed; if that removes many
-  // of them the set is stale and the solve starts cold instead
+  // whose multipliers come out negative are removed; if that would remove
+  // many of them (judged on their Gram matrix, before they are factorised)
+  // the set is stale and the solve starts cold instead
   // (QpSettings::stale_warm_start_fraction, QpResult::warm_start_dropped).
   void warm_start(const Working& working_set) noexcept;
   // The next solve() starts from the constraints active at x (within

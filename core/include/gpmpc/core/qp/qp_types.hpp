@@ -77,12 +77,12 @@ struct QpSettings {
   // at least stale_warm_start_min_drops of its inequalities and more than
   // stale_warm_start_fraction of them (for example the last step's working
   // set, not shifted along the horizon, while the active constraints move
-  // one stage per step). The solve then goes on from the unconstrained
-  // minimum, as the constraints the stale set keeps lead the dual iterates
-  // astray: on the shared small sequence, unshifted, 19 iterations at p99
-  // against 30 when every warm start is kept; a shifted set was never
-  // dropped there. fraction in [0, 1] (1: keep every warm start),
-  // min_drops >= 1.
+  // one stage per step). It is judged before the set is factorised, and
+  // the solve then starts from the equalities alone, as the constraints
+  // the stale set keeps lead the dual iterates astray: on the shared small
+  // sequence, unshifted, at most 26 iterations against 52 when every warm
+  // start is kept; a shifted set was never dropped there. fraction in
+  // [0, 1] (1: keep every warm start), min_drops >= 1.
   double stale_warm_start_fraction = 0.25;
   int stale_warm_start_min_drops = 4;
 };
