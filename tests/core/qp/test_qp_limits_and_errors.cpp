@@ -189,3 +189,31 @@ TEST_CASE("set_matrices, set_vectors and solve allocate nothing", "[qp][alloc]")
   REQUIRE(warm_status == QpStatus::kOptimal);
   REQUIRE(warm_again == QpStatus::kOptimal);
 }
+
+TEST_CASE("A given in any layout, strided or not, gives the same solution", "[qp]") {
+  using Solver = gpmpc::core::ActiveSetQp<40, 120>;
+  const auto p = busy_problem(nullptr);
+  auto solver = std::make_unique<Solver>();
+  load(*solver, p);
+  solver->cold_start();
+  const Eigen::VectorXd reference = solver->solve().x;
+  REQUIRE(solver->result().status == QpStatus::kOptimal);
+
+  const auto solve_with = [&](const auto& A) {
+    REQUIRE(solver->set_matrices(p.H, A) == QpError::kNone);
+    REQUIRE(solver->set_vectors(p.g, p.lb, p.ub, p.lbA, p.ubA) == QpError::kNone);
+    solver->cold_start();
+    const auto& r = solver->solve();
+    REQUIRE(r.status == QpStatus::kOptimal);
+    CHECK((r.x - reference).norm() <= 1e-12 * (1.0 + reference.norm()));
+  };
+  const Eigen::MatrixXd column_major = p.A;
+  solve_with(column_major);
+  // Blocks of larger matrices: rows (or columns) further apart than A's.
+  gpmpc::qpseq::RowMatrix wide_rows = gpmpc::qpseq::RowMatrix::Zero(p.m + 3, p.n + 5);
+  wide_rows.block(2, 3, p.m, p.n) = p.A;
+  solve_with(wide_rows.block(2, 3, p.m, p.n));
+  Eigen::MatrixXd tall_columns = Eigen::MatrixXd::Zero(p.m + 7, p.n + 1);
+  tall_columns.block(4, 1, p.m, p.n) = p.A;
+  solve_with(tall_columns.block(4, 1, p.m, p.n));
+}

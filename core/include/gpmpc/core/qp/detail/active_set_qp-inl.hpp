@@ -159,8 +159,14 @@ QpError ActiveSetQp<kMaxN, kMaxM>::set_matrices(const Eigen::MatrixBase<DerivedH
   const char* a_lines = nullptr;
   Eigen::Index a_bytes = 0;
   if constexpr (static_cast<bool>(DerivedA::Flags & Eigen::DirectAccessBit)) {
-    a_lines = reinterpret_cast<const char*>(A.derived().data());
-    a_bytes = static_cast<Eigen::Index>(sizeof(Scalar)) * A.size();
+    // The span from the first to the last coefficient, strides included.
+    const Eigen::Index outer = DerivedA::IsRowMajor ? A.rows() : A.cols();
+    const Eigen::Index inner = DerivedA::IsRowMajor ? A.cols() : A.rows();
+    if (outer > 0 && inner > 0) {
+      a_lines = reinterpret_cast<const char*>(A.derived().data());
+      a_bytes = static_cast<Eigen::Index>(sizeof(Scalar)) *
+                ((outer - 1) * A.derived().outerStride() + (inner - 1) * A.derived().innerStride() + 1);
+    }
   }
   const Eigen::Index lines_per_column = (a_bytes / qp_detail::kCacheLine + n_) / n_;
   bool factored = false;
