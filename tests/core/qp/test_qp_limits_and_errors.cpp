@@ -18,10 +18,16 @@ using gpmpc::core::QpStatus;
 using gpmpc::test::random_qp;
 using gpmpc::test::RandomQpOptions;
 
+// Loads p, with its A given as `A` (any layout holding the same values).
+template <typename Solver, typename Rows>
+void load(Solver& solver, const gpmpc::qpseq::QpProblem& p, const Rows& A) {
+  REQUIRE(solver.set_matrices(p.H, A) == QpError::kNone);
+  REQUIRE(solver.set_vectors(p.g, p.lb, p.ub, p.lbA, p.ubA) == QpError::kNone);
+}
+
 template <typename Solver>
 void load(Solver& solver, const gpmpc::qpseq::QpProblem& p) {
-  REQUIRE(solver.set_matrices(p.H, p.A) == QpError::kNone);
-  REQUIRE(solver.set_vectors(p.g, p.lb, p.ub, p.lbA, p.ubA) == QpError::kNone);
+  load(solver, p, p.A);
 }
 
 // A problem whose cold solve needs several iterations.
@@ -200,8 +206,7 @@ TEST_CASE("A given in any layout, strided or not, gives the same solution", "[qp
   REQUIRE(solver->result().status == QpStatus::kOptimal);
 
   const auto solve_with = [&](const auto& A) {
-    REQUIRE(solver->set_matrices(p.H, A) == QpError::kNone);
-    REQUIRE(solver->set_vectors(p.g, p.lb, p.ub, p.lbA, p.ubA) == QpError::kNone);
+    load(*solver, p, A);
     solver->cold_start();
     const auto& r = solver->solve();
     REQUIRE(r.status == QpStatus::kOptimal);

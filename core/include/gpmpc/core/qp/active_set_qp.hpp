@@ -125,6 +125,8 @@ class ActiveSetQp {
   // Lower and upper normalised bound of constraint c.
   Scalar lower_of(int c) const noexcept { return is_bound(c) ? lb_[c] : row_lb_[c - n_]; }
   Scalar upper_of(int c) const noexcept { return is_bound(c) ? ub_[c] : row_ub_[c - n_]; }
+  // The right-hand side of sign * n_c' x >= rhs: the side's bound, signed.
+  Scalar signed_bound(int c, Scalar sign) const noexcept { return sign > 0.0 ? lower_of(c) : -upper_of(c); }
   // n_c' x for the normalised (unsigned) normal of c.
   Scalar normal_dot(int c, const VectorN& v) const noexcept;
 
@@ -152,6 +154,8 @@ class ActiveSetQp {
   // Appends c to the working set (w_, d_, w2_ computed for it). Returns
   // false if its normal is linearly dependent on the working set.
   bool try_append(int c, Scalar sign, bool equality, Scalar multiplier) noexcept;
+  // The same, with w_ = L^-1 sign n_c (of norm norm_w) already formed.
+  bool try_append_transformed(int c, Scalar sign, bool equality, Scalar multiplier, Scalar norm_w) noexcept;
   void append(int c, Scalar sign, bool equality, Scalar multiplier, Scalar norm_w2) noexcept;
   void remove(int k) noexcept;
   // y = L'x and the multipliers u of the manifold minimum of the working
@@ -171,6 +175,9 @@ class ActiveSetQp {
   // negative first, re-solving after each; clamps the rest at >= 0.
   // Returns false if a limit was hit (status_ is set).
   bool restore_dual_feasibility() noexcept;
+  // The index of the most negative of u[0, size) below -dual_tolerance,
+  // equalities (equality[k], if given) aside; -1 if none.
+  int most_negative_multiplier(const ActiveVector& u, int size, const bool* equality) const noexcept;
   // The most violated inactive constraint (or -1) and its side; also
   // records the largest scaled violation of x over all constraints.
   int most_violated(Scalar* sign) noexcept;

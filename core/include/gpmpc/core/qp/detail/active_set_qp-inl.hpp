@@ -406,7 +406,7 @@ void ActiveSetQp<kMaxN, kMaxM>::append(int c, Scalar sign, bool equality, Scalar
   r_storage_(k, k) = norm_w2;
   active_id_[k] = c;
   active_sign_[k] = sign;
-  active_rhs_[k] = sign > 0.0 ? lower_of(c) : -upper_of(c);
+  active_rhs_[k] = signed_bound(c, sign);
   active_equality_[k] = equality;
   u_[k] = multiplier;
   side_of_[c] = equality ? ActiveSide::kEquality : (sign > 0.0 ? ActiveSide::kLower : ActiveSide::kUpper);
@@ -417,7 +417,12 @@ template <int kMaxN, int kMaxM>
 bool ActiveSetQp<kMaxN, kMaxM>::try_append(int c, Scalar sign, bool equality, Scalar multiplier) noexcept {
   if (q_ >= n_) return false;
   transform_normal(c, sign);
-  const Scalar norm_w = w_.norm();
+  return try_append_transformed(c, sign, equality, multiplier, w_.norm());
+}
+
+template <int kMaxN, int kMaxM>
+bool ActiveSetQp<kMaxN, kMaxM>::try_append_transformed(int c, Scalar sign, bool equality, Scalar multiplier,
+                                                       Scalar norm_w) noexcept {
   const Scalar norm_w2 = orthogonalize(norm_w);
   if (!(norm_w2 > settings_.dependency_tolerance * norm_w)) return false;
   append(c, sign, equality, multiplier, norm_w2);
@@ -522,16 +527,23 @@ bool ActiveSetQp<kMaxN, kMaxM>::limit_reached() noexcept {
 }
 
 template <int kMaxN, int kMaxM>
+int ActiveSetQp<kMaxN, kMaxM>::most_negative_multiplier(const ActiveVector& u, int size,
+                                                         const bool* equality) const noexcept {
+  int worst = -1;
+  Scalar worst_value = -settings_.dual_tolerance;
+  for (int k = 0; k < size; ++k) {
+    if (!(equality != nullptr && equality[k]) && u[k] < worst_value) {
+      worst_value = u[k];
+      worst = k;
+    }
+  }
+  return worst;
+}
+
+template <int kMaxN, int kMaxM>
 bool ActiveSetQp<kMaxN, kMaxM>::restore_dual_feasibility() noexcept {
   for (;;) {
-    int worst = -1;
-    Scalar worst_value = -settings_.dual_tolerance;
-    for (int k = 0; k < q_; ++k) {
-      if (!active_equality_[k] && u_[k] < worst_value) {
-        worst_value = u_[k];
-        worst = k;
-      }
-    }
+    const int worst = most_negative_multiplier(u_, q_, active_equality_.data());
     if (worst < 0) break;
     if (limit_reached()) return false;
     remove(worst);
@@ -621,21 +633,15 @@ bool ActiveSetQp<kMaxN, kMaxM>::add_warm_start_constraints() noexcept {
     }
     if (count >= settings_.stale_warm_start_min_drops && warm_start_is_stale()) return true;
   }
-  for (int j = 0; j < count && q_ < n_; ++j) {
+  for (int j = 0; j < count; ++j) {
     const auto k = static_cast<std::size_t>(j);
-    Scalar norm_w = 0.0;
-    if (fits) {
-      // Column first_column + j is at or after the next basis column q_.
-      w_ = basis_column(first_column + j);
-      norm_w = candidate_norm_[k];
-    } else {
-      transform_normal(candidate_id_[k], candidate_sign_[k]);
-      norm_w = w_.norm();
+    if (!fits) {
+      try_append(candidate_id_[k], candidate_sign_[k], false, 0.0);
+      continue;
     }
-    const Scalar norm_w2 = orthogonalize(norm_w);
-    if (norm_w2 > settings_.dependency_tolerance * norm_w) {
-      append(candidate_id_[k], candidate_sign_[k], false, 0.0, norm_w2);
-    }
+    // Column first_column + j is at or after the next basis column q_.
+    w_ = basis_column(first_column + j);
+    try_append_transformed(candidate_id_[k], candidate_sign_[k], false, 0.0, candidate_norm_[k]);
   }
   return false;
 }
@@ -662,10 +668,8 @@ bool ActiveSetQp<kMaxN, kMaxM>::warm_start_is_stale() noexcept {
       qp_detail::four_dot_products(column(0), column(1), column(2), column(3), wj, 0, n_, sums);
       for (int k = 0; k < 4 && i + k <= j; ++k) R(i + k, j) = sums[k];
     }
-    preview_rhs_[j] = (candidate_sign_[static_cast<std::size_t>(j)] > 0.0
-                           ? lower_of(candidate_id_[static_cast<std::size_t>(j)])
-                           : -upper_of(candidate_id_[static_cast<std::size_t>(j)])) -
-                      W.col(j).dot(y0_);
+    const auto k = static_cast<std::size_t>(j);
+    preview_rhs_[j] = signed_bound(candidate_id_[k], candidate_sign_[k]) - W.col(j).dot(y0_);
   }
   if (e > 0) {
     // P is kept below the rows G uses (count + e <= n).
@@ -709,14 +713,7 @@ bool ActiveSetQp<kMaxN, kMaxM>::warm_start_is_stale() noexcept {
     preview_u_.head(size) = preview_rhs_.head(size);
     R_used.transpose().template triangularView<Eigen::Lower>().solveInPlace(preview_u_.head(size));
     R_used.template triangularView<Eigen::Upper>().solveInPlace(preview_u_.head(size));
-    int worst = -1;
-    Scalar worst_value = -settings_.dual_tolerance;
-    for (int k = 0; k < size; ++k) {
-      if (preview_u_[k] < worst_value) {
-        worst_value = preview_u_[k];
-        worst = k;
-      }
-    }
+    const int worst = most_negative_multiplier(preview_u_, size, nullptr);
     if (worst < 0) return false;
     if (++drops >= stale_drops) return true;
     // h just loses the entry; R is re-triangularised.
@@ -868,6 +865,11 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
   // Whether y_ and u_ come from the factors (solve_on_working_set) rather
   // than from the steps' updates.
   bool from_factors = true;
+  const auto resolve_from_factors = [this, &from_factors] {
+    solve_on_working_set(true);
+    from_factors = true;
+    return restore_dual_feasibility();
+  };
   for (;;) {
     update_x();
     if (!x_.allFinite()) {
@@ -883,9 +885,7 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
       }
       // The steps' updates carry rounding: the optimum is confirmed on the
       // minimum recomputed from the factors (and refined).
-      solve_on_working_set(true);
-      from_factors = true;
-      if (!restore_dual_feasibility()) break;
+      if (!resolve_from_factors()) break;
       continue;
     }
     if (limit_reached()) break;
@@ -894,7 +894,7 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
     // step makes p active (or no step exists: infeasible).
     transform_normal(p, sign);
     const Scalar norm_w = w_.norm();
-    const Scalar rhs_p = sign > 0.0 ? lower_of(p) : -upper_of(p);
+    const Scalar rhs_p = signed_bound(p, sign);
     Scalar u_p = 0.0;
     bool added = false;
     bool resolve = false;
@@ -955,9 +955,7 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
       }
     }
     if (resolve) {
-      solve_on_working_set(true);
-      from_factors = true;
-      if (!restore_dual_feasibility()) break;
+      if (!resolve_from_factors()) break;
       continue;
     }
     if (!added) break;
