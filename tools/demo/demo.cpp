@@ -19,6 +19,7 @@
 #include <CLI/CLI.hpp>
 
 #include "gpmpc/core/gp/horizon_schedule.hpp"
+#include "gpmpc/core/skill/paper_skills.hpp"
 
 namespace {
 
@@ -26,13 +27,10 @@ namespace core = gpmpc::core;
 constexpr int kHorizon = 20;
 constexpr int kJoints = 2;
 
-// The demonstrated reference, rad: held still for 2 s, then a smooth swing
-// of both joints. (A stand-in for the paper's reference of its
-// joint-space example, whose formula is not reproduced here.)
+// The demonstrated reference, rad: the built-in planar-joint skill's, the
+// paper's eq. (26) after its start value held for 2 s.
 double reference(int joint, double t_s) {
-  const double u = std::max(0.0, t_s - 2.0);
-  if (joint == 0) return -1.2 + 0.8 * (1.0 - std::cos(0.9 * u)) + 0.3 * std::sin(2.1 * u);
-  return 0.6 + 0.5 * std::sin(1.3 * u) * std::exp(-0.15 * u);
+  return core::planar_joint_reference(t_s)[static_cast<std::size_t>(joint)];
 }
 
 std::string find_python() {

@@ -34,22 +34,20 @@ GpSettings paper_gp() {
   return g;
 }
 
-// Elbow-down inverse kinematics of the planar arm (q2 <= 0 keeps q2 far
-// from its 2 rad limit).
-std::array<double, 2> planar_ik(double y, double z, const PlanarTwoLinkParameters& p) {
-  const double l1 = p.link1_length_m, l2 = p.link2_length_m;
-  const double c2 = std::clamp((y * y + z * z - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0);
-  const double q2 = -std::acos(c2);
-  const double q1 = std::atan2(z, y) - std::atan2(l2 * std::sin(q2), l1 + l2 * std::cos(q2));
-  return {q1, q2};
-}
-
 }  // namespace
 
 std::array<double, 2> planar_reference(double tau_s) noexcept {
-  const double tau = std::clamp(tau_s, 0.0, kPlanarReferenceDuration);
-  const double w = 2.0 * M_PI / kPlanarReferenceDuration;
-  return {1.05 + 0.65 * std::sin(w * tau), 1.2 - 0.55 * std::sin(1.5 * w * tau)};
+  const double t = std::clamp(tau_s, 0.0, kPlanarReferenceDuration);
+  return {0.5 * std::sin(2.0 * t) + 0.2 * std::sin(t) + 0.05 * std::sin(10.0 * t) + 1.0,
+          0.2 * std::sin(3.0 * t) + 0.1 * std::sin(1.5 * t) + 0.035 * std::sin(7.0 * t) + 1.0};
+}
+
+std::array<double, 2> planar_inverse_kinematics(double y, double z, const PlanarTwoLinkParameters& p) noexcept {
+  const double l1 = p.link1_length_m, l2 = p.link2_length_m;
+  const double c2 = std::clamp((y * y + z * z - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0);
+  const double q2 = std::acos(c2);
+  const double q1 = std::atan2(z, y) - std::atan2(l2 * std::sin(q2), l1 + l2 * std::cos(q2));
+  return {q1, q2};
 }
 
 std::array<double, 2> planar_joint_reference(double t_s) noexcept {
@@ -78,37 +76,41 @@ SkillSpec planar_joint_skill() {
   return s;
 }
 
-std::array<double, 2> planar_task_reference(double t_s) noexcept {
+std::array<double, 2> placed_task_reference(double t_s, const PlanarTaskPlacement& placement) noexcept {
   const auto p = planar_reference(t_s);
-  return {kPlanarTaskScale * p[0], kPlanarTaskScale * p[1]};
+  return placement.to_arm(p[0], p[1]);
 }
 
-SkillSpec planar_task_skill(double velocity_weight_outside) {
+std::array<double, 2> planar_task_reference(double t_s) noexcept { return placed_task_reference(t_s, {}); }
+
+SkillSpec planar_task_skill(double velocity_weight, const PlanarTaskPlacement& placement) {
   SkillSpec s = planar_common();
-  s.name = velocity_weight_outside > 1.0 ? "planar-task-vel100" : "planar-task";
+  s.name = velocity_weight > 1.0 ? "planar-task-vel100" : "planar-task";
   s.space = TrackingSpace::kTask;
   s.task_rows = {1, 2};
   s.duration_s = kPlanarReferenceDuration;
-  s.velocity_weight_outside_limits = velocity_weight_outside;
+  s.velocity_weight = velocity_weight;
   s.joint_velocity_damping = 0.0;
   s.joint_min_rad = {-MpcSettings<1, 1>::kInf, -MpcSettings<1, 1>::kInf};
   s.joint_max_rad = {MpcSettings<1, 1>::kInf, 2.0};
   const std::vector<double> t = training_times(s.duration_s);
-  const double noise_std = 0.05 * kPlanarTaskScale;
+  const double noise_std = 0.05 * placement.scale;
   for (int axis = 0; axis < 2; ++axis) {
     OutputSpec o;
     o.name = axis == 0 ? "y" : "z";
     o.gp = paper_gp();
     o.training.times_s = t;
-    for (double ti : t) o.training.targets.push_back(planar_task_reference(ti)[static_cast<std::size_t>(axis)]);
+    for (double ti : t) o.training.targets.push_back(placed_task_reference(ti, placement)[static_cast<std::size_t>(axis)]);
     o.training.noise_variances.assign(t.size(), noise_std * noise_std);
     s.outputs.push_back(std::move(o));
   }
-  s.outputs[0].max = 1.6 * kPlanarTaskScale;
-  s.outputs[1].min = 0.8 * kPlanarTaskScale;
+  // The printed limits y ≤ 1.6 m, z ≥ 0.8 m, placed with the path.
+  s.outputs[0].max = placement.to_arm(1.6, 0.0)[0];
+  s.outputs[1].min = placement.to_arm(0.0, 0.8)[1];
   // Start at rest at the path's start, clamped into the limits.
-  const auto start = planar_task_reference(0.0);
-  const auto q = planar_ik(std::min(start[0], s.outputs[0].max), std::max(start[1], s.outputs[1].min), s.planar);
+  const auto start = placed_task_reference(0.0, placement);
+  const auto q = planar_inverse_kinematics(std::min(start[0], s.outputs[0].max), std::max(start[1], s.outputs[1].min),
+                                           s.planar);
   s.q0_rad = {q[0], q[1]};
   return s;
 }
