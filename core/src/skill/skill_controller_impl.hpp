@@ -137,6 +137,7 @@ class SkillControllerImpl final : public SkillController {
     out_.relaxed = r.relaxed;
     out_.max_slack = r.max_slack;
     out_.fallback = r.fallback;
+    out_.velocity_weight_raised = r.velocity_weight_raised;
     out_.gp_mean = r.gp_mean;
     out_.gp_std = r.gp_std;
     out_.tracking_error = r.tracking_error;

@@ -34,11 +34,18 @@
 // adds it to the prediction. It removes the steady offset a model error
 // leaves (on the WAM, gravity-model mismatch). Off by default.
 //
-// Velocity weight outside the limits (the paper's rule). On horizon steps
-// where the GP position mean lies outside a task-space limit (the mean path
-// is unreachable there), the velocity weight of every tracked output is
+// Velocity weight near the limits (the paper's rule for its constrained
+// LASA run, IV.B / Fig. 5). On every control step whose horizon, forward or
+// backward in time, sees the GP position mean outside a task-space limit,
+// the velocity weight of every tracked output over the whole horizon is
 // multiplied by velocity_weight_outside_limits, so that the arm keeps the
-// demonstrated velocity profile along the limit.
+// demonstrated velocity profile (the shape) where the mean path is
+// unreachable. Forward is this step's horizon t + Δt … t + NΔt; backward
+// the N control times up to t (t − (N − 1)Δt … t; near the start, the
+// first horizon). The GP mean, not the controller's own prediction, is
+// judged: the prediction is held inside the limits by the QP, while the
+// mean says where the demonstration cannot be followed. Depends only on
+// the schedule step, so a step is raised or not whatever the state.
 //
 // step() allocates nothing, throws nothing and logs nothing.
 #pragma once
@@ -87,7 +94,7 @@ struct MpcSettings {
   JointVec joint_max_rad = JointVec::Constant(kInf);
   OutputVec output_min = OutputVec::Constant(-kInf);  // task space, m
   OutputVec output_max = OutputVec::Constant(kInf);
-  double velocity_weight_outside_limits = 1.0;  // the paper's ×100 rule; 1 = off
+  double velocity_weight_outside_limits = 1.0;  // the paper's Fig. 5 ×100 rule; 1 = off
   // Joint space: joints that turn freely; their angle error is wrapped to
   // (−π, π] and they have no joint limits.
   std::array<bool, Ny> wrap_angle{};
@@ -119,6 +126,7 @@ struct MpcStepResult {
   bool relaxed = false;
   double max_slack = 0.0;  // largest state-row violation allowed, rad or m
   MpcFallback fallback = MpcFallback::kNone;
+  bool velocity_weight_raised = false;   // velocity_weight_outside_limits applied this step
   OutputVec gp_mean = OutputVec::Zero();  // GP mean and std at the current time
   OutputVec gp_std = OutputVec::Zero();
   OutputVec tracking_error = OutputVec::Zero();  // y − mean (wrapped where set)
@@ -171,6 +179,7 @@ class GpMpc {
  private:
   void linearise(const JointVec& q, const JointVec& qd) noexcept;
   void read_targets(int step, const JointVec& q) noexcept;
+  bool gp_mean_leaves_limits(int step) const noexcept;
   void build_rows() noexcept;
   bool state_violates_limits(const JointVec& q) const noexcept;
   bool solve_hard() noexcept;

@@ -30,6 +30,7 @@ struct SkillStepOutput {
   bool relaxed = false;
   double max_slack = 0.0;
   MpcFallback fallback = MpcFallback::kNone;
+  bool velocity_weight_raised = false;
   Eigen::VectorXd gp_mean, gp_std, tracking_error;  // ny, at the current time
   Eigen::VectorXd disturbance;                      // nq
   double gp_read_us = 0.0, condense_us = 0.0, qp_us = 0.0, total_us = 0.0;

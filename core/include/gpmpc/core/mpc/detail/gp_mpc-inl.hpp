@@ -179,16 +179,26 @@ void GpMpc<Model, N, Ny>::read_targets(int step, const JointVec& q) noexcept {
         (s.space == TrackingSpace::kJoint && s.wrap_angle[idx]) ? mpc_detail::wrap_to_pi(error) : error;
   }
   targets_.velocity_weight_scale.setOnes();
-  if (s.velocity_weight_outside_limits > 1.0 && s.space == TrackingSpace::kTask) {
-    for (int j = 0; j < N; ++j) {
-      bool outside = false;
-      for (int i = 0; i < Ny; ++i) {
-        const double mean = targets_.position_mean[static_cast<std::size_t>(i)][j];
-        outside = outside || mean < s.output_min(i) || mean > s.output_max(i);
-      }
-      if (outside) targets_.velocity_weight_scale.row(j).setConstant(s.velocity_weight_outside_limits);
+  result_.velocity_weight_raised = s.velocity_weight_outside_limits > 1.0 && s.space == TrackingSpace::kTask &&
+                                   gp_mean_leaves_limits(step);
+  if (result_.velocity_weight_raised) targets_.velocity_weight_scale.setConstant(s.velocity_weight_outside_limits);
+}
+
+template <class Model, int N, int Ny>
+bool GpMpc<Model, N, Ny>::gp_mean_leaves_limits(int step) const noexcept {
+  const Settings& s = settings_;
+  // Forward: this step's horizon. Backward: the N control times up to now,
+  // which are the horizon of step − N (the first horizon near the start).
+  const int backward = step >= N ? step - N : 0;
+  for (int i = 0; i < Ny; ++i) {
+    const HorizonScheduleData& data = schedules_[static_cast<std::size_t>(i)]->data();
+    for (const int window : {step, backward}) {
+      const auto mean = data.position_mean(window);
+      for (int j = 0; j < N; ++j)
+        if (mean[j] < s.output_min(i) || mean[j] > s.output_max(i)) return true;
     }
   }
+  return false;
 }
 
 template <class Model, int N, int Ny>
