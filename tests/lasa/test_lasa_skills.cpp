@@ -84,11 +84,11 @@ TEST_CASE("the LASA skill: GPs per world axis, floored noise, the plane normal, 
   }
   const double s2 = mapping.scale_m_per_unit * mapping.scale_m_per_unit;
   CHECK(largest == Approx(s2 * *std::max_element(stats.variance[0].begin(), stats.variance[0].end())));
-  // z: the plane's normal, constant at the plane with variance 1e-3.
+  // z: the plane's normal, constant at the plane with noise std 1 mm.
   const auto& z = zero.outputs[2];
   for (std::size_t k = 0; k < z.training.targets.size(); ++k) {
     CHECK(z.training.targets[k] == Approx(0.0).margin(1e-15));
-    CHECK(z.training.noise_variances[k] == Approx(core::kLasaNormalVarianceM2));
+    CHECK(z.training.noise_variances[k] == Approx(core::kLasaNormalStdM * core::kLasaNormalStdM));
   }
   // The start: at rest at the IK of the mean start point.
   const core::SerialArm<4> arm(core::wam4_parameters());

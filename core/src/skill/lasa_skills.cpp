@@ -40,7 +40,7 @@ Vector3 world_variance(const DemonstrationStatistics& s, const LasaWorkspaceMapp
   // Variances of independent dataset coordinates along the two plane axes,
   // plus the normal's.
   Vector3 v = scale2 * (s.variance[0][k] * m.axis_x.cwiseAbs2() + s.variance[1][k] * m.axis_y.cwiseAbs2()) +
-              kLasaNormalVarianceM2 * m.normal().cwiseAbs2();
+              m.normal_std_m * m.normal_std_m * m.normal().cwiseAbs2();
   return v.cwiseMax(floor2);
 }
 
@@ -56,6 +56,8 @@ const char* to_string(LasaRun run) noexcept {
       return "torque-cost";
     case LasaRun::kTorqueCostVelocity10:
       return "torque-cost-vel10";
+    case LasaRun::kConstrainedDefault:
+      return "constrained-default";
     case LasaRun::kConstrained:
       return "constrained-vel100";
   }
@@ -228,13 +230,13 @@ SkillSpec lasa_wam_skill(const DemonstrationStatistics& stats, const LasaSetting
     s.joint_min_rad.push_back(qmin(j));
     s.joint_max_rad.push_back(qmax(j));
   }
-  if (setting.run == LasaRun::kConstrained) {
+  if (setting.run == LasaRun::kConstrained || setting.run == LasaRun::kConstrainedDefault) {
     const LasaTaskLimit limit = lasa_task_limit(stats, mapping);
     if (limit.present) {
       OutputSpec& o = s.outputs[static_cast<std::size_t>(limit.axis)];
       (limit.upper ? o.max : o.min) = limit.value_m;
     }
-    s.velocity_weight_outside_limits = kLasaVelocityWeightOutsideLimits;
+    if (setting.run == LasaRun::kConstrained) s.velocity_weight_outside_limits = kLasaVelocityWeightOutsideLimits;
   }
   s.disturbance_observer = setting.disturbance_observer;
 

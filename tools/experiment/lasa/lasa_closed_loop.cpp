@@ -20,6 +20,22 @@ double percentile(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, i == 0 ? 0 : i - 1)];
 }
 
+// Pearson correlation of the pairs' two members (0 when either is constant).
+double correlation(const std::vector<std::array<double, 2>>& pairs) {
+  if (pairs.empty()) return 0.0;
+  double mean_a = 0.0, mean_b = 0.0;
+  for (const auto& p : pairs) mean_a += p[0], mean_b += p[1];
+  mean_a /= static_cast<double>(pairs.size());
+  mean_b /= static_cast<double>(pairs.size());
+  double ab = 0.0, aa = 0.0, bb = 0.0;
+  for (const auto& p : pairs) {
+    ab += (p[0] - mean_a) * (p[1] - mean_b);
+    aa += (p[0] - mean_a) * (p[0] - mean_a);
+    bb += (p[1] - mean_b) * (p[1] - mean_b);
+  }
+  return aa > 0.0 && bb > 0.0 ? ab / std::sqrt(aa * bb) : 0.0;
+}
+
 double thread_cpu_us() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -40,7 +56,14 @@ LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::Demonstrati
   std::vector<double> step_us, step_cpu_us;
   step_us.reserve(steps.size());
   step_cpu_us.reserve(steps.size());
-  double squared_error_sum = 0.0, tau_sum = 0.0;
+  double squared_error_sum = 0.0, tau_sum = 0.0, squared_velocity_error_sum = 0.0;
+  // The rates of the sampled tool point and exemplar mean: forward
+  // differences between consecutive samples of the skill.
+  Eigen::Vector3d previous_tool = Eigen::Vector3d::Zero(), previous_mean = Eigen::Vector3d::Zero();
+  double previous_t = 0.0;
+  bool have_previous = false;
+  std::vector<std::array<double, 2>> velocity_pairs;
+  velocity_pairs.reserve(3 * steps.size());
   std::array<double, 4> tau_joint_sum{};
   int skill_samples = 0;
   if (trace != nullptr) trace->clear();
@@ -54,6 +77,7 @@ LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::Demonstrati
     if (step.fallback) ++m.fallback_steps;
     if (step.non_optimal) ++m.non_optimal_steps;
     if (step.torque_clipped) ++m.torque_clipped_steps;
+    if (step.velocity_raised) ++m.velocity_raised_steps;
 
     const Eigen::Vector3d tool = truth.tool_position(q);
     const Eigen::Vector3d mean = core::lasa_exemplar_mean(stats, mapping, t);
@@ -64,11 +88,26 @@ LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::Demonstrati
       const double above = q(j) - spec.joint_max_rad[static_cast<std::size_t>(j)];
       m.max_joint_violation_rad = std::max({m.max_joint_violation_rad, below, above});
     }
+    bool on_limit = false;
     for (int i = 0; i < 3; ++i) {
       const auto& o = spec.outputs[static_cast<std::size_t>(i)];
       m.max_task_violation_m = std::max({m.max_task_violation_m, o.min - tool(i), tool(i) - o.max});
+      on_limit = on_limit || tool(i) - o.min <= kLimitActiveM || o.max - tool(i) <= kLimitActiveM;
     }
+    if (on_limit) ++m.limit_active_steps;
     if (t <= skill_end_s + 1e-9) {
+      if (have_previous) {
+        const Eigen::Vector3d v_tool = (tool - previous_tool) / (t - previous_t);
+        const Eigen::Vector3d v_mean = (mean - previous_mean) / (t - previous_t);
+        squared_velocity_error_sum += (v_tool - v_mean).squaredNorm();
+        for (int i = 0; i < 3; ++i) {
+          velocity_pairs.push_back({v_tool(i), v_mean(i)});
+        }
+      }
+      previous_tool = tool;
+      previous_mean = mean;
+      previous_t = t;
+      have_previous = true;
       m.goal_normal_offset_skill_end_m = (tool - goal).dot(normal);
       ++skill_samples;
       squared_error_sum += error.squaredNorm();
@@ -114,6 +153,8 @@ LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::Demonstrati
   m.goal_error_plane_m = (goal_error - m.goal_normal_offset_m * normal).norm();
   m.max_violation = std::max(m.max_joint_violation_rad, m.max_task_violation_m);
   m.rmse_m = std::sqrt(squared_error_sum / std::max(1, skill_samples));
+  m.rmse_velocity_mps = std::sqrt(squared_velocity_error_sum / std::max(1, skill_samples - 1));
+  m.velocity_correlation = correlation(velocity_pairs);
   m.mean_abs_tau_nm = tau_sum / (4.0 * std::max(1, skill_samples));
   for (int j = 0; j < 4; ++j)
     m.mean_abs_tau_joint_nm[static_cast<std::size_t>(j)] = tau_joint_sum[static_cast<std::size_t>(j)] / std::max(1, skill_samples);
@@ -156,6 +197,7 @@ LasaRunMetrics run_lasa_closed_loop(const core::SkillSpec& spec, const core::Dem
     step.fallback = out.fallback != core::MpcFallback::kNone;
     step.non_optimal = out.qp_status != core::QpStatus::kOptimal;
     step.torque_clipped = out.torque_clipped;
+    step.velocity_raised = out.velocity_weight_raised;
     for (int j = 0; j < 4; ++j) {
       step.q[static_cast<std::size_t>(j)] = q(j);
       step.tau[static_cast<std::size_t>(j)] = out.torque_nm(j);

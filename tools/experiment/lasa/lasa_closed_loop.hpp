@@ -18,6 +18,16 @@
 //                       the headline value is the larger of the two plane
 //                       axes (the normal's std is the fixed 3.2 cm);
 //   rmse_m              RMS over t of |tool − exemplar mean| (3-D);
+//   rmse_velocity_mps   RMS over t of |v_tool − v_mean| (3-D), both rates
+//                       the forward difference of the 100 Hz samples, so
+//                       that a log gives the same; velocity_correlation the
+//                       Pearson correlation of the two rates, all axes
+//                       stacked (1 = the demonstrated velocity profile kept);
+//   limit_active_steps  steps whose tool point is within kLimitActiveM of a
+//                       task-space limit or beyond it (whole run);
+//   velocity_raised_steps  steps on which the velocity cost was raised near
+//                       the limits (in process only: the protocol does not
+//                       carry it);
 //   mean_abs_tau_nm     mean over t and joints of |τ| (Table I), and per joint;
 //   max_violation       the largest excess of the true state over a joint
 //                       limit (rad) or a task-space limit (m), whole run;
@@ -38,6 +48,9 @@
 
 namespace gpmpc::experiment::lasa {
 
+// How close to a task-space limit the tool point counts as on it, m.
+inline constexpr double kLimitActiveM = 1e-3;
+
 struct LasaTraceRow {
   double t_s = 0.0;
   std::array<double, 4> q{}, tau{};
@@ -56,6 +69,8 @@ struct LasaRunMetrics {
   double max_err_over_std = 0.0;
   double max_err_over_std_time_s = 0.0;  // where the headline value is reached
   double rmse_m = 0.0;
+  double rmse_velocity_mps = 0.0;
+  double velocity_correlation = 0.0;
   double mean_abs_tau_nm = 0.0;
   std::array<double, 4> mean_abs_tau_joint_nm{};
   double max_violation = 0.0;
@@ -66,6 +81,8 @@ struct LasaRunMetrics {
   int fallback_steps = 0;
   int non_optimal_steps = 0;
   int torque_clipped_steps = 0;
+  int limit_active_steps = 0;
+  int velocity_raised_steps = 0;
   double step_us_p50 = 0.0, step_us_p90 = 0.0, step_us_p99 = 0.0, step_us_max = 0.0;
   double step_cpu_us_p50 = 0.0, step_cpu_us_p99 = 0.0, step_cpu_us_max = 0.0;
 };
@@ -77,6 +94,7 @@ struct LasaStep {
   std::array<double, 4> q{}, tau{};
   std::array<double, 3> gp_mean{}, gp_std{};
   bool relaxed = false, fallback = false, non_optimal = false, torque_clipped = false;
+  bool velocity_raised = false;
   double step_us = 0.0;
   double step_cpu_us = -1.0;  // < 0: not measured (an LCM log carries wall time only)
 };

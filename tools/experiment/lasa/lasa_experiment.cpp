@@ -49,6 +49,10 @@ json metrics_json(const LasaRunMetrics& m) {
               {"max_err_over_std_time_s", m.max_err_over_std_time_s},
               {"max_err_over_std_axis", m.max_err_over_std_axis},
               {"rmse_m", m.rmse_m},
+              {"rmse_velocity_mps", m.rmse_velocity_mps},
+              {"velocity_correlation", m.velocity_correlation},
+              {"limit_active_steps", m.limit_active_steps},
+              {"velocity_raised_steps", m.velocity_raised_steps},
               {"mean_abs_tau", m.mean_abs_tau_nm},
               {"mean_abs_tau_joint", m.mean_abs_tau_joint_nm},
               {"max_violation", m.max_violation},
@@ -117,7 +121,8 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
     core::DemonstrationStatisticsOptions so;
     so.alignment = o.alignment;
     const core::DemonstrationStatistics stats = core::demonstration_statistics(set, so);
-    const core::LasaWorkspaceMapping mapping = core::lasa_wam_mapping();
+    core::LasaWorkspaceMapping mapping = core::lasa_wam_mapping();
+    mapping.normal_std_m = o.normal_std_m;
     r.variance = core::variance_report(set, so);
     r.reach = core::lasa_reachability(stats, mapping);
     const core::LasaTaskLimit limit = core::lasa_task_limit(stats, mapping);
@@ -156,6 +161,7 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
                        {"value_m", limit.value_m},
                        {"cut_fraction", limit.cut_fraction}};
     s["noise_floor_std_m"] = core::kLasaNoiseFloorStdM;
+    s["normal_std_m"] = mapping.normal_std_m;
     s["joint_velocity_damping"] = o.joint_velocity_damping;
     for (core::LasaRun run : core::kAllLasaRuns)
       for (bool observer : {true, false}) {
@@ -267,7 +273,7 @@ void write_table(const fs::path& file, const std::vector<ShapeResult>& results) 
     }
   }
   md << "\n## Goal error [mm] after the skill + 1 s, with / without the disturbance observer\n\n"
-        "| shape | R=0 | R=0.005 | vel ×10 | constrained |\n|---|---|---|---|---|\n";
+        "| shape | R=0 | R=0.005 | vel ×10 | constrained | constrained, vel ×100 |\n|---|---|---|---|---|---|\n";
   for (const auto& r : results) {
     if (!r.ok) continue;
     md << "| " << r.shape;
@@ -278,10 +284,10 @@ void write_table(const fs::path& file, const std::vector<ShapeResult>& results) 
     }
     md << " |\n";
   }
-  // The normal axis has a prescribed std (3.2 cm) far above the plane's, so
-  // its offset is the first suspect when a goal misses; show the split.
+  // A goal miss splits into the plane and the normal: the normal's target is
+  // prescribed (kLasaNormalStdM), not demonstrated, so show the split.
   md << "\n## Goal error with the observer [mm]: in the plane / along the normal at the end (at the skill's end)\n\n"
-        "| shape | R=0 | R=0.005 | vel ×10 | constrained |\n|---|---|---|---|---|\n";
+        "| shape | R=0 | R=0.005 | vel ×10 | constrained | constrained, vel ×100 |\n|---|---|---|---|---|---|\n";
   for (const auto& r : results) {
     if (!r.ok) continue;
     md << "| " << r.shape;
@@ -297,8 +303,8 @@ void write_table(const fs::path& file, const std::vector<ShapeResult>& results) 
     md << " |\n";
   }
   md << "\n## Tracking: max over time of |error| / exemplar std (plane axes), RMSE [mm], step p99 [µs] wall (thread CPU)\n\n"
-        "| shape | R=0 | R=0.005 | vel ×10 | constrained | RMSE R=0.005 | p99 R=0.005 | relaxed / fallback steps (all runs) |\n"
-        "|---|---:|---:|---:|---:|---:|---:|---|\n";
+        "| shape | R=0 | R=0.005 | vel ×10 | constrained | constrained, vel ×100 | RMSE R=0.005 | p99 R=0.005 | "
+        "relaxed / fallback steps (all runs) |\n|---|---:|---:|---:|---:|---:|---:|---:|---|\n";
   for (const auto& r : results) {
     if (!r.ok) continue;
     md << "| " << r.shape;
@@ -311,6 +317,27 @@ void write_table(const fs::path& file, const std::vector<ShapeResult>& results) 
     const auto c = r.runs.find(run_key(core::LasaRun::kTorqueCost, true));
     md << " | " << (c != r.runs.end() ? fmt(1e3 * c->second.rmse_m) : "-") << " | "
        << (c != r.runs.end() ? fmt(c->second.step_us_p99, 0) + " (CPU " + fmt(c->second.step_cpu_us_p99, 0) + ")" : "-") << " | " << relaxed << " / " << fallback << " |\n";
+  }
+  md << "\n## Fig. 5: the constrained shape, default weights (red) against the velocity cost ×100 near the limit "
+        "(green), observer off / on\n\n"
+        "| shape | run | RMSE to the mean [mm] | velocity RMSE [mm/s] | velocity correlation | steps on the limit | "
+        "steps with ×100 | max violation [mm] |\n|---|---|---:|---:|---:|---:|---:|---:|\n";
+  for (const auto& r : results) {
+    if (!r.ok) continue;
+    for (core::LasaRun run : {core::LasaRun::kConstrainedDefault, core::LasaRun::kConstrained}) {
+      const auto a = r.runs.find(run_key(run, false)), b = r.runs.find(run_key(run, true));
+      const auto pair = [&](auto field, double scale, int precision) {
+        return (a != r.runs.end() ? fmt(scale * field(a->second), precision) : "-") + " / " +
+               (b != r.runs.end() ? fmt(scale * field(b->second), precision) : "-");
+      };
+      md << "| " << r.shape << " | " << core::to_string(run) << " | "
+         << pair([](const LasaRunMetrics& m) { return m.rmse_m; }, 1e3, 2) << " | "
+         << pair([](const LasaRunMetrics& m) { return m.rmse_velocity_mps; }, 1e3, 1) << " | "
+         << pair([](const LasaRunMetrics& m) { return m.velocity_correlation; }, 1.0, 3) << " | "
+         << pair([](const LasaRunMetrics& m) { return static_cast<double>(m.limit_active_steps); }, 1.0, 0) << " | "
+         << pair([](const LasaRunMetrics& m) { return static_cast<double>(m.velocity_raised_steps); }, 1.0, 0) << " | "
+         << pair([](const LasaRunMetrics& m) { return m.max_task_violation_m; }, 1e3, 3) << " |\n";
+    }
   }
   md << "\n## Variance removed by the time axis (relative to the demos as recorded)\n\n"
         "| shape | as recorded [mm²] | normalised [mm²] | removed | DTW [mm²] | removed |\n|---|---:|---:|---:|---:|---:|\n";
@@ -341,10 +368,9 @@ void write_table(const fs::path& file, const std::vector<ShapeResult>& results) 
     }
   if (failing == 0) md << "Every shape meets both claims.\n";
   if (missed_along_normal_only)
-    md << "\nWhere a goal is missed along the plane's normal alone: the normal's prescribed std (3.2 cm, "
-          "kLasaNormalVarianceM2) gives it a position weight orders of magnitude below the plane's, so the "
-          "torque cost lets the tool sag along it, and a raised velocity weight slows its return within the "
-          "settle.\n";
+    md << "\nWhere a goal is missed along the plane's normal alone: the torque cost lets the tool sag along "
+          "the normal, whose target is prescribed (std " << 1e3 * core::lasa_wam_mapping().normal_std_m
+       << " mm) rather than demonstrated, and a raised velocity weight slows its return within the settle.\n";
 }
 
 // The steps of a daemon + sim run, from its LCM log, as the metrics take
@@ -421,7 +447,7 @@ int run_lasa_config(const LasaConfigRun& o) {
                             {"lost_statuses", run.lost_statuses}, {"steps_without_state", run.steps_without_state},
                             {"safe_hold_steps", run.safe_hold_steps},
                             {"daemon_deadline_misses", run.deadline_misses},
-                            {"not_in_protocol", {"step_cpu_us (thread CPU time)"}}};
+                            {"not_in_protocol", {"step_cpu_us (thread CPU time)", "velocity_raised_steps"}}};
     }
     summary["shape"] = shape;
     summary["config"] = o.config_file.string();
@@ -431,6 +457,7 @@ int run_lasa_config(const LasaConfigRun& o) {
                           {"origin_m", {mapping.origin_m(0), mapping.origin_m(1), mapping.origin_m(2)}}};
     summary["q0_rad"] = spec.q0_rad;
     summary["runs"][key] = metrics_json(m);
+    if (!o.lcm_log.empty()) summary["runs"][key].erase("velocity_raised_steps");  // not in the protocol
     write_trace(o.out_dir / (key + ".csv"), trace);
     write_demonstrations(o.out_dir / "demonstrations.csv", stats, mapping);
     std::ofstream(o.out_dir / "summary.json") << summary.dump(2) << '\n';
@@ -499,6 +526,10 @@ void add_lasa_subcommand(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--null-space-damping", options->joint_velocity_damping,
                   "joint-velocity (null-space) damping weight, 1/(rad/s)^2")
+      ->capture_default_str();
+  sub->add_option("--normal-std", options->normal_std_m,
+                  "noise std of the plane's normal axis, m (the paper's \"variance of 1e-3\" read as a std)")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   sub->add_flag("!--no-plot", options->plot, "write JSON, CSV and the table only");
   sub->add_flag("!--observer-only", options->without_observer, "skip the runs without the disturbance observer");

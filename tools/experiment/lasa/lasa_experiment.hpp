@@ -36,6 +36,7 @@ struct LasaExperimentOptions {
   bool plot = true;
   bool without_observer = true;            // also run every setting without it
   double joint_velocity_damping = core::kLasaJointVelocityDamping;
+  double normal_std_m = core::kLasaNormalStdM;  // the normal axis' prescribed noise std
 };
 
 // Returns the process exit code (0, or 1 when a shape could not be run).

@@ -23,7 +23,11 @@
 //         demonstrations' variance at that sample, scaled to m², floored at
 //         kLasaNoiseFloorStdM² (the demos all end exactly at (0, 0), where
 //         the variance is 0 and the GP and its cost would be ill-posed);
-//   z     (the plane's normal) target 0 with noise variance kLasaNormalVarianceM2;
+//   z     (the plane's normal) target 0 with noise std mapping.normal_std_m,
+//         kLasaNormalStdM by default: the paper's "variance of 10⁻³" read
+//         as a standard deviation (1 mm), as its planar noise values are;
+//         read as 10⁻³ m² (3.2 cm) it lets the tool sag along the normal
+//         under the model's gravity error;
 //   σf = kLasaSignalStdM, l = kLasaLengthScaleS (the paper's "10 samples"
 //   at 50 Hz), prior mean the axis' mean target, held at the goal after
 //   the end (GpExtrapolation::kHoldLast).
@@ -53,7 +57,7 @@
 namespace gpmpc::core {
 
 inline constexpr double kLasaNoiseFloorStdM = 1e-3;     // 1 mm
-inline constexpr double kLasaNormalVarianceM2 = 1e-3;   // z: (3.2 cm)²
+inline constexpr double kLasaNormalStdM = 1e-3;         // z: 1 mm
 inline constexpr double kLasaSignalStdM = 0.2;          // σf
 inline constexpr double kLasaLengthScaleS = 0.2;        // l
 inline constexpr double kLasaTorqueWeight = 0.005;      // R_τ, 1/(N·m)²
@@ -68,6 +72,7 @@ struct LasaWorkspaceMapping {
   Vector3 origin_m{0.55, 0.0, 0.0};  // the goal (0, 0)
   Vector3 axis_x{1.0, 0.0, 0.0};     // world direction of dataset x
   Vector3 axis_y{0.0, 1.0, 0.0};     // world direction of dataset y
+  double normal_std_m = kLasaNormalStdM;  // the normal axis' prescribed noise std
   Vector3 to_world(double x, double y) const noexcept {
     return origin_m + scale_m_per_unit * (x * axis_x + y * axis_y);
   }
@@ -81,10 +86,12 @@ enum class LasaRun {
   kZeroTorqueCost,         // R_τ = 0
   kTorqueCost,             // R_τ = 0.005
   kTorqueCostVelocity10,   // R_τ = 0.005, velocity weight ×10
-  kConstrained,            // R_τ = 0.005, a task-space limit cutting the shape, ×100 outside it
+  kConstrainedDefault,     // R_τ = 0.005, a task-space limit cutting the shape (Fig. 5's red line)
+  kConstrained,            // the same with the velocity cost ×100 near the limit (Fig. 5's green line)
 };
 inline constexpr LasaRun kAllLasaRuns[] = {LasaRun::kZeroTorqueCost, LasaRun::kTorqueCost,
-                                           LasaRun::kTorqueCostVelocity10, LasaRun::kConstrained};
+                                           LasaRun::kTorqueCostVelocity10, LasaRun::kConstrainedDefault,
+                                           LasaRun::kConstrained};
 
 const char* to_string(LasaRun run) noexcept;
 
