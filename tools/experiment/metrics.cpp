@@ -41,6 +41,57 @@ json per_output(const ErrorAccumulator& acc, const std::vector<std::string>& nam
   return j;
 }
 
+// Pearson correlation of two equally long samples (null when either is constant).
+json correlation(const std::vector<double>& a, const std::vector<double>& b) {
+  const auto n = static_cast<double>(a.size());
+  if (a.empty() || a.size() != b.size()) return nullptr;
+  double mean_a = 0.0, mean_b = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k) mean_a += a[k], mean_b += b[k];
+  mean_a /= n;
+  mean_b /= n;
+  double ab = 0.0, aa = 0.0, bb = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    ab += (a[k] - mean_a) * (b[k] - mean_b);
+    aa += (a[k] - mean_a) * (a[k] - mean_a);
+    bb += (b[k] - mean_b) * (b[k] - mean_b);
+  }
+  if (!(aa > 0.0 && bb > 0.0)) return nullptr;
+  return ab / std::sqrt(aa * bb);
+}
+
+// When the controller answers the low-variance region entering its horizon
+// (Fig. 1): the first step at a torque limit and the convergence on the
+// reference after the entry.
+json region_entry(const MetricsSpec& spec, const RecordTable& table, const std::vector<Eigen::VectorXd>& errors) {
+  const double start = spec.low_variance_start_s;
+  const double entry = start - spec.horizon * spec.period_s;
+  const double at_limit = 1.0 - 1e-3;
+  json first_max_torque = nullptr, first_converged = nullptr, stays_converged = nullptr;
+  bool converged_to_end = false;
+  for (std::size_t k = 0; k < table.rows.size(); ++k) {
+    const StepRecord& r = table.rows[k];
+    if (r.t_s < entry - spec.tolerance_s) continue;
+    if (first_max_torque.is_null())
+      for (int j = 0; j < r.tau_nm.size(); ++j)
+        if (std::abs(r.tau_nm(j)) >= at_limit * spec.torque_limit_nm[static_cast<std::size_t>(j)]) first_max_torque = r.t_s;
+    const bool below = errors[k].cwiseAbs().maxCoeff() < spec.convergence_threshold;
+    if (below && first_converged.is_null()) first_converged = r.t_s;
+    if (below && !converged_to_end) stays_converged = r.t_s;
+    converged_to_end = below;
+  }
+  if (!converged_to_end) stays_converged = nullptr;
+  const auto after = [](const json& t, double origin) { return t.is_null() ? json(nullptr) : json(t.get<double>() - origin); };
+  return json{{"entry_s", entry},
+              {"low_variance_start_s", start},
+              {"first_max_torque_s", first_max_torque},
+              {"first_max_torque_after_entry_s", after(first_max_torque, entry)},
+              {"convergence_threshold", spec.convergence_threshold},
+              {"first_converged_s", first_converged},
+              {"first_converged_after_start_s", after(first_converged, start)},
+              {"stays_converged_s", stays_converged},
+              {"stays_converged_after_start_s", after(stays_converged, start)}};
+}
+
 }  // namespace
 
 bool Region::contains(double t_s) const noexcept {
@@ -87,6 +138,10 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
   std::vector<ErrorAccumulator> region_ref(spec.regions.size(), ErrorAccumulator(ny));
   std::vector<ErrorAccumulator> region_gp(spec.regions.size(), ErrorAccumulator(ny));
   std::vector<double> violation(spec.limits.size(), 0.0);
+  std::vector<int> limit_active(spec.limits.size(), 0);
+  std::vector<std::vector<double>> velocity(static_cast<std::size_t>(ny)), velocity_ref(static_cast<std::size_t>(ny));
+  std::vector<Eigen::VectorXd> errors;
+  errors.reserve(table.rows.size());
   std::vector<double> max_abs_tau(static_cast<std::size_t>(nq), 0.0);
   double free_swing_tau = 0.0;
   int free_swing_rows = 0;
@@ -106,6 +161,11 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
     all_pos_gp.add(e_pos_gp);
     all_vel.add(r.yd - r.yd_ref);
     all_vel_gp.add(r.yd - r.gp_velocity_mean);
+    errors.push_back(e_pos);
+    for (int i = 0; i < ny; ++i) {
+      velocity[static_cast<std::size_t>(i)].push_back(r.yd(i));
+      velocity_ref[static_cast<std::size_t>(i)].push_back(r.yd_ref(i));
+    }
     for (std::size_t k = 0; k < spec.regions.size(); ++k) {
       Region widened = spec.regions[k];
       widened.begin_s -= spec.tolerance_s;
@@ -117,7 +177,9 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
     for (std::size_t k = 0; k < spec.limits.size(); ++k) {
       const Limit& l = spec.limits[k];
       const double v = l.target == Limit::Target::kJoint ? r.q_rad(l.index) : r.y(l.index);
-      violation[k] = std::max(violation[k], l.upper ? v - l.value : l.value - v);
+      const double beyond = l.upper ? v - l.value : l.value - v;
+      violation[k] = std::max(violation[k], beyond);
+      if (beyond >= -spec.limit_active_tolerance) ++limit_active[k];
     }
     for (int j = 0; j < nq; ++j)
       max_abs_tau[static_cast<std::size_t>(j)] = std::max(max_abs_tau[static_cast<std::size_t>(j)], std::abs(r.tau_nm(j)));
@@ -152,6 +214,15 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
     m["max_err_pos_m"] = per_output(all_pos, names, false, false);
     m["rmse_pos_to_gp_mean_m"] = per_output(all_pos_gp, names, true, true);
     m["rmse_vel_to_gp_mean_mps"] = per_output(all_vel_gp, names, true, true);
+    json corr = json::object();
+    std::vector<double> stacked, stacked_ref;
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      corr[names[i]] = correlation(velocity[i], velocity_ref[i]);
+      stacked.insert(stacked.end(), velocity[i].begin(), velocity[i].end());
+      stacked_ref.insert(stacked_ref.end(), velocity_ref[i].begin(), velocity_ref[i].end());
+    }
+    corr["all"] = correlation(stacked, stacked_ref);
+    m["velocity_correlation"] = corr;
   } else {
     json rmse = json::object(), max_err = json::object(), rmse_gp = json::object(), rmse_vel = json::object();
     for (std::size_t k = 0; k < spec.regions.size(); ++k) {
@@ -170,6 +241,8 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
       m["free_swing_max_abs_tau"] = free_swing_tau;
       m["free_swing_steps"] = free_swing_rows;
     }
+    if (std::isfinite(spec.low_variance_start_s) && spec.torque_limit_nm.size() == static_cast<std::size_t>(nq))
+      m["region_entry"] = region_entry(spec, table, errors);
   }
   json v = json::object();
   for (std::size_t k = 0; k < spec.limits.size(); ++k) v[spec.limits[k].name] = std::max(0.0, violation[k]);
@@ -182,6 +255,10 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
     v["tau_nm"] = tau_violation;
   }
   m["max_violation"] = v;
+  json active = json::object();
+  for (std::size_t k = 0; k < spec.limits.size(); ++k) active[spec.limits[k].name] = limit_active[k];
+  m["limit_active_steps"] = active;
+  m["limit_active_tolerance"] = spec.limit_active_tolerance;
   m["max_abs_tau"] = *std::max_element(max_abs_tau.begin(), max_abs_tau.end());
   m["max_abs_tau_per_joint"] = max_abs_tau;
   m["relaxed_steps"] = relaxed;

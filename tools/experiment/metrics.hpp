@@ -17,6 +17,19 @@
 //   free_swing_max_abs_tau  max |τ_j| over rows whose horizon end
 //                t_s + N Δt is before free_swing_end_s (the horizon has not
 //                reached the first region that asks for tracking).
+//   limit_active_steps  per limit, the rows whose sampled value is within
+//                limit_active_tolerance of the limit or beyond it.
+//   velocity_correlation  task space: the Pearson correlation of yd and
+//                yd_ref per output, and "all" with the outputs stacked
+//                (1 = the demonstrated velocity profile kept).
+//   region_entry (joint space, with low_variance_start_s): the low-variance
+//                region enters the horizon at t_entry = low_variance_start_s
+//                − N Δt. first_max_torque_s: the first t ≥ t_entry at which
+//                some |τ_j| reaches its limit (within 0.1 %), and its delay
+//                after t_entry; first_converged_s: the first t ≥ t_entry with
+//                every |e| < convergence_threshold, stays_converged_s: the
+//                first t from which that holds to the end; both also as the
+//                time after low_variance_start_s. Null where never.
 //   step_us      median, p99 (nearest rank) and max of total_us.
 #pragma once
 
@@ -59,6 +72,9 @@ struct MetricsSpec {
   double period_s = 0.01;               // Δt
   double free_swing_end_s = std::numeric_limits<double>::quiet_NaN();  // NaN: not reported
   double tolerance_s = 1e-9;            // slack on region boundaries against rounding of t_s
+  double limit_active_tolerance = 1e-3;  // rad or m: "on the limit"
+  double low_variance_start_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no region_entry
+  double convergence_threshold = 0.05;   // rad or m, for region_entry
 };
 
 // The error of an output against a target, wrapped when asked.

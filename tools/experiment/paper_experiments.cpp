@@ -95,6 +95,7 @@ Experiment planar_joint_experiment(bool disturbance_observer) {
   m.horizon = e.spec.horizon;
   m.period_s = e.spec.period_s;
   m.free_swing_end_s = kStaticRegionEnd;
+  m.low_variance_start_s = 4.0;
   m.torque_limit_nm = e.spec.torque_max_nm;
 
   e.description = {
