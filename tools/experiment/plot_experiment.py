@@ -2,7 +2,7 @@
 
     plot_experiment.py DIR                  -> DIR/joint_tracking.png, or
                                                DIR/task_path.png, DIR/task_tracking.png
-    plot_experiment.py --compare A B --out PNG   two runs of the same kind side by side
+    plot_experiment.py --compare A B --out PNG   two runs of the same kind
 
 Run with /usr/bin/python3 (Debian's, which has matplotlib).
 """
@@ -10,13 +10,21 @@ import argparse
 import csv
 import json
 import os
+import re
 import sys
+import textwrap
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.transforms as mtransforms  # noqa: E402
 import numpy as np  # noqa: E402
+
+# The forbidden side of a limit: light red, hatched.
+FORBIDDEN = dict(facecolor=(1.0, 0.85, 0.85, 0.45), edgecolor=(0.85, 0.2, 0.2, 0.5),
+                 hatch="///", linewidth=0, zorder=0)
+LIMIT_LINE = dict(color="tab:red", lw=1, ls="--", zorder=1)
 
 
 def load(directory):
@@ -38,61 +46,180 @@ def outputs(columns):
 
 
 def joints(columns):
-    return sorted(int(k[3:-3]) for k in columns if k.startswith("tau") and k.endswith("_nm"))
+    return sorted(int(k[3:-3]) for k in columns
+                  if k.startswith("tau") and k.endswith("_nm"))
 
 
 def wrap(x):
     return (x + np.pi) % (2 * np.pi) - np.pi
 
 
+def break_wraps(t, y, *others):
+    """t, y and others with a NaN inserted wherever y jumps by more than π.
+
+    Wrapped angles jump by 2π when they cross the branch cut; without the
+    break the line draws a vertical stroke across the plot there.
+    """
+    jumps = np.flatnonzero(np.abs(np.diff(y)) > np.pi) + 1
+    return tuple(np.insert(np.asarray(a, dtype=float), jumps, np.nan)
+                 for a in (t, y) + others)
+
+
+def experiment_name(summary):
+    return summary.get("experiment") or summary.get("name") or "experiment"
+
+
 def title_of(summary):
-    return summary["experiment"] + (" (disturbance observer)" if summary.get("observer") else "")
+    observer = summary.get("observer")
+    if observer is None:
+        observer = summary.get("controller", {}).get("disturbance_observer")
+    return experiment_name(summary) + (" (disturbance observer)" if observer else "")
+
+
+def format_sigma(v):
+    if v >= 1e3 or v < 1e-3:
+        mantissa, exponent = ("%.0e" % v).split("e")
+        return "%se%d" % (mantissa, int(exponent))
+    return "%g" % v
+
+
+def region_noise(summary):
+    """{region begin [s]: GP noise std} from summary "gp_noise_std".
+
+    Its keys name the time span, e.g. "[0,2) s".
+    """
+    noise = summary.get("gp_noise_std")
+    if not isinstance(noise, dict):
+        return {}
+    out = {}
+    for span, value in noise.items():
+        m = re.match(r"\s*[\[(]\s*([-+0-9.eE]+)\s*,", span)
+        if m:
+            out[float(m.group(1))] = value
+    return out
+
+
+def regions(summary):
+    """[(begin, end, label)] of the regions that split the run (not low_steady,
+    which is a sub-span of low)."""
+    noise = region_noise(summary)
+    out = []
+    for r in summary.get("regions", []):
+        if r.get("name") == "low_steady":
+            continue
+        label = r.get("name", "")
+        sigma = noise.get(float(r["begin_s"]))
+        if sigma is not None:
+            label += ", σn = " + format_sigma(sigma)
+        out.append((r["begin_s"], r.get("end_s", r["begin_s"]), label))
+    return out
+
+
+def draw_regions(ax, summary, labels=True):
+    """Region boundaries as vertical lines, each region's name and noise
+    written at the top of its span."""
+    top = mtransforms.blended_transform_factory(ax.transData, ax.transAxes)
+    for begin, end, label in regions(summary):
+        if begin > 0:
+            ax.axvline(begin, color="0.3", lw=0.8, ls=":")
+        if labels:
+            ax.text(0.5 * (begin + end), 0.97, label, transform=top, ha="center", va="top",
+                    fontsize=7.5, bbox=dict(facecolor="white", edgecolor="0.7", lw=0.5, pad=1.5))
+
+
+def shade_beyond(ax, value, side, horizontal, label=None):
+    """The limit line at value and its forbidden side (side "max": values
+    above are forbidden), hatched up to the plot's edge. horizontal: the
+    limit is on the plot's y axis. Call after the data is drawn: the
+    span reaches the current view limits and keeps them, widened only to
+    keep the line in view."""
+    get, put = (ax.get_ylim, ax.set_ylim) if horizontal else (ax.get_xlim, ax.set_xlim)
+    lo, hi = get()
+    margin = 0.05 * (hi - lo)
+    lo, hi = min(lo, value - margin), max(hi, value + margin)
+    span = (value, hi) if side == "max" else (lo, value)
+    if horizontal:
+        ax.axhspan(*span, **FORBIDDEN)
+        ax.axhline(value, label=label, **LIMIT_LINE)
+    else:
+        ax.axvspan(*span, **FORBIDDEN)
+        ax.axvline(value, label=label, **LIMIT_LINE)
+    put(lo, hi)
+
+
+def limit_text(lim, unit):
+    return "%s %s %g %s" % (lim.get("name", "").split("_")[0],
+                            "≤" if lim.get("side", "max") == "max" else "≥", lim["value"], unit)
+
+
+def limits_of(summary, target, index=None):
+    return [lim for lim in summary.get("limits", [])
+            if lim.get("target") == target and (index is None or lim.get("index") == index)]
 
 
 def joint_tracking(summary, c, path):
     names = outputs(c)
     t = c["t_s"]
-    fig, axes = plt.subplots(len(names) + 1, 1, figsize=(9, 2.6 * (len(names) + 1)), sharex=True)
+    fig, axes = plt.subplots(len(names) + 1, 1, figsize=(9, 2.8 * (len(names) + 1)), sharex=True)
     for ax, name in zip(axes, names):
         mean, std = c["gp_mean_" + name], c["gp_std_" + name]
-        # The achieved angle drawn on the branch nearest the reference (errors are wrapped).
+        # The achieved angle drawn on the branch nearest the reference
+        # (errors are wrapped), broken where it crosses ±π about it.
         y = c["ref_" + name] + wrap(c["y_" + name] - c["ref_" + name])
-        ax.fill_between(t, mean - 2 * std, mean + 2 * std, color="tab:blue", alpha=0.15, label="GP mean ± 2σ")
-        ax.plot(t, mean, color="tab:blue", lw=1, label="GP mean")
+        tm, m, lo_band, hi_band = break_wraps(t, mean, mean - 2 * std, mean + 2 * std)
+        ax.fill_between(tm, lo_band, hi_band, color="tab:blue", alpha=0.15, lw=0, label="GP mean ± 2σ")
+        ax.plot(tm, m, color="tab:blue", lw=1, label="GP mean")
         ax.plot(t, c["ref_" + name], "k--", lw=0.8, label="reference")
-        ax.plot(t, y, color="tab:red", lw=1.2, label="achieved (wrapped to the reference)")
+        ax.plot(*break_wraps(t, y), color="tab:red", lw=1.2, label="achieved (wrapped to the reference)")
         lo = min(c["ref_" + name].min(), y.min()) - 0.5
         hi = max(c["ref_" + name].max(), y.max()) + 0.5
         ax.set_ylim(lo, hi)
         ax.set_ylabel(name + " [rad]")
-        for r in summary.get("regions", []):
-            if r["name"] != "low_steady":
-                ax.axvline(r["begin_s"], color="gray", lw=0.6, ls=":")
-    axes[0].legend(loc="upper left", fontsize=7, ncol=2)
-    steady = summary["rmse_rad"]["low_steady"]
-    axes[0].set_title("%s: low_steady RMSE %s" % (title_of(summary),
-                      ", ".join("%s %.4f rad" % (k, v) for k, v in steady.items())))
+        draw_regions(ax, summary)
+        for lim in limits_of(summary, "joint", names.index(name)):
+            shade_beyond(ax, lim["value"], lim.get("side", "max"), True, limit_text(lim, "rad"))
+    # Below the panel: the region labels take its top.
+    axes[0].legend(loc="upper center", bbox_to_anchor=(0.5, -0.04), fontsize=7, ncol=4, frameon=False)
+    steady = summary.get("rmse_rad", {}).get("low_steady", {})
+    axes[0].set_title("%s: low_steady RMSE %s" % (
+        title_of(summary), ", ".join("%s %.4f rad" % (k, v) for k, v in steady.items())), fontsize=10)
     ax = axes[-1]
     for j in joints(c):
         ax.plot(t, c["tau%d_nm" % j], lw=1, label="τ%d" % j)
-    ax.axvline(2.0 - summary["controller"]["horizon"] * summary["controller"]["period_s"], color="gray", lw=0.6,
-               ls="--", label="horizon reaches 2 s")
+    draw_regions(ax, summary, labels=False)
+    controller = summary.get("controller", {})
+    if "horizon" in controller and "period_s" in controller:
+        ax.axvline(2.0 - controller["horizon"] * controller["period_s"], color="gray", lw=0.6,
+                   ls="--", label="horizon reaches 2 s")
     ax.set_ylabel("torque [N·m]")
     ax.set_xlabel("t [s]")
-    ax.legend(loc="upper left", fontsize=7, ncol=3)
+    ax.legend(loc="upper right", fontsize=7, ncol=3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def limit_lines(ax, summary, names, horizontal_index=0):
-    for lim in summary.get("limits", []):
-        if lim["target"] != "output":
-            continue
-        if lim["index"] == horizontal_index:
-            ax.axvline(lim["value"], color="tab:orange", lw=1, ls="--")
-        else:
-            ax.axhline(lim["value"], color="tab:orange", lw=1, ls="--")
+def output_limits(ax, summary, horizontal_index=0, labelled=True):
+    """Task-space limits in a path plot: a limit on output horizontal_index is
+    vertical, one on the other output horizontal."""
+    for lim in limits_of(summary, "output"):
+        shade_beyond(ax, lim["value"], lim.get("side", "max"), lim["index"] != horizontal_index,
+                     limit_text(lim, "m") if labelled else None)
+
+
+def path_axes(ax, summary, names):
+    """Reach circle, base, equal axes and the task limits of a y–z plot."""
+    reach = summary.get("reachability", {}).get("reach_m")
+    if reach:
+        a = np.linspace(0, 2 * np.pi, 200)
+        ax.plot(reach * np.cos(a), reach * np.sin(a), color="gray", lw=0.6, ls=":", label="reach")
+    ax.plot([0], [0], "ko", ms=4)
+    ax.set_aspect("equal")
+    ax.set_xlim(-0.1, 1.15)
+    ax.set_ylim(-0.1, 1.15)
+    output_limits(ax, summary)
+    ax.set_xlabel(names[0] + " [m]")
+    ax.set_ylabel(names[1] + " [m]")
 
 
 def draw_path(ax, summary, c, label_run="achieved"):
@@ -100,53 +227,60 @@ def draw_path(ax, summary, c, label_run="achieved"):
     ax.plot(c["ref_" + names[0]], c["ref_" + names[1]], "k--", lw=0.8, label="reference")
     ax.plot(c["gp_mean_" + names[0]], c["gp_mean_" + names[1]], color="tab:blue", lw=0.8, label="GP mean")
     ax.plot(c["y_" + names[0]], c["y_" + names[1]], color="tab:red", lw=1.4, label=label_run)
-    limit_lines(ax, summary, names)
-    reach = summary["reachability"]["reach_m"]
-    a = np.linspace(0, 2 * np.pi, 200)
-    ax.plot(reach * np.cos(a), reach * np.sin(a), color="gray", lw=0.6, ls=":", label="reach")
-    ax.plot([0], [0], "ko", ms=4)
-    ax.set_aspect("equal")
-    ax.set_xlim(-0.1, 1.15)
-    ax.set_ylim(-0.1, 1.15)
-    ax.set_xlabel(names[0] + " [m]")
-    ax.set_ylabel(names[1] + " [m]")
+    path_axes(ax, summary, names)
+
+
+def violations_text(summary):
+    v = summary.get("max_violation", {})
+    return ", ".join("%s %.2g" % (k, x) for k, x in v.items())
 
 
 def task_plots(summary, c, directory):
     fig, ax = plt.subplots(figsize=(6, 6))
     draw_path(ax, summary, c)
     ax.legend(loc="lower left", fontsize=7)
-    v = summary["max_violation"]
-    ax.set_title("%s\nRMSE pos %.4f m, vel %.4f m/s; max violation %s" % (
-        title_of(summary), summary["rmse_pos_m"]["norm"], summary["rmse_vel_mps"]["norm"],
-        ", ".join("%s %.2g" % (k, x) for k, x in v.items())), fontsize=8)
+    rmse_pos = summary.get("rmse_pos_m", {}).get("norm", np.nan)
+    rmse_vel = summary.get("rmse_vel_mps", {}).get("norm", np.nan)
+    ax.set_title("\n".join([title_of(summary)] + textwrap.wrap(
+        "RMSE pos %.4f m, vel %.4f m/s; max violation %s" % (rmse_pos, rmse_vel, violations_text(summary)),
+        80)), fontsize=8)
     fig.tight_layout()
     fig.savefig(os.path.join(directory, "task_path.png"), dpi=110)
     plt.close(fig)
 
     names = outputs(c)
     t = c["t_s"]
-    fig, axes = plt.subplots(len(names) * 2 + 1, 1, figsize=(9, 11), sharex=True)
+    js = joints(c)
+    # Outputs, their rates, the joint angles (with the joint limits), torques.
+    fig, axes = plt.subplots(len(names) * 2 + 2, 1, figsize=(9, 13), sharex=True)
     for i, name in enumerate(names):
         ax = axes[i]
         ax.plot(t, c["ref_" + name], "k--", lw=0.8, label="reference")
         ax.plot(t, c["gp_mean_" + name], color="tab:blue", lw=0.8, label="GP mean")
         ax.plot(t, c["y_" + name], color="tab:red", lw=1.2, label="achieved")
-        for lim in summary.get("limits", []):
-            if lim["target"] == "output" and lim["index"] == i:
-                ax.axhline(lim["value"], color="tab:orange", lw=1, ls="--", label="limit")
+        for lim in limits_of(summary, "output", i):
+            shade_beyond(ax, lim["value"], lim.get("side", "max"), True, limit_text(lim, "m"))
         ax.set_ylabel(name + " [m]")
+        ax.legend(loc="upper left", fontsize=7, ncol=4)
         ax = axes[len(names) + i]
         ax.plot(t, c["ref_rate_" + name], "k--", lw=0.8, label="reference rate")
         ax.plot(t, c["gp_vel_mean_" + name], color="tab:blue", lw=0.8, label="GP velocity mean")
         ax.plot(t, c["yd_" + name], color="tab:red", lw=1.2, label="achieved")
         ax.set_ylabel("d%s/dt [m/s]" % name)
-    axes[0].legend(loc="upper left", fontsize=7, ncol=4)
     axes[len(names)].legend(loc="upper left", fontsize=7, ncol=3)
+    ax = axes[-2]
+    for j in js:
+        ax.plot(*break_wraps(t, c["q%d_rad" % j]), lw=1, label="q%d" % j)
+    for lim in limits_of(summary, "joint"):
+        shade_beyond(ax, lim["value"], lim.get("side", "max"), True,
+                     "q%d %s %g rad" % (lim["index"] + 1, "≤" if lim.get("side") == "max" else "≥",
+                                        lim["value"]))
+    ax.set_ylabel("joint angle [rad]")
+    ax.legend(loc="upper left", fontsize=7, ncol=3)
     ax = axes[-1]
-    for j in joints(c):
+    for j in js:
         ax.plot(t, c["tau%d_nm" % j], lw=1, label="τ%d" % j)
-    relaxed = c["relaxed"] > 0
+    relaxed = c["relaxed"] > 0 if "relaxed" in c else np.zeros(len(t), bool)
     if relaxed.any():
         ax.plot(t[relaxed], np.zeros(relaxed.sum()), "k|", ms=6, label="relaxed step")
     ax.set_ylabel("torque [N·m]")
@@ -158,43 +292,62 @@ def task_plots(summary, c, directory):
     plt.close(fig)
 
 
-def compare(a, b, out):
-    (sa, ca), (sb, cb) = load(a), load(b)
-    if "rmse_pos_m" in sa:
-        fig, axes = plt.subplots(1, 3, figsize=(16, 5.5))
-        for ax, (s, c) in zip(axes[:2], [(sa, ca), (sb, cb)]):
-            draw_path(ax, s, c)
-            ax.set_title("%s: RMSE pos %.4f m, vel %.4f m/s" % (title_of(s), s["rmse_pos_m"]["norm"],
-                                                             s["rmse_vel_mps"]["norm"]), fontsize=9)
-        axes[0].legend(loc="lower left", fontsize=7)
-        ax = axes[2]
-        names = outputs(ca)
-        for s, c, style in [(sa, ca, "-"), (sb, cb, "--")]:
-            speed = np.hypot(c["yd_" + names[0]], c["yd_" + names[1]])
-            ax.plot(c["t_s"], speed, style, lw=1.2, label=title_of(s))
-        ref_speed = np.hypot(ca["ref_rate_" + names[0]], ca["ref_rate_" + names[1]])
-        ax.plot(ca["t_s"], ref_speed, "k:", lw=1, label="reference")
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("tip speed [m/s]")
-        ax.legend(fontsize=8)
-    else:
-        names = outputs(ca)
-        fig, axes = plt.subplots(len(names) + 1, 1, figsize=(9, 8), sharex=True)
-        for i, name in enumerate(names):
-            ax = axes[i]
-            ax.plot(ca["t_s"], ca["ref_" + name], "k--", lw=0.8, label="reference")
-            for s, c in [(sa, ca), (sb, cb)]:
-                y = c["ref_" + name] + wrap(c["y_" + name] - c["ref_" + name])
-                ax.plot(c["t_s"], y, lw=1.1, label=title_of(s))
-            ax.set_ylabel(name + " [rad]")
-        axes[0].legend(fontsize=7)
-        for s, c in [(sa, ca), (sb, cb)]:
-            axes[-1].plot(c["t_s"], np.abs(c["tau1_nm"]) + np.abs(c["tau2_nm"]), lw=1, label=title_of(s))
-        axes[-1].set_ylabel("|τ1| + |τ2| [N·m]")
-        axes[-1].set_xlabel("t [s]")
+def compare_task(runs, out):
+    """Two task runs side by side, and their tip speed."""
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5.5))
+    for ax, (s, c) in zip(axes[:2], runs):
+        draw_path(ax, s, c)
+        ax.set_title("%s: RMSE pos %.4f m, vel %.4f m/s" % (
+            title_of(s), s.get("rmse_pos_m", {}).get("norm", np.nan),
+            s.get("rmse_vel_mps", {}).get("norm", np.nan)), fontsize=9)
+    axes[0].legend(loc="lower left", fontsize=7)
+    ax = axes[2]
+    ca = runs[0][1]
+    names = outputs(ca)
+    for (s, c), style in zip(runs, ["-", "--"]):
+        speed = np.hypot(c["yd_" + names[0]], c["yd_" + names[1]])
+        ax.plot(c["t_s"], speed, style, lw=1.2, label=title_of(s))
+    ref_speed = np.hypot(ca["ref_rate_" + names[0]], ca["ref_rate_" + names[1]])
+    ax.plot(ca["t_s"], ref_speed, "k:", lw=1, label="reference")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("tip speed [m/s]")
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
+
+
+def compare_joint(runs, out):
+    (sa, ca) = runs[0]
+    names = outputs(ca)
+    fig, axes = plt.subplots(len(names) + 1, 1, figsize=(9, 8.5), sharex=True)
+    for i, name in enumerate(names):
+        ax = axes[i]
+        ax.plot(ca["t_s"], ca["ref_" + name], "k--", lw=0.8, label="reference")
+        for s, c in runs:
+            y = c["ref_" + name] + wrap(c["y_" + name] - c["ref_" + name])
+            ax.plot(*break_wraps(c["t_s"], y), lw=1.1, label=title_of(s))
+        ax.set_ylabel(name + " [rad]")
+        draw_regions(ax, sa, labels=(i == 0))
+    axes[0].legend(loc="upper center", bbox_to_anchor=(0.5, -0.04), fontsize=7, ncol=3, frameon=False)
+    for s, c in runs:
+        total = sum(np.abs(c["tau%d_nm" % j]) for j in joints(c))
+        axes[-1].plot(c["t_s"], total, lw=1, label=title_of(s))
+    draw_regions(axes[-1], sa, labels=False)
+    axes[-1].set_ylabel(" + ".join("|τ%d|" % j for j in joints(ca)) + " [N·m]")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title("%s against %s" % (title_of(runs[0][0]), title_of(runs[1][0])), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
+def compare(a, b, out):
+    runs = [load(a), load(b)]
+    if "rmse_pos_m" in runs[0][0] or "y_y" in runs[0][1]:
+        compare_task(runs, out)
+    else:
+        compare_joint(runs, out)
 
 
 def main():
@@ -211,10 +364,10 @@ def main():
     if not a.dir:
         p.error("give a run folder or --compare A B --out PNG")
     summary, c = load(a.dir)
-    if "rmse_rad" in summary:
+    if "rmse_rad" in summary or "regions" in summary:
         joint_tracking(summary, c, os.path.join(a.dir, "joint_tracking.png"))
     else:
-        task_plots(summary, c, os.path.join(a.dir, "."))
+        task_plots(summary, c, a.dir)
     return 0
 
 
