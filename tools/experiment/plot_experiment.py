@@ -25,6 +25,8 @@ import numpy as np  # noqa: E402
 FORBIDDEN = dict(facecolor=(1.0, 0.85, 0.85, 0.45), edgecolor=(0.85, 0.2, 0.2, 0.5),
                  hatch="///", linewidth=0, zorder=0)
 LIMIT_LINE = dict(color="tab:red", lw=1, ls="--", zorder=1)
+# The two runs of the paper's Fig. 2.
+RUN_COLOURS = ["tab:red", "tab:green"]
 
 
 def load(directory):
@@ -74,6 +76,22 @@ def title_of(summary):
     if observer is None:
         observer = summary.get("controller", {}).get("disturbance_observer")
     return experiment_name(summary) + (" (disturbance observer)" if observer else "")
+
+
+def run_label(summary):
+    """The paper's name for a task run: default costs or velocity cost ×k."""
+    controller = summary.get("controller", {})
+    everywhere = controller.get("velocity_weight")
+    outside = controller.get("velocity_weight_outside_limits")
+    if everywhere is None and outside is None:
+        return title_of(summary)
+    if everywhere not in (None, 1):
+        label = "velocity cost ×%g" % everywhere
+    elif outside not in (None, 1):
+        label = "velocity cost ×%g outside the limits" % outside
+    else:
+        label = "default costs"
+    return label + (" (observer)" if summary.get("observer") else "")
 
 
 def format_sigma(v):
@@ -222,6 +240,16 @@ def path_axes(ax, summary, names):
     ax.set_ylabel(names[1] + " [m]")
 
 
+def zoom_to_paths(ax, *paths):
+    """Equal-aspect view of the paths (each [y, z]) with a margin, the limit
+    spans kept to the view's edges."""
+    ys = np.concatenate([p[0] for p in paths])
+    zs = np.concatenate([p[1] for p in paths])
+    margin = 0.15 * max(np.ptp(ys), np.ptp(zs))
+    ax.set_xlim(ys.min() - margin, ys.max() + margin)
+    ax.set_ylim(zs.min() - margin, zs.max() + margin)
+
+
 def draw_path(ax, summary, c, label_run="achieved"):
     names = outputs(c)
     ax.plot(c["ref_" + names[0]], c["ref_" + names[1]], "k--", lw=0.8, label="reference")
@@ -293,25 +321,45 @@ def task_plots(summary, c, directory):
 
 
 def compare_task(runs, out):
-    """Two task runs side by side, and their tip speed."""
-    fig, axes = plt.subplots(1, 3, figsize=(16, 5.5))
-    for ax, (s, c) in zip(axes[:2], runs):
-        draw_path(ax, s, c)
-        ax.set_title("%s: RMSE pos %.4f m, vel %.4f m/s" % (
-            title_of(s), s.get("rmse_pos_m", {}).get("norm", np.nan),
-            s.get("rmse_vel_mps", {}).get("norm", np.nan)), fontsize=9)
-    axes[0].legend(loc="lower left", fontsize=7)
-    ax = axes[2]
-    ca = runs[0][1]
+    """The paper's Fig. 2: both runs' paths against the reference, the
+    limits, and the velocity profiles."""
+    (sa, ca) = runs[0]
     names = outputs(ca)
-    for (s, c), style in zip(runs, ["-", "--"]):
-        speed = np.hypot(c["yd_" + names[0]], c["yd_" + names[1]])
-        ax.plot(c["t_s"], speed, style, lw=1.2, label=title_of(s))
-    ref_speed = np.hypot(ca["ref_rate_" + names[0]], ca["ref_rate_" + names[1]])
-    ax.plot(ca["t_s"], ref_speed, "k:", lw=1, label="reference")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("tip speed [m/s]")
-    ax.legend(fontsize=8)
+    fig = plt.figure(figsize=(15, 6.5))
+    grid = fig.add_gridspec(3, 2, width_ratios=[1, 1.25])
+    ax = fig.add_subplot(grid[:, 0])
+    ax.plot(ca["ref_" + names[0]], ca["ref_" + names[1]], "k--", lw=0.9, label="reference")
+    labels = [run_label(s) for s, _ in runs]
+    for (s, c), label, colour in zip(runs, labels, RUN_COLOURS):
+        ax.plot(c["y_" + names[0]], c["y_" + names[1]], color=colour, lw=1.4,
+                label="%s: RMSE pos %.4f m, vel %.4f m/s" % (
+                    label, s.get("rmse_pos_m", {}).get("norm", np.nan),
+                    s.get("rmse_vel_mps", {}).get("norm", np.nan)))
+    path_axes(ax, sa, names)
+    zoom_to_paths(ax, [ca["ref_" + n] for n in names], *[[c["y_" + n] for n in names] for _, c in runs])
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=8, ncol=2, frameon=False)
+    ax.set_title("%s: tool path (forbidden side of each limit hatched)" % experiment_name(sa), fontsize=10)
+
+    rate_axes = [fig.add_subplot(grid[0, 1])]
+    rate_axes += [fig.add_subplot(grid[i, 1], sharex=rate_axes[0]) for i in (1, 2)]
+    for i, name in enumerate(names):
+        r = rate_axes[i]
+        r.plot(ca["t_s"], ca["ref_rate_" + name], "k--", lw=0.9, label="reference")
+        for (s, c), label, colour in zip(runs, labels, RUN_COLOURS):
+            r.plot(c["t_s"], c["yd_" + name], color=colour, lw=1.1, label=label)
+        r.set_ylabel("d%s/dt [m/s]" % name)
+    r = rate_axes[2]
+    r.plot(ca["t_s"], np.hypot(ca["ref_rate_" + names[0]], ca["ref_rate_" + names[1]]), "k--",
+           lw=0.9, label="reference")
+    for (s, c), label, colour in zip(runs, labels, RUN_COLOURS):
+        r.plot(c["t_s"], np.hypot(c["yd_" + names[0]], c["yd_" + names[1]]), color=colour, lw=1.1,
+               label=label)
+    r.set_ylabel("tip speed [m/s]")
+    r.set_xlabel("t [s]")
+    for r in rate_axes[:2]:
+        r.tick_params(labelbottom=False)
+    rate_axes[0].legend(loc="upper right", fontsize=7.5, ncol=3)
+    rate_axes[0].set_title("velocity profiles", fontsize=10)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
