@@ -4,7 +4,11 @@ Usage: plot_lasa.py DIR   (DIR holds summary.json, demonstrations.csv and
 one CSV per run, <setting>.csv and <setting>-no-observer.csv). Writes
 
   DIR/path.png   the 2-D path of every setting against the demonstrations
-                 and, for the constrained run, its limit;
+                 and, for the constrained runs, their limit;
+  DIR/fig5.png   the paper's Fig. 5: the two constrained runs (default
+                 weights, velocity ×100 outside the limit) against the
+                 demonstrations, their mean and the limit; also
+                 DIR/fig5-no-observer.png from the runs without the observer;
   DIR/gp.png     the GP mean ± 2σ per world axis with the tracked path.
 
 Paths are drawn in the dataset's own plane and units: world points are
@@ -24,11 +28,13 @@ import numpy as np  # noqa: E402
 
 RUNS = [
     ("zero-torque-cost", "R = 0", "tab:blue"),
-    ("torque-cost", "R = 0.005", "tab:green"),
+    ("torque-cost", "R = 0.005", "tab:purple"),
     ("torque-cost-vel10", "R = 0.005, vel ×10", "tab:orange"),
-    ("constrained-vel100", "constrained, ×100 outside", "tab:red"),
+    # The paper's Fig. 5: red the default weights, green the velocity ×100.
+    ("constrained-default", "constrained, default weights", "tab:red"),
+    ("constrained-vel100", "constrained, vel ×100 outside", "tab:green"),
 ]
-CONSTRAINED = ["constrained-vel100"]
+CONSTRAINED = ["constrained-default", "constrained-vel100"]
 VARIANTS = [("", "observer on"), ("-no-observer", "no observer")]
 FORBIDDEN = dict(facecolor=(1.0, 0.85, 0.85, 0.45), edgecolor=(0.85, 0.2, 0.2, 0.5),
                  hatch="///", linewidth=0, zorder=0)
@@ -162,11 +168,46 @@ def path_plot(directory, shape, plane, demos, runs, variant, constraint, skill_e
     ax.autoscale_view()
     if constraint.get("present") and any(k in runs for k in CONSTRAINED):
         draw_limit(ax, plane, constraint,
-                   "limit of the constrained run, %s" % constraint_text(plane, constraint))
+                   "limit of the constrained runs, %s" % constraint_text(plane, constraint))
     ax.set_title(f"{shape}: tool path on the WAM in the dataset's plane ({variant})")
     legend_below(ax)
     fig.tight_layout()
     fig.savefig(os.path.join(directory, "path.png"), dpi=120)
+    plt.close(fig)
+
+
+def metric_text(summary, key):
+    m = summary.get("runs", {}).get(key, {})
+    parts = []
+    if isinstance(m.get("max_task_violation_m"), (int, float)):
+        parts.append("violation %.3f mm" % (1e3 * m["max_task_violation_m"]))
+    if isinstance(m.get("goal_error_m"), (int, float)):
+        parts.append("goal %.2f mm" % (1e3 * m["goal_error_m"]))
+    return " (%s)" % ", ".join(parts) if parts else ""
+
+
+def fig5_plot(path, shape, summary, plane, demos, runs, suffix, variant, constraint, skill_end):
+    """The paper's Fig. 5. Skipped when neither constrained run exists."""
+    present = [k for k in CONSTRAINED if k in runs]
+    if not present:
+        return
+    fig, ax = plt.subplots(figsize=(7, 7.5))
+    draw_demos(ax, plane, demos)
+    draw_mean(ax, plane, runs[present[0]], skill_end)
+    for key, label, colour in RUNS:
+        if key in present:
+            ax.plot(*tool(plane, runs[key]), color=colour, lw=1.6,
+                    label=label + metric_text(summary, key + suffix))
+    plane_axes(ax, plane)
+    ax.autoscale_view()
+    if constraint.get("present"):
+        draw_limit(ax, plane, constraint,
+                   "limit, %s, forbidden side hatched" % constraint_text(plane, constraint))
+    ax.set_title(f"{shape}: task-space limit, default weights against velocity ×100 ({variant})",
+                 fontsize=10)
+    legend_below(ax, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
     plt.close(fig)
 
 
@@ -189,7 +230,7 @@ def gp_plot(directory, shape, runs, variant, constraint, skill_end):
             lo, hi = ax.get_ylim()
             lo, hi = min(lo, v), max(hi, v)
             ax.axhspan(*((v, hi) if constraint.get("side", "max") == "max" else (lo, v)), **FORBIDDEN)
-            line = ax.axhline(v, label="limit (constrained run)", **LIMIT_LINE)
+            line = ax.axhline(v, label="limit (constrained runs)", **LIMIT_LINE)
             ax.set_ylim(lo, hi)
             if i > 0:
                 ax.legend(handles=[line], loc="lower right", fontsize=7)
@@ -222,10 +263,13 @@ def main(directory):
     constraint = summary.get("constraint", {})
     plane = Plane(summary)
 
-    # The observer runs when there are any.
+    # path.png and gp.png from the observer runs when there are any.
     _, variant, runs = variants[0]
     path_plot(directory, shape, plane, demos, runs, variant, constraint, skill_end)
     gp_plot(directory, shape, runs, variant, constraint, skill_end)
+    for suffix, variant, runs in variants:
+        fig5_plot(os.path.join(directory, "fig5%s.png" % suffix), shape, summary, plane, demos, runs, suffix,
+                  variant, constraint, skill_end)
 
 
 if __name__ == "__main__":
