@@ -153,7 +153,8 @@ def tool(plane, run):
     return plane.project(run["x"], run["y"], run["z"])
 
 
-def legend_below(ax, ncol=3):
+def legend_below(ax, ncol):
+    # Saved with bbox_inches="tight", which keeps it in the picture.
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8, ncol=ncol, frameon=False)
 
 
@@ -168,11 +169,11 @@ def path_plot(directory, shape, plane, demos, runs, variant, constraint, skill_e
     ax.autoscale_view()
     if constraint.get("present") and any(k in runs for k in CONSTRAINED):
         draw_limit(ax, plane, constraint,
-                   "limit of the constrained runs, %s" % constraint_text(plane, constraint))
+                   "limit of the constrained runs,\n%s" % constraint_text(plane, constraint))
     ax.set_title(f"{shape}: tool path on the WAM in the dataset's plane ({variant})")
-    legend_below(ax)
+    legend_below(ax, ncol=2)
     fig.tight_layout()
-    fig.savefig(os.path.join(directory, "path.png"), dpi=120)
+    fig.savefig(os.path.join(directory, "path.png"), dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 
@@ -207,7 +208,7 @@ def fig5_plot(path, shape, summary, plane, demos, runs, suffix, variant, constra
                  fontsize=10)
     legend_below(ax, ncol=2)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 
