@@ -155,3 +155,70 @@ TEST_CASE("the record CSV reads back what was written", "[mpc]") {
   std::stringstream bad("step,t_s,q1_rad\n0,0,0\n");
   CHECK_THROWS_WITH(ex::read_csv(bad), Contains("record CSV"));
 }
+
+TEST_CASE("region entry: the first step at the torque limit and the convergence after the low region enters",
+          "[mpc]") {
+  ex::RecordTable t = table_of(801, {"q1", "q2"});
+  for (auto& r : t.rows) {
+    r.y_ref << 1.0, 1.0;
+    // Error 0.5 rad until 4.3 s, 0.01 after, except one excursion at 5 s.
+    const double e = r.t_s < 4.3 - 1e-9 ? 0.5 : 0.01;
+    r.y << 1.0 + e, 1.0;
+    r.gp_mean = r.y_ref;
+    r.tau_nm << 10.0, 0.0;
+  }
+  t.rows[500].y(0) = 1.2;                 // t = 5 s: above the threshold once
+  t.rows[300].tau_nm << 40.0, 0.0;        // before the entry at 3.8 s: not counted
+  t.rows[382].tau_nm << 0.0, -39.98;      // 3.82 s: at the limit within 0.1 %
+  ex::MetricsSpec s = joint_spec();
+  s.low_variance_start_s = 4.0;
+  const auto m = ex::compute_metrics(s, t);
+  const auto& e = m["region_entry"];
+  CHECK(e["entry_s"].get<double>() == Approx(3.8));
+  CHECK(e["first_max_torque_s"].get<double>() == Approx(3.82));
+  CHECK(e["first_max_torque_after_entry_s"].get<double>() == Approx(0.02));
+  CHECK(e["first_converged_s"].get<double>() == Approx(4.3));
+  CHECK(e["first_converged_after_start_s"].get<double>() == Approx(0.3));
+  CHECK(e["stays_converged_s"].get<double>() == Approx(5.01));
+  CHECK(e["stays_converged_after_start_s"].get<double>() == Approx(1.01));
+
+  // Never at the limit, never converged: null, not a number.
+  for (auto& r : t.rows) {
+    r.tau_nm << 1.0, 1.0;
+    r.y(0) = 1.5;
+  }
+  const auto never = ex::compute_metrics(s, t)["region_entry"];
+  CHECK(never["first_max_torque_s"].is_null());
+  CHECK(never["first_converged_s"].is_null());
+  CHECK(never["stays_converged_s"].is_null());
+  // Without a low-variance start, no region_entry.
+  CHECK_FALSE(ex::compute_metrics(joint_spec(), t).contains("region_entry"));
+}
+
+TEST_CASE("steps on a limit and the velocity correlation of a task run", "[mpc]") {
+  ex::RecordTable t = table_of(100, {"y", "z"});
+  for (auto& r : t.rows) {
+    const double s = std::sin(0.1 * r.step);
+    r.y_ref << 0.5, 0.5;
+    r.y << 0.79, 0.5;          // 10 mm inside y <= 0.8: not on it
+    r.yd_ref << s, 2.0 * s;
+    r.yd << 3.0 * s + 1.0, -s;  // y: a scaled, shifted copy (correlation 1); z: mirrored (−1)
+    r.q_rad << 0.0, 1.0;
+  }
+  for (int k : {5, 6, 7}) t.rows[static_cast<std::size_t>(k)].y(0) = 0.7995;  // within 1 mm
+  t.rows[8].y(0) = 0.81;                                                     // beyond
+  ex::MetricsSpec s;
+  s.task_space = true;
+  s.wrap_angle = {false, false};
+  s.limits = {{"y_max_m", ex::Limit::Target::kOutput, 0, true, 0.8},
+              {"z_min_m", ex::Limit::Target::kOutput, 1, false, 0.4}};
+  const auto m = ex::compute_metrics(s, t);
+  CHECK(m["limit_active_steps"]["y_max_m"].get<int>() == 4);
+  CHECK(m["limit_active_steps"]["z_min_m"].get<int>() == 0);
+  CHECK(m["velocity_correlation"]["y"].get<double>() == Approx(1.0));
+  CHECK(m["velocity_correlation"]["z"].get<double>() == Approx(-1.0));
+  CHECK(m["velocity_correlation"]["all"].get<double>() < 1.0);
+  // A constant velocity has no correlation: null.
+  for (auto& r : t.rows) r.yd << 0.2, 0.2;
+  CHECK(ex::compute_metrics(s, t)["velocity_correlation"]["y"].is_null());
+}

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "correlation.hpp"
+
 namespace gpmpc::experiment {
 namespace {
 
@@ -39,24 +41,6 @@ json per_output(const ErrorAccumulator& acc, const std::vector<std::string>& nam
     j[names[i]] = acc.count == 0 ? json(nullptr) : json(rmse ? acc.rmse(i) : acc.max_abs[i]);
   if (with_norm && rmse) j["norm"] = number_or_null(acc.rmse_norm());
   return j;
-}
-
-// Pearson correlation of two equally long samples (null when either is constant).
-json correlation(const std::vector<double>& a, const std::vector<double>& b) {
-  const auto n = static_cast<double>(a.size());
-  if (a.empty() || a.size() != b.size()) return nullptr;
-  double mean_a = 0.0, mean_b = 0.0;
-  for (std::size_t k = 0; k < a.size(); ++k) mean_a += a[k], mean_b += b[k];
-  mean_a /= n;
-  mean_b /= n;
-  double ab = 0.0, aa = 0.0, bb = 0.0;
-  for (std::size_t k = 0; k < a.size(); ++k) {
-    ab += (a[k] - mean_a) * (b[k] - mean_b);
-    aa += (a[k] - mean_a) * (a[k] - mean_a);
-    bb += (b[k] - mean_b) * (b[k] - mean_b);
-  }
-  if (!(aa > 0.0 && bb > 0.0)) return nullptr;
-  return ab / std::sqrt(aa * bb);
 }
 
 // When the controller answers the low-variance region entering its horizon
@@ -217,11 +201,11 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
     json corr = json::object();
     std::vector<double> stacked, stacked_ref;
     for (std::size_t i = 0; i < names.size(); ++i) {
-      corr[names[i]] = correlation(velocity[i], velocity_ref[i]);
+      corr[names[i]] = number_or_null(pearson_correlation(velocity[i], velocity_ref[i]));
       stacked.insert(stacked.end(), velocity[i].begin(), velocity[i].end());
       stacked_ref.insert(stacked_ref.end(), velocity_ref[i].begin(), velocity_ref[i].end());
     }
-    corr["all"] = correlation(stacked, stacked_ref);
+    corr["all"] = number_or_null(pearson_correlation(stacked, stacked_ref));
     m["velocity_correlation"] = corr;
   } else {
     json rmse = json::object(), max_err = json::object(), rmse_gp = json::object(), rmse_vel = json::object();

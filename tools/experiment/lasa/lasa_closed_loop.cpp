@@ -6,6 +6,7 @@
 
 #include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/sim/arm_integrator.hpp"
+#include "../correlation.hpp"
 
 namespace gpmpc::experiment::lasa {
 namespace {
@@ -18,22 +19,6 @@ double percentile(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
   const std::size_t i = static_cast<std::size_t>(std::ceil(p / 100.0 * static_cast<double>(v.size()))) ;
   return v[std::min(v.size() - 1, i == 0 ? 0 : i - 1)];
-}
-
-// Pearson correlation of the pairs' two members (0 when either is constant).
-double correlation(const std::vector<std::array<double, 2>>& pairs) {
-  if (pairs.empty()) return 0.0;
-  double mean_a = 0.0, mean_b = 0.0;
-  for (const auto& p : pairs) mean_a += p[0], mean_b += p[1];
-  mean_a /= static_cast<double>(pairs.size());
-  mean_b /= static_cast<double>(pairs.size());
-  double ab = 0.0, aa = 0.0, bb = 0.0;
-  for (const auto& p : pairs) {
-    ab += (p[0] - mean_a) * (p[1] - mean_b);
-    aa += (p[0] - mean_a) * (p[0] - mean_a);
-    bb += (p[1] - mean_b) * (p[1] - mean_b);
-  }
-  return aa > 0.0 && bb > 0.0 ? ab / std::sqrt(aa * bb) : 0.0;
 }
 
 double thread_cpu_us() {
@@ -62,8 +47,9 @@ LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::Demonstrati
   Eigen::Vector3d previous_tool = Eigen::Vector3d::Zero(), previous_mean = Eigen::Vector3d::Zero();
   double previous_t = 0.0;
   bool have_previous = false;
-  std::vector<std::array<double, 2>> velocity_pairs;
-  velocity_pairs.reserve(3 * steps.size());
+  std::vector<double> tool_rates, mean_rates;  // every axis, stacked
+  tool_rates.reserve(3 * steps.size());
+  mean_rates.reserve(3 * steps.size());
   std::array<double, 4> tau_joint_sum{};
   int skill_samples = 0;
   if (trace != nullptr) trace->clear();
@@ -101,7 +87,8 @@ LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::Demonstrati
         const Eigen::Vector3d v_mean = (mean - previous_mean) / (t - previous_t);
         squared_velocity_error_sum += (v_tool - v_mean).squaredNorm();
         for (int i = 0; i < 3; ++i) {
-          velocity_pairs.push_back({v_tool(i), v_mean(i)});
+          tool_rates.push_back(v_tool(i));
+          mean_rates.push_back(v_mean(i));
         }
       }
       previous_tool = tool;
@@ -154,7 +141,7 @@ LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::Demonstrati
   m.max_violation = std::max(m.max_joint_violation_rad, m.max_task_violation_m);
   m.rmse_m = std::sqrt(squared_error_sum / std::max(1, skill_samples));
   m.rmse_velocity_mps = std::sqrt(squared_velocity_error_sum / std::max(1, skill_samples - 1));
-  m.velocity_correlation = correlation(velocity_pairs);
+  m.velocity_correlation = pearson_correlation(tool_rates, mean_rates);
   m.mean_abs_tau_nm = tau_sum / (4.0 * std::max(1, skill_samples));
   for (int j = 0; j < 4; ++j)
     m.mean_abs_tau_joint_nm[static_cast<std::size_t>(j)] = tau_joint_sum[static_cast<std::size_t>(j)] / std::max(1, skill_samples);

@@ -22,7 +22,8 @@
 //                       the forward difference of the 100 Hz samples, so
 //                       that a log gives the same; velocity_correlation the
 //                       Pearson correlation of the two rates, all axes
-//                       stacked (1 = the demonstrated velocity profile kept);
+//                       stacked (1 = the demonstrated velocity profile kept;
+//                       NaN, null in JSON, where undefined);
 //   limit_active_steps  steps whose tool point is within kLimitActiveM of a
 //                       task-space limit or beyond it (whole run);
 //   velocity_raised_steps  steps on which the velocity cost was raised near
