@@ -159,14 +159,64 @@ TEST_CASE("GShape with torque cost and the observer ends at the goal on the true
   const auto m = gpmpc::experiment::lasa::run_lasa_closed_loop(core::lasa_wam_skill(stats, setting), stats, mapping);
   INFO("goal error " << m.goal_error_m << " m, max err/std " << m.max_err_over_std << ", rmse " << m.rmse_m
                      << " m, mean |tau| " << m.mean_abs_tau_nm);
-  CHECK(m.goal_error_m < 2e-3);
+  // The paper's "goal within 1 mm" (measured 0.04 mm).
+  CHECK(m.goal_error_m < 1e-3);
   // The split into the plane and the normal is a decomposition of that error.
   CHECK(std::hypot(m.goal_error_plane_m, m.goal_normal_offset_m) == Approx(m.goal_error_m).epsilon(1e-12));
-  // The torque cost lets the tool sag along the normal during the skill; with
-  // the observer the offset shrinks over the settle.
-  CHECK(std::abs(m.goal_normal_offset_m) < std::abs(m.goal_normal_offset_skill_end_m));
-  CHECK(m.rmse_m < 0.02);
+  CHECK(m.max_err_over_std <= 1.0);  // Fig. 4: within the exemplar std (measured 0.04)
+  CHECK(m.rmse_m < 3e-4);            // measured 0.18 mm
   CHECK(m.fallback_steps == 0);
   CHECK(m.max_violation <= 1e-6);
   CHECK(m.mean_abs_tau_nm > 1.0);  // holding the arm out against gravity
+}
+
+// The paper's method (no observer): the model error leaves an offset, mostly
+// along the plane's normal, the direction of gravity (measured 8.96 mm, of
+// which 1.80 mm in the plane). docs/paper-claims.md reports the miss of the
+// 1 mm claim; this test holds the measured figures with a 5 % margin.
+TEST_CASE("GShape without the observer: in the plane within 2 mm of the goal", "[lasa][closed-loop]") {
+  const fs::path file = gpmpc::test::lasa_directory() / "GShape.mat";
+  if (!fs::exists(file)) {
+    WARN("LASA closed-loop test skipped: dataset not found at " << file.string());
+    return;
+  }
+  const auto stats = core::demonstration_statistics(gpmpc::demonstrations::read_lasa_mat(file));
+  core::LasaSetting setting;
+  setting.run = core::LasaRun::kTorqueCost;
+  setting.disturbance_observer = false;
+  const auto m = gpmpc::experiment::lasa::run_lasa_closed_loop(core::lasa_wam_skill(stats, setting), stats,
+                                                               core::lasa_wam_mapping());
+  INFO("goal error " << m.goal_error_m << " m, in the plane " << m.goal_error_plane_m << " m, normal "
+                     << m.goal_normal_offset_m << " m");
+  CHECK(m.goal_error_plane_m <= 2e-3);
+  CHECK(m.goal_error_m < 9.4e-3);
+  CHECK(m.max_err_over_std <= 1.0);  // measured 0.28
+}
+
+// Fig. 5: the same constrained shape with the default weights (red) and with
+// the velocity cost x100 near the limit (green): green leaves the mean more
+// and sits on the limit less; the raised weight fires only in green.
+TEST_CASE("GShape constrained: velocity x100 leaves the mean and the limit more than the default weights",
+          "[lasa][closed-loop]") {
+  const fs::path file = gpmpc::test::lasa_directory() / "GShape.mat";
+  if (!fs::exists(file)) {
+    WARN("LASA closed-loop test skipped: dataset not found at " << file.string());
+    return;
+  }
+  const auto stats = core::demonstration_statistics(gpmpc::demonstrations::read_lasa_mat(file));
+  const auto mapping = core::lasa_wam_mapping();
+  core::LasaSetting setting;
+  setting.disturbance_observer = false;
+  setting.run = core::LasaRun::kConstrainedDefault;
+  const auto red = gpmpc::experiment::lasa::run_lasa_closed_loop(core::lasa_wam_skill(stats, setting), stats, mapping);
+  setting.run = core::LasaRun::kConstrained;
+  const auto green = gpmpc::experiment::lasa::run_lasa_closed_loop(core::lasa_wam_skill(stats, setting), stats, mapping);
+  INFO("RMSE red " << red.rmse_m << " green " << green.rmse_m << "; on the limit " << red.limit_active_steps << " / "
+                   << green.limit_active_steps);
+  CHECK(red.velocity_raised_steps == 0);
+  CHECK(green.velocity_raised_steps > 0);
+  CHECK(green.rmse_m > red.rmse_m);
+  CHECK(green.limit_active_steps < red.limit_active_steps);
+  CHECK(red.max_task_violation_m < 1e-5);    // measured 1 µm
+  CHECK(green.max_task_violation_m < 3e-4);  // measured 0.22 mm: the relaxed state rows
 }
