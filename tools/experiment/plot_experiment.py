@@ -209,6 +209,14 @@ def joint_tracking(summary, c, path):
     if "horizon" in controller and "period_s" in controller:
         ax.axvline(2.0 - controller["horizon"] * controller["period_s"], color="gray", lw=0.6,
                    ls="--", label="horizon reaches 2 s")
+    entry = summary.get("region_entry", {})
+    if "entry_s" in entry:
+        # Fig. 1's claim: maximum torque as the low-variance region enters the horizon.
+        ax.axvline(entry["entry_s"], color="tab:red", lw=0.8, ls="--",
+                   label="horizon reaches the low region (%.2f s)" % entry["entry_s"])
+        if entry.get("first_max_torque_s") is not None:
+            ax.axvline(entry["first_max_torque_s"], color="tab:red", lw=0.6, ls=":",
+                       label="first |τ| at the limit (%.2f s)" % entry["first_max_torque_s"])
     ax.set_ylabel("torque [N·m]")
     ax.set_xlabel("t [s]")
     ax.legend(loc="upper right", fontsize=7, ncol=3)
