@@ -16,7 +16,7 @@
 //   max_err_over_std    per world axis, max over t of |tool − exemplar mean|
 //                       / exemplar std (the std floored as the GP noise is);
 //                       the headline value is the larger of the two plane
-//                       axes (the normal's std is the fixed 3.2 cm);
+//                       axes (the normal's std is prescribed, not demonstrated);
 //   rmse_m              RMS over t of |tool − exemplar mean| (3-D);
 //   rmse_velocity_mps   RMS over t of |v_tool − v_mean| (3-D), both rates
 //                       the forward difference of the 100 Hz samples, so
