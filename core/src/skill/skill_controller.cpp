@@ -1,5 +1,9 @@
 #include "gpmpc/core/skill/skill_controller.hpp"
 
+#include <algorithm>
+#include <string>
+#include <vector>
+
 #include "skill_controller_impl.hpp"
 
 namespace gpmpc::core {
@@ -19,9 +23,54 @@ const char* to_string(ArmKind arm) noexcept {
 
 int joint_count(ArmKind arm) noexcept { return arm == ArmKind::kPlanar2 ? 2 : kWam4Joints; }
 
+const std::vector<ControllerShape>& built_controller_shapes() {
+  static const std::vector<ControllerShape> shapes = [] {
+    std::vector<ControllerShape> all = skill_detail::planar_controller_shapes();
+    for (const ControllerShape& s : skill_detail::wam4_controller_shapes()) all.push_back(s);
+    return all;
+  }();
+  return shapes;
+}
+
+bool controller_shape_built(ArmKind arm, int horizon, int outputs) {
+  for (const ControllerShape& s : built_controller_shapes())
+    if (s.arm == arm && s.horizon == horizon && s.outputs == outputs) return true;
+  return false;
+}
+
 std::string supported_controller_shapes() {
-  return "planar2: N = 20 or 45 with 2 outputs (joint or task space); "
-         "wam4: N = 45 with 3 task-space outputs or 4 joint-space outputs";
+  // Output counts that share their horizons are said together:
+  // "planar2: N = 20 or 45 with 2 outputs; wam4: N = 45 with 3 or 4 outputs".
+  const auto join = [](const std::vector<int>& v) {
+    std::string out;
+    for (std::size_t i = 0; i < v.size(); ++i)
+      out += (i == 0 ? "" : i + 1 == v.size() ? " or " : ", ") + std::to_string(v[i]);
+    return out;
+  };
+  std::string text;
+  for (ArmKind arm : {ArmKind::kPlanar2, ArmKind::kWam4}) {
+    std::vector<std::pair<std::vector<int>, std::vector<int>>> groups;  // (horizons, output counts)
+    std::vector<int> counts;
+    for (const ControllerShape& s : built_controller_shapes())
+      if (s.arm == arm && std::find(counts.begin(), counts.end(), s.outputs) == counts.end())
+        counts.push_back(s.outputs);
+    for (int ny : counts) {
+      std::vector<int> horizons;
+      for (const ControllerShape& s : built_controller_shapes())
+        if (s.arm == arm && s.outputs == ny) horizons.push_back(s.horizon);
+      auto same = std::find_if(groups.begin(), groups.end(), [&](const auto& g) { return g.first == horizons; });
+      if (same == groups.end())
+        groups.push_back({horizons, {ny}});
+      else
+        same->second.push_back(ny);
+    }
+    if (groups.empty()) continue;
+    text += (text.empty() ? "" : "; ") + std::string(to_string(arm)) + ":";
+    for (std::size_t g = 0; g < groups.size(); ++g)
+      text += (g == 0 ? " " : ", ") + std::string("N = ") + join(groups[g].first) + " with " + join(groups[g].second) +
+              " outputs";
+  }
+  return text;
 }
 
 void validate(const SkillSpec& s) {
@@ -35,6 +84,10 @@ void validate(const SkillSpec& s) {
     for (std::size_t i = 0; i < ny; ++i)
       if (s.task_rows[i] < 0 || s.task_rows[i] > 2) fail("task row ", i, " must be 0, 1 or 2 (x, y, z), got ", s.task_rows[i]);
   }
+  // Before anything is trained: a shape that is not compiled cannot run.
+  if (!controller_shape_built(s.arm, s.horizon, static_cast<int>(ny)))
+    fail("no controller is built for ", to_string(s.arm), " with horizon N = ", s.horizon, " and ", ny,
+         " outputs; supported: ", supported_controller_shapes());
   if (!(s.period_s > 0.0) || !std::isfinite(s.period_s)) fail("period_s must be positive, got ", s.period_s);
   if (!(s.duration_s > 0.0) || !std::isfinite(s.duration_s)) fail("duration_s must be positive, got ", s.duration_s);
   check_size(s.torque_weight, nq, "torque_weight", true);

@@ -179,9 +179,39 @@ class SkillControllerImpl final : public SkillController {
 };
 
 
-// One per arm, defined in skill_controller_<arm>.cpp; nullptr when the
-// (N, outputs) shape is not compiled for that arm.
+// One (N, outputs) shape of an arm's controller.
+template <int N, int Ny>
+struct Shape {
+  static constexpr int kHorizon = N;
+  static constexpr int kOutputs = Ny;
+};
+
+// The shapes compiled for one arm. The list both instantiates the
+// controllers and answers which shapes exist, so the two cannot disagree.
+template <class... Shapes>
+struct ShapeList {
+  template <class Model>
+  static std::unique_ptr<SkillController> make(const SkillSpec& spec) {
+    std::unique_ptr<SkillController> out;
+    const auto try_one = [&](auto shape) {
+      using S = decltype(shape);
+      if (!out && spec.horizon == S::kHorizon && static_cast<int>(spec.outputs.size()) == S::kOutputs)
+        out = std::make_unique<SkillControllerImpl<Model, S::kHorizon, S::kOutputs>>(spec);
+    };
+    (try_one(Shapes{}), ...);
+    return out;
+  }
+  static std::vector<ControllerShape> list(ArmKind arm) {
+    return {ControllerShape{arm, Shapes::kHorizon, Shapes::kOutputs}...};
+  }
+};
+
+// One pair per arm, defined in skill_controller_<arm>.cpp: the controller,
+// or nullptr when the (N, outputs) shape is not compiled for that arm, and
+// the shapes that are.
 std::unique_ptr<SkillController> make_planar_controller(const SkillSpec& spec);
 std::unique_ptr<SkillController> make_wam4_controller(const SkillSpec& spec);
+std::vector<ControllerShape> planar_controller_shapes();
+std::vector<ControllerShape> wam4_controller_shapes();
 
 }  // namespace gpmpc::core::skill_detail

@@ -2,12 +2,14 @@
 #include "skill_controller_impl.hpp"
 
 namespace gpmpc::core::skill_detail {
+namespace {
+using PlanarShapes = ShapeList<Shape<20, 2>, Shape<45, 2>>;
+}  // namespace
 
 std::unique_ptr<SkillController> make_planar_controller(const SkillSpec& spec) {
-  if (spec.outputs.size() != 2) return nullptr;
-  if (spec.horizon == 20) return std::make_unique<SkillControllerImpl<PlanarTwoLinkArm, 20, 2>>(spec);
-  if (spec.horizon == 45) return std::make_unique<SkillControllerImpl<PlanarTwoLinkArm, 45, 2>>(spec);
-  return nullptr;
+  return PlanarShapes::make<PlanarTwoLinkArm>(spec);
 }
+
+std::vector<ControllerShape> planar_controller_shapes() { return PlanarShapes::list(ArmKind::kPlanar2); }
 
 }  // namespace gpmpc::core::skill_detail

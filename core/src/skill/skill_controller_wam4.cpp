@@ -1,13 +1,16 @@
-// SkillController instantiations for the 4-dof WAM.
+// SkillController instantiations for the 4-dof WAM: task space (3 outputs)
+// and joint space (4).
 #include "skill_controller_impl.hpp"
 
 namespace gpmpc::core::skill_detail {
+namespace {
+using Wam4Shapes = ShapeList<Shape<45, 3>, Shape<45, 4>>;
+}  // namespace
 
 std::unique_ptr<SkillController> make_wam4_controller(const SkillSpec& spec) {
-  if (spec.horizon != 45) return nullptr;
-  if (spec.outputs.size() == 3) return std::make_unique<SkillControllerImpl<SerialArm<kWam4Joints>, 45, 3>>(spec);
-  if (spec.outputs.size() == 4) return std::make_unique<SkillControllerImpl<SerialArm<kWam4Joints>, 45, 4>>(spec);
-  return nullptr;
+  return Wam4Shapes::make<SerialArm<kWam4Joints>>(spec);
 }
+
+std::vector<ControllerShape> wam4_controller_shapes() { return Wam4Shapes::list(ArmKind::kWam4); }
 
 }  // namespace gpmpc::core::skill_detail

@@ -1,1 +1,1 @@
-gpmpc_add_test(test_skill LABELS mpc SOURCES test_skill_controller.cpp)
+gpmpc_add_test(test_skill LABELS mpc SOURCES test_skill_controller.cpp test_controller_shapes.cpp)

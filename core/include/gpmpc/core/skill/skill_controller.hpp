@@ -8,6 +8,7 @@
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -64,6 +65,20 @@ class SkillController {
   explicit SkillController(SkillSpec spec) : spec_(std::move(spec)) {}
   SkillSpec spec_;
 };
+
+// A compiled controller: GpMpc<Model of arm, horizon, outputs>. Only these
+// shapes can run; a configuration asks for one by its arm, horizon and
+// number of tracked outputs.
+struct ControllerShape {
+  ArmKind arm = ArmKind::kPlanar2;
+  int horizon = 0;  // N
+  int outputs = 0;  // tracked outputs
+};
+
+// Every shape make_skill_controller builds, arm by arm.
+const std::vector<ControllerShape>& built_controller_shapes();
+// Whether make_skill_controller builds this shape.
+bool controller_shape_built(ArmKind arm, int horizon, int outputs);
 
 // Validates the spec, trains one GP per output, precomputes the schedules
 // and builds the controller. Throws SetupError with a message naming the
