@@ -14,6 +14,7 @@
 
 #include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
+#include "gpmpc/core/skill/skill_controller.hpp"
 #include "gpmpc/demonstrations/demonstration_readers.hpp"
 
 namespace gpmpc::daemon {
@@ -312,6 +313,11 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
     if (*v < 1 || *v > core::kMaxHorizon)
       Check{t, "horizon"}.fail("expected an integer in [1, " + std::to_string(core::kMaxHorizon) + "], got " +
                                std::to_string(*v) + " (built: " + core::supported_controller_shapes() + ")");
+    // The arm and the outputs come with the base, so the shape is known here.
+    if (!core::controller_shape_built(s.arm, static_cast<int>(*v), ny))
+      Check{t, "horizon"}.fail("no controller is built for " + std::string(core::to_string(s.arm)) + " with N = " +
+                               std::to_string(*v) + " and " + std::to_string(ny) +
+                               " outputs; built: " + core::supported_controller_shapes());
     s.horizon = static_cast<int>(*v);
   }
   if (auto v = t.number("period_s", "control period, s")) s.period_s = Check{t, "period_s"}.positive_finite(*v, "s");

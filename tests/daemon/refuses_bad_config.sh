@@ -54,4 +54,18 @@ check missing-demonstrations "no-such-demos.csv" 'config_version = 1
 base = "lasa-wam4"
 [demonstrations]
 file = "no-such-demos.csv"'
+check unbuilt-horizon "N = 30 and 2 outputs; built: planar2: N = 20 or 45" 'config_version = 1
+[skill]
+base = "planar-task"
+horizon = 30'
+
+# --print-config refuses it too, with the same message, and prints no TOML.
+status=0
+"$daemon" --config "$work_dir/unbuilt-horizon.toml" --print-config > "$work_dir/out" 2>&1 || status=$?
+[ "$status" = 2 ] || { cat "$work_dir/out" >&2; fail "unbuilt-horizon: --print-config exited with $status, not 2"; }
+grep -qF "unbuilt-horizon.toml:4: skill.horizon" "$work_dir/out" && grep -qF "N = 20 or 45" "$work_dir/out" ||
+  { cat "$work_dir/out" >&2; fail "unbuilt-horizon: --print-config does not name file:line, key and the built shapes"; }
+! grep -q '^\[skill\]' "$work_dir/out" || { cat "$work_dir/out" >&2; fail "unbuilt-horizon: --print-config printed a configuration"; }
+echo "ok --print-config refuses an unbuilt horizon"
+
 echo "ok both programs refuse every invalid configuration before starting"

@@ -74,7 +74,8 @@ class ConfigError : public std::runtime_error {
 
 inline constexpr int kConfigVersion = 1;
 
-// Loads a TOML file; throws ConfigError.
+// Loads a TOML file; throws ConfigError, also for a horizon the controller
+// is not built for (core::controller_shape_built).
 SystemConfig load_config(const std::string& path);
 
 // Parses TOML text as if read from a file called source_name (tests, and
