@@ -1,5 +1,6 @@
 #include "gpmpc/daemon/config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -123,6 +124,44 @@ class TableReader {
     if (size < 0 && array->empty()) fail_at(*node, key, "expected " + form + ", got an empty array");
     std::vector<double> out;
     for (const toml::node& element : *array) out.push_back(to_number(element, key, expected));
+    return out;
+  }
+
+  // One number for every entry, or an array of exactly `size` numbers.
+  std::optional<std::vector<double>> number_or_numbers(std::string_view key, int size, const char* expected) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    if (node->is_array()) return numbers(key, size, expected);
+    if (!node->is_number())
+      fail_at(*node, key, std::string("expected ") + expected + " (a number, or an array of " + std::to_string(size) +
+                              " numbers), got " + type_name(*node));
+    return std::vector<double>(static_cast<std::size_t>(size), to_number(*node, key, expected));
+  }
+
+  // One of the names for every entry, or an array of exactly `size` of them;
+  // returns their indices.
+  std::optional<std::vector<std::size_t>> choice_or_choices(std::string_view key, const std::vector<std::string>& names,
+                                                            int size) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    const toml::array* array = node->as_array();
+    if (!array) {
+      const auto one = choice(key, names);
+      return std::vector<std::size_t>(static_cast<std::size_t>(size), *one);
+    }
+    std::string expected = "one of";
+    for (std::size_t i = 0; i < names.size(); ++i) expected += (i ? ", \"" : " \"") + names[i] + "\"";
+    const std::string form = "a string (" + expected + ") or an array of " + std::to_string(size) + " of them";
+    if (static_cast<int>(array->size()) != size)
+      fail_at(*node, key, "expected " + form + ", got " + std::to_string(array->size()) + " entries");
+    std::vector<std::size_t> out;
+    for (const toml::node& element : *array) {
+      if (!element.is_string()) fail_at(element, key, "expected " + form + ", got " + type_name(element));
+      const std::string& value = element.as_string()->get();
+      const auto it = std::find(names.begin(), names.end(), value);
+      if (it == names.end()) fail_at(element, key, "\"" + value + "\" is not " + expected);
+      out.push_back(static_cast<std::size_t>(it - names.begin()));
+    }
     return out;
   }
 
@@ -325,21 +364,28 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
   if (auto v = t.choice("covariance", kCovarianceNames))
     s.covariance = *v == 0 ? core::HorizonCovariance::kFull : core::HorizonCovariance::kDiagonal;
 
+  // Each key: one value for every output, or an array with one per output.
   if (auto g = t.table("gp")) {
-    std::optional<double> sigma_f, length_scale, prior_mean;
-    if (auto v = g->number("sigma_f", "signal std, unit of the variable")) sigma_f = Check{*g, "sigma_f"}.positive_finite(*v, "unit of the variable");
-    if (auto v = g->number("length_scale_s", "kernel length scale, s")) length_scale = Check{*g, "length_scale_s"}.positive_finite(*v, "s");
-    if (auto v = g->number("prior_mean", "prior mean, unit of the variable")) {
-      if (!std::isfinite(*v)) Check{*g, "prior_mean"}.fail("expected a finite number");
-      prior_mean = *v;
+    const auto each = [&](auto&& assign) {
+      for (std::size_t i = 0; i < s.outputs.size(); ++i) assign(s.outputs[i].gp, i);
+    };
+    if (auto v = g->number_or_numbers("sigma_f", ny, "signal std, unit of the variable")) {
+      for (double x : *v) Check{*g, "sigma_f"}.positive_finite(x, "unit of the variable");
+      each([&](core::GpSettings& gp, std::size_t i) { gp.sigma_f = (*v)[i]; });
     }
-    const auto extrapolation = g->choice("extrapolation", kExtrapolationNames);
-    for (auto& o : s.outputs) {
-      if (sigma_f) o.gp.sigma_f = *sigma_f;
-      if (length_scale) o.gp.length_scale_s = *length_scale;
-      if (prior_mean) o.gp.prior_mean = *prior_mean;
-      if (extrapolation) o.gp.extrapolation = *extrapolation == 0 ? core::GpExtrapolation::kHoldLast : core::GpExtrapolation::kRevertToPrior;
+    if (auto v = g->number_or_numbers("length_scale_s", ny, "kernel length scale, s")) {
+      for (double x : *v) Check{*g, "length_scale_s"}.positive_finite(x, "s");
+      each([&](core::GpSettings& gp, std::size_t i) { gp.length_scale_s = (*v)[i]; });
     }
+    if (auto v = g->number_or_numbers("prior_mean", ny, "prior mean, unit of the variable")) {
+      for (double x : *v)
+        if (!std::isfinite(x)) Check{*g, "prior_mean"}.fail("expected finite numbers, got " + Check::format(x));
+      each([&](core::GpSettings& gp, std::size_t i) { gp.prior_mean = (*v)[i]; });
+    }
+    if (auto v = g->choice_or_choices("extrapolation", kExtrapolationNames, ny))
+      each([&](core::GpSettings& gp, std::size_t i) {
+        gp.extrapolation = (*v)[i] == 0 ? core::GpExtrapolation::kHoldLast : core::GpExtrapolation::kRevertToPrior;
+      });
     g->finish();
   }
 
@@ -609,12 +655,32 @@ std::string to_toml(const SystemConfig& config) {
   line("covariance", quote(core::to_string(s.covariance)));
 
   if (!s.outputs.empty()) {
-    const core::GpSettings& g = s.outputs.front().gp;
-    out << "\n[skill.gp]  # every output\n";
-    number("sigma_f", g.sigma_f, "unit of the variable");
-    number("length_scale_s", g.length_scale_s);
-    number("prior_mean", g.prior_mean);
-    line("extrapolation", quote(core::to_string(g.extrapolation)));
+    // One value where every output has the same, else one per output.
+    std::string names;
+    for (const auto& o : s.outputs) names += (names.empty() ? "" : ", ") + o.name;
+    const std::string per_output = "per output: " + names;
+    auto gp_number = [&](const char* key, double core::GpSettings::*field, const char* comment) {
+      std::vector<double> v;
+      for (const auto& o : s.outputs) v.push_back(o.gp.*field);
+      if (std::all_of(v.begin(), v.end(), [&](double x) { return x == v.front(); }))
+        number(key, v.front(), comment);
+      else
+        line(key, format_array(v), per_output.c_str());
+    };
+    out << "\n[skill.gp]  # one value for every output, or an array per output\n";
+    gp_number("sigma_f", &core::GpSettings::sigma_f, "unit of the variable");
+    gp_number("length_scale_s", &core::GpSettings::length_scale_s, nullptr);
+    gp_number("prior_mean", &core::GpSettings::prior_mean, nullptr);
+    std::vector<std::string> extrapolation;
+    for (const auto& o : s.outputs) extrapolation.push_back(quote(core::to_string(o.gp.extrapolation)));
+    const auto same = [&](const std::string& e) { return e == extrapolation.front(); };
+    if (std::all_of(extrapolation.begin(), extrapolation.end(), same)) {
+      line("extrapolation", extrapolation.front());
+    } else {
+      std::string array = "[";
+      for (std::size_t i = 0; i < extrapolation.size(); ++i) array += (i ? ", " : "") + extrapolation[i];
+      line("extrapolation", array + "]", per_output.c_str());
+    }
 
     out << "\n[skill.outputs]  # one entry per output:";
     for (const auto& o : s.outputs) out << " " << o.name;

@@ -286,3 +286,45 @@ TEST_CASE("a horizon the controller is not built for is refused at load, naming 
   // A built one loads.
   CHECK(parse_config(std::string(kHeader) + "horizon = 45\n", "ok.toml").skill.horizon == 45);
 }
+
+TEST_CASE("GP settings per output: one value for all, or an array with one per output", "[daemon][config]") {
+  SECTION("arrays reach each output and print back as arrays; equal values print as one") {
+    const auto config = parse_config(std::string(kHeader) +
+                                         "[skill.gp]\nsigma_f = 20\nprior_mean = [0.25, -0.5]\n"
+                                         "length_scale_s = [0.2, 0.2]\n"
+                                         "extrapolation = [\"hold_last\", \"revert_to_prior\"]\n",
+                                     "per-output.toml");
+    const auto& o = config.skill.outputs;
+    CHECK(o[0].gp.sigma_f == 20.0);
+    CHECK(o[1].gp.sigma_f == 20.0);
+    CHECK(o[0].gp.prior_mean == 0.25);
+    CHECK(o[1].gp.prior_mean == -0.5);
+    CHECK(o[0].gp.extrapolation == gpmpc::core::GpExtrapolation::kHoldLast);
+    CHECK(o[1].gp.extrapolation == gpmpc::core::GpExtrapolation::kRevertToPrior);
+    const std::string text = to_toml(config);
+    CHECK_THAT(text, Contains("sigma_f = 20.0") && Contains("prior_mean = [0.25, -0.5]") &&
+                         Contains("length_scale_s = 0.2") &&
+                         Contains("extrapolation = [\"hold_last\", \"revert_to_prior\"]"));
+    const auto again = parse_config(text, "printed.toml");
+    for (std::size_t i = 0; i < 2; ++i) {
+      CHECK(again.skill.outputs[i].gp.prior_mean == o[i].gp.prior_mean);
+      CHECK(again.skill.outputs[i].gp.extrapolation == o[i].gp.extrapolation);
+    }
+  }
+  SECTION("an array of the wrong length") {
+    const auto m = error_of(std::string(kHeader) + "[skill.gp]\nprior_mean = [1, 2, 3]\n");
+    CHECK_THAT(m, Contains("broken.toml:5") && Contains("skill.gp.prior_mean") && Contains("an array of 2 numbers"));
+  }
+  SECTION("neither a number nor an array") {
+    const auto m = error_of(std::string(kHeader) + "[skill.gp]\nsigma_f = \"big\"\n");
+    CHECK_THAT(m, Contains("skill.gp.sigma_f") && Contains("or an array of 2 numbers") && Contains("got a string"));
+  }
+  SECTION("an entry out of range") {
+    const auto m = error_of(std::string(kHeader) + "[skill.gp]\nlength_scale_s = [0.2, -1]\n");
+    CHECK_THAT(m, Contains("skill.gp.length_scale_s") && Contains("positive"));
+  }
+  SECTION("an unknown extrapolation in an array") {
+    const auto m = error_of(std::string(kHeader) + "[skill.gp]\nextrapolation = [\"hold_last\", \"guess\"]\n");
+    CHECK_THAT(m, Contains("skill.gp.extrapolation") && Contains("\"guess\"") && Contains("revert_to_prior"));
+  }
+}
