@@ -205,10 +205,13 @@ void run_lockstep(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock,
 int run(const Options& o) {
   SystemConfig config = effective_config(o);
   if (o.print_config) {
+    // stdout stays TOML (the warnings are also comments in it).
+    for (const auto& w : config.warnings) std::cerr << "gpmpc-daemon: warning: " << config.source << ": " << w << "\n";
     std::cout << to_toml(config);
     return 0;
   }
   spdlog::info("gpmpc-daemon: configuration {}", config.source);
+  for (const auto& w : config.warnings) spdlog::warn("{}: {}", config.source, w);
   spdlog::info("effective configuration:\n{}", to_toml(config));
 
   const auto t0 = std::chrono::steady_clock::now();

@@ -14,6 +14,8 @@
 #include <toml++/toml.h>
 
 #include "gpmpc/core/setup_error.hpp"
+#include "gpmpc/core/model/planar_two_link_arm.hpp"
+#include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
 #include "gpmpc/core/skill/skill_controller.hpp"
 #include "gpmpc/demonstrations/demonstration_readers.hpp"
@@ -536,6 +538,7 @@ SystemConfig read_document(const toml::table& root, const std::string& file) {
   } catch (const core::SetupError& e) {
     throw ConfigError(file + ": [skill] is not valid: " + e.what());
   }
+  config.warnings = start_state_warnings(config.skill);
   return config;
 }
 
@@ -616,7 +619,51 @@ SystemConfig builtin_config(const std::string& name) {
   config.skill = builtin_skill(name);
   config.skill_base = name;
   config.source = "builtin:" + name;
+  config.warnings = start_state_warnings(config.skill);
   return config;
+}
+
+std::vector<std::string> start_state_warnings(const core::SkillSpec& s) {
+  // Rounding of an inverse-kinematics start onto a limit is not a warning.
+  constexpr double kTolerance = 1e-9;
+  std::vector<std::string> out;
+  const std::size_t nq = s.q0_rad.size();
+  const auto format = [](double v) { return format_double(v); };
+  for (std::size_t j = 0; j < nq; ++j) {
+    const std::string q = "[skill.start] q_rad[" + std::to_string(j) + "] = " + format(s.q0_rad[j]) + " rad";
+    if (j < s.joint_min_rad.size() && s.q0_rad[j] < s.joint_min_rad[j] - kTolerance)
+      out.push_back(q + " is below joint_min_rad[" + std::to_string(j) + "] = " + format(s.joint_min_rad[j]) + " rad");
+    if (j < s.joint_max_rad.size() && s.q0_rad[j] > s.joint_max_rad[j] + kTolerance)
+      out.push_back(q + " is above joint_max_rad[" + std::to_string(j) + "] = " + format(s.joint_max_rad[j]) + " rad");
+  }
+  // The outputs at the start: the joints themselves, or the true arm's tool point.
+  std::vector<double> y(s.outputs.size(), 0.0);
+  if (s.space == core::TrackingSpace::kJoint) {
+    for (std::size_t i = 0; i < y.size() && i < nq; ++i) y[i] = s.q0_rad[i];
+  } else {
+    core::Vector3 p = core::Vector3::Zero();
+    if (s.arm == core::ArmKind::kPlanar2 && nq == 2) {
+      p = core::PlanarTwoLinkArm(s.planar).tool_position(core::PlanarTwoLinkArm::JointVec(s.q0_rad[0], s.q0_rad[1]));
+    } else if (s.arm == core::ArmKind::kWam4 && nq == static_cast<std::size_t>(core::kWam4Joints)) {
+      core::SerialArm<core::kWam4Joints>::JointVec q;
+      for (std::size_t j = 0; j < nq; ++j) q(static_cast<Eigen::Index>(j)) = s.q0_rad[j];
+      p = core::SerialArm<core::kWam4Joints>(core::wam4_parameters(s.wam4)).tool_position(q);
+    } else {
+      return out;  // sizes validate() refuses
+    }
+    for (std::size_t i = 0; i < y.size() && i < s.task_rows.size(); ++i) y[i] = p(s.task_rows[i]);
+  }
+  const char* unit = s.space == core::TrackingSpace::kJoint ? " rad" : " m";
+  for (std::size_t i = 0; i < y.size(); ++i) {
+    const core::OutputSpec& o = s.outputs[i];
+    const std::string at = "the start state's output " + o.name + " = " + format(y[i]) + unit +
+                           (s.space == core::TrackingSpace::kTask ? " (the tool point)" : "");
+    if (y[i] < o.min - kTolerance)
+      out.push_back(at + " is below [skill.outputs] min[" + std::to_string(i) + "] = " + format(o.min) + unit);
+    if (y[i] > o.max + kTolerance)
+      out.push_back(at + " is above [skill.outputs] max[" + std::to_string(i) + "] = " + format(o.max) + unit);
+  }
+  return out;
 }
 
 SystemConfig parse_config(const std::string& toml_text, const std::string& source_name) {
@@ -644,6 +691,7 @@ std::string to_toml(const SystemConfig& config) {
   auto boolean = [](bool b) { return std::string(b ? "true" : "false"); };
 
   out << "# Effective configuration (source: " << config.source << ")\n";
+  for (const std::string& w : config.warnings) out << "# warning: " << w << "\n";
   line("config_version", std::to_string(kConfigVersion));
 
   out << "\n[skill]\n";

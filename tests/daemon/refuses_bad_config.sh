@@ -68,4 +68,22 @@ grep -qF "unbuilt-horizon.toml:4: skill.horizon" "$work_dir/out" && grep -qF "N 
 ! grep -q '^\[skill\]' "$work_dir/out" || { cat "$work_dir/out" >&2; fail "unbuilt-horizon: --print-config printed a configuration"; }
 echo "ok --print-config refuses an unbuilt horizon"
 
+# A start outside a limit loads, with a warning: on stderr with
+# --print-config (stdout stays TOML that loads again), and in the daemon's
+# start-up log.
+printf '%s\n' 'config_version = 1' '[skill]' 'base = "planar-task"' '[skill.outputs]' 'max = [0.3, inf]' \
+  > "$work_dir/start-outside.toml"
+"$daemon" --config "$work_dir/start-outside.toml" --print-config > "$work_dir/printed.toml" 2> "$work_dir/err" ||
+  { cat "$work_dir/err" >&2; fail "start-outside: --print-config failed"; }
+grep -qF "warning: $work_dir/start-outside.toml: the start state's output y" "$work_dir/err" ||
+  { cat "$work_dir/err" >&2; fail "start-outside: --print-config gave no warning on stderr"; }
+"$daemon" --config "$work_dir/printed.toml" --print-config > /dev/null 2>&1 ||
+  fail "start-outside: the printed configuration does not load"
+status=0
+timeout 5 "$daemon" --config "$work_dir/start-outside.toml" --lcm-url memq:// > "$work_dir/out" 2>&1 || status=$?
+[ "$status" = 124 ] || { cat "$work_dir/out" >&2; fail "start-outside: the daemon exited with $status instead of running"; }
+grep -q "warn.*start-outside.toml: the start state's output y = .* is above \[skill.outputs\] max\[0\] = 0.3 m" "$work_dir/out" ||
+  { cat "$work_dir/out" >&2; fail "start-outside: the daemon's log has no warning"; }
+echo "ok a start outside the limits is warned about at load"
+
 echo "ok both programs refuse every invalid configuration before starting"

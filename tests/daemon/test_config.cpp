@@ -328,3 +328,33 @@ TEST_CASE("GP settings per output: one value for all, or an array with one per o
     CHECK_THAT(m, Contains("skill.gp.extrapolation") && Contains("\"guess\"") && Contains("revert_to_prior"));
   }
 }
+
+TEST_CASE("a start state outside the limits loads with a warning", "[daemon][config]") {
+  SECTION("outside a joint limit") {
+    const auto config = parse_config(std::string(kHeader) +
+                                         "[skill.limits]\njoint_min_rad = [-3, -1]\njoint_max_rad = [3, 1]\n"
+                                         "[skill.start]\nq_rad = [0.5, 1.5]\n",
+                                     "start.toml");
+    REQUIRE(config.warnings.size() == 1);
+    CHECK_THAT(config.warnings[0], Contains("q_rad[1] = 1.5") && Contains("above joint_max_rad[1] = 1.0 rad"));
+    CHECK_THAT(to_toml(config), Contains("# warning: [skill.start] q_rad[1]"));
+  }
+  SECTION("its tool point outside a task-space limit") {
+    const auto config = parse_config("config_version = 1\n[skill]\nbase = \"planar-task\"\n"
+                                     "[skill.outputs]\nmax = [0.3, inf]\n",
+                                     "task.toml");
+    REQUIRE(config.warnings.size() == 1);
+    CHECK_THAT(config.warnings[0], Contains("output y") && Contains("above [skill.outputs] max[0] = 0.3 m"));
+  }
+  SECTION("none for the built-in configurations and the files of config/") {
+    for (const auto& name : gpmpc::daemon::builtin_config_names()) {
+      CAPTURE(name);
+      CHECK(gpmpc::daemon::builtin_config(name).warnings.empty());
+    }
+    for (const auto& path : config_files()) {
+      CAPTURE(path.string());
+      if (needs_absent_lasa_dataset(path)) continue;
+      CHECK(load_config(path.string()).warnings.empty());
+    }
+  }
+}

@@ -59,7 +59,15 @@ struct SystemConfig {
   std::string skill_base = "planar-joint";      // the built-in skill the file started from
   bool from_demonstrations = false;             // skill_base is kLasaWamBase
   DemonstrationsConfig demonstrations;
+  // What loads but is probably not meant (a start state outside the
+  // limits), one sentence each; the programs print them after the source.
+  std::vector<std::string> warnings;
 };
+
+// The start state's positions outside the joint limits, and its tool point
+// (true kinematics) or joint outputs outside the output limits, one
+// sentence each; empty when the start is within every limit.
+std::vector<std::string> start_state_warnings(const core::SkillSpec& skill);
 
 // The statistics a demonstrations-based skill was built from (reads the
 // files again); throws ConfigError naming the file.
@@ -90,7 +98,8 @@ inline constexpr const char* kDefaultBuiltinConfig = "planar-joint";
 
 // The effective configuration as TOML text in the file schema: loading it
 // again gives the same configuration (logged once at start-up; also
-// `gpmpc-daemon --print-config`).
+// `gpmpc-daemon --print-config`). GP settings that differ between outputs
+// are written per output; the warnings come first, as comments.
 std::string to_toml(const SystemConfig& config);
 
 }  // namespace gpmpc::daemon
