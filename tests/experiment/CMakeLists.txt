@@ -1,10 +1,11 @@
 # The experiment runner's library: metrics on synthetic record tables, the
-# CSV round trip, the LCM log reader, and the paper's planar experiments in
-# closed loop.
+# CSV round trip, the LCM log reader, the paper's planar experiments in
+# closed loop, and summaries of a configuration's run.
 gpmpc_add_test(test_experiment LABELS mpc SOURCES
   test_metrics.cpp
   test_closed_loop.cpp
   test_lcm_log_records.cpp
+  test_summary_fidelity.cpp
   LIBRARIES gpmpc::experiment_checked gpmpc::lcmtypes)
 
 # The same skill through gpmpc-sim + gpmpc-daemon over LCM (tools/run-over-lcm,

@@ -11,21 +11,22 @@ set(gpmpc_experiment_sources
   ${CMAKE_CURRENT_SOURCE_DIR}/paper_experiments.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/records.cpp)
 
-# gpmpc_add_experiment_library(<name> <core target>): one build on one build
-# of the core; the tests link the one on the checked core. Of sim/ only the
+# gpmpc_add_experiment_library(<name> <core target> <config target>): one
+# build on one build of the core (and of the configuration library, from
+# which an experiment is made); the tests link the one on the checked core. Of sim/ only the
 # header-only ArmIntegrator is used, so the sim library (and its LCM process
 # code) is not linked; of LCM, the message types and the log reader.
-function(gpmpc_add_experiment_library name core)
+function(gpmpc_add_experiment_library name core config)
   add_library(${name} STATIC ${gpmpc_experiment_sources})
   target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/sim/include)
-  target_link_libraries(${name} PUBLIC ${core} nlohmann_json::nlohmann_json PRIVATE gpmpc::lcmtypes)
+  target_link_libraries(${name} PUBLIC ${core} ${config} nlohmann_json::nlohmann_json PRIVATE gpmpc::lcmtypes)
   gpmpc_set_warnings(${name})
 endfunction()
 
-gpmpc_add_experiment_library(gpmpc_experiment_lib gpmpc::core)
+gpmpc_add_experiment_library(gpmpc_experiment_lib gpmpc::core gpmpc::config)
 add_library(gpmpc::experiment ALIAS gpmpc_experiment_lib)
 if(TARGET gpmpc::core_checked)
-  gpmpc_add_experiment_library(gpmpc_experiment_lib_checked gpmpc::core_checked)
+  gpmpc_add_experiment_library(gpmpc_experiment_lib_checked gpmpc::core_checked gpmpc::config_checked)
   add_library(gpmpc::experiment_checked ALIAS gpmpc_experiment_lib_checked)
 endif()
 

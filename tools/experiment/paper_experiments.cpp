@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 #include "gpmpc/core/skill/paper_skills.hpp"
@@ -14,6 +15,15 @@ constexpr const char* kReferenceNote =
     "stand-in for the paper's eq. (26) (not reproduced), see core/skill/paper_skills.hpp";
 constexpr double kStaticRegionEnd = 2.0;  // s, planar-joint
 
+enum class Family { kJoint, kTask };
+
+Family family_of(const std::string& base) {
+  if (base == "planar-joint") return Family::kJoint;
+  if (base == "planar-task" || base == "planar-task-vel100") return Family::kTask;
+  throw std::invalid_argument("no planar experiment starts from base '" + base +
+                              "' (known: planar-joint, planar-task, planar-task-vel100)");
+}
+
 // Rate of a reference by central differences, one-sided at its ends (the
 // stand-in references are held outside [0, duration]).
 template <class Reference>
@@ -25,32 +35,115 @@ std::array<double, 2> rate(const Reference& reference, double t_s, double begin_
   return {(yb[0] - ya[0]) / (b - a), (yb[1] - ya[1]) / (b - a)};
 }
 
+// The reference and its rate at skill time t; end_s is where the base's
+// reference stops (it is held after), whatever duration the run has.
+template <class Reference>
+std::function<void(double, Eigen::Ref<Eigen::VectorXd>, Eigen::Ref<Eigen::VectorXd>)> sampled(Reference reference,
+                                                                                            double end_s) {
+  return [reference, end_s](double t, Eigen::Ref<Eigen::VectorXd> y, Eigen::Ref<Eigen::VectorXd> yd) {
+    const auto p = reference(t);
+    const auto v = rate(reference, t, 0.0, end_s);
+    y << p[0], p[1];
+    yd << v[0], v[1];
+  };
+}
+
+std::string format(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+// One value when every output has it, else one per output by name.
+template <class Get>
+json per_output(const core::SkillSpec& s, Get get) {
+  const auto first = get(s.outputs.front());
+  bool same = true;
+  for (const auto& o : s.outputs) same = same && get(o) == first;
+  if (same) return json(first);
+  json j = json::object();
+  for (const auto& o : s.outputs) j[o.name] = get(o);
+  return j;
+}
+
+// The symmetric saturation of each joint: what the simulator clips to.
+std::vector<double> torque_saturation(const core::SkillSpec& s) {
+  std::vector<double> out;
+  for (std::size_t j = 0; j < s.torque_max_nm.size(); ++j) out.push_back(std::min(-s.torque_min_nm[j], s.torque_max_nm[j]));
+  return out;
+}
+
+// Every finite joint limit, then every finite output limit (min before max).
+std::vector<Limit> limits_of(const core::SkillSpec& s) {
+  std::vector<Limit> out;
+  for (std::size_t j = 0; j < s.joint_min_rad.size() || j < s.joint_max_rad.size(); ++j) {
+    const std::string q = "q" + std::to_string(j + 1);
+    const int index = static_cast<int>(j);
+    if (j < s.joint_min_rad.size() && std::isfinite(s.joint_min_rad[j]))
+      out.push_back({q + "_min_rad", Limit::Target::kJoint, index, false, s.joint_min_rad[j]});
+    if (j < s.joint_max_rad.size() && std::isfinite(s.joint_max_rad[j]))
+      out.push_back({q + "_max_rad", Limit::Target::kJoint, index, true, s.joint_max_rad[j]});
+  }
+  const std::string unit = s.space == core::TrackingSpace::kTask ? "_m" : "_rad";
+  for (std::size_t i = 0; i < s.outputs.size(); ++i) {
+    const core::OutputSpec& o = s.outputs[i];
+    const int index = static_cast<int>(i);
+    if (std::isfinite(o.min)) out.push_back({o.name + "_min" + unit, Limit::Target::kOutput, index, false, o.min});
+    if (std::isfinite(o.max)) out.push_back({o.name + "_max" + unit, Limit::Target::kOutput, index, true, o.max});
+  }
+  return out;
+}
+
+double training_rate_hz(const core::GpTrainingData& training) {
+  const auto& t = training.times_s;
+  if (t.size() < 2 || !(t.back() > t.front())) return 0.0;
+  const double rate = static_cast<double>(t.size() - 1) / (t.back() - t.front());
+  return std::round(rate * 1e6) / 1e6;
+}
+
 json controller_description(const core::SkillSpec& s) {
-  const core::OutputSpec& o = s.outputs.front();
-  return json{{"horizon", s.horizon},
-              {"period_s", s.period_s},
-              {"torque_weight", s.torque_weight},
-              {"torque_limit_nm", s.torque_max_nm},
-              {"position_weight", s.position_weight},
-              {"velocity_weight", s.velocity_weight},
-              {"velocity_weight_outside_limits", s.velocity_weight_outside_limits},
-              {"covariance", core::to_string(s.covariance)},
-              {"gp_sigma_f", o.gp.sigma_f},
-              {"gp_length_scale_s", o.gp.length_scale_s},
-              {"gp_training_rate_hz", 50},
-              {"model_error", std::string(core::to_string(s.model_error.pattern)) + " " +
-                                  std::to_string(static_cast<int>(std::lround(100 * s.model_error.relative_error))) +
-                                  "% (controller's model vs the true arm)"},
-              {"disturbance_observer", s.disturbance_observer},
-              {"start_q_rad", s.q0_rad}};
+  json c{{"horizon", s.horizon},
+         {"period_s", s.period_s},
+         {"duration_s", s.duration_s},
+         {"torque_weight", s.torque_weight},
+         {"torque_limit_nm", s.torque_max_nm},
+         {"torque_min_nm", s.torque_min_nm},
+         {"position_weight", s.position_weight},
+         {"velocity_weight", s.velocity_weight},
+         {"velocity_weight_outside_limits", s.velocity_weight_outside_limits},
+         {"joint_velocity_damping", s.joint_velocity_damping},
+         {"acceleration_regularisation", s.acceleration_regularisation},
+         {"slack_linear_weight", s.slack_linear_weight},
+         {"slack_quadratic_weight", s.slack_quadratic_weight},
+         {"covariance", core::to_string(s.covariance)},
+         {"gp_sigma_f", per_output(s, [](const core::OutputSpec& o) { return o.gp.sigma_f; })},
+         {"gp_length_scale_s", per_output(s, [](const core::OutputSpec& o) { return o.gp.length_scale_s; })},
+         {"gp_prior_mean", per_output(s, [](const core::OutputSpec& o) { return o.gp.prior_mean; })},
+         {"gp_extrapolation",
+          per_output(s, [](const core::OutputSpec& o) { return std::string(core::to_string(o.gp.extrapolation)); })},
+         {"gp_training_rate_hz", per_output(s, [](const core::OutputSpec& o) { return training_rate_hz(o.training); })},
+         {"model_error", std::string(core::to_string(s.model_error.pattern)) + " " +
+                             std::to_string(static_cast<int>(std::lround(100 * s.model_error.relative_error))) +
+                             "% (controller's model vs the true arm)"},
+         {"model_relative_error", s.model_error.relative_error},
+         {"disturbance_observer", s.disturbance_observer},
+         {"disturbance_gain", s.disturbance_gain},
+         {"qp_max_iterations", s.qp.max_iterations},
+         {"start_q_rad", s.q0_rad},
+         {"start_qd_radps", s.qd0_radps}};
+  if (!s.joint_min_rad.empty()) c["joint_min_rad"] = s.joint_min_rad;
+  if (!s.joint_max_rad.empty()) c["joint_max_rad"] = s.joint_max_rad;
+  return c;
 }
 
 json simulator_description(const core::SkillSpec& s) {
-  return json{{"model", "true PlanarTwoLinkArm (shared/reference/planar2.md)"},
-              {"integrator", "RK4 (gpmpc::sim::ArmIntegrator)"},
-              {"step_s", s.sim_step_s},
-              {"torque_hold", "zero-order hold over each control period"},
-              {"torque_saturation_nm", s.torque_max_nm}};
+  json j{{"model", "true PlanarTwoLinkArm (shared/reference/planar2.md)"},
+         {"integrator", "RK4 (gpmpc::sim::ArmIntegrator)"},
+         {"step_s", s.sim_step_s},
+         {"torque_hold", "zero-order hold over each control period"},
+         {"torque_saturation_nm", torque_saturation(s)}};
+  if (!s.viscous_friction_nms.empty()) j["viscous_friction_nms"] = s.viscous_friction_nms;
+  return j;
 }
 
 json regions_json(const std::vector<Region>& regions) {
@@ -71,51 +164,28 @@ json limits_json(const std::vector<Limit>& limits) {
   return j;
 }
 
-}  // namespace
-
-Experiment planar_joint_experiment(bool disturbance_observer) {
-  Experiment e;
-  e.spec = core::planar_joint_skill();
-  e.spec.disturbance_observer = disturbance_observer;
-  e.name = e.spec.name;
-  const double end = e.spec.duration_s;
-  e.reference = [end](double t, Eigen::Ref<Eigen::VectorXd> y, Eigen::Ref<Eigen::VectorXd> yd) {
-    const auto p = core::planar_joint_reference(t);
-    const auto v = rate(core::planar_joint_reference, t, 0.0, end);
-    y << p[0], p[1];
-    yd << v[0], v[1];
-  };
-  MetricsSpec& m = e.metrics;
-  m.task_space = false;
-  for (const auto& o : e.spec.outputs) m.wrap_angle.push_back(o.wrap_angle);
-  m.regions = {{"static", 0.0, 2.0, false},
-               {"middle", 2.0, 4.0, false},
-               {"low", 4.0, 8.0, true},
-               {"low_steady", 5.0, 8.0, true}};
-  m.horizon = e.spec.horizon;
-  m.period_s = e.spec.period_s;
-  m.free_swing_end_s = kStaticRegionEnd;
-  m.torque_limit_nm = e.spec.torque_max_nm;
-
-  e.description = {
-      {"paper_section", "IV.A.1"},
-      {"reference", kReferenceNote},
-      {"angle_error", "wrapped to (-pi, pi]"},
-      {"error_target",
-       "rmse_rad / max_err_rad: the demonstrated reference (planar_joint_reference); "
-       "rmse_to_gp_mean_rad: the GP posterior mean"},
-      {"regions", regions_json(m.regions)},
-      {"free_swing",
-       "free_swing_max_abs_tau: max |tau| over steps whose horizon does not reach t = 2 s (t_k + N dt < 2 s)"},
-      {"gp_noise_std", json{{"[0,2) s", 1e3}, {"[2,4) s", 0.75}, {"[4,8] s", 0.05}}},
-      {"controller", controller_description(e.spec)},
-      {"simulator", simulator_description(e.spec)},
-  };
-  return e;
+json angle_error_note(const core::SkillSpec& s) {
+  std::string wrapped;
+  for (const auto& o : s.outputs)
+    if (o.wrap_angle) wrapped += (wrapped.empty() ? "" : ", ") + o.name;
+  if (wrapped.empty()) return "not wrapped";
+  bool all = true;
+  for (const auto& o : s.outputs) all = all && o.wrap_angle;
+  return all ? std::string("wrapped to (-pi, pi]") : "wrapped to (-pi, pi] for " + wrapped + ", not wrapped otherwise";
 }
 
-json planar_task_reachability() {
-  const core::SkillSpec s = core::planar_task_skill(1.0);
+// The start as the base describes it, or as the configuration sets it.
+std::string start_note(const daemon::SystemConfig& config, const core::SkillSpec& base, const char* base_note) {
+  const core::SkillSpec& s = config.skill;
+  if (s.q0_rad != base.q0_rad || s.qd0_radps != base.qd0_radps)
+    return "as configured ([skill.start]; controller.start_q_rad, start_qd_radps), not the base's";
+  if (!config.warnings.empty()) return std::string(base_note) + ", with the base's limits; see config_warnings";
+  return base_note;
+}
+
+}  // namespace
+
+json planar_task_reachability(const core::SkillSpec& s) {
   const double reach = s.planar.link1_length_m + s.planar.link2_length_m;
   const int steps = static_cast<int>(std::lround(s.duration_s / s.period_s));
   int reachable = 0, within = 0, both = 0, printed_reachable = 0;
@@ -124,8 +194,9 @@ json planar_task_reachability() {
     const auto p = core::planar_task_reference(t);
     const auto printed = core::planar_reference(t);
     const bool in_reach = std::hypot(p[0], p[1]) <= reach;
-    // q2 <= 2 rad never excludes a reachable point: its elbow-down solution has q2 <= 0.
-    const bool in_limits = p[0] <= s.outputs[0].max && p[1] >= s.outputs[1].min;
+    bool in_limits = true;
+    for (std::size_t i = 0; i < s.outputs.size() && i < 2; ++i)
+      in_limits = in_limits && p[i] >= s.outputs[i].min && p[i] <= s.outputs[i].max;
     reachable += in_reach ? 1 : 0;
     within += in_limits ? 1 : 0;
     both += in_reach && in_limits ? 1 : 0;
@@ -133,65 +204,98 @@ json planar_task_reachability() {
   }
   const double n = steps + 1;
   return json{{"samples", steps + 1},
-              {"grid", "the control grid t_k = k * 0.01 s over [0, 6] s"},
+              {"grid", "the control grid t_k = k * " + format(s.period_s) + " s over [0, " + format(s.duration_s) + "] s"},
               {"reach_m", reach},
               {"reachable", reachable / n},
               {"within_task_limits", within / n},
               {"reachable_and_within_limits", both / n},
-              {"q2_limit_note", "q2 <= 2 rad excludes no reachable point (elbow-down IK has q2 <= 0)"},
+              {"q2_limit_note",
+               "only the output limits are applied; q2 <= 2 rad (the base's) excludes no reachable point "
+               "(elbow-down IK has q2 <= 0)"},
               {"as_printed_base_at_origin_reachable", printed_reachable / n}};
 }
 
-Experiment planar_task_experiment(double velocity_weight_outside, bool disturbance_observer) {
+Experiment experiment_from_config(const daemon::SystemConfig& config) {
+  const Family family = family_of(config.skill_base);
+  const core::SkillSpec base = daemon::builtin_config(config.skill_base).skill;
   Experiment e;
-  e.spec = core::planar_task_skill(velocity_weight_outside);
-  e.spec.disturbance_observer = disturbance_observer;
+  e.spec = config.skill;
   e.name = e.spec.name;
-  const double end = e.spec.duration_s;
-  e.reference = [end](double t, Eigen::Ref<Eigen::VectorXd> y, Eigen::Ref<Eigen::VectorXd> yd) {
-    const auto p = core::planar_task_reference(t);
-    const auto v = rate(core::planar_task_reference, t, 0.0, end);
-    y << p[0], p[1];
-    yd << v[0], v[1];
-  };
-  MetricsSpec& m = e.metrics;
-  m.task_space = true;
-  m.wrap_angle.assign(e.spec.outputs.size(), false);
-  m.horizon = e.spec.horizon;
-  m.period_s = e.spec.period_s;
-  m.torque_limit_nm = e.spec.torque_max_nm;
-  m.limits = {{"q2_max_rad", Limit::Target::kJoint, 1, true, e.spec.joint_max_rad[1]},
-              {"y_max_m", Limit::Target::kOutput, 0, true, e.spec.outputs[0].max},
-              {"z_min_m", Limit::Target::kOutput, 1, false, e.spec.outputs[1].min}};
+  const core::SkillSpec& s = e.spec;
 
-  const double noise_std = std::sqrt(e.spec.outputs[0].training.noise_variances.front());
-  e.description = {
-      {"paper_section", "IV.A.2"},
-      {"reference", kReferenceNote},
-      {"placement",
-       "base at the origin; the path and its y/z limits scaled by kPlanarTaskScale = 0.5 about the origin "
-       "(printed y <= 1.6 m, z >= 0.8 m become 0.8 m, 0.4 m)"},
-      {"scale", core::kPlanarTaskScale},
-      {"error_target",
-       "rmse_pos_m / rmse_vel_mps: the demonstrated (scaled) reference path and its rate; "
-       "*_to_gp_mean: the GP posterior mean and the derivative GP's mean"},
-      {"limits", limits_json(m.limits)},
-      {"limit_sampling", "max_violation on the 100 Hz samples; max_violation_1khz at every integrator substep"},
-      {"gp_noise_std_m", noise_std},
-      {"gp_noise_note", "0.05 as printed, scaled with the path"},
-      {"start", "at rest at the path's start clamped into the limits (elbow-down IK)"},
-      {"reachability", planar_task_reachability()},
-      {"controller", controller_description(e.spec)},
-      {"simulator", simulator_description(e.spec)},
-  };
+  MetricsSpec& m = e.metrics;
+  m.task_space = family == Family::kTask;
+  for (const auto& o : s.outputs) m.wrap_angle.push_back(o.wrap_angle);
+  m.horizon = s.horizon;
+  m.period_s = s.period_s;
+  m.torque_limit_nm = torque_saturation(s);
+  m.limits = limits_of(s);
+
+  e.description = {{"base", config.skill_base}, {"config", config.source}};
+  if (!config.warnings.empty()) e.description["config_warnings"] = config.warnings;
+  if (family == Family::kJoint) {
+    e.reference = sampled(core::planar_joint_reference, base.duration_s);
+    m.regions = {{"static", 0.0, 2.0, false},
+                 {"middle", 2.0, 4.0, false},
+                 {"low", 4.0, 8.0, true},
+                 {"low_steady", 5.0, 8.0, true}};
+    m.free_swing_end_s = kStaticRegionEnd;
+    e.description.update(json{
+        {"paper_section", "IV.A.1"},
+        {"reference", kReferenceNote},
+        {"angle_error", angle_error_note(s)},
+        {"error_target",
+         "rmse_rad / max_err_rad: the demonstrated reference (planar_joint_reference); "
+         "rmse_to_gp_mean_rad: the GP posterior mean"},
+        {"regions", regions_json(m.regions)},
+        {"free_swing",
+         "free_swing_max_abs_tau: max |tau| over steps whose horizon does not reach t = 2 s (t_k + N dt < 2 s)"},
+        {"gp_noise_std", json{{"[0,2) s", 1e3}, {"[2,4) s", 0.75}, {"[4,8] s", 0.05}}},
+        {"start", start_note(config, base, "at rest at the reference's start")},
+    });
+    if (!m.limits.empty()) e.description["limits"] = limits_json(m.limits);
+  } else {
+    e.reference = sampled(core::planar_task_reference, base.duration_s);
+    const double noise_std = std::sqrt(s.outputs[0].training.noise_variances.front());
+    e.description.update(json{
+        {"paper_section", "IV.A.2"},
+        {"reference", kReferenceNote},
+        {"placement",
+         "base at the origin; the path and the base's y/z limits scaled by kPlanarTaskScale = 0.5 about the origin "
+         "(printed y <= 1.6 m, z >= 0.8 m become 0.8 m, 0.4 m); this run's limits are under limits"},
+        {"scale", core::kPlanarTaskScale},
+        {"error_target",
+         "rmse_pos_m / rmse_vel_mps: the demonstrated (scaled) reference path and its rate; "
+         "*_to_gp_mean: the GP posterior mean and the derivative GP's mean"},
+        {"limits", limits_json(m.limits)},
+        {"limit_sampling", "max_violation on the 100 Hz samples; max_violation_1khz at every integrator substep"},
+        {"gp_noise_std_m", noise_std},
+        {"gp_noise_note", "0.05 as printed, scaled with the path"},
+        {"start", start_note(config, base, "at rest at the path's start clamped into the limits (elbow-down IK)")},
+        {"reachability", planar_task_reachability(s)},
+    });
+  }
+  e.description["controller"] = controller_description(s);
+  e.description["simulator"] = simulator_description(s);
   return e;
 }
 
+Experiment planar_joint_experiment(bool disturbance_observer) { return paper_experiment("planar-joint", disturbance_observer); }
+
+Experiment planar_task_experiment(double velocity_weight_outside, bool disturbance_observer) {
+  daemon::SystemConfig config = daemon::builtin_config(velocity_weight_outside > 1.0 ? "planar-task-vel100" : "planar-task");
+  config.skill.velocity_weight_outside_limits = velocity_weight_outside;
+  config.skill.disturbance_observer = disturbance_observer;
+  return experiment_from_config(config);
+}
+
 Experiment paper_experiment(const std::string& name, bool disturbance_observer) {
-  if (name == "planar-joint") return planar_joint_experiment(disturbance_observer);
-  if (name == "planar-task") return planar_task_experiment(1.0, disturbance_observer);
-  if (name == "planar-task-vel100") return planar_task_experiment(100.0, disturbance_observer);
-  throw std::invalid_argument("unknown experiment '" + name + "' (known: planar-joint, planar-task, planar-task-vel100)");
+  const std::vector<std::string> names = paper_experiment_names();
+  if (std::find(names.begin(), names.end(), name) == names.end())
+    throw std::invalid_argument("unknown experiment '" + name + "' (known: planar-joint, planar-task, planar-task-vel100)");
+  daemon::SystemConfig config = daemon::builtin_config(name);
+  config.skill.disturbance_observer = disturbance_observer;
+  return experiment_from_config(config);
 }
 
 std::vector<std::string> paper_experiment_names() { return {"planar-joint", "planar-task", "planar-task-vel100"}; }

@@ -1,14 +1,24 @@
 // The paper's planar experiments (Joukov & Kulić, IV.A) as Experiments:
-// the skills of core/skill/paper_skills.hpp, their references, what is
-// measured, and a description of every choice for summary.json.
+// a configuration's skill, the reference of its base, what is measured, and
+// a description of every choice for summary.json. The built-in experiments
+// are the built-in configurations of the same names.
 #pragma once
 
 #include <string>
 #include <vector>
 
 #include "closed_loop.hpp"
+#include "gpmpc/daemon/config.hpp"
 
 namespace gpmpc::experiment {
+
+// The planar experiment a configuration runs, as configured: the skill
+// (named as the configuration names it), the demonstrated reference of its
+// base, the limits, horizon, period and torque limits the metrics check,
+// and the controller and simulator settings the description reports, all
+// taken from the configuration's skill. Throws std::invalid_argument when
+// the base is not a planar experiment (paper_experiment_names()).
+Experiment experiment_from_config(const daemon::SystemConfig& config);
 
 // planar-joint (IV.A.1): regions static [0, 2), middle [2, 4), low [4, 8],
 // low_steady [5, 8] s; joint errors wrapped to (−π, π].
@@ -23,9 +33,10 @@ Experiment planar_task_experiment(double velocity_weight_outside, bool disturban
 Experiment paper_experiment(const std::string& name, bool disturbance_observer);
 std::vector<std::string> paper_experiment_names();
 
-// Of the planar-task reference sampled on the control grid: the fractions
-// within the arm's reach (|p| ≤ l1 + l2), inside the task limits, and both;
-// also for the path as printed (unscaled) with the base at the origin.
-nlohmann::json planar_task_reachability();
+// Of the planar-task reference sampled on the skill's control grid: the
+// fractions within the arm's reach (|p| ≤ l1 + l2), inside the skill's
+// output limits, and both; also for the path as printed (unscaled) with
+// the base at the origin.
+nlohmann::json planar_task_reachability(const core::SkillSpec& spec);
 
 }  // namespace gpmpc::experiment

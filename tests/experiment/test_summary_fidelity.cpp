@@ -1,0 +1,120 @@
+// A summary describes the run that was made: an experiment built from a
+// configuration carries that configuration's skill, name, limits and
+// controller settings, never the built-in skill of its base.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <string>
+
+#include "closed_loop.hpp"
+#include "gpmpc/daemon/config.hpp"
+#include "paper_experiments.hpp"
+
+namespace ex = gpmpc::experiment;
+using gpmpc::daemon::parse_config;
+using Catch::Matchers::Contains;
+
+namespace {
+
+// Every setting below differs from the built-in planar-task: horizon 20,
+// torque limit 40, weight 1e-3, z >= 0.4 m, 6 s. The start (z = 0.6 m at
+// the path's start) lies below the tighter z limit, so the limit is
+// violated at least there, by 0.05 m.
+const char* kOwnTask = R"(config_version = 1
+[skill]
+base = "planar-task"
+name = "my-task"
+horizon = 45
+duration_s = 1.5
+[skill.weights]
+torque = [0.01, 0.01]
+[skill.limits]
+torque_min_nm = [-30.0, -30.0]
+torque_max_nm = [30.0, 30.0]
+[skill.outputs]
+min = [-inf, 0.65]
+)";
+
+}  // namespace
+
+TEST_CASE("a summary from a configuration reports that configuration, not its base's built-in skill", "[mpc]") {
+  const auto config = parse_config(kOwnTask, "own-task.toml");
+  const ex::Experiment e = ex::experiment_from_config(config);
+  CHECK(e.name == "my-task");
+  CHECK(e.spec.horizon == 45);
+  CHECK(e.metrics.horizon == 45);
+  CHECK(e.metrics.torque_limit_nm == std::vector<double>{30.0, 30.0});
+
+  const ex::ClosedLoopRun run = ex::run_closed_loop(e);
+  const nlohmann::json s = ex::make_summary(e, run.table, &run);
+  CHECK(s["experiment"] == "my-task");
+  CHECK(s["base"] == "planar-task");
+  CHECK(s["config"] == "own-task.toml");
+  CHECK(s["steps"].get<int>() == 151);
+
+  const auto& c = s["controller"];
+  CHECK(c["horizon"].get<int>() == 45);
+  CHECK(c["duration_s"].get<double>() == 1.5);
+  CHECK(c["torque_limit_nm"] == nlohmann::json({30.0, 30.0}));
+  CHECK(c["torque_min_nm"] == nlohmann::json({-30.0, -30.0}));
+  CHECK(c["torque_weight"] == nlohmann::json({0.01, 0.01}));
+  CHECK(s["simulator"]["torque_saturation_nm"] == nlohmann::json({30.0, 30.0}));
+
+  // The limit lines of the plots and the violations use the configured limits.
+  bool found = false;
+  for (const auto& limit : s["limits"]) {
+    if (limit["name"] != "z_min_m") continue;
+    found = true;
+    CHECK(limit["value"].get<double>() == 0.65);
+    CHECK(limit["side"] == "min");
+  }
+  CHECK(found);
+  CHECK(s["max_violation"]["z_min_m"].get<double>() >= 0.05 - 1e-9);
+  CHECK(s["max_violation_1khz"]["z_min_m"].get<double>() >= 0.05 - 1e-9);
+  CHECK(s["max_abs_tau"].get<double>() <= 30.0 + 1e-9);
+  CHECK(s["max_violation"]["tau_nm"].get<double>() == 0.0);
+
+  // The start is the base's, outside the configured limit: said, not hidden.
+  REQUIRE(s.contains("config_warnings"));
+  CHECK_THAT(s["config_warnings"][0].get<std::string>(), Contains("output z") && Contains("below"));
+  CHECK(s["reachability"]["grid"].get<std::string>().find("[0, 1.5] s") != std::string::npos);
+}
+
+TEST_CASE("a configuration's own start and GP settings reach the summary", "[mpc]") {
+  const auto config = parse_config(std::string("config_version = 1\n[skill]\nbase = \"planar-joint\"\n"
+                                               "[skill.gp]\nsigma_f = [30.0, 20.0]\n"
+                                               "[skill.start]\nq_rad = [0.5, -0.25]\n"),
+                                   "own-joint.toml");
+  const ex::Experiment e = ex::experiment_from_config(config);
+  CHECK(e.description["controller"]["gp_sigma_f"] == nlohmann::json({{"q1", 30.0}, {"q2", 20.0}}));
+  CHECK(e.description["controller"]["start_q_rad"] == nlohmann::json({0.5, -0.25}));
+  CHECK_THAT(e.description["start"].get<std::string>(), Contains("as configured"));
+  CHECK(e.name == "planar-joint");  // no name of its own: the base's
+}
+
+TEST_CASE("the built-in experiments are their built-in configurations", "[mpc]") {
+  for (const std::string& name : ex::paper_experiment_names()) {
+    CAPTURE(name);
+    const ex::Experiment builtin = ex::paper_experiment(name, false);
+    const ex::Experiment from_config = ex::experiment_from_config(gpmpc::daemon::builtin_config(name));
+    CHECK(builtin.name == name);
+    CHECK(builtin.description == from_config.description);
+    CHECK(builtin.metrics.limits.size() == from_config.metrics.limits.size());
+    CHECK(builtin.metrics.torque_limit_nm == from_config.metrics.torque_limit_nm);
+    CHECK(builtin.spec.horizon == from_config.spec.horizon);
+    CHECK_FALSE(builtin.description.contains("config_warnings"));
+  }
+  // planar-task checks the base's three limits, by the names the plots use.
+  const ex::Experiment task = ex::paper_experiment("planar-task", false);
+  REQUIRE(task.metrics.limits.size() == 3);
+  CHECK(task.metrics.limits[0].name == "q2_max_rad");
+  CHECK(task.metrics.limits[1].name == "y_max_m");
+  CHECK(task.metrics.limits[2].name == "z_min_m");
+  CHECK(ex::paper_experiment("planar-joint", false).metrics.limits.empty());
+}
+
+TEST_CASE("a configuration that is not a planar experiment is refused by its base", "[mpc]") {
+  auto config = gpmpc::daemon::builtin_config("planar-joint");
+  config.skill_base = "lasa-wam4";
+  CHECK_THROWS_WITH(ex::experiment_from_config(config), Contains("lasa-wam4"));
+}
