@@ -16,3 +16,12 @@ if(TARGET gpmpc-sim AND TARGET gpmpc-daemon AND TARGET gpmpc-experiment)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lcm_run_matches_in_process.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(lcm_run_matches_in_process PROPERTIES LABELS "daemon;sim" TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
+
+# A configuration of one's own, in process and through gpmpc-sim +
+# gpmpc-daemon over LCM (lock-step): both summaries report its name,
+# controller settings and limits, and agree to 1e-9.
+if(TARGET gpmpc-sim AND TARGET gpmpc-daemon AND TARGET gpmpc-experiment)
+  add_test(NAME summary_of_own_config
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/summary_of_own_config.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(summary_of_own_config PROPERTIES LABELS "mpc;daemon;sim" TIMEOUT 300 RUN_SERIAL TRUE)
+endif()

@@ -5,9 +5,12 @@
 //   gpmpc-experiment planar-joint --out DIR [--observer] [--no-plot]
 //   gpmpc-experiment planar-task --out DIR
 //   gpmpc-experiment planar-task-vel100 --out DIR
+//   gpmpc-experiment planar-task --config FILE --out DIR   the configuration's skill (base planar-task)
 //   gpmpc-experiment all --out DIR          every experiment, with and without the observer
 //   gpmpc-experiment summarise NAME --log CSV --out DIR   summary and plots from a record CSV
 //   gpmpc-experiment summarise NAME --lcm-log LOG --out DIR   … from a daemon + sim lcm-logger log
+//   gpmpc-experiment summarise --config FILE --lcm-log LOG --out DIR   … of a run of that configuration
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -22,6 +25,7 @@
 #include "lcm_log_records.hpp"
 #include "lasa_experiment.hpp"
 #include "gpmpc/core/setup_error.hpp"
+#include "gpmpc/daemon/config.hpp"
 #include "paper_experiments.hpp"
 
 namespace {
@@ -101,12 +105,30 @@ void add_lcm_log_section(nlohmann::json& summary, const ex::LogRun& run, const s
   summary["step_us_note"] = "the daemon's compute time per step, state in to command out (encoding included)";
 }
 
+// A configuration file for the experiment of a base: loaded (its warnings
+// printed) and checked to start from that base. Throws ConfigError.
+gpmpc::daemon::SystemConfig load_experiment_config(const std::string& file, const std::string& base) {
+  gpmpc::daemon::SystemConfig config = gpmpc::daemon::load_config(file);
+  for (const auto& w : config.warnings)
+    std::fprintf(stderr, "gpmpc-experiment: warning: %s: %s\n", file.c_str(), w.c_str());
+  const auto names = ex::paper_experiment_names();
+  if (std::find(names.begin(), names.end(), config.skill_base) == names.end()) {
+    const std::string hint = config.from_demonstrations ? "; run it with gpmpc-experiment lasa --config" : "";
+    throw gpmpc::daemon::ConfigError(file + ": [skill] base = \"" + config.skill_base +
+                                     "\" is not a planar experiment (planar-joint, planar-task, "
+                                     "planar-task-vel100)" + hint);
+  }
+  if (!base.empty() && config.skill_base != base)
+    throw gpmpc::daemon::ConfigError(file + ": [skill] base = \"" + config.skill_base + "\", not \"" + base +
+                                     "\"; run it with gpmpc-experiment " + config.skill_base + " --config");
+  return config;
+}
+
 // One experiment into dir: loop, CSV, summary, plots.
-bool run_one(const std::string& name, bool observer, const fs::path& dir, bool plot) {
-  const ex::Experiment e = ex::paper_experiment(name, observer);
+bool run_one(const ex::Experiment& e, const fs::path& dir, bool plot) {
   fs::create_directories(dir);
-  std::fprintf(stderr, "gpmpc-experiment: %s%s -> %s\n", name.c_str(), observer ? " (observer)" : "",
-               dir.string().c_str());
+  std::fprintf(stderr, "gpmpc-experiment: %s%s -> %s\n", e.name.c_str(),
+               e.spec.disturbance_observer ? " (observer)" : "", dir.string().c_str());
   ex::ClosedLoopOptions options;
   options.progress = [](int step, int steps) {
     std::fprintf(stderr, "\r  step %d / %d", step + 1, steps);
@@ -130,6 +152,7 @@ int main(int argc, char** argv) {
     std::string out;
     bool observer = false;
     bool plot = true;
+    std::string config;
   };
   std::vector<std::pair<CLI::App*, std::string>> single;
   std::vector<std::unique_ptr<Common>> commons;
@@ -137,9 +160,14 @@ int main(int argc, char** argv) {
     commons.push_back(std::make_unique<Common>());
     Common* c = commons.back().get();
     sub->add_option("--out", c->out, "output folder (created)")->required();
-    if (with_observer)
-      sub->add_flag("--observer", c->observer, "with the disturbance observer (offset-free; beyond the paper)");
     sub->add_flag("!--no-plot", c->plot, "write summary.json and log.csv only");
+    if (with_observer) {
+      auto* observer =
+          sub->add_flag("--observer", c->observer, "with the disturbance observer (offset-free; beyond the paper)");
+      sub->add_option("--config", c->config,
+                      "a configuration file (config/README.md) of this experiment's base, run as configured")
+          ->excludes(observer);
+    }
     return c;
   };
   std::vector<Common*> single_options;
@@ -161,20 +189,24 @@ int main(int argc, char** argv) {
   Common* summarise_options = add_common(summarise, true);
   std::string summarise_name, summarise_log, summarise_lcm_log;
   ex::LcmChannels summarise_channels;
-  summarise->add_option("experiment", summarise_name, "the experiment the log is of")
-      ->required()
+  summarise->add_option("experiment", summarise_name, "the experiment the log is of (or the base of --config)")
       ->check(CLI::IsMember(ex::paper_experiment_names()));
   auto* csv_option = summarise->add_option("--log", summarise_log, "record CSV")->check(CLI::ExistingFile);
   auto* lcm_option = summarise->add_option("--lcm-log", summarise_lcm_log, "lcm-logger log of a daemon + sim run")
                          ->check(CLI::ExistingFile)
                          ->excludes(csv_option);
-  summarise->add_option("--state-channel", summarise_channels.state, "arm_state_t channel")->capture_default_str();
-  summarise->add_option("--command-channel", summarise_channels.command, "arm_command_t channel")
-      ->capture_default_str();
-  summarise->add_option("--status-channel", summarise_channels.status, "controller_status_t channel")
-      ->capture_default_str();
-  summarise->callback([csv_option, lcm_option] {
+  auto* state_channel =
+      summarise->add_option("--state-channel", summarise_channels.state, "arm_state_t channel (default: --config's)")
+          ->capture_default_str();
+  auto* command_channel =
+      summarise->add_option("--command-channel", summarise_channels.command, "arm_command_t channel")
+          ->capture_default_str();
+  auto* status_channel =
+      summarise->add_option("--status-channel", summarise_channels.status, "controller_status_t channel")
+          ->capture_default_str();
+  summarise->callback([csv_option, lcm_option, summarise_options, &summarise_name] {
     if (csv_option->count() + lcm_option->count() != 1) throw CLI::RequiredError("--log or --lcm-log");
+    if (summarise_name.empty() && summarise_options->config.empty()) throw CLI::RequiredError("experiment or --config");
   });
 
   // The LASA handwriting shapes on the WAM; runs from its own callback.
@@ -186,14 +218,18 @@ int main(int argc, char** argv) {
     for (std::size_t i = 0; i < single.size(); ++i) {
       if (!single[i].first->parsed()) continue;
       const Common& c = *single_options[i];
-      return run_one(single[i].second, c.observer, c.out, c.plot) ? 0 : 1;
+      const ex::Experiment e = c.config.empty()
+                                   ? ex::paper_experiment(single[i].second, c.observer)
+                                   : ex::experiment_from_config(load_experiment_config(c.config, single[i].second));
+      return run_one(e, c.out, c.plot) ? 0 : 1;
     }
     if (all->parsed()) {
       bool ok = true;
       const fs::path root = all_options->out;
       for (bool observer : {false, true})
         for (const std::string& name : ex::paper_experiment_names())
-          ok = run_one(name, observer, root / (observer ? name + "-observer" : name), all_options->plot) && ok;
+          ok = run_one(ex::paper_experiment(name, observer), root / (observer ? name + "-observer" : name),
+                       all_options->plot) && ok;
       if (all_options->plot) {
         ok = run_plotter({"--compare", (root / "planar-task").string(), (root / "planar-task-vel100").string(), "--out",
                           (root / "planar-task-comparison.png").string()}) && ok;
@@ -203,7 +239,18 @@ int main(int argc, char** argv) {
       return ok ? 0 : 1;
     }
     if (summarise->parsed()) {
-      const ex::Experiment e = ex::paper_experiment(summarise_name, summarise_options->observer);
+      const std::string& config_file = summarise_options->config;
+      ex::Experiment e;
+      if (config_file.empty()) {
+        e = ex::paper_experiment(summarise_name, summarise_options->observer);
+      } else {
+        const gpmpc::daemon::SystemConfig config = load_experiment_config(config_file, summarise_name);
+        e = ex::experiment_from_config(config);
+        // The log is on the channels the configuration gave the programs, unless told otherwise.
+        if (state_channel->count() == 0) summarise_channels.state = config.run.state_channel;
+        if (command_channel->count() == 0) summarise_channels.command = config.run.command_channel;
+        if (status_channel->count() == 0) summarise_channels.status = config.run.status_channel;
+      }
       const bool from_lcm = !summarise_lcm_log.empty();
       ex::LogRun log_run;
       if (from_lcm) {
@@ -212,7 +259,7 @@ int main(int argc, char** argv) {
         log_run.table = ex::read_csv_file(summarise_log);
         if (log_run.table.num_joints != gpmpc::core::joint_count(e.spec.arm) ||
             log_run.table.num_outputs() != static_cast<int>(e.spec.outputs.size()))
-          throw std::runtime_error(summarise_log + " does not have the shape of " + summarise_name);
+          throw std::runtime_error(summarise_log + " does not have the shape of " + e.name);
       }
       ex::RecordTable& table = log_run.table;
       ex::fill_reference(e, table);
@@ -234,6 +281,9 @@ int main(int argc, char** argv) {
       print_headline(summary);
       return !summarise_options->plot || run_plotter({dir.string()}) ? 0 : 1;
     }
+  } catch (const gpmpc::daemon::ConfigError& e) {
+    std::fprintf(stderr, "gpmpc-experiment: error: %s\n", e.what());
+    return 2;
   } catch (const gpmpc::core::SetupError& e) {
     std::fprintf(stderr, "gpmpc-experiment: set-up failed: %s\n", e.what());
     return 2;
