@@ -1,12 +1,15 @@
 # The experiment runner's library: metrics on synthetic record tables, the
 # CSV round trip, the LCM log reader, the paper's planar experiments in
-# closed loop, and summaries of a configuration's run.
+# closed loop, summaries of a configuration's run, and the printed
+# configuration's round trip through a closed loop.
 gpmpc_add_test(test_experiment LABELS mpc SOURCES
   test_metrics.cpp
   test_closed_loop.cpp
   test_lcm_log_records.cpp
   test_summary_fidelity.cpp
-  LIBRARIES gpmpc::experiment_checked gpmpc::lcmtypes)
+  test_config_round_trip.cpp
+  LIBRARIES gpmpc::experiment_checked gpmpc::demonstrations_checked gpmpc::lcmtypes)
+target_compile_definitions(test_experiment PRIVATE GPMPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 
 # The same skill through gpmpc-sim + gpmpc-daemon over LCM (tools/run-over-lcm,
 # inside a private network namespace): lock-step equal to 1e-9, real time

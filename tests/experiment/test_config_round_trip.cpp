@@ -1,0 +1,181 @@
+// --print-config round trip: every built-in configuration and every file in
+// config/ prints, loads again as the same skill, field by field, and a
+// short closed loop of the reloaded skill gives the same numbers, bit for
+// bit. The LASA file needs the dataset and is skipped (with a warning)
+// without it.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "closed_loop.hpp"
+#include "gpmpc/daemon/config.hpp"
+#include "gpmpc/demonstrations/demonstration_readers.hpp"
+
+namespace ex = gpmpc::experiment;
+namespace core = gpmpc::core;
+namespace daemon = gpmpc::daemon;
+namespace fs = std::filesystem;
+
+namespace {
+
+void check_same_gp(const core::GpSettings& a, const core::GpSettings& b) {
+  CHECK(a.sigma_f == b.sigma_f);
+  CHECK(a.length_scale_s == b.length_scale_s);
+  CHECK(a.prior_mean == b.prior_mean);
+  CHECK(a.extrapolation == b.extrapolation);
+}
+
+// Every field of the skill, so that a field the printer leaves out fails here.
+void check_same_skill(const core::SkillSpec& a, const core::SkillSpec& b) {
+  CHECK(a.name == b.name);
+  CHECK(a.arm == b.arm);
+  CHECK(a.wam4.products_of_inertia == b.wam4.products_of_inertia);
+  CHECK(a.wam4.tool == b.wam4.tool);
+  CHECK(a.wam4.rotor_inertia == b.wam4.rotor_inertia);
+  CHECK(a.planar.link1_length_m == b.planar.link1_length_m);
+  CHECK(a.planar.link2_length_m == b.planar.link2_length_m);
+  CHECK(a.planar.link1_mass_kg == b.planar.link1_mass_kg);
+  CHECK(a.planar.link2_mass_kg == b.planar.link2_mass_kg);
+  CHECK(a.planar.link1_com_m == b.planar.link1_com_m);
+  CHECK(a.planar.link2_com_m == b.planar.link2_com_m);
+  CHECK(a.planar.link1_inertia_kgm2 == b.planar.link1_inertia_kgm2);
+  CHECK(a.planar.link2_inertia_kgm2 == b.planar.link2_inertia_kgm2);
+  CHECK(a.planar.gravity_mps2 == b.planar.gravity_mps2);
+  CHECK(a.model_error.relative_error == b.model_error.relative_error);
+  CHECK(a.model_error.pattern == b.model_error.pattern);
+  CHECK(a.space == b.space);
+  CHECK(a.task_rows == b.task_rows);
+  REQUIRE(a.outputs.size() == b.outputs.size());
+  for (std::size_t i = 0; i < a.outputs.size(); ++i) {
+    CAPTURE(i);
+    const core::OutputSpec &x = a.outputs[i], &y = b.outputs[i];
+    CHECK(x.name == y.name);
+    CHECK(x.training.times_s == y.training.times_s);
+    CHECK(x.training.targets == y.training.targets);
+    CHECK(x.training.noise_variances == y.training.noise_variances);
+    check_same_gp(x.gp, y.gp);
+    CHECK(x.wrap_angle == y.wrap_angle);
+    CHECK(x.min == y.min);
+    CHECK(x.max == y.max);
+  }
+  CHECK(a.horizon == b.horizon);
+  CHECK(a.period_s == b.period_s);
+  CHECK(a.duration_s == b.duration_s);
+  CHECK(a.covariance == b.covariance);
+  CHECK(a.position_weight == b.position_weight);
+  CHECK(a.velocity_weight == b.velocity_weight);
+  CHECK(a.torque_weight == b.torque_weight);
+  CHECK(a.joint_velocity_damping == b.joint_velocity_damping);
+  CHECK(a.acceleration_regularisation == b.acceleration_regularisation);
+  CHECK(a.torque_min_nm == b.torque_min_nm);
+  CHECK(a.torque_max_nm == b.torque_max_nm);
+  CHECK(a.joint_min_rad == b.joint_min_rad);
+  CHECK(a.joint_max_rad == b.joint_max_rad);
+  CHECK(a.velocity_weight_outside_limits == b.velocity_weight_outside_limits);
+  CHECK(a.slack_linear_weight == b.slack_linear_weight);
+  CHECK(a.slack_quadratic_weight == b.slack_quadratic_weight);
+  CHECK(a.disturbance_observer == b.disturbance_observer);
+  CHECK(a.disturbance_gain == b.disturbance_gain);
+  CHECK(a.qp.max_iterations == b.qp.max_iterations);
+  CHECK(a.qp.time_budget_s == b.qp.time_budget_s);
+  CHECK(a.qp.primal_tolerance == b.qp.primal_tolerance);
+  CHECK(a.qp.dual_tolerance == b.qp.dual_tolerance);
+  CHECK(a.qp.dependency_tolerance == b.qp.dependency_tolerance);
+  CHECK(a.qp.compute_kkt_residuals == b.qp.compute_kkt_residuals);
+  CHECK(a.qp.full_violation_scan == b.qp.full_violation_scan);
+  CHECK(a.qp.stale_warm_start_fraction == b.qp.stale_warm_start_fraction);
+  CHECK(a.qp.stale_warm_start_min_drops == b.qp.stale_warm_start_min_drops);
+  CHECK(a.q0_rad == b.q0_rad);
+  CHECK(a.qd0_radps == b.qd0_radps);
+  CHECK(a.sim_step_s == b.sim_step_s);
+  CHECK(a.viscous_friction_nms == b.viscous_friction_nms);
+}
+
+// A short closed loop of the skill (its first 0.3 s), against the true arm.
+ex::RecordTable short_run(core::SkillSpec spec) {
+  spec.duration_s = 0.3;
+  ex::Experiment e;
+  e.name = spec.name;
+  e.spec = std::move(spec);
+  return ex::run_closed_loop(e).table;
+}
+
+void check_same_run(const ex::RecordTable& a, const ex::RecordTable& b) {
+  REQUIRE(a.rows.size() == b.rows.size());
+  for (std::size_t k = 0; k < a.rows.size(); ++k) {
+    CAPTURE(k);
+    const ex::StepRecord &x = a.rows[k], &y = b.rows[k];
+    // Bit-identical: the same arithmetic on the same numbers.
+    CHECK(x.q_rad == y.q_rad);
+    CHECK(x.qd_radps == y.qd_radps);
+    CHECK(x.tau_nm == y.tau_nm);
+    CHECK(x.y == y.y);
+    CHECK(x.gp_mean == y.gp_mean);
+    CHECK(x.qp_iterations == y.qp_iterations);
+  }
+}
+
+void check_round_trip(const daemon::SystemConfig& config) {
+  const std::string text = daemon::to_toml(config);
+  CAPTURE(text);
+  const daemon::SystemConfig again = daemon::parse_config(text, config.source + " (printed)");
+  check_same_skill(config.skill, again.skill);
+  CHECK(again.skill_base == config.skill_base);
+  CHECK(again.from_demonstrations == config.from_demonstrations);
+  CHECK(again.warnings == config.warnings);
+  check_same_run(short_run(config.skill), short_run(again.skill));
+}
+
+bool lasa_dataset_here() { return fs::is_directory(gpmpc::demonstrations::default_lasa_directory()); }
+
+// A file whose skill is learned from the LASA dataset, on a machine without it.
+bool needs_absent_lasa_dataset(const fs::path& file) {
+  std::ifstream in(file);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return text.find("lasa_shape") != std::string::npos && !lasa_dataset_here();
+}
+
+}  // namespace
+
+TEST_CASE("every built-in configuration prints and reloads as the same skill and run", "[mpc][config]") {
+  for (const std::string& name : daemon::builtin_config_names()) {
+    CAPTURE(name);
+    check_round_trip(daemon::builtin_config(name));
+  }
+}
+
+TEST_CASE("every file in config/ prints and reloads as the same skill and run", "[mpc][config]") {
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(GPMPC_CONFIG_DIR))
+    if (entry.path().extension() == ".toml") files.push_back(entry.path());
+  std::sort(files.begin(), files.end());
+  REQUIRE(files.size() >= 5);
+  for (const fs::path& file : files) {
+    CAPTURE(file.string());
+    if (needs_absent_lasa_dataset(file)) {
+      WARN("skipped " << file.string() << ": the LASA dataset is not at "
+                      << gpmpc::demonstrations::default_lasa_directory().string());
+      continue;
+    }
+    const daemon::SystemConfig config = daemon::load_config(file.string());
+    check_round_trip(config);
+  }
+}
+
+TEST_CASE("a WAM skill learned from LASA keeps its per-axis GP prior means through --print-config", "[mpc][config]") {
+  if (!lasa_dataset_here()) {
+    WARN("skipped: the LASA dataset is not at " << gpmpc::demonstrations::default_lasa_directory().string());
+    return;
+  }
+  const auto config = daemon::load_config(std::string(GPMPC_CONFIG_DIR) + "/lasa-gshape.toml");
+  REQUIRE(config.skill.outputs.size() == 3);
+  // The axes' prior means differ (each the mean of its demonstrations).
+  CHECK(config.skill.outputs[0].gp.prior_mean != config.skill.outputs[1].gp.prior_mean);
+  const auto again = daemon::parse_config(daemon::to_toml(config), "printed.toml");
+  for (std::size_t i = 0; i < 3; ++i) CHECK(again.skill.outputs[i].gp.prior_mean == config.skill.outputs[i].gp.prior_mean);
+}
