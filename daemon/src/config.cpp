@@ -1,5 +1,6 @@
 #include "gpmpc/daemon/config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -13,7 +14,10 @@
 #include <toml++/toml.h>
 
 #include "gpmpc/core/setup_error.hpp"
+#include "gpmpc/core/model/planar_two_link_arm.hpp"
+#include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
+#include "gpmpc/core/skill/skill_controller.hpp"
 #include "gpmpc/demonstrations/demonstration_readers.hpp"
 
 namespace gpmpc::daemon {
@@ -122,6 +126,44 @@ class TableReader {
     if (size < 0 && array->empty()) fail_at(*node, key, "expected " + form + ", got an empty array");
     std::vector<double> out;
     for (const toml::node& element : *array) out.push_back(to_number(element, key, expected));
+    return out;
+  }
+
+  // One number for every entry, or an array of exactly `size` numbers.
+  std::optional<std::vector<double>> number_or_numbers(std::string_view key, int size, const char* expected) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    if (node->is_array()) return numbers(key, size, expected);
+    if (!node->is_number())
+      fail_at(*node, key, std::string("expected ") + expected + " (a number, or an array of " + std::to_string(size) +
+                              " numbers), got " + type_name(*node));
+    return std::vector<double>(static_cast<std::size_t>(size), to_number(*node, key, expected));
+  }
+
+  // One of the names for every entry, or an array of exactly `size` of them;
+  // returns their indices.
+  std::optional<std::vector<std::size_t>> choice_or_choices(std::string_view key, const std::vector<std::string>& names,
+                                                            int size) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    const toml::array* array = node->as_array();
+    if (!array) {
+      const auto one = choice(key, names);
+      return std::vector<std::size_t>(static_cast<std::size_t>(size), *one);
+    }
+    std::string expected = "one of";
+    for (std::size_t i = 0; i < names.size(); ++i) expected += (i ? ", \"" : " \"") + names[i] + "\"";
+    const std::string form = "a string (" + expected + ") or an array of " + std::to_string(size) + " of them";
+    if (static_cast<int>(array->size()) != size)
+      fail_at(*node, key, "expected " + form + ", got " + std::to_string(array->size()) + " entries");
+    std::vector<std::size_t> out;
+    for (const toml::node& element : *array) {
+      if (!element.is_string()) fail_at(element, key, "expected " + form + ", got " + type_name(element));
+      const std::string& value = element.as_string()->get();
+      const auto it = std::find(names.begin(), names.end(), value);
+      if (it == names.end()) fail_at(element, key, "\"" + value + "\" is not " + expected);
+      out.push_back(static_cast<std::size_t>(it - names.begin()));
+    }
     return out;
   }
 
@@ -312,6 +354,11 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
     if (*v < 1 || *v > core::kMaxHorizon)
       Check{t, "horizon"}.fail("expected an integer in [1, " + std::to_string(core::kMaxHorizon) + "], got " +
                                std::to_string(*v) + " (built: " + core::supported_controller_shapes() + ")");
+    // The arm and the outputs come with the base, so the shape is known here.
+    if (!core::controller_shape_built(s.arm, static_cast<int>(*v), ny))
+      Check{t, "horizon"}.fail("no controller is built for " + std::string(core::to_string(s.arm)) + " with N = " +
+                               std::to_string(*v) + " and " + std::to_string(ny) +
+                               " outputs; built: " + core::supported_controller_shapes());
     s.horizon = static_cast<int>(*v);
   }
   if (auto v = t.number("period_s", "control period, s")) s.period_s = Check{t, "period_s"}.positive_finite(*v, "s");
@@ -319,21 +366,28 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
   if (auto v = t.choice("covariance", kCovarianceNames))
     s.covariance = *v == 0 ? core::HorizonCovariance::kFull : core::HorizonCovariance::kDiagonal;
 
+  // Each key: one value for every output, or an array with one per output.
   if (auto g = t.table("gp")) {
-    std::optional<double> sigma_f, length_scale, prior_mean;
-    if (auto v = g->number("sigma_f", "signal std, unit of the variable")) sigma_f = Check{*g, "sigma_f"}.positive_finite(*v, "unit of the variable");
-    if (auto v = g->number("length_scale_s", "kernel length scale, s")) length_scale = Check{*g, "length_scale_s"}.positive_finite(*v, "s");
-    if (auto v = g->number("prior_mean", "prior mean, unit of the variable")) {
-      if (!std::isfinite(*v)) Check{*g, "prior_mean"}.fail("expected a finite number");
-      prior_mean = *v;
+    const auto each = [&](auto&& assign) {
+      for (std::size_t i = 0; i < s.outputs.size(); ++i) assign(s.outputs[i].gp, i);
+    };
+    if (auto v = g->number_or_numbers("sigma_f", ny, "signal std, unit of the variable")) {
+      for (double x : *v) Check{*g, "sigma_f"}.positive_finite(x, "unit of the variable");
+      each([&](core::GpSettings& gp, std::size_t i) { gp.sigma_f = (*v)[i]; });
     }
-    const auto extrapolation = g->choice("extrapolation", kExtrapolationNames);
-    for (auto& o : s.outputs) {
-      if (sigma_f) o.gp.sigma_f = *sigma_f;
-      if (length_scale) o.gp.length_scale_s = *length_scale;
-      if (prior_mean) o.gp.prior_mean = *prior_mean;
-      if (extrapolation) o.gp.extrapolation = *extrapolation == 0 ? core::GpExtrapolation::kHoldLast : core::GpExtrapolation::kRevertToPrior;
+    if (auto v = g->number_or_numbers("length_scale_s", ny, "kernel length scale, s")) {
+      for (double x : *v) Check{*g, "length_scale_s"}.positive_finite(x, "s");
+      each([&](core::GpSettings& gp, std::size_t i) { gp.length_scale_s = (*v)[i]; });
     }
+    if (auto v = g->number_or_numbers("prior_mean", ny, "prior mean, unit of the variable")) {
+      for (double x : *v)
+        if (!std::isfinite(x)) Check{*g, "prior_mean"}.fail("expected finite numbers, got " + Check::format(x));
+      each([&](core::GpSettings& gp, std::size_t i) { gp.prior_mean = (*v)[i]; });
+    }
+    if (auto v = g->choice_or_choices("extrapolation", kExtrapolationNames, ny))
+      each([&](core::GpSettings& gp, std::size_t i) {
+        gp.extrapolation = (*v)[i] == 0 ? core::GpExtrapolation::kHoldLast : core::GpExtrapolation::kRevertToPrior;
+      });
     g->finish();
   }
 
@@ -484,6 +538,7 @@ SystemConfig read_document(const toml::table& root, const std::string& file) {
   } catch (const core::SetupError& e) {
     throw ConfigError(file + ": [skill] is not valid: " + e.what());
   }
+  config.warnings = start_state_warnings(config.skill);
   return config;
 }
 
@@ -564,7 +619,51 @@ SystemConfig builtin_config(const std::string& name) {
   config.skill = builtin_skill(name);
   config.skill_base = name;
   config.source = "builtin:" + name;
+  config.warnings = start_state_warnings(config.skill);
   return config;
+}
+
+std::vector<std::string> start_state_warnings(const core::SkillSpec& s) {
+  // Rounding of an inverse-kinematics start onto a limit is not a warning.
+  constexpr double kTolerance = 1e-9;
+  std::vector<std::string> out;
+  const std::size_t nq = s.q0_rad.size();
+  const auto format = [](double v) { return format_double(v); };
+  for (std::size_t j = 0; j < nq; ++j) {
+    const std::string q = "[skill.start] q_rad[" + std::to_string(j) + "] = " + format(s.q0_rad[j]) + " rad";
+    if (j < s.joint_min_rad.size() && s.q0_rad[j] < s.joint_min_rad[j] - kTolerance)
+      out.push_back(q + " is below joint_min_rad[" + std::to_string(j) + "] = " + format(s.joint_min_rad[j]) + " rad");
+    if (j < s.joint_max_rad.size() && s.q0_rad[j] > s.joint_max_rad[j] + kTolerance)
+      out.push_back(q + " is above joint_max_rad[" + std::to_string(j) + "] = " + format(s.joint_max_rad[j]) + " rad");
+  }
+  // The outputs at the start: the joints themselves, or the true arm's tool point.
+  std::vector<double> y(s.outputs.size(), 0.0);
+  if (s.space == core::TrackingSpace::kJoint) {
+    for (std::size_t i = 0; i < y.size() && i < nq; ++i) y[i] = s.q0_rad[i];
+  } else {
+    core::Vector3 p = core::Vector3::Zero();
+    if (s.arm == core::ArmKind::kPlanar2 && nq == 2) {
+      p = core::PlanarTwoLinkArm(s.planar).tool_position(core::PlanarTwoLinkArm::JointVec(s.q0_rad[0], s.q0_rad[1]));
+    } else if (s.arm == core::ArmKind::kWam4 && nq == static_cast<std::size_t>(core::kWam4Joints)) {
+      core::SerialArm<core::kWam4Joints>::JointVec q;
+      for (std::size_t j = 0; j < nq; ++j) q(static_cast<Eigen::Index>(j)) = s.q0_rad[j];
+      p = core::SerialArm<core::kWam4Joints>(core::wam4_parameters(s.wam4)).tool_position(q);
+    } else {
+      return out;  // sizes validate() refuses
+    }
+    for (std::size_t i = 0; i < y.size() && i < s.task_rows.size(); ++i) y[i] = p(s.task_rows[i]);
+  }
+  const char* unit = s.space == core::TrackingSpace::kJoint ? " rad" : " m";
+  for (std::size_t i = 0; i < y.size(); ++i) {
+    const core::OutputSpec& o = s.outputs[i];
+    const std::string at = "the start state's output " + o.name + " = " + format(y[i]) + unit +
+                           (s.space == core::TrackingSpace::kTask ? " (the tool point)" : "");
+    if (y[i] < o.min - kTolerance)
+      out.push_back(at + " is below [skill.outputs] min[" + std::to_string(i) + "] = " + format(o.min) + unit);
+    if (y[i] > o.max + kTolerance)
+      out.push_back(at + " is above [skill.outputs] max[" + std::to_string(i) + "] = " + format(o.max) + unit);
+  }
+  return out;
 }
 
 SystemConfig parse_config(const std::string& toml_text, const std::string& source_name) {
@@ -592,6 +691,7 @@ std::string to_toml(const SystemConfig& config) {
   auto boolean = [](bool b) { return std::string(b ? "true" : "false"); };
 
   out << "# Effective configuration (source: " << config.source << ")\n";
+  for (const std::string& w : config.warnings) out << "# warning: " << w << "\n";
   line("config_version", std::to_string(kConfigVersion));
 
   out << "\n[skill]\n";
@@ -603,12 +703,32 @@ std::string to_toml(const SystemConfig& config) {
   line("covariance", quote(core::to_string(s.covariance)));
 
   if (!s.outputs.empty()) {
-    const core::GpSettings& g = s.outputs.front().gp;
-    out << "\n[skill.gp]  # every output\n";
-    number("sigma_f", g.sigma_f, "unit of the variable");
-    number("length_scale_s", g.length_scale_s);
-    number("prior_mean", g.prior_mean);
-    line("extrapolation", quote(core::to_string(g.extrapolation)));
+    // One value where every output has the same, else one per output.
+    std::string names;
+    for (const auto& o : s.outputs) names += (names.empty() ? "" : ", ") + o.name;
+    const std::string per_output = "per output: " + names;
+    auto gp_number = [&](const char* key, double core::GpSettings::*field, const char* comment) {
+      std::vector<double> v;
+      for (const auto& o : s.outputs) v.push_back(o.gp.*field);
+      if (std::all_of(v.begin(), v.end(), [&](double x) { return x == v.front(); }))
+        number(key, v.front(), comment);
+      else
+        line(key, format_array(v), per_output.c_str());
+    };
+    out << "\n[skill.gp]  # one value for every output, or an array per output\n";
+    gp_number("sigma_f", &core::GpSettings::sigma_f, "unit of the variable");
+    gp_number("length_scale_s", &core::GpSettings::length_scale_s, nullptr);
+    gp_number("prior_mean", &core::GpSettings::prior_mean, nullptr);
+    std::vector<std::string> extrapolation;
+    for (const auto& o : s.outputs) extrapolation.push_back(quote(core::to_string(o.gp.extrapolation)));
+    const auto same = [&](const std::string& e) { return e == extrapolation.front(); };
+    if (std::all_of(extrapolation.begin(), extrapolation.end(), same)) {
+      line("extrapolation", extrapolation.front());
+    } else {
+      std::string array = "[";
+      for (std::size_t i = 0; i < extrapolation.size(); ++i) array += (i ? ", " : "") + extrapolation[i];
+      line("extrapolation", array + "]", per_output.c_str());
+    }
 
     out << "\n[skill.outputs]  # one entry per output:";
     for (const auto& o : s.outputs) out << " " << o.name;

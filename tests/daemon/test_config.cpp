@@ -103,7 +103,8 @@ TEST_CASE("built-in configurations by name", "[daemon][config]") {
     CHECK(config.source == "builtin:" + name);
     CHECK(config.skill.name == name);
   }
-  CHECK(gpmpc::daemon::builtin_config("planar-task-vel100").skill.velocity_weight_outside_limits == 100.0);
+  CHECK(gpmpc::daemon::builtin_config("planar-task-vel100").skill.velocity_weight == 100.0);
+  CHECK(gpmpc::daemon::builtin_config("planar-task-vel100").skill.velocity_weight_outside_limits == 1.0);
   REQUIRE_THROWS_WITH(gpmpc::daemon::builtin_config("wam"), Contains("\"wam\"") && Contains("planar-joint"));
 }
 
@@ -276,5 +277,85 @@ TEST_CASE("each kind of error names the file, the key and the expected form", "[
     const auto m = error_of("config_version = 1\n[skill]\nbase = \"lasa-wam4\"\n[demonstrations]\n"
                             "file = \"a.csv\"\nlasa_run = \"fast\"\n");
     CHECK_THAT(m, Contains("demonstrations.lasa_run") && Contains("\"fast\"") && Contains("torque-cost"));
+  }
+}
+
+TEST_CASE("a horizon the controller is not built for is refused at load, naming the built shapes", "[daemon][config]") {
+  const auto m = error_of(std::string(kHeader) + "horizon = 30\n");
+  CHECK_THAT(m, Contains("broken.toml:4") && Contains("skill.horizon") && Contains("N = 30") &&
+                    Contains("planar2: N = 20 or 45 with 2 outputs") && Contains("wam4: N = 45"));
+  // A built one loads.
+  CHECK(parse_config(std::string(kHeader) + "horizon = 45\n", "ok.toml").skill.horizon == 45);
+}
+
+TEST_CASE("GP settings per output: one value for all, or an array with one per output", "[daemon][config]") {
+  SECTION("arrays reach each output and print back as arrays; equal values print as one") {
+    const auto config = parse_config(std::string(kHeader) +
+                                         "[skill.gp]\nsigma_f = 20\nprior_mean = [0.25, -0.5]\n"
+                                         "length_scale_s = [0.2, 0.2]\n"
+                                         "extrapolation = [\"hold_last\", \"revert_to_prior\"]\n",
+                                     "per-output.toml");
+    const auto& o = config.skill.outputs;
+    CHECK(o[0].gp.sigma_f == 20.0);
+    CHECK(o[1].gp.sigma_f == 20.0);
+    CHECK(o[0].gp.prior_mean == 0.25);
+    CHECK(o[1].gp.prior_mean == -0.5);
+    CHECK(o[0].gp.extrapolation == gpmpc::core::GpExtrapolation::kHoldLast);
+    CHECK(o[1].gp.extrapolation == gpmpc::core::GpExtrapolation::kRevertToPrior);
+    const std::string text = to_toml(config);
+    CHECK_THAT(text, Contains("sigma_f = 20.0") && Contains("prior_mean = [0.25, -0.5]") &&
+                         Contains("length_scale_s = 0.2") &&
+                         Contains("extrapolation = [\"hold_last\", \"revert_to_prior\"]"));
+    const auto again = parse_config(text, "printed.toml");
+    for (std::size_t i = 0; i < 2; ++i) {
+      CHECK(again.skill.outputs[i].gp.prior_mean == o[i].gp.prior_mean);
+      CHECK(again.skill.outputs[i].gp.extrapolation == o[i].gp.extrapolation);
+    }
+  }
+  SECTION("an array of the wrong length") {
+    const auto m = error_of(std::string(kHeader) + "[skill.gp]\nprior_mean = [1, 2, 3]\n");
+    CHECK_THAT(m, Contains("broken.toml:5") && Contains("skill.gp.prior_mean") && Contains("an array of 2 numbers"));
+  }
+  SECTION("neither a number nor an array") {
+    const auto m = error_of(std::string(kHeader) + "[skill.gp]\nsigma_f = \"big\"\n");
+    CHECK_THAT(m, Contains("skill.gp.sigma_f") && Contains("or an array of 2 numbers") && Contains("got a string"));
+  }
+  SECTION("an entry out of range") {
+    const auto m = error_of(std::string(kHeader) + "[skill.gp]\nlength_scale_s = [0.2, -1]\n");
+    CHECK_THAT(m, Contains("skill.gp.length_scale_s") && Contains("positive"));
+  }
+  SECTION("an unknown extrapolation in an array") {
+    const auto m = error_of(std::string(kHeader) + "[skill.gp]\nextrapolation = [\"hold_last\", \"guess\"]\n");
+    CHECK_THAT(m, Contains("skill.gp.extrapolation") && Contains("\"guess\"") && Contains("revert_to_prior"));
+  }
+}
+
+TEST_CASE("a start state outside the limits loads with a warning", "[daemon][config]") {
+  SECTION("outside a joint limit") {
+    const auto config = parse_config(std::string(kHeader) +
+                                         "[skill.limits]\njoint_min_rad = [-3, -1]\njoint_max_rad = [3, 1]\n"
+                                         "[skill.start]\nq_rad = [0.5, 1.5]\n",
+                                     "start.toml");
+    REQUIRE(config.warnings.size() == 1);
+    CHECK_THAT(config.warnings[0], Contains("q_rad[1] = 1.5") && Contains("above joint_max_rad[1] = 1.0 rad"));
+    CHECK_THAT(to_toml(config), Contains("# warning: [skill.start] q_rad[1]"));
+  }
+  SECTION("its tool point outside a task-space limit") {
+    const auto config = parse_config("config_version = 1\n[skill]\nbase = \"planar-task\"\n"
+                                     "[skill.outputs]\nmax = [0.3, inf]\n",
+                                     "task.toml");
+    REQUIRE(config.warnings.size() == 1);
+    CHECK_THAT(config.warnings[0], Contains("output y") && Contains("above [skill.outputs] max[0] = 0.3 m"));
+  }
+  SECTION("none for the built-in configurations and the files of config/") {
+    for (const auto& name : gpmpc::daemon::builtin_config_names()) {
+      CAPTURE(name);
+      CHECK(gpmpc::daemon::builtin_config(name).warnings.empty());
+    }
+    for (const auto& path : config_files()) {
+      CAPTURE(path.string());
+      if (needs_absent_lasa_dataset(path)) continue;
+      CHECK(load_config(path.string()).warnings.empty());
+    }
   }
 }

@@ -1,11 +1,15 @@
 # The experiment runner's library: metrics on synthetic record tables, the
-# CSV round trip, the LCM log reader, and the paper's planar experiments in
-# closed loop.
+# CSV round trip, the LCM log reader, the paper's planar experiments in
+# closed loop, summaries of a configuration's run, and the printed
+# configuration's round trip through a closed loop.
 gpmpc_add_test(test_experiment LABELS mpc SOURCES
   test_metrics.cpp
   test_closed_loop.cpp
   test_lcm_log_records.cpp
-  LIBRARIES gpmpc::experiment_checked gpmpc::lcmtypes)
+  test_summary_fidelity.cpp
+  test_config_round_trip.cpp
+  LIBRARIES gpmpc::experiment_checked gpmpc::demonstrations_checked gpmpc::lcmtypes)
+target_compile_definitions(test_experiment PRIVATE GPMPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 
 # The same skill through gpmpc-sim + gpmpc-daemon over LCM (tools/run-over-lcm,
 # inside a private network namespace): lock-step equal to 1e-9, real time
@@ -14,4 +18,13 @@ if(TARGET gpmpc-sim AND TARGET gpmpc-daemon AND TARGET gpmpc-experiment)
   add_test(NAME lcm_run_matches_in_process
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lcm_run_matches_in_process.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(lcm_run_matches_in_process PROPERTIES LABELS "daemon;sim" TIMEOUT 300 RUN_SERIAL TRUE)
+endif()
+
+# A configuration of one's own, in process and through gpmpc-sim +
+# gpmpc-daemon over LCM (lock-step): both summaries report its name,
+# controller settings and limits, and agree to 1e-9.
+if(TARGET gpmpc-sim AND TARGET gpmpc-daemon AND TARGET gpmpc-experiment)
+  add_test(NAME summary_of_own_config
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/summary_of_own_config.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(summary_of_own_config PROPERTIES LABELS "mpc;daemon;sim" TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
