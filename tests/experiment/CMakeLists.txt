@@ -9,7 +9,8 @@ gpmpc_add_test(test_experiment LABELS mpc SOURCES
   test_summary_fidelity.cpp
   test_config_round_trip.cpp
   LIBRARIES gpmpc::experiment_checked gpmpc::demonstrations_checked gpmpc::lcmtypes)
-target_compile_definitions(test_experiment PRIVATE GPMPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+target_compile_definitions(test_experiment PRIVATE GPMPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
+  GPMPC_TEST_EXPERIMENT_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 # The same skill through gpmpc-sim + gpmpc-daemon over LCM (tools/run-over-lcm,
 # inside a private network namespace): lock-step equal to 1e-9, real time

@@ -17,22 +17,8 @@ work_dir="$(mktemp -d)"
 trap 'rm -rf "$work_dir"' EXIT
 fail() { echo "FAIL $*" >&2; exit 1; }
 
-config="$work_dir/own-task.toml"
-cat > "$config" <<'TOML'
-config_version = 1
-[skill]
-base = "planar-task"
-name = "own-task"
-horizon = 45
-duration_s = 1.5
-[skill.weights]
-torque = [0.01, 0.01]
-[skill.limits]
-torque_min_nm = [-30.0, -30.0]
-torque_max_nm = [30.0, 30.0]
-[skill.outputs]
-min = [-inf, 0.65]
-TOML
+# Every setting differs from the built-in planar-task's (the file says how).
+config="$repo_dir/tests/experiment/own-task.toml"
 
 # The settings the summary must report, as Python on s (the summary).
 check_summary() {  # summary.json, label
@@ -47,7 +33,7 @@ checks = {
     "torque limit 30": c["torque_limit_nm"] == [30.0, 30.0],
     "torque weight 0.01": c["torque_weight"] == [0.01, 0.01],
     "z limit 0.65": limits.get("z_min_m") == 0.65,
-    "z violated": s["max_violation"]["z_min_m"] >= 0.05 - 1e-9,
+    "z violated": s["max_violation"]["z_min_m"] >= 0.15 - 1e-9,
     "torque within 30": s["max_abs_tau"] <= 30.0 + 1e-9,
 }
 bad = [k for k, ok in checks.items() if not ok]

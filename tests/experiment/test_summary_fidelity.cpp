@@ -11,45 +11,30 @@
 #include "paper_experiments.hpp"
 
 namespace ex = gpmpc::experiment;
-using gpmpc::daemon::parse_config;
+using gpmpc::daemon::load_config;
 using Catch::Matchers::Contains;
 
 namespace {
 
-// Every setting below differs from the built-in planar-task: horizon 20,
-// torque limit 40, weight 1e-3, z >= 0.4 m, 6 s. The start (z = 0.6 m at
-// the path's start) lies below the tighter z limit, so the limit is
-// violated at least there, by 0.05 m.
-const char* kOwnTask = R"(config_version = 1
-[skill]
-base = "planar-task"
-name = "my-task"
-horizon = 45
-duration_s = 1.5
-[skill.weights]
-torque = [0.01, 0.01]
-[skill.limits]
-torque_min_nm = [-30.0, -30.0]
-torque_max_nm = [30.0, 30.0]
-[skill.outputs]
-min = [-inf, 0.65]
-)";
+// tests/experiment/own-task.toml: every setting differs from the built-in
+// planar-task's, and its start violates its z limit by 0.15 m.
+const std::string kOwnTaskFile = std::string(GPMPC_TEST_EXPERIMENT_DIR) + "/own-task.toml";
 
 }  // namespace
 
 TEST_CASE("a summary from a configuration reports that configuration, not its base's built-in skill", "[mpc]") {
-  const auto config = parse_config(kOwnTask, "own-task.toml");
+  const auto config = load_config(kOwnTaskFile);
   const ex::Experiment e = ex::experiment_from_config(config);
-  CHECK(e.name == "my-task");
+  CHECK(e.name == "own-task");
   CHECK(e.spec.horizon == 45);
   CHECK(e.metrics.horizon == 45);
   CHECK(e.metrics.torque_limit_nm == std::vector<double>{30.0, 30.0});
 
   const ex::ClosedLoopRun run = ex::run_closed_loop(e);
   const nlohmann::json s = ex::make_summary(e, run.table, &run);
-  CHECK(s["experiment"] == "my-task");
+  CHECK(s["experiment"] == "own-task");
   CHECK(s["base"] == "planar-task");
-  CHECK(s["config"] == "own-task.toml");
+  CHECK(s["config"] == kOwnTaskFile);
   CHECK(s["steps"].get<int>() == 151);
 
   const auto& c = s["controller"];
@@ -69,8 +54,8 @@ TEST_CASE("a summary from a configuration reports that configuration, not its ba
     CHECK(limit["side"] == "min");
   }
   CHECK(found);
-  CHECK(s["max_violation"]["z_min_m"].get<double>() >= 0.05 - 1e-9);
-  CHECK(s["max_violation_1khz"]["z_min_m"].get<double>() >= 0.05 - 1e-9);
+  CHECK(s["max_violation"]["z_min_m"].get<double>() >= 0.15 - 1e-9);
+  CHECK(s["max_violation_1khz"]["z_min_m"].get<double>() >= 0.15 - 1e-9);
   CHECK(s["max_abs_tau"].get<double>() <= 30.0 + 1e-9);
   CHECK(s["max_violation"]["tau_nm"].get<double>() == 0.0);
 
