@@ -1,4 +1,5 @@
 #include <cmath>
+#include <optional>
 
 #include <catch2/catch.hpp>
 
@@ -145,13 +146,24 @@ TEST_CASE("every LASA shape is reachable with margin in the mapped workspace", "
   }
 }
 
-TEST_CASE("GShape with torque cost and the observer ends at the goal on the true WAM", "[lasa][closed-loop]") {
+namespace {
+
+// GShape's statistics, or none (with a warning) without the dataset.
+std::optional<core::DemonstrationStatistics> gshape_statistics() {
   const fs::path file = gpmpc::test::lasa_directory() / "GShape.mat";
   if (!fs::exists(file)) {
     WARN("LASA closed-loop test skipped: dataset not found at " << file.string());
-    return;
+    return std::nullopt;
   }
-  const auto stats = core::demonstration_statistics(gpmpc::demonstrations::read_lasa_mat(file));
+  return core::demonstration_statistics(gpmpc::demonstrations::read_lasa_mat(file));
+}
+
+}  // namespace
+
+TEST_CASE("GShape with torque cost and the observer ends at the goal on the true WAM", "[lasa][closed-loop]") {
+  const auto gshape = gshape_statistics();
+  if (!gshape) return;
+  const core::DemonstrationStatistics& stats = *gshape;
   core::LasaSetting setting;
   setting.run = core::LasaRun::kTorqueCost;
   setting.disturbance_observer = true;
@@ -175,12 +187,9 @@ TEST_CASE("GShape with torque cost and the observer ends at the goal on the true
 // which 1.80 mm in the plane). docs/paper-claims.md reports the miss of the
 // 1 mm claim; this test holds the measured figures with a 5 % margin.
 TEST_CASE("GShape without the observer: in the plane within 2 mm of the goal", "[lasa][closed-loop]") {
-  const fs::path file = gpmpc::test::lasa_directory() / "GShape.mat";
-  if (!fs::exists(file)) {
-    WARN("LASA closed-loop test skipped: dataset not found at " << file.string());
-    return;
-  }
-  const auto stats = core::demonstration_statistics(gpmpc::demonstrations::read_lasa_mat(file));
+  const auto gshape = gshape_statistics();
+  if (!gshape) return;
+  const core::DemonstrationStatistics& stats = *gshape;
   core::LasaSetting setting;
   setting.run = core::LasaRun::kTorqueCost;
   setting.disturbance_observer = false;
@@ -198,12 +207,9 @@ TEST_CASE("GShape without the observer: in the plane within 2 mm of the goal", "
 // and sits on the limit less; the raised weight fires only in green.
 TEST_CASE("GShape constrained: velocity x100 leaves the mean and the limit more than the default weights",
           "[lasa][closed-loop]") {
-  const fs::path file = gpmpc::test::lasa_directory() / "GShape.mat";
-  if (!fs::exists(file)) {
-    WARN("LASA closed-loop test skipped: dataset not found at " << file.string());
-    return;
-  }
-  const auto stats = core::demonstration_statistics(gpmpc::demonstrations::read_lasa_mat(file));
+  const auto gshape = gshape_statistics();
+  if (!gshape) return;
+  const core::DemonstrationStatistics& stats = *gshape;
   const auto mapping = core::lasa_wam_mapping();
   core::LasaSetting setting;
   setting.disturbance_observer = false;
