@@ -12,6 +12,7 @@
 
 namespace ex = gpmpc::experiment;
 using gpmpc::daemon::load_config;
+using gpmpc::daemon::parse_config;
 using Catch::Matchers::Contains;
 
 namespace {
