@@ -4,15 +4,18 @@
 // Per shape: the demonstrations read in place (tools/demonstrations), their
 // statistics on a common time axis, the variance the time normalisation and
 // the DTW alignment remove, the workspace mapping's reachability, and the
-// four settings (zero torque cost, torque cost, torque cost with velocity
-// ×10, the constrained run) each with and without the disturbance observer.
+// five settings (zero torque cost, torque cost, torque cost with velocity
+// ×10, and the constrained shape with the default weights and with the
+// velocity cost ×100 near the limit) each with and without the disturbance
+// observer.
 // Writes, under --out:
 //   <Shape>/summary.json          every metric of every run
 //   <Shape>/<setting>.csv         the trace of each run (…-no-observer.csv)
 //   <Shape>/demonstrations.csv    the aligned demos, mapped (for the plots)
 //   <Shape>/path.png, gp.png      the 2-D path against the demos; the GP
 //                                 mean ± 2σ per axis with the tracked path
-//   summary.json, table.md        all shapes; Table I and the claims
+//   <Shape>/fig5.png              the two constrained runs (…-no-observer.png)
+//   summary.json, table.md        all shapes; Table I, Fig. 5 and the claims
 // With --config FILE (one setting of a configuration, as the daemon runs
 // it) and optionally --lcm-log LOG (summarise a daemon + sim run of it).
 #pragma once
