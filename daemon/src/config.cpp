@@ -267,6 +267,8 @@ const std::vector<std::string> kCovarianceNames = {"full", "diagonal"};
 const std::vector<std::string> kPatternNames = {"uniform", "alternating"};
 const std::vector<std::string> kExtrapolationNames = {"hold_last", "revert_to_prior"};
 
+bool is_planar_task_base(const std::string& base) { return base == "planar-task" || base == "planar-task-vel100"; }
+
 core::SkillSpec builtin_skill(const std::string& name) {
   if (name == "planar-joint") return core::planar_joint_skill();
   if (name == "planar-task") return core::planar_task_skill(1.0);
@@ -344,6 +346,26 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
       }
     }
     config.skill_base = *base;
+    // The placement rebuilds the base's path, limits and start, so it comes
+    // before every other override.
+    if (auto p = t.table("placement")) {
+      if (!is_planar_task_base(*base))
+        t.fail_at(*t.find("placement"), "placement",
+                  "[skill.placement] goes with base = \"planar-task\" or \"planar-task-vel100\", not \"" + *base + "\"");
+      core::PlanarTaskPlacement& placement = config.placement;
+      if (auto v = p->number("scale", "scale of the printed path about the base, > 0"))
+        placement.scale = Check{*p, "scale"}.positive_finite(*v, "factor");
+      if (auto v = p->number("base_y_m", "the base's y in the printed coordinates, m")) {
+        if (!std::isfinite(*v)) Check{*p, "base_y_m"}.fail("expected a finite number, got " + Check::format(*v));
+        placement.base_y_m = *v;
+      }
+      if (auto v = p->number("base_z_m", "the base's z in the printed coordinates, m")) {
+        if (!std::isfinite(*v)) Check{*p, "base_z_m"}.fail("expected a finite number, got " + Check::format(*v));
+        placement.base_z_m = *v;
+      }
+      p->finish();
+      config.skill = core::planar_task_skill(config.skill.velocity_weight, placement);
+    }
   }
   core::SkillSpec& s = config.skill;
   const int nq = core::joint_count(s.arm);
@@ -701,6 +723,14 @@ std::string to_toml(const SystemConfig& config) {
   number("period_s", s.period_s);
   number("duration_s", s.duration_s);
   line("covariance", quote(core::to_string(s.covariance)));
+
+  if (is_planar_task_base(config.skill_base)) {
+    const core::PlanarTaskPlacement& p = config.placement;
+    out << "\n[skill.placement]  # the printed path and its limits, placed about the arm's base\n";
+    number("scale", p.scale);
+    number("base_y_m", p.base_y_m, "the base in the printed coordinates, m");
+    number("base_z_m", p.base_z_m);
+  }
 
   if (!s.outputs.empty()) {
     // One value where every output has the same, else one per output.

@@ -359,3 +359,45 @@ TEST_CASE("a start state outside the limits loads with a warning", "[daemon][con
     }
   }
 }
+
+TEST_CASE("[skill.placement] moves planar-task's path, limits and start, and prints back", "[daemon][config]") {
+  const auto config = parse_config("config_version = 1\n[skill]\nbase = \"planar-task\"\n"
+                                   "[skill.placement]\nscale = 0.4\nbase_y_m = 0.5\n",
+                                   "placed.toml");
+  CHECK(config.placement.scale == 0.4);
+  CHECK(config.placement.base_y_m == 0.5);
+  CHECK(config.placement.base_z_m == 0.0);
+  const auto& s = config.skill;
+  // The printed y <= 1.6 m and z >= 0.8 m, and the path's start (1, 1), placed.
+  CHECK(s.outputs[0].max == Approx(0.4 * (1.6 - 0.5)));
+  CHECK(s.outputs[1].min == Approx(0.4 * 0.8));
+  CHECK(s.outputs[0].training.targets.front() == Approx(0.4 * 0.5));
+  CHECK(s.outputs[1].training.targets.front() == Approx(0.4));
+  CHECK(s.outputs[0].training.noise_variances.front() == Approx(0.02 * 0.02));
+  CHECK(s.velocity_weight == 1.0);
+  // The rest of the file applies on top of the placed skill.
+  CHECK(parse_config("config_version = 1\n[skill]\nbase = \"planar-task-vel100\"\n[skill.placement]\nscale = 0.4\n"
+                     "[skill.outputs]\nmax = [0.5, inf]\n",
+                     "placed-vel.toml")
+            .skill.outputs[0]
+            .max == 0.5);
+  CHECK(parse_config("config_version = 1\n[skill]\nbase = \"planar-task-vel100\"\n[skill.placement]\nscale = 0.4\n",
+                     "placed-vel100.toml")
+            .skill.velocity_weight == 100.0);
+
+  const auto again = parse_config(gpmpc::daemon::to_toml(config), "again.toml");
+  CHECK(again.placement.scale == 0.4);
+  CHECK(again.placement.base_y_m == 0.5);
+  CHECK(again.skill.outputs[0].training.targets == s.outputs[0].training.targets);
+  CHECK(again.skill.q0_rad == s.q0_rad);
+
+  // Only for the planar task bases, and with sane numbers.
+  CHECK_THAT(error_of(std::string(kHeader) + "[skill.placement]\nscale = 0.4\n"),
+             Contains("skill.placement") && Contains("planar-task"));
+  CHECK_THAT(error_of("config_version = 1\n[skill]\nbase = \"planar-task\"\n[skill.placement]\nscale = -1\n"),
+             Contains("skill.placement.scale"));
+  CHECK_THAT(error_of("config_version = 1\n[skill]\nbase = \"planar-task\"\n[skill.placement]\nbase_z_m = inf\n"),
+             Contains("skill.placement.base_z_m"));
+  CHECK_THAT(error_of("config_version = 1\n[skill]\nbase = \"planar-task\"\n[skill.placement]\nshift = 1\n"),
+             Contains("shift"));
+}

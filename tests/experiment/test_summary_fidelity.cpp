@@ -104,3 +104,22 @@ TEST_CASE("a configuration that is not a planar experiment is refused by its bas
   config.skill_base = "lasa-wam4";
   CHECK_THROWS_WITH(ex::experiment_from_config(config), Contains("lasa-wam4"));
 }
+
+TEST_CASE("a placed planar task is measured against its placed path", "[mpc]") {
+  const auto config = parse_config("config_version = 1\n[skill]\nbase = \"planar-task\"\n"
+                                   "[skill.placement]\nscale = 0.4\nbase_y_m = 0.5\n",
+                                   "placed.toml");
+  const ex::Experiment e = ex::experiment_from_config(config);
+  Eigen::VectorXd y(2), yd(2);
+  for (double t : {0.0, 1.7, 4.2}) {
+    e.reference(t, y, yd);
+    const auto placed = gpmpc::core::placed_task_reference(t, config.placement);
+    CHECK(y(0) == Approx(placed[0]));
+    CHECK(y(1) == Approx(placed[1]));
+  }
+  CHECK(e.description["scale"].get<double>() == 0.4);
+  CHECK(e.description["base_in_printed_coordinates_m"] == nlohmann::json({0.5, 0.0}));
+  // Reachability of the placed path, not of the default one.
+  CHECK(e.description["reachability"] != ex::planar_task_reachability(config.skill));
+  CHECK(e.description["reachability"] == ex::planar_task_reachability(config.skill, config.placement));
+}

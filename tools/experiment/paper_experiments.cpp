@@ -185,13 +185,13 @@ std::string start_note(const daemon::SystemConfig& config, const core::SkillSpec
 
 }  // namespace
 
-json planar_task_reachability(const core::SkillSpec& s) {
+json planar_task_reachability(const core::SkillSpec& s, const core::PlanarTaskPlacement& placement) {
   const double reach = s.planar.link1_length_m + s.planar.link2_length_m;
   const int steps = static_cast<int>(std::lround(s.duration_s / s.period_s));
   int reachable = 0, within = 0, both = 0, printed_reachable = 0;
   for (int k = 0; k <= steps; ++k) {
     const double t = k * s.period_s;
-    const auto p = core::planar_task_reference(t);
+    const auto p = core::placed_task_reference(t, placement);
     const auto printed = core::planar_reference(t);
     const bool in_reach = std::hypot(p[0], p[1]) <= reach;
     bool in_limits = true;
@@ -263,15 +263,19 @@ Experiment experiment_from_config(const daemon::SystemConfig& config) {
     });
     if (!m.limits.empty()) e.description["limits"] = limits_json(m.limits);
   } else {
-    e.reference = sampled(core::planar_task_reference, base.duration_s);
+    const core::PlanarTaskPlacement placement = config.placement;
+    e.reference = sampled([placement](double t) { return core::placed_task_reference(t, placement); },
+                          base.duration_s);
     const double noise_std = std::sqrt(s.outputs[0].training.noise_variances.front());
     e.description.update(json{
         {"paper_section", "IV.A.2"},
         {"reference", kReferenceNote},
         {"placement",
-         "base at the origin; the path and the base's y/z limits scaled by kPlanarTaskScale = 0.5 about the origin "
-         "(printed y <= 1.6 m, z >= 0.8 m become 0.8 m, 0.4 m); this run's limits are under limits"},
-        {"scale", core::kPlanarTaskScale},
+         "the printed path and its y/z limits (y <= 1.6 m, z >= 0.8 m) scaled by placement.scale about the arm's "
+         "base, which sits at (base_y_m, base_z_m) in the printed coordinates ([skill.placement]); this run's "
+         "limits are under limits"},
+        {"scale", placement.scale},
+        {"base_in_printed_coordinates_m", {placement.base_y_m, placement.base_z_m}},
         {"error_target",
          "rmse_pos_m / rmse_vel_mps: the demonstrated (scaled) reference path and its rate; "
          "*_to_gp_mean: the GP posterior mean and the derivative GP's mean"},
@@ -280,7 +284,7 @@ Experiment experiment_from_config(const daemon::SystemConfig& config) {
         {"gp_noise_std_m", noise_std},
         {"gp_noise_note", "0.05 as printed, scaled with the path"},
         {"start", start_note(config, base, "at rest at the path's start clamped into the limits, elbow branch q2 > 0")},
-        {"reachability", planar_task_reachability(s)},
+        {"reachability", planar_task_reachability(s, placement)},
     });
   }
   e.description["controller"] = controller_description(s);

@@ -34,10 +34,11 @@ Experiment planar_task_experiment(double velocity_weight, bool disturbance_obser
 Experiment paper_experiment(const std::string& name, bool disturbance_observer);
 std::vector<std::string> paper_experiment_names();
 
-// Of the planar-task reference sampled on the skill's control grid: the
-// fractions within the arm's reach (|p| ≤ l1 + l2), inside the skill's
-// output limits, and both; also for the path as printed (unscaled) with
-// the base at the origin.
-nlohmann::json planar_task_reachability(const core::SkillSpec& spec);
+// Of the planar-task reference, placed by `placement` and sampled on the
+// skill's control grid: the fractions within the arm's reach
+// (|p| ≤ l1 + l2), inside the skill's output limits and its joint limits on
+// the start's elbow branch (q2 ≥ 0), and both; also for the path as printed
+// (unscaled) with the base at the origin.
+nlohmann::json planar_task_reachability(const core::SkillSpec& spec, const core::PlanarTaskPlacement& placement = {});
 
 }  // namespace gpmpc::experiment

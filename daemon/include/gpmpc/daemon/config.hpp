@@ -16,6 +16,7 @@
 
 #include "gpmpc/core/skill/demonstration_statistics.hpp"
 #include "gpmpc/core/skill/lasa_skills.hpp"
+#include "gpmpc/core/skill/paper_skills.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
 
 namespace gpmpc::daemon {
@@ -59,6 +60,9 @@ struct SystemConfig {
   std::string skill_base = "planar-joint";      // the built-in skill the file started from
   bool from_demonstrations = false;             // skill_base is kLasaWamBase
   DemonstrationsConfig demonstrations;
+  // planar-task bases ([skill.placement]): where the printed path and its
+  // limits are put relative to the arm's base; the skill is built with it.
+  core::PlanarTaskPlacement placement;
   // What loads but is probably not meant (a start state outside the
   // limits), one sentence each; the programs print them after the source.
   std::vector<std::string> warnings;
