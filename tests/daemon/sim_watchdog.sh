@@ -52,7 +52,8 @@ if ((hold_step - used_step > 3)); then
   echo "FAIL: safe hold $((hold_step - used_step)) steps after the last state" >&2
   exit 1
 fi
-if ((hold_flags & 8 == 0)); then
+# FLAG_STATE_TIMEOUT (controller_status_t) = 8.
+if (((hold_flags & 8) == 0)); then
   echo "FAIL: safe hold without FLAG_STATE_TIMEOUT" >&2
   exit 1
 fi
@@ -73,6 +74,14 @@ kill -INT "$daemon_pid"
 for _ in $(seq 100); do kill -0 "$daemon_pid" 2>/dev/null || break; sleep 0.05; done
 if kill -0 "$daemon_pid" 2>/dev/null; then
   echo "FAIL: the daemon did not stop on SIGINT" >&2
+  exit 1
+fi
+# Stopped by SIGINT, it exits 0 (daemon/README.md).
+daemon_status=0
+wait "$daemon_pid" || daemon_status=$?
+if ((daemon_status != 0)); then
+  echo "FAIL: the daemon exited with $daemon_status after SIGINT, not 0" >&2
+  cat "$work/daemon.log" >&2
   exit 1
 fi
 grep -q "watchdog trips 1" "$work/daemon.log" || { echo "FAIL: summary" >&2; cat "$work/daemon.log" >&2; exit 1; }
