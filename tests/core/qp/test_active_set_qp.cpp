@@ -448,3 +448,84 @@ TEST_CASE("Violation scans that skip rows choose as full scans do", "[qp]") {
   CAPTURE(skipping_rows, full_rows);
   REQUIRE(skipping_rows < full_rows);
 }
+
+TEST_CASE("A zero row whose bounds exclude 0 is infeasible without iterating", "[qp]") {
+  std::mt19937 rng(52);
+  auto p = random_qp(rng, options_for(5, 6));
+  p.A.row(3).setZero();
+  SECTION("excluded from below") {
+    p.lbA[3] = 0.5;
+    p.ubA[3] = gpmpc::test::kInf;
+  }
+  SECTION("excluded from above") {
+    p.lbA[3] = -gpmpc::test::kInf;
+    p.ubA[3] = -0.5;
+  }
+  auto solver = std::make_unique<Solver>();
+  load(*solver, p);
+  solver->cold_start();
+  const auto& r = solver->solve();
+  REQUIRE(r.status == QpStatus::kInfeasible);
+  REQUIRE(r.iterations == 0);
+  REQUIRE_FALSE(r.x_feasible);
+}
+
+TEST_CASE("A zero row whose bounds contain 0 constrains nothing", "[qp]") {
+  std::mt19937 rng(53);
+  auto p = random_qp(rng, options_for(5, 6));
+  p.A.row(3).setZero();
+  p.lbA[3] = -1.0;
+  p.ubA[3] = 1.0;
+  auto zero = std::make_unique<Solver>();
+  load(*zero, p);
+  zero->cold_start();
+  const auto& r = zero->solve();
+  require_kkt(p, r);
+  REQUIRE(r.working_set.row(3) == ActiveSide::kInactive);
+}
+
+TEST_CASE("An iterate that overflows is reported as a numerical failure", "[qp]") {
+  // H = 1e-300 I and g = 1e10: the unconstrained minimum -H^-1 g is -1e310,
+  // beyond double; no bound or row holds x back.
+  const int n = 3;
+  gpmpc::qpseq::QpProblem p;
+  p.n = n;
+  p.m = 0;
+  p.H = 1e-300 * Eigen::MatrixXd::Identity(n, n);
+  p.g = Eigen::VectorXd::Constant(n, 1e10);
+  p.lb = Eigen::VectorXd::Constant(n, -gpmpc::test::kInf);
+  p.ub = Eigen::VectorXd::Constant(n, gpmpc::test::kInf);
+  p.A.resize(0, n);
+  p.lbA.resize(0);
+  p.ubA.resize(0);
+  auto solver = std::make_unique<gpmpc::core::ActiveSetQp<3, 1>>();
+  REQUIRE(solver->set_matrices(p.H, p.A) == QpError::kNone);  // positive definite, if barely
+  REQUIRE(solver->set_vectors(p.g, p.lb, p.ub, p.lbA, p.ubA) == QpError::kNone);
+  solver->cold_start();
+  REQUIRE(solver->solve().status == QpStatus::kNumericalFailure);
+}
+
+TEST_CASE("A warm start with more constraints than free dimensions is kept and solved", "[qp]") {
+  std::mt19937 rng(54);
+  const int n = 6, m = 20;
+  const auto p = random_qp(rng, options_for(n, m));
+  auto solver = std::make_unique<Solver>();
+  load(*solver, p);
+  solver->cold_start();
+  const auto cold = solver->solve();
+  require_kkt(p, cold);
+  // Every row with a finite side at that side: more constraints than unknowns.
+  Solver::Working crowded(n, m);
+  for (int i = 0; i < m; ++i) {
+    if (std::isfinite(p.lbA[i]))
+      crowded.set_row(i, ActiveSide::kLower);
+    else if (std::isfinite(p.ubA[i]))
+      crowded.set_row(i, ActiveSide::kUpper);
+  }
+  REQUIRE(crowded.size() > n);
+  solver->warm_start(crowded);
+  const auto& warm = solver->solve();
+  require_kkt(p, warm);
+  REQUIRE_FALSE(warm.warm_start_dropped);  // the preview is skipped for such a set
+  REQUIRE(std::abs(warm.objective - cold.objective) <= 1e-9 * std::max(1.0, std::abs(cold.objective)));
+}
