@@ -1,5 +1,7 @@
 // read_lcm_log on logs written here with lcm::LogFile: which messages
 // become rows, and the errors for logs that cannot give a record table.
+#include <unistd.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -86,8 +88,11 @@ gpmpc::controller_status_t status(std::int64_t seq, std::int64_t utime, std::int
   return s;
 }
 
+// One file per process, so that two build trees' tests never share it.
 std::string temp_log(const char* name) {
-  return (std::filesystem::temp_directory_path() / (std::string("gpmpc-test-") + name + ".lcmlog")).string();
+  return (std::filesystem::temp_directory_path() /
+          (std::string("gpmpc-test-") + name + "-" + std::to_string(::getpid()) + ".lcmlog"))
+      .string();
 }
 
 constexpr std::int32_t kRunning = gpmpc::controller_status_t::MODE_RUNNING_SKILL;

@@ -1,5 +1,7 @@
 // The wam4.json loader gives exactly the built-in WAM parameters for every
 // choice, and its errors name the file and the key.
+#include <unistd.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -47,7 +49,9 @@ std::string write_modified_copy(const std::string& name, Edit edit) {
   nlohmann::json document = nlohmann::json::parse(in);
   edit(document);
   const std::string path =
-      (std::filesystem::temp_directory_path() / ("gpmpc_test_" + name + ".json")).string();
+      (std::filesystem::temp_directory_path() /
+       ("gpmpc_test_" + name + "_" + std::to_string(::getpid()) + ".json"))  // one per process: builds run side by side
+          .string();
   std::ofstream(path) << document.dump();
   return path;
 }
