@@ -1,4 +1,7 @@
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <random>
 
 #include <catch2/catch.hpp>
 
@@ -130,4 +133,43 @@ TEST_CASE("bad demonstrations are rejected with a message", "[lasa][statistics]"
   auto e = demo_of(1.0, identity, 5);
   e.positions[1].pop_back();
   CHECK_THROWS_AS(core::demonstration_statistics(set_of({e})), core::SetupError);
+}
+
+namespace {
+
+// The least cost over every monotone warping path from (i, j) to the end,
+// by exhaustive recursion (no table): an independent check of the DP.
+double brute_force_dtw(const std::vector<std::vector<double>>& a, const std::vector<std::vector<double>>& b,
+                       std::size_t i, std::size_t j) {
+  double d2 = 0.0;
+  for (std::size_t c = 0; c < a.size(); ++c) d2 += (a[c][i] - b[c][j]) * (a[c][i] - b[c][j]);
+  const double here = std::sqrt(d2);
+  const std::size_t na = a[0].size(), nb = b[0].size();
+  if (i + 1 == na && j + 1 == nb) return here;
+  double best = std::numeric_limits<double>::infinity();
+  if (i + 1 < na) best = std::min(best, brute_force_dtw(a, b, i + 1, j));
+  if (j + 1 < nb) best = std::min(best, brute_force_dtw(a, b, i, j + 1));
+  if (i + 1 < na && j + 1 < nb) best = std::min(best, brute_force_dtw(a, b, i + 1, j + 1));
+  return here + best;
+}
+
+}  // namespace
+
+TEST_CASE("DTW: the least cost over every warping path, checked by exhaustion", "[lasa][statistics]") {
+  std::mt19937 rng(2026);
+  std::uniform_int_distribution<int> length(1, 6);
+  std::uniform_real_distribution<double> value(-2.0, 2.0);
+  for (int trial = 0; trial < 60; ++trial) {
+    const auto series = [&](int n) {
+      std::vector<std::vector<double>> s(2, std::vector<double>(static_cast<std::size_t>(n)));
+      for (auto& coordinate : s)
+        for (double& v : coordinate) v = value(rng);
+      return s;
+    };
+    const auto a = series(length(rng)), b = series(length(rng));
+    CAPTURE(trial, a[0].size(), b[0].size());
+    // A band as wide as the grid: every path is allowed.
+    const auto p = core::dynamic_time_warping(a, b, 1.0);
+    CHECK(p.cost == Approx(brute_force_dtw(a, b, 0, 0)).epsilon(1e-12));
+  }
 }
