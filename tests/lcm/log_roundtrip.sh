@@ -35,7 +35,10 @@ sleep 0.5
 "$probe" publish "$url" "$rounds"
 sleep 0.3
 kill -INT "$logger_pid"
-wait "$logger_pid" || true
+logger_status=0
+wait "$logger_pid" || logger_status=$?
 logger_pid=""
+# Stopped by SIGINT, lcm-logger closes its file and exits 0.
+[ "$logger_status" = 0 ] || { echo "FAIL lcm-logger exited with $logger_status" >&2; exit 1; }
 
 "$probe" check "$log" "$rounds"

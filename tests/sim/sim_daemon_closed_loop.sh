@@ -12,9 +12,11 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/../support/lcm_process_test.sh"
 sim="$1"
 daemon="$2"
-stop() {  # pid: SIGTERM, then wait for it
+stop() {  # pid: SIGTERM, then wait for it; returns its exit status (0 on a clean stop)
   kill -TERM "$1" 2>/dev/null || true
-  wait "$1" 2>/dev/null || true
+  local status=0
+  wait "$1" 2>/dev/null || status=$?
+  return "$status"
 }
 
 # --- 1. lockstep closed loop, twice -------------------------------------------
@@ -27,7 +29,7 @@ run_lockstep() {  # $1: tag
   local daemon_pid=$!
   pids+=("$daemon_pid")
   wait "$sim_pid" || fail "lockstep run $1: gpmpc-sim exited with $? ($(cat "$work_dir/$1.log"))"
-  stop "$daemon_pid"
+  stop "$daemon_pid" || fail "lockstep run $1: gpmpc-daemon exited with $? on SIGTERM ($(tail -3 "$work_dir/$1.daemon"))"
 }
 run_lockstep first
 run_lockstep second
@@ -55,7 +57,7 @@ timeout 90 "$sim" --mode realtime --lcm-url "$url" --duration 3.0 --command-time
 sim_pid=$!
 pids+=("$sim_pid")
 sleep 1.5
-stop "$daemon_pid"
+stop "$daemon_pid" || fail "realtime run: gpmpc-daemon exited with $? on SIGTERM ($(tail -3 "$work_dir/rt.daemon"))"
 wait "$sim_pid" || fail "realtime run: gpmpc-sim exited with $? ($(cat "$work_dir/rt.log"))"
 last_answered=$(summary_value "$work_dir/rt.summary" last_accepted_state_seq)
 [ "$last_answered" -ge 1 ] || fail "watchdog: the daemon's commands were never accepted"
