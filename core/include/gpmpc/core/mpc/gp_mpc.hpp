@@ -45,7 +45,7 @@
 // first horizon). The GP mean, not the controller's own prediction, is
 // judged: the prediction is held inside the limits by the QP, while the
 // mean says where the demonstration cannot be followed. Depends only on
-// the schedule step, so a step is raised or not whatever the state.
+// the schedule step, so it is decided for every step at construction.
 //
 // step() allocates nothing, throws nothing and logs nothing.
 #pragma once
@@ -54,6 +54,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -191,6 +192,9 @@ class GpMpc {
   Model model_;
   Schedules schedules_;
   Settings settings_;
+  // Per schedule step: whether the Fig. 5 rule raises the velocity weight
+  // (empty when the rule is off).
+  std::vector<bool> velocity_raised_at_step_;
   CondensedCost<kNq, N, Ny> cost_;
 
   ActiveSetQp<kNu, kMaxHardRows> hard_qp_;

@@ -83,6 +83,14 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
   if (hard_qp_.set_settings(s.qp) != QpError::kNone) fail("invalid QP settings");
   soft_qp_.set_settings(s.qp);
 
+  // The Fig. 5 rule depends on the schedule step alone: decided here for
+  // every step, so that step() only reads it.
+  if (s.velocity_weight_outside_limits > 1.0 && s.space == TrackingSpace::kTask) {
+    const int steps = schedules[0]->data().grid().num_steps;
+    velocity_raised_at_step_.resize(static_cast<std::size_t>(steps));
+    for (int k = 0; k < steps; ++k) velocity_raised_at_step_[static_cast<std::size_t>(k)] = gp_mean_leaves_limits(k);
+  }
+
   // Row layout: torque rows (step l, joint k) at l·Nq + k; then the state
   // rows, joint limits first, each N long (one per horizon step).
   hard_rows_ = kNq * N;
@@ -179,8 +187,9 @@ void GpMpc<Model, N, Ny>::read_targets(int step, const JointVec& q) noexcept {
         (s.space == TrackingSpace::kJoint && s.wrap_angle[idx]) ? mpc_detail::wrap_to_pi(error) : error;
   }
   targets_.velocity_weight_scale.setOnes();
-  result_.velocity_weight_raised = s.velocity_weight_outside_limits > 1.0 && s.space == TrackingSpace::kTask &&
-                                   gp_mean_leaves_limits(step);
+  const auto raised_steps = static_cast<int>(velocity_raised_at_step_.size());
+  result_.velocity_weight_raised =
+      raised_steps > 0 && velocity_raised_at_step_[static_cast<std::size_t>(std::clamp(step, 0, raised_steps - 1))];
   if (result_.velocity_weight_raised) targets_.velocity_weight_scale.setConstant(s.velocity_weight_outside_limits);
 }
 
