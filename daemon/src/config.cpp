@@ -241,6 +241,10 @@ struct Check {
     if (!(v >= 0.0) || !std::isfinite(v)) fail("expected a finite number >= 0 (" + std::string(unit) + "), got " + format(v));
     return v;
   }
+  double finite(double v, const char* unit) const {
+    if (!std::isfinite(v)) fail("expected a finite number (" + std::string(unit) + "), got " + format(v));
+    return v;
+  }
   double positive(double v, const char* unit) const {  // inf allowed
     if (!(v > 0.0)) fail("expected a positive number or inf (" + std::string(unit) + "), got " + format(v));
     return v;
@@ -355,14 +359,10 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
       core::PlanarTaskPlacement& placement = config.placement;
       if (auto v = p->number("scale", "scale of the printed path about the base, > 0"))
         placement.scale = Check{*p, "scale"}.positive_finite(*v, "factor");
-      if (auto v = p->number("base_y_m", "the base's y in the printed coordinates, m")) {
-        if (!std::isfinite(*v)) Check{*p, "base_y_m"}.fail("expected a finite number, got " + Check::format(*v));
-        placement.base_y_m = *v;
-      }
-      if (auto v = p->number("base_z_m", "the base's z in the printed coordinates, m")) {
-        if (!std::isfinite(*v)) Check{*p, "base_z_m"}.fail("expected a finite number, got " + Check::format(*v));
-        placement.base_z_m = *v;
-      }
+      if (auto v = p->number("base_y_m", "the base's y in the printed coordinates, m"))
+        placement.base_y_m = Check{*p, "base_y_m"}.finite(*v, "m");
+      if (auto v = p->number("base_z_m", "the base's z in the printed coordinates, m"))
+        placement.base_z_m = Check{*p, "base_z_m"}.finite(*v, "m");
       p->finish();
       config.skill = core::planar_task_skill(config.skill.velocity_weight, placement);
     }
