@@ -251,6 +251,7 @@ void print_summary(const sim::Simulator& simulator, const LoopResult& loop,
                 static_cast<long long>(c.ignored(cause)));
   }
   std::printf("  saturated_periods: %lld\n", static_cast<long long>(c.saturated_periods));
+  std::printf("  late_commands: %lld\n", static_cast<long long>(c.late_commands));
   std::printf("  hold_engagements: %lld\n", static_cast<long long>(c.hold_engagements));
   std::printf("  hold_time_s: %.6f\n", simulator.hold_time_s());
   std::printf("  max_hold_delay_s: %.6f\n", c.max_hold_delay_s);

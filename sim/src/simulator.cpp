@@ -156,6 +156,7 @@ CommandVerdict Simulator::on_command(const void* data, int size, double now_s) n
   last_accepted_state_seq_ = answered;
   last_accept_s_ = now_s;
   ++counters_.commands_accepted;
+  if (answered < latest) ++counters_.late_commands;
   const double latency_s = now_s - publish_time_s_[answered % kPublishTimeRing];
   counters_.command_latency_sum_s += latency_s;
   if (latency_s > counters_.command_latency_max_s) counters_.command_latency_max_s = latency_s;

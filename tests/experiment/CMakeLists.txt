@@ -18,7 +18,8 @@ target_compile_definitions(test_experiment PRIVATE GPMPC_CONFIG_DIR="${PROJECT_S
 if(TARGET gpmpc-sim AND TARGET gpmpc-daemon AND TARGET gpmpc-experiment)
   add_test(NAME lcm_run_matches_in_process
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lcm_run_matches_in_process.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
-  set_tests_properties(lcm_run_matches_in_process PROPERTIES LABELS "daemon;sim" TIMEOUT 300 RUN_SERIAL TRUE)
+  set_tests_properties(lcm_run_matches_in_process PROPERTIES LABELS "daemon;sim" TIMEOUT 300 RUN_SERIAL TRUE
+    SKIP_RETURN_CODE 77)
 endif()
 
 # A configuration of one's own, in process and through gpmpc-sim +

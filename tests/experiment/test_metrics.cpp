@@ -80,6 +80,23 @@ TEST_CASE("joint metrics per region on a table with known errors", "[mpc]") {
   CHECK(m["step_us"]["max"].get<double>() == 800.0);
 }
 
+TEST_CASE("a row's region is its step's: clock jitter of a real-time run moves no row across a boundary",
+          "[mpc]") {
+  ex::RecordTable grid = table_of(801, {"q1", "q2"});
+  for (auto& r : grid.rows) {
+    r.y << 0.01 * r.step, 0.0;  // each step's error is its own: a moved row changes the RMSE
+    r.tau_nm << 0.001 * r.step, 0.0;
+  }
+  ex::RecordTable jittered = grid;
+  for (auto& r : jittered.rows) r.t_s += (r.step % 2 == 0 ? -1 : 1) * 1e-4;  // ±0.1 ms, as the daemon's clock
+  const auto a = ex::compute_metrics(joint_spec(), grid);
+  const auto b = ex::compute_metrics(joint_spec(), jittered);
+  for (const char* region : {"static", "middle", "low", "low_steady"})
+    CHECK(b["rmse_rad"][region]["q1"].get<double>() == a["rmse_rad"][region]["q1"].get<double>());
+  CHECK(b["free_swing_steps"].get<int>() == 180);
+  CHECK(b["free_swing_max_abs_tau"].get<double>() == Approx(0.179));  // step 180 (t = 1.7999 s) is out
+}
+
 TEST_CASE("task metrics: RMSE and limit violations and counts", "[mpc]") {
   ex::RecordTable t = table_of(100, {"y", "z"});
   for (auto& r : t.rows) {

@@ -402,6 +402,37 @@ TEST_CASE("Realtime holds after the command timeout and releases on fresh comman
   CHECK(c.hold_engagements == 1);
 }
 
+TEST_CASE("Realtime counts a command that misses its release point as late", "[sim]") {
+  RecordingPublisher out;
+  const auto spec = gpmpc::core::planar_joint_skill();
+  Simulator sim(spec, settings_for(SimMode::kRealtime), out);
+  const auto& c = sim.counters();
+  double now = 0.0;
+  sim.start(now);
+  // Answers within their period: on time.
+  for (int k = 0; k < 3; ++k) {
+    REQUIRE(send(sim, encode_command(sim.seq(), {0.5, 0.5}), now + 0.003) == CommandVerdict::kAccepted);
+    now += 0.01;
+    sim.realtime_step(now);
+  }
+  CHECK(c.late_commands == 0);
+  // The answer to seq s arrives after state s + 1 was published: accepted
+  // (still recent), counted late, and applied over the period after s + 1.
+  const std::int64_t answered = sim.seq();
+  now += 0.01;
+  sim.realtime_step(now);
+  REQUIRE(send(sim, encode_command(answered, {-0.75, 0.25}), now + 0.001) == CommandVerdict::kAccepted);
+  CHECK(c.late_commands == 1);
+  CHECK(out.last().tau_measured[0] == 0.5);
+  now += 0.01;
+  sim.realtime_step(now);
+  CHECK(out.last().tau_measured[0] == -0.75);
+  // Back on time: the count stays.
+  REQUIRE(send(sim, encode_command(sim.seq(), {0.5, 0.5}), now + 0.003) == CommandVerdict::kAccepted);
+  CHECK(c.late_commands == 1);
+  CHECK(c.commands_accepted == 5);
+}
+
 TEST_CASE("Realtime starts in the hold until a command arrives", "[sim]") {
   RecordingPublisher out;
   const auto spec = gpmpc::core::planar_joint_skill();

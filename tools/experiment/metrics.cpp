@@ -11,6 +11,13 @@ namespace {
 
 using nlohmann::json;
 
+// The time of the control step a row belongs to: t_s on the step grid.
+// In real time t_s is the daemon's clock, a fraction of a millisecond off
+// the grid, and a row must not cross a region boundary by that jitter.
+double step_time(const MetricsSpec& spec, double t_s) noexcept {
+  return std::round(t_s / spec.period_s) * spec.period_s;
+}
+
 // Running sums of squared and absolute errors per output.
 struct ErrorAccumulator {
   explicit ErrorAccumulator(int ny) : sum_sq(static_cast<std::size_t>(ny), 0.0), max_abs(static_cast<std::size_t>(ny), 0.0) {}
@@ -54,7 +61,7 @@ json region_entry(const MetricsSpec& spec, const RecordTable& table, const std::
   bool converged_to_end = false;
   for (std::size_t k = 0; k < table.rows.size(); ++k) {
     const StepRecord& r = table.rows[k];
-    if (r.t_s < entry - spec.tolerance_s) continue;
+    if (step_time(spec, r.t_s) < entry - spec.tolerance_s) continue;
     if (first_max_torque.is_null())
       for (int j = 0; j < r.tau_nm.size(); ++j)
         if (std::abs(r.tau_nm(j)) >= at_limit * spec.torque_limit_nm[static_cast<std::size_t>(j)]) first_max_torque = r.t_s;
@@ -139,6 +146,7 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
     if (r.y.size() != ny || r.y_ref.size() != ny || r.yd.size() != ny || r.yd_ref.size() != ny ||
         r.gp_mean.size() != ny || r.gp_velocity_mean.size() != ny || r.tau_nm.size() != nq || r.q_rad.size() != nq)
       throw std::invalid_argument("metrics: row " + std::to_string(r.step) + " has vectors of the wrong size");
+    const double t_step = step_time(spec, r.t_s);
     const Eigen::VectorXd e_pos = error_of(r.y, r.y_ref);
     const Eigen::VectorXd e_pos_gp = error_of(r.y, r.gp_mean);
     all_pos.add(e_pos);
@@ -154,7 +162,7 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
       Region widened = spec.regions[k];
       widened.begin_s -= spec.tolerance_s;
       widened.end_s += widened.include_end ? spec.tolerance_s : -spec.tolerance_s;
-      if (!widened.contains(r.t_s)) continue;
+      if (!widened.contains(t_step)) continue;
       region_ref[k].add(e_pos);
       region_gp[k].add(e_pos_gp);
     }
@@ -168,7 +176,7 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
     for (int j = 0; j < nq; ++j)
       max_abs_tau[static_cast<std::size_t>(j)] = std::max(max_abs_tau[static_cast<std::size_t>(j)], std::abs(r.tau_nm(j)));
     if (std::isfinite(spec.free_swing_end_s) &&
-        r.t_s + spec.horizon * spec.period_s < spec.free_swing_end_s - spec.tolerance_s) {
+        t_step + spec.horizon * spec.period_s < spec.free_swing_end_s - spec.tolerance_s) {
       free_swing_tau = std::max(free_swing_tau, r.tau_nm.cwiseAbs().maxCoeff());
       ++free_swing_rows;
     }

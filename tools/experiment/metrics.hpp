@@ -8,7 +8,9 @@
 //                outputs with wrap_angle (a continuous joint) wrapped to
 //                (−π, π]. The same against the GP mean: "..._to_gp_mean".
 //   region       [begin_s, end_s), or [begin_s, end_s] with include_end;
-//                a row belongs to it by its t_s.
+//                a row belongs to it by the time of its step, t_s rounded
+//                to the grid of Δt (real-time clocks jitter about it); the
+//                same for free_swing and region_entry.
 //   rmse         sqrt(mean e²) over the rows of a region (or all rows);
 //                "norm" is sqrt(mean |e|²) over all outputs together.
 //   max_violation  per limit, max(0, max over rows of the amount by which

@@ -69,6 +69,10 @@ struct SimulatorCounters {
   std::int64_t states_published = 0;    // distinct states (seq values)
   std::int64_t states_republished = 0;  // lockstep re-sends of the current state
   std::int64_t commands_accepted = 0;
+  // Accepted commands answering a state older than the newest published: in
+  // realtime, a command that missed the release point after its state and
+  // is applied a period later than the one it answers.
+  std::int64_t late_commands = 0;
   std::array<std::int64_t, kIgnoreCauseCount> commands_ignored{};  // by cause, see ignored()
   std::int64_t hold_engagements = 0;
   std::int64_t hold_periods = 0;       // periods integrated in damped hold
