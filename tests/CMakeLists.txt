@@ -29,8 +29,10 @@ function(gpmpc_add_test name)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
   gpmpc_set_warnings(${name})
   # --warn NoTests: a test whose name selects no test case fails instead of
-  # passing empty.
-  catch_discover_tests(${name} EXTRA_ARGS --warn NoTests PROPERTIES LABELS "${arg_LABELS}")
+  # passing empty. A case that cannot run here prints the marker of
+  # support/skip.hpp and is reported as skipped.
+  catch_discover_tests(${name} EXTRA_ARGS --warn NoTests PROPERTIES LABELS "${arg_LABELS}"
+    SKIP_REGULAR_EXPRESSION "GPMPC_TEST_SKIPPED")
 endfunction()
 
 # The counter itself: it must count, also under a sanitizer's malloc.

@@ -13,6 +13,7 @@
 #include "gpmpc/core/skill/skill_controller.hpp"
 #include "gpmpc/daemon/config.hpp"
 #include "gpmpc/demonstrations/demonstration_readers.hpp"
+#include "support/skip.hpp"
 
 namespace fs = std::filesystem;
 using gpmpc::daemon::ConfigError;
@@ -55,32 +56,45 @@ std::string error_of(const std::string& text) {
 
 const char* kHeader = "config_version = 1\n[skill]\nbase = \"planar-joint\"\n";
 
-}  // namespace
-
-// The files whose skill is learned from the LASA dataset, which the tests
-// skip when the dataset is not on this machine.
-bool needs_absent_lasa_dataset(const fs::path& config_file) {
+// Whether a configuration file's skill is learned from the LASA dataset.
+bool learned_from_lasa(const fs::path& config_file) {
   std::ifstream in(config_file);
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return text.find("lasa_shape") != std::string::npos &&
-         !fs::is_directory(gpmpc::demonstrations::default_lasa_directory());
+  return text.find("lasa_shape") != std::string::npos;
 }
 
-TEST_CASE("every file in config/ loads and builds a controller", "[daemon][config]") {
-  const auto files = config_files();
-  REQUIRE(files.size() >= 3);
+void check_loads_and_builds(const std::vector<fs::path>& files) {
   for (const auto& path : files) {
     CAPTURE(path.string());
-    if (needs_absent_lasa_dataset(path)) {
-      WARN("skipped " << path.string() << ": the LASA dataset is not at "
-                      << gpmpc::demonstrations::default_lasa_directory().string());
-      continue;
-    }
     const auto config = load_config(path.string());
     CHECK(config.source == path.string());
+    CHECK(config.warnings.empty());
     const auto controller = gpmpc::core::make_skill_controller(config.skill);
     CHECK(controller->num_joints() == static_cast<int>(config.skill.q0_rad.size()));
   }
+}
+
+}  // namespace
+
+TEST_CASE("every file in config/ loads and builds a controller", "[daemon][config]") {
+  std::vector<fs::path> files;
+  for (const auto& path : config_files())
+    if (!learned_from_lasa(path)) files.push_back(path);
+  REQUIRE(files.size() >= 3);
+  check_loads_and_builds(files);
+}
+
+TEST_CASE("every file in config/ learned from LASA loads and builds a controller", "[daemon][config][lasa]") {
+  std::vector<fs::path> files;
+  for (const auto& path : config_files())
+    if (learned_from_lasa(path)) files.push_back(path);
+  REQUIRE(!files.empty());
+  const fs::path dataset = gpmpc::demonstrations::default_lasa_directory();
+  if (!fs::is_directory(dataset)) {
+    gpmpc::test::skip_test("the LASA dataset is not at " + dataset.string());
+    return;
+  }
+  check_loads_and_builds(files);
 }
 
 TEST_CASE("the experiment files are the built-in skills they name", "[daemon][config]") {
@@ -354,7 +368,7 @@ TEST_CASE("a start state outside the limits loads with a warning", "[daemon][con
     }
     for (const auto& path : config_files()) {
       CAPTURE(path.string());
-      if (needs_absent_lasa_dataset(path)) continue;
+      if (learned_from_lasa(path)) continue;  // with the dataset, in its own case
       CHECK(load_config(path.string()).warnings.empty());
     }
   }

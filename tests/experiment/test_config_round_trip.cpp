@@ -15,6 +15,7 @@
 #include "closed_loop.hpp"
 #include "gpmpc/daemon/config.hpp"
 #include "gpmpc/demonstrations/demonstration_readers.hpp"
+#include "support/skip.hpp"
 
 namespace ex = gpmpc::experiment;
 namespace core = gpmpc::core;
@@ -131,13 +132,25 @@ void check_round_trip(const daemon::SystemConfig& config) {
   check_same_run(short_run(config.skill), short_run(again.skill));
 }
 
-bool lasa_dataset_here() { return fs::is_directory(gpmpc::demonstrations::default_lasa_directory()); }
+// True (and the case reported as skipped) without the LASA dataset.
+bool skip_without_lasa() {
+  const fs::path dataset = gpmpc::demonstrations::default_lasa_directory();
+  if (fs::is_directory(dataset)) return false;
+  gpmpc::test::skip_test("the LASA dataset is not at " + dataset.string());
+  return true;
+}
 
-// A file whose skill is learned from the LASA dataset, on a machine without it.
-bool needs_absent_lasa_dataset(const fs::path& file) {
-  std::ifstream in(file);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return text.find("lasa_shape") != std::string::npos && !lasa_dataset_here();
+// The files in config/ whose skill is, or is not, learned from the LASA dataset.
+std::vector<fs::path> config_files(bool learned_from_lasa) {
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(GPMPC_CONFIG_DIR)) {
+    if (entry.path().extension() != ".toml") continue;
+    std::ifstream in(entry.path());
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if ((text.find("lasa_shape") != std::string::npos) == learned_from_lasa) files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
 }
 
 }  // namespace
@@ -150,28 +163,27 @@ TEST_CASE("every built-in configuration prints and reloads as the same skill and
 }
 
 TEST_CASE("every file in config/ prints and reloads as the same skill and run", "[mpc][config]") {
-  std::vector<fs::path> files;
-  for (const auto& entry : fs::directory_iterator(GPMPC_CONFIG_DIR))
-    if (entry.path().extension() == ".toml") files.push_back(entry.path());
-  std::sort(files.begin(), files.end());
-  REQUIRE(files.size() >= 5);
+  const std::vector<fs::path> files = config_files(false);
+  REQUIRE(files.size() >= 4);
   for (const fs::path& file : files) {
     CAPTURE(file.string());
-    if (needs_absent_lasa_dataset(file)) {
-      WARN("skipped " << file.string() << ": the LASA dataset is not at "
-                      << gpmpc::demonstrations::default_lasa_directory().string());
-      continue;
-    }
-    const daemon::SystemConfig config = daemon::load_config(file.string());
-    check_round_trip(config);
+    check_round_trip(daemon::load_config(file.string()));
+  }
+}
+
+TEST_CASE("every file in config/ learned from LASA prints and reloads as the same skill and run",
+          "[mpc][config][lasa]") {
+  const std::vector<fs::path> files = config_files(true);
+  REQUIRE(!files.empty());
+  if (skip_without_lasa()) return;
+  for (const fs::path& file : files) {
+    CAPTURE(file.string());
+    check_round_trip(daemon::load_config(file.string()));
   }
 }
 
 TEST_CASE("a WAM skill learned from LASA keeps its per-axis GP prior means through --print-config", "[mpc][config]") {
-  if (!lasa_dataset_here()) {
-    WARN("skipped: the LASA dataset is not at " << gpmpc::demonstrations::default_lasa_directory().string());
-    return;
-  }
+  if (skip_without_lasa()) return;
   const auto config = daemon::load_config(std::string(GPMPC_CONFIG_DIR) + "/lasa-gshape.toml");
   REQUIRE(config.skill.outputs.size() == 3);
   // The axes' prior means differ (each the mean of its demonstrations).

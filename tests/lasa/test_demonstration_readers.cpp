@@ -95,10 +95,7 @@ TEST_CASE("the MAT reader rejects a file that is not a MAT file, naming it", "[l
 
 TEST_CASE("the MAT reader reads LASA's GShape in place", "[lasa][mat]") {
   const fs::path file = gpmpc::test::lasa_directory() / "GShape.mat";
-  if (!fs::exists(file)) {
-    WARN("LASA GShape test skipped: dataset not found at " << file.string());
-    return;
-  }
+  if (gpmpc::test::skip_without_lasa(file)) return;
   const auto set = read_lasa_mat(file);
   CHECK(set.name == "GShape");
   CHECK(set.coordinates() == 2);

@@ -128,10 +128,7 @@ TEST_CASE("the constrained run's limit cuts the mean path but not its start or g
 
 TEST_CASE("every LASA shape is reachable with margin in the mapped workspace", "[lasa][skill]") {
   const fs::path dir = gpmpc::test::lasa_directory();
-  if (!fs::is_directory(dir)) {
-    WARN("LASA reachability test skipped: dataset not found at " << dir.string());
-    return;
-  }
+  if (gpmpc::test::skip_without_lasa(dir)) return;
   const auto shapes = gpmpc::demonstrations::lasa_shapes(dir);
   REQUIRE(shapes.size() == 30);
   const auto mapping = core::lasa_wam_mapping();
@@ -148,13 +145,11 @@ TEST_CASE("every LASA shape is reachable with margin in the mapped workspace", "
 
 namespace {
 
-// GShape's statistics, or none (with a warning) without the dataset.
+// GShape's statistics, or none (the case reported as skipped) without the
+// dataset.
 std::optional<core::DemonstrationStatistics> gshape_statistics() {
   const fs::path file = gpmpc::test::lasa_directory() / "GShape.mat";
-  if (!fs::exists(file)) {
-    WARN("LASA closed-loop test skipped: dataset not found at " << file.string());
-    return std::nullopt;
-  }
+  if (gpmpc::test::skip_without_lasa(file)) return std::nullopt;
   return core::demonstration_statistics(gpmpc::demonstrations::read_lasa_mat(file));
 }
 
