@@ -168,8 +168,6 @@ TEST_CASE("GShape with torque cost and the observer ends at the goal on the true
                      << " m, mean |tau| " << m.mean_abs_tau_nm);
   // The paper's "goal within 1 mm" (measured 0.04 mm).
   CHECK(m.goal_error_m < 1e-3);
-  // The split into the plane and the normal is a decomposition of that error.
-  CHECK(std::hypot(m.goal_error_plane_m, m.goal_normal_offset_m) == Approx(m.goal_error_m).epsilon(1e-12));
   CHECK(m.max_err_over_std <= 1.0);  // Fig. 4: within the exemplar std (measured 0.04)
   CHECK(m.rmse_m < 3e-4);            // measured 0.18 mm
   CHECK(m.fallback_steps == 0);

@@ -1,6 +1,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -89,6 +90,7 @@ struct LoopStats {
   int non_optimal = 0;
   int relaxed = 0;
   int fallback = 0;
+  int clipped = 0;  // steps whose torque the final clip changed
   std::int64_t allocations = 0;
   Vec2 final_error = Vec2::Zero();
 };
@@ -109,6 +111,7 @@ LoopStats run_loop(PlanarMpc& mpc, Integrator& arm, Reference reference, double 
     if (r.qp_status != core::QpStatus::kOptimal) ++stats.non_optimal;
     if (r.relaxed) ++stats.relaxed;
     if (r.fallback != core::MpcFallback::kNone) ++stats.fallback;
+    if (r.torque_clipped) ++stats.clipped;
     arm.step(r.torque_nm);
     Vec2 y = arm.q();
     if (task_space) y = truth.tool_position(arm.q()).tail<2>();
@@ -132,6 +135,9 @@ TEST_CASE("joint-space GP-MPC tracks a low-variance reference with a 10 percent 
   CHECK(stats.allocations == 0);
   CHECK(stats.non_optimal == 0);
   CHECK(stats.fallback == 0);
+  // The QP's torque rows hold the limits: the final clip never acts (the
+  // applied torque is within limits by that clip, which proves nothing).
+  CHECK(stats.clipped == 0);
   CHECK(stats.max_abs_tau <= 40.0);
   CHECK(stats.max_error_after < 0.05);
 }
@@ -150,10 +156,11 @@ TEST_CASE("task-space GP-MPC tracks a circle within torque and task limits", "[m
   arm.reset(Vec2(q1, q2), Vec2::Zero());
   const PlanarTwoLinkArm truth;
   double max_y = 0.0, max_abs_tau = 0.0;
-  int non_optimal = 0;
+  int non_optimal = 0, clipped = 0;
   for (int k = 0; k < 600; ++k) {
     const auto& r = mpc->step(k * kDt, arm.q(), arm.qd());
     if (r.qp_status != core::QpStatus::kOptimal) ++non_optimal;
+    if (r.torque_clipped) ++clipped;
     max_abs_tau = std::max(max_abs_tau, r.torque_nm.cwiseAbs().maxCoeff());
     arm.step(r.torque_nm);
     max_y = std::max(max_y, truth.tool_position(arm.q())(1));
@@ -161,6 +168,7 @@ TEST_CASE("task-space GP-MPC tracks a circle within torque and task limits", "[m
   const Eigen::Vector3d tip = truth.tool_position(arm.q());
   INFO("max y " << max_y << ", final tip (" << tip(1) << ", " << tip(2) << ")");
   CHECK(non_optimal == 0);
+  CHECK(clipped == 0);  // the QP held the torque limits, not the final clip
   CHECK(max_abs_tau <= 40.0);
   CHECK(max_y <= 0.62 + 1e-3);  // the limit holds to 1 mm with a 10 % model error
   CHECK(std::hypot(tip(1) - task_reference(0, 6.0), tip(2) - task_reference(1, 6.0)) < 0.02);
@@ -252,6 +260,105 @@ TEST_CASE("a QP that is not solved still yields a torque within limits, counted 
     arm.step(r.torque_nm);
   }
   CHECK(fallbacks > 0);
+}
+
+// The fallback that ran: without a previous plan the hold (the model's
+// gravity with damping); after a solved step that plan, one step on. A QP
+// allowed no iteration is solved only where its unconstrained optimum is
+// feasible, so the two steps below are solved and unsolved by construction.
+TEST_CASE("an unsolved step applies the previous plan one step on, or the hold when there is none", "[mpc]") {
+  Skill skill(joint_reference, 3.0, 0.02, 2.0, 0.3);
+  core::MpcSettings<2, 2> s = joint_settings();
+  s.qp.max_iterations = 0;
+  s.torque_min_nm = Vec2::Constant(-500.0);  // no torque row binds
+  s.torque_max_nm = Vec2::Constant(500.0);
+  s.joint_min_rad(1) = 0.85;
+  const Vec2 on_reference(joint_reference(0, 0.0), joint_reference(1, 0.0));  // q2 = 1.5, far above
+  // Just above the q2 limit and falling at 6 rad/s: the unconstrained plan crosses it.
+  const Vec2 far_q(on_reference(0) + 0.8, 0.9), far_qd(6.0, -6.0);
+
+  auto mpc = std::make_unique<PlanarMpc>(controller_model(), skill.pointers, s);
+  const auto& solved = mpc->step(0.0, on_reference, Vec2::Zero());
+  REQUIRE(solved.qp_status == core::QpStatus::kOptimal);
+  REQUIRE(solved.fallback == core::MpcFallback::kNone);
+  // The plan's second acceleration, from its predicted velocities (no observer).
+  const Vec2 second_u = (solved.predicted_qd.row(1) - solved.predicted_qd.row(0)).transpose() / kDt;
+  const Vec2 first_u = solved.planned_acceleration;
+  REQUIRE((second_u - first_u).norm() > 1e-3);  // one step on is distinguishable from the same step
+
+  const auto& shifted = mpc->step(kDt, far_q, far_qd);
+  CHECK(shifted.qp_status == core::QpStatus::kIterationLimit);
+  CHECK(shifted.fallback == core::MpcFallback::kShiftedPlan);
+  CHECK((shifted.planned_acceleration - second_u).cwiseAbs().maxCoeff() <= 1e-9);
+
+  auto fresh = std::make_unique<PlanarMpc>(controller_model(), skill.pointers, s);
+  const auto& held = fresh->step(kDt, far_q, far_qd);
+  CHECK(held.fallback == core::MpcFallback::kHold);
+  const Vec2 hold = controller_model().gravity_torques(far_q) - s.hold_damping_nms.cwiseProduct(far_qd);
+  CAPTURE(held.torque_nm.transpose(), hold.transpose());
+  CHECK((held.torque_nm - hold).cwiseAbs().maxCoeff() <= 1e-9);
+}
+
+// The shifted warm start, on by default: each step's QP starts from the last
+// step's working set moved one horizon step (GpMpc's row layout: torque rows
+// l·Nq + k, then blocks of N per-step state rows). A replay of the loaded
+// QPs with a solver of its own, warm-started that way, must take exactly
+// the controller's iterations and find its plan.
+TEST_CASE("each step's QP starts from the last working set moved one horizon step", "[mpc]") {
+  constexpr int kNq = 2;
+  using Replay = core::ActiveSetQp<PlanarMpc::kNu, PlanarMpc::kMaxHardRows>;
+  CHECK(core::MpcSettings<2, 2>{}.shift_warm_start);
+  Skill skill(task_reference, 6.0, 0.01, 0.5, 0.3);
+  core::MpcSettings<2, 2> s = task_settings();
+  s.output_max(0) = 0.62;  // the circle is cut: limit rows enter and leave the working set
+  // The true model: no step starts outside the limit, so every step solves
+  // the hard QP that the controller exposes.
+  auto mpc = std::make_unique<PlanarMpc>(PlanarTwoLinkArm{}, skill.pointers, s);
+  const auto shifted = [&](const Replay::Working& w) {
+    Replay::Working out(w.n(), w.m());
+    for (int l = 0; l + 1 < kN; ++l)
+      for (int k = 0; k < kNq; ++k) out.set_row(l * kNq + k, w.row((l + 1) * kNq + k));
+    for (int start = kNq * kN; start < w.m(); start += kN)
+      for (int j = 0; j + 1 < kN; ++j) out.set_row(start + j, w.row(start + j + 1));
+    return out;
+  };
+  auto replay = std::make_unique<Replay>(s.qp);
+  // The same QPs from the unshifted set and from none, for the record.
+  auto unshifted = std::make_unique<Replay>(s.qp);
+  auto cold = std::make_unique<Replay>(s.qp);
+  Integrator arm(PlanarTwoLinkArm{}, {});
+  const double y = 0.6, z = task_reference(1, 0.0);
+  const double q2 = -std::acos((y * y + z * z - 0.5) / 0.5);
+  arm.reset(Vec2(std::atan2(z, y) - std::atan2(0.5 * std::sin(q2), 0.5 + 0.5 * std::cos(q2)), q2), Vec2::Zero());
+  const Eigen::VectorXd free = Eigen::VectorXd::Constant(PlanarMpc::kNu, std::numeric_limits<double>::infinity());
+  long controller_iterations = 0, unshifted_iterations = 0, cold_iterations = 0;
+  int mismatched = 0, active_steps = 0;
+  for (int k = 0; k < 600; ++k) {
+    const auto& r = mpc->step(k * kDt, arm.q(), arm.qd());
+    REQUIRE_FALSE(r.relaxed);  // the hard QP is the one exposed
+    REQUIRE(r.qp_status == core::QpStatus::kOptimal);
+    for (Replay* qp : {replay.get(), unshifted.get(), cold.get()}) {
+      REQUIRE(qp->set_matrices(mpc->qp_hessian(), mpc->qp_rows()) == core::QpError::kNone);
+      REQUIRE(qp->set_vectors(mpc->qp_gradient(), -free, free, mpc->qp_row_lower(), mpc->qp_row_upper()) ==
+              core::QpError::kNone);
+    }
+    if (k > 0) replay->warm_start(shifted(replay->result().working_set));
+    cold->cold_start();
+    const auto& expected = replay->solve();
+    CAPTURE(k, r.qp_iterations, expected.iterations);
+    mismatched += expected.iterations != r.qp_iterations ? 1 : 0;
+    CHECK((expected.x.head(kNq) - r.planned_acceleration).cwiseAbs().maxCoeff() <= 1e-9);
+    active_steps += r.active_set_size > 0 ? 1 : 0;
+    controller_iterations += r.qp_iterations;
+    unshifted_iterations += unshifted->solve().iterations;
+    cold_iterations += cold->solve().iterations;
+    arm.step(r.torque_nm);
+  }
+  INFO("iterations over 600 steps: shifted " << controller_iterations << ", unshifted " << unshifted_iterations
+                                             << ", cold " << cold_iterations);
+  CHECK(mismatched == 0);
+  CHECK(active_steps > 100);  // the working set is not empty most of the time: the start matters
+  CHECK(controller_iterations < cold_iterations);
 }
 
 TEST_CASE("the disturbance observer removes the steady offset of a model error", "[mpc]") {

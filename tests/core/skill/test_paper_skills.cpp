@@ -139,6 +139,36 @@ TEST_CASE("the velocity cost is raised on exactly the steps whose horizon, forwa
   CHECK(backward_only > 0);
 }
 
+// What "raised" does: on a raised step the whole horizon's velocity cost is
+// x100, so the step equals one of a controller with the velocity weight x100
+// everywhere; on any other step it equals the default controller's.
+TEST_CASE("a raised step solves the x100 velocity cost over its whole horizon, another the default", "[mpc]") {
+  core::SkillSpec rule_spec = core::planar_task_skill(1.0);
+  rule_spec.velocity_weight_outside_limits = 100.0;
+  const auto rule = core::make_skill_controller(rule_spec);
+  const auto x1 = core::make_skill_controller(core::planar_task_skill(1.0));
+  const auto x100 = core::make_skill_controller(core::planar_task_skill(100.0));
+  REQUIRE(core::planar_task_skill(100.0).velocity_weight == 100.0);
+  const Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(rule_spec.q0_rad.data(), 2);
+  const Eigen::VectorXd qd = Eigen::VectorXd::Zero(2);
+  int raised = 0, differing = 0;
+  for (int k = 0; k < 800; k += 5) {
+    for (const auto* c : {&rule, &x1, &x100}) (*c)->reset();  // cold: no warm start between the samples
+    const double t = k * 0.01;
+    const auto& out = rule->step(t, q, qd);
+    const Eigen::VectorXd tau = out.torque_nm;
+    const bool is_raised = out.velocity_weight_raised;
+    const Eigen::VectorXd expected = (is_raised ? x100 : x1)->step(t, q, qd).torque_nm;
+    const Eigen::VectorXd other = (is_raised ? x1 : x100)->step(t, q, qd).torque_nm;
+    CAPTURE(k, is_raised, tau.transpose(), expected.transpose(), other.transpose());
+    CHECK((tau - expected).cwiseAbs().maxCoeff() <= 1e-9);
+    raised += is_raised ? 1 : 0;
+    differing += (expected - other).cwiseAbs().maxCoeff() > 1e-6 ? 1 : 0;
+  }
+  CHECK(raised > 0);
+  CHECK(differing > 0);  // the weights change the torque, so the comparison can tell them apart
+}
+
 TEST_CASE("a step with the raised velocity cost allocates nothing", "[mpc][alloc]") {
   core::SkillSpec spec = core::planar_task_skill(1.0);
   spec.velocity_weight_outside_limits = 100.0;
