@@ -82,19 +82,77 @@ StateBytes encode(const arm_state_t& s) {
   return b;
 }
 
-// One loop on the built-in planar-joint skill, a manual clock and a
-// recording sink. The controller is trained once for all tests.
+// What a SpyController saw, and what it makes its output report instead
+// of the real controller's (when edit is set).
+struct SpyState {
+  int resets = 0;
+  const gpmpc::core::SkillStepOutput* last = nullptr;  // the real controller's last output
+  bool edit = false;
+  gpmpc::core::QpStatus qp_status = gpmpc::core::QpStatus::kOptimal;
+  bool relaxed = false;
+  bool torque_clipped = false;
+  gpmpc::core::MpcFallback fallback = gpmpc::core::MpcFallback::kNone;
+};
+
+// A real controller underneath; counts reset() calls and can override the
+// status fields of its output (the torque stays the real one).
+class SpyController final : public gpmpc::core::SkillController {
+ public:
+  SpyController(std::unique_ptr<gpmpc::core::SkillController> inner, SpyState& state)
+      : SkillController(inner->spec()), inner_(std::move(inner)), state_(state) {}
+
+  const gpmpc::core::SkillStepOutput& step(double t_s, const Eigen::Ref<const Eigen::VectorXd>& q,
+                                           const Eigen::Ref<const Eigen::VectorXd>& qd) noexcept override {
+    const gpmpc::core::SkillStepOutput& real = inner_->step(t_s, q, qd);
+    state_.last = &real;
+    if (!state_.edit) return real;
+    edited_ = real;
+    edited_.qp_status = state_.qp_status;
+    edited_.relaxed = state_.relaxed;
+    edited_.torque_clipped = state_.torque_clipped;
+    edited_.fallback = state_.fallback;
+    return edited_;
+  }
+  void reset() noexcept override {
+    ++state_.resets;
+    inner_->reset();
+  }
+  void true_outputs(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> y) const noexcept override {
+    inner_->true_outputs(q, y);
+  }
+  void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> tau) const noexcept override {
+    inner_->model_gravity(q, tau);
+  }
+  const gpmpc::core::TimeGp& gp(int output) const override { return inner_->gp(output); }
+  const gpmpc::core::HorizonScheduleData& schedule(int output) const override { return inner_->schedule(output); }
+
+ private:
+  std::unique_ptr<gpmpc::core::SkillController> inner_;
+  SpyState& state_;
+  gpmpc::core::SkillStepOutput edited_;
+};
+
+LoopOptions loop_options(bool lockstep, double repeat_after_s) {
+  LoopOptions options;
+  options.lockstep = lockstep;
+  options.repeat_after_s = repeat_after_s;
+  return options;
+}
+
+// One loop on the built-in planar-joint skill (or the given configuration),
+// a manual clock and a recording sink; with a spy, its controller is a
+// SpyController around the real one.
 struct LoopFixture {
   static const SystemConfig& config() {
     static const SystemConfig c = builtin_config("planar-joint");
     return c;
   }
-  explicit LoopFixture(bool lockstep = false, double repeat_after_s = -1.0) {
-    LoopOptions options;
-    options.lockstep = lockstep;
-    options.repeat_after_s = repeat_after_s;
-    loop = std::make_unique<ControlLoop>(config(), gpmpc::core::make_skill_controller(config().skill), sink, clock,
-                                         options, &ring);
+  explicit LoopFixture(bool lockstep = false, double repeat_after_s = -1.0)
+      : LoopFixture(config(), loop_options(lockstep, repeat_after_s)) {}
+  LoopFixture(const SystemConfig& c, const LoopOptions& options, SpyState* spy = nullptr) {
+    std::unique_ptr<gpmpc::core::SkillController> controller = gpmpc::core::make_skill_controller(c.skill);
+    if (spy != nullptr) controller = std::make_unique<SpyController>(std::move(controller), *spy);
+    loop = std::make_unique<ControlLoop>(c, std::move(controller), sink, clock, options, &ring);
     loop->warm_up();
   }
   void feed(const arm_state_t& s) {
@@ -112,6 +170,32 @@ struct LoopFixture {
   LogRing ring;
   std::unique_ptr<ControlLoop> loop;
 };
+
+// The planar-joint skill with the disturbance observer on, so that the
+// controller carries an estimate from step to step besides its warm start.
+const SystemConfig& observer_config() {
+  static const SystemConfig c = [] {
+    SystemConfig config = builtin_config("planar-joint");
+    config.skill.disturbance_observer = true;
+    return config;
+  }();
+  return c;
+}
+
+// The last command and status answer state s as a newly built controller's
+// first step at the loop's skill time does.
+void check_answers_like_a_fresh_controller(const LoopFixture& f, const SystemConfig& c, const arm_state_t& s) {
+  const auto fresh = gpmpc::core::make_skill_controller(c.skill);
+  Eigen::VectorXd q(2), qd(2);
+  q << s.q[0], s.q[1];
+  qd << s.qd[0], s.qd[1];
+  const gpmpc::core::SkillStepOutput& expected = fresh->step(f.loop->skill_time_s(), q, qd);
+  const auto command = f.sink.command();
+  CHECK(command.state_seq == s.seq);
+  CHECK(command.tau[0] == expected.torque_nm(0));
+  CHECK(command.tau[1] == expected.torque_nm(1));
+  CHECK(f.sink.status().qp_iterations == expected.qp_iterations);
+}
 
 }  // namespace
 
@@ -333,6 +417,39 @@ TEST_CASE("watchdog: a bad state holds at once, a valid one resumes", "[daemon]"
   CHECK(f.sink.command().state_seq == 6);
 }
 
+TEST_CASE("resume after a safe hold: the controller is reset, its first step is a fresh controller's", "[daemon]") {
+  SpyState spy;
+  LoopFixture f(observer_config(), LoopOptions{}, &spy);
+  for (int k = 0; k < 30; ++k) f.period_with_state(k);
+  // Something to forget: the running steps' disturbance estimate.
+  REQUIRE(spy.last != nullptr);
+  REQUIRE_FALSE(spy.last->disturbance.isZero());
+
+  SECTION("after a silent sender") {
+    for (int k = 0; k < 5; ++k) {
+      f.clock.advance_ns(kPeriodNs);
+      f.loop->step();
+    }
+  }
+  SECTION("after a bad state") {
+    f.clock.advance_ns(kPeriodNs);
+    f.feed(planar_state(30, 300'000, std::nan("")));
+    f.loop->step();
+  }
+  REQUIRE(f.loop->mode() == DaemonMode::kSafeHold);
+  const int resets = spy.resets;
+  f.period_with_state(40);
+  REQUIRE(f.loop->mode() == DaemonMode::kRunningSkill);
+  CHECK(spy.resets == resets + 1);
+  CHECK(spy.last->disturbance.isZero());
+  check_answers_like_a_fresh_controller(f, observer_config(), planar_state(40, 400'000));
+
+  // Running again, the controller keeps its state from step to step.
+  f.period_with_state(41);
+  CHECK(spy.resets == resets + 1);
+  CHECK_FALSE(spy.last->disturbance.isZero());
+}
+
 TEST_CASE("without a sender, the restarted-seq state is a replay", "[daemon]") {
   LoopFixture f;
   for (int k = 0; k < 200; k += 1) f.period_with_state(k);
@@ -424,6 +541,27 @@ TEST_CASE("repeat: the skill starts again after its end plus the pause, in real 
     CHECK(f.loop->counters().repetitions == 0);
     CHECK(f.loop->mode() == DaemonMode::kHoldingFinalPose);
   }
+}
+
+TEST_CASE("repeat: the controller is reset when the skill starts again, its first step is a fresh controller's",
+          "[daemon]") {
+  SpyState spy;
+  LoopFixture f(observer_config(), loop_options(true, 0.5), &spy);
+  const int resets = spy.resets;
+  const auto cycle_steps =
+      static_cast<std::int64_t>(std::llround((observer_config().skill.duration_s + 0.5) / 0.01));
+  std::int64_t k = 0;
+  bool estimate_before = false;  // the step before the repetition had a disturbance estimate
+  for (; k <= cycle_steps + 10 && f.loop->counters().repetitions == 0; ++k) {
+    estimate_before = spy.last != nullptr && !spy.last->disturbance.isZero();
+    f.feed(planar_state(k, k * 10'000));
+    f.loop->step();
+  }
+  REQUIRE(f.loop->counters().repetitions == 1);
+  CHECK(estimate_before);
+  CHECK(spy.resets == resets + 1);
+  CHECK(spy.last->disturbance.isZero());
+  check_answers_like_a_fresh_controller(f, observer_config(), planar_state(k - 1, (k - 1) * 10'000));
 }
 
 TEST_CASE("status decimation", "[daemon]") {
