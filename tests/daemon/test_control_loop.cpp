@@ -197,6 +197,16 @@ void check_answers_like_a_fresh_controller(const LoopFixture& f, const SystemCon
   CHECK(f.sink.status().qp_iterations == expected.qp_iterations);
 }
 
+// Three running steps, then a non-finite state: safe hold at once, on
+// planar_state's q and q̇.
+void enter_safe_hold(LoopFixture& f) {
+  for (int k = 0; k < 3; ++k) f.period_with_state(k);
+  f.clock.advance_ns(kPeriodNs);
+  f.feed(planar_state(3, 30'000, std::nan("")));
+  f.loop->step();
+  REQUIRE(f.loop->mode() == DaemonMode::kSafeHold);
+}
+
 }  // namespace
 
 TEST_CASE("DoesNotAllocateInTheControlStep: decode, validate, step, encode, publish", "[daemon][alloc]") {
@@ -448,6 +458,47 @@ TEST_CASE("resume after a safe hold: the controller is reset, its first step is 
   f.period_with_state(41);
   CHECK(spy.resets == resets + 1);
   CHECK_FALSE(spy.last->disturbance.isZero());
+}
+
+TEST_CASE("safe hold: the hold torque is clipped to the torque limits and flagged", "[daemon]") {
+  using C = controller_status_t;
+  // Within the built-in limits (±40 N m) the hold torque is not clipped.
+  std::array<double, 2> hold{};
+  {
+    LoopFixture f;
+    enter_safe_hold(f);
+    const auto command = f.sink.command();
+    CHECK((command.flags & C::FLAG_TORQUE_CLIPPED) == 0);
+    CHECK((f.sink.status().flags & C::FLAG_TORQUE_CLIPPED) == 0);
+    hold[0] = command.tau[0];
+    hold[1] = command.tau[1];
+  }
+  SystemConfig config = LoopFixture::config();
+  int limited = 0;
+  double limit = 0.0;
+  SECTION("above the upper limit") {
+    limited = 0;
+    limit = hold[0] - 1.0;
+    config.skill.torque_max_nm[0] = limit;
+    config.skill.torque_min_nm[0] = hold[0] - 10.0;
+  }
+  SECTION("below the lower limit") {
+    limited = 1;
+    limit = hold[1] + 1.0;
+    config.skill.torque_min_nm[1] = limit;
+    config.skill.torque_max_nm[1] = hold[1] + 10.0;
+  }
+  CAPTURE(limited);
+  LoopFixture f(config, LoopOptions{});
+  enter_safe_hold(f);
+  const auto command = f.sink.command();
+  CHECK(command.tau[limited] == limit);
+  CHECK(command.tau[1 - limited] == Approx(hold[1 - limited]));  // within its limits: untouched
+  CHECK((command.flags & C::FLAG_TORQUE_CLIPPED) != 0);
+  CHECK((command.flags & C::FLAG_FALLBACK) != 0);
+  const auto status = f.sink.status();
+  CHECK(status.mode == C::MODE_SAFE_HOLD);
+  CHECK((status.flags & C::FLAG_TORQUE_CLIPPED) != 0);
 }
 
 TEST_CASE("without a sender, the restarted-seq state is a replay", "[daemon]") {
