@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <memory>
@@ -624,4 +625,89 @@ TEST_CASE("status decimation", "[daemon]") {
                    clock, options);
   for (int k = 0; k < 23; ++k) loop.step();
   CHECK(sink.statuses() == 5);
+}
+
+TEST_CASE("status: each QP status is published under its QP_* code and logged when not optimal", "[daemon]") {
+  using gpmpc::core::QpStatus;
+  using C = controller_status_t;
+  struct Mapping {
+    QpStatus status;
+    std::int32_t code;
+    std::int32_t value;  // the code's number in lcmtypes/README.md
+  };
+  // Every enumerator, in declaration order; consecutive ones differ, so
+  // each non-optimal one is logged.
+  const std::array<Mapping, 6> mappings{{
+      {QpStatus::kOptimal, C::QP_OPTIMAL, 0},
+      {QpStatus::kIterationLimit, C::QP_ITERATION_LIMIT, 1},
+      {QpStatus::kTimeLimit, C::QP_TIME_LIMIT, 2},
+      {QpStatus::kInfeasible, C::QP_INFEASIBLE, 3},
+      {QpStatus::kNumericalFailure, C::QP_NUMERICAL_FAILURE, 4},
+      {QpStatus::kNotSetUp, C::QP_NOT_SET_UP, 5},
+  }};
+  CHECK(static_cast<std::size_t>(QpStatus::kNotSetUp) + 1 == mappings.size());
+  CHECK(C::QP_NOT_SOLVED == -1);
+  SpyState spy;
+  spy.edit = true;
+  LoopFixture f(LoopFixture::config(), LoopOptions{}, &spy);
+  LogRecord r;
+  std::int64_t seq = 0;
+  for (const Mapping& m : mappings) {
+    CAPTURE(static_cast<int>(m.status));
+    CHECK(m.code == m.value);
+    while (f.ring.pop(r)) {
+    }
+    spy.qp_status = m.status;
+    f.period_with_state(seq++);
+    CHECK(f.sink.status().qp_status == m.code);
+    int logged = 0;
+    std::int64_t logged_code = -100;
+    while (f.ring.pop(r)) {
+      if (r.event != LogEvent::kQpNotOptimal) continue;
+      ++logged;
+      logged_code = r.a;
+    }
+    CHECK(logged == (m.status == QpStatus::kOptimal ? 0 : 1));
+    if (m.status != QpStatus::kOptimal) CHECK(logged_code == m.code);
+  }
+  CHECK(f.loop->counters().qp_not_optimal == 5);
+}
+
+TEST_CASE("flags: FLAG_QP_RELAXED, FLAG_TORQUE_CLIPPED and FLAG_FALLBACK follow the controller's output",
+          "[daemon]") {
+  using gpmpc::core::MpcFallback;
+  using C = controller_status_t;
+  struct Case {
+    bool relaxed;
+    bool torque_clipped;
+    MpcFallback fallback;
+    std::int32_t flags;
+  };
+  // Each flag set alone and together, and cleared again after.
+  const std::array<Case, 7> cases{{
+      {false, false, MpcFallback::kNone, 0},
+      {true, false, MpcFallback::kNone, C::FLAG_QP_RELAXED},
+      {false, false, MpcFallback::kNone, 0},
+      {false, true, MpcFallback::kNone, C::FLAG_TORQUE_CLIPPED},
+      {true, true, MpcFallback::kNone, C::FLAG_QP_RELAXED | C::FLAG_TORQUE_CLIPPED},
+      {false, false, MpcFallback::kShiftedPlan, C::FLAG_FALLBACK},
+      {false, false, MpcFallback::kNone, 0},
+  }};
+  CHECK(static_cast<std::int32_t>(arm_command_t::FLAG_QP_RELAXED) == C::FLAG_QP_RELAXED);
+  CHECK(static_cast<std::int32_t>(arm_command_t::FLAG_FALLBACK) == C::FLAG_FALLBACK);
+  CHECK(static_cast<std::int32_t>(arm_command_t::FLAG_TORQUE_CLIPPED) == C::FLAG_TORQUE_CLIPPED);
+  SpyState spy;
+  spy.edit = true;
+  LoopFixture f(LoopFixture::config(), LoopOptions{}, &spy);
+  std::int64_t seq = 0;
+  for (const Case& c : cases) {
+    CAPTURE(seq, c.relaxed, c.torque_clipped, static_cast<int>(c.fallback));
+    spy.relaxed = c.relaxed;
+    spy.torque_clipped = c.torque_clipped;
+    spy.fallback = c.fallback;
+    f.period_with_state(seq++);
+    REQUIRE(f.loop->mode() == DaemonMode::kRunningSkill);
+    CHECK(f.sink.command().flags == c.flags);
+    CHECK(f.sink.status().flags == c.flags);
+  }
 }
