@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cmath>
 #include <thread>
+#include <vector>
 
 #include "gpmpc/daemon/compute_statistics.hpp"
 #include "gpmpc/daemon/latency_histogram.hpp"
@@ -95,27 +96,38 @@ TEST_CASE("log ring: FIFO, drops and counts when full, one producer and one cons
   }
   CHECK(out.a == static_cast<std::int64_t>(LogRing::kCapacity) - 1);
 
-  constexpr std::int64_t kRecords = 100000;
-  std::int64_t received = 0, in_order = 0;
-  std::atomic<std::int64_t> expected{0};  // read by the producer too
+  // Threads: each record is pushed once, whatever push() answers. Before
+  // the consumer starts, the ring fills and the rest of the first batch is
+  // dropped, so drops are sure to happen.
+  LogRing shared;
+  constexpr std::int64_t kBeforeConsumer = static_cast<std::int64_t>(LogRing::kCapacity) + 500;
+  constexpr std::int64_t kAttempts = 100000;
+  std::vector<std::int64_t> accepted, received;
+  accepted.reserve(kAttempts);
+  received.reserve(kAttempts);
+  std::int64_t a = 0;
+  for (; a < kBeforeConsumer; ++a) {
+    r.a = a;
+    if (shared.push(r)) accepted.push_back(a);
+  }
+  CHECK(accepted.size() == LogRing::kCapacity);
+  CHECK(shared.dropped() == 500);
+  std::atomic<bool> done{false};
   std::thread consumer([&] {
     LogRecord c;
-    while (expected < kRecords) {
-      if (ring.pop(c)) {
-        ++received;
-        if (c.a >= expected) ++in_order;
-        expected = c.a + 1;
-      }
+    for (;;) {
+      // Read the flag before draining: once it is set every push is visible.
+      const bool last_round = done.load(std::memory_order_acquire);
+      while (shared.pop(c)) received.push_back(c.a);
+      if (last_round) break;
     }
   });
-  for (std::int64_t i = 0; i < kRecords; ++i) {
-    r.a = i;
-    ring.push(r);
+  for (; a < kAttempts; ++a) {
+    r.a = a;
+    if (shared.push(r)) accepted.push_back(a);
   }
-  // The last record may have been dropped: push it until it gets through.
-  r.a = kRecords - 1;
-  while (expected < kRecords) ring.push(r);
+  done.store(true, std::memory_order_release);
   consumer.join();
-  CHECK(in_order == received);
-  CHECK(received + ring.dropped() >= kRecords);
+  CHECK(received == accepted);  // every accepted record, once, in order
+  CHECK(static_cast<std::int64_t>(accepted.size()) + shared.dropped() == kAttempts);
 }
