@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <memory>
@@ -82,19 +83,77 @@ StateBytes encode(const arm_state_t& s) {
   return b;
 }
 
-// One loop on the built-in planar-joint skill, a manual clock and a
-// recording sink. The controller is trained once for all tests.
+// What a SpyController saw, and what it makes its output report instead
+// of the real controller's (when edit is set).
+struct SpyState {
+  int resets = 0;
+  const gpmpc::core::SkillStepOutput* last = nullptr;  // the real controller's last output
+  bool edit = false;
+  gpmpc::core::QpStatus qp_status = gpmpc::core::QpStatus::kOptimal;
+  bool relaxed = false;
+  bool torque_clipped = false;
+  gpmpc::core::MpcFallback fallback = gpmpc::core::MpcFallback::kNone;
+};
+
+// A real controller underneath; counts reset() calls and can override the
+// status fields of its output (the torque stays the real one).
+class SpyController final : public gpmpc::core::SkillController {
+ public:
+  SpyController(std::unique_ptr<gpmpc::core::SkillController> inner, SpyState& state)
+      : SkillController(inner->spec()), inner_(std::move(inner)), state_(state) {}
+
+  const gpmpc::core::SkillStepOutput& step(double t_s, const Eigen::Ref<const Eigen::VectorXd>& q,
+                                           const Eigen::Ref<const Eigen::VectorXd>& qd) noexcept override {
+    const gpmpc::core::SkillStepOutput& real = inner_->step(t_s, q, qd);
+    state_.last = &real;
+    if (!state_.edit) return real;
+    edited_ = real;
+    edited_.qp_status = state_.qp_status;
+    edited_.relaxed = state_.relaxed;
+    edited_.torque_clipped = state_.torque_clipped;
+    edited_.fallback = state_.fallback;
+    return edited_;
+  }
+  void reset() noexcept override {
+    ++state_.resets;
+    inner_->reset();
+  }
+  void true_outputs(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> y) const noexcept override {
+    inner_->true_outputs(q, y);
+  }
+  void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> tau) const noexcept override {
+    inner_->model_gravity(q, tau);
+  }
+  const gpmpc::core::TimeGp& gp(int output) const override { return inner_->gp(output); }
+  const gpmpc::core::HorizonScheduleData& schedule(int output) const override { return inner_->schedule(output); }
+
+ private:
+  std::unique_ptr<gpmpc::core::SkillController> inner_;
+  SpyState& state_;
+  gpmpc::core::SkillStepOutput edited_;
+};
+
+LoopOptions loop_options(bool lockstep, double repeat_after_s) {
+  LoopOptions options;
+  options.lockstep = lockstep;
+  options.repeat_after_s = repeat_after_s;
+  return options;
+}
+
+// One loop on the built-in planar-joint skill (or the given configuration),
+// a manual clock and a recording sink; with a spy, its controller is a
+// SpyController around the real one.
 struct LoopFixture {
   static const SystemConfig& config() {
     static const SystemConfig c = builtin_config("planar-joint");
     return c;
   }
-  explicit LoopFixture(bool lockstep = false, double repeat_after_s = -1.0) {
-    LoopOptions options;
-    options.lockstep = lockstep;
-    options.repeat_after_s = repeat_after_s;
-    loop = std::make_unique<ControlLoop>(config(), gpmpc::core::make_skill_controller(config().skill), sink, clock,
-                                         options, &ring);
+  explicit LoopFixture(bool lockstep = false, double repeat_after_s = -1.0)
+      : LoopFixture(config(), loop_options(lockstep, repeat_after_s)) {}
+  LoopFixture(const SystemConfig& c, const LoopOptions& options, SpyState* spy = nullptr) {
+    std::unique_ptr<gpmpc::core::SkillController> controller = gpmpc::core::make_skill_controller(c.skill);
+    if (spy != nullptr) controller = std::make_unique<SpyController>(std::move(controller), *spy);
+    loop = std::make_unique<ControlLoop>(c, std::move(controller), sink, clock, options, &ring);
     loop->warm_up();
   }
   void feed(const arm_state_t& s) {
@@ -112,6 +171,42 @@ struct LoopFixture {
   LogRing ring;
   std::unique_ptr<ControlLoop> loop;
 };
+
+// The planar-joint skill with the disturbance observer on, so that the
+// controller carries an estimate from step to step besides its warm start.
+const SystemConfig& observer_config() {
+  static const SystemConfig c = [] {
+    SystemConfig config = builtin_config("planar-joint");
+    config.skill.disturbance_observer = true;
+    return config;
+  }();
+  return c;
+}
+
+// The last command and status answer state s as a newly built controller's
+// first step at the loop's skill time does.
+void check_answers_like_a_fresh_controller(const LoopFixture& f, const SystemConfig& c, const arm_state_t& s) {
+  const auto fresh = gpmpc::core::make_skill_controller(c.skill);
+  Eigen::VectorXd q(2), qd(2);
+  q << s.q[0], s.q[1];
+  qd << s.qd[0], s.qd[1];
+  const gpmpc::core::SkillStepOutput& expected = fresh->step(f.loop->skill_time_s(), q, qd);
+  const auto command = f.sink.command();
+  CHECK(command.state_seq == s.seq);
+  CHECK(command.tau[0] == expected.torque_nm(0));
+  CHECK(command.tau[1] == expected.torque_nm(1));
+  CHECK(f.sink.status().qp_iterations == expected.qp_iterations);
+}
+
+// Three running steps, then a non-finite state: safe hold at once, on
+// planar_state's q and q̇.
+void enter_safe_hold(LoopFixture& f) {
+  for (int k = 0; k < 3; ++k) f.period_with_state(k);
+  f.clock.advance_ns(kPeriodNs);
+  f.feed(planar_state(3, 30'000, std::nan("")));
+  f.loop->step();
+  REQUIRE(f.loop->mode() == DaemonMode::kSafeHold);
+}
 
 }  // namespace
 
@@ -333,6 +428,80 @@ TEST_CASE("watchdog: a bad state holds at once, a valid one resumes", "[daemon]"
   CHECK(f.sink.command().state_seq == 6);
 }
 
+TEST_CASE("resume after a safe hold: the controller is reset, its first step is a fresh controller's", "[daemon]") {
+  SpyState spy;
+  LoopFixture f(observer_config(), LoopOptions{}, &spy);
+  for (int k = 0; k < 30; ++k) f.period_with_state(k);
+  // Something to forget: the running steps' disturbance estimate.
+  REQUIRE(spy.last != nullptr);
+  REQUIRE_FALSE(spy.last->disturbance.isZero());
+
+  SECTION("after a silent sender") {
+    for (int k = 0; k < 5; ++k) {
+      f.clock.advance_ns(kPeriodNs);
+      f.loop->step();
+    }
+  }
+  SECTION("after a bad state") {
+    f.clock.advance_ns(kPeriodNs);
+    f.feed(planar_state(30, 300'000, std::nan("")));
+    f.loop->step();
+  }
+  REQUIRE(f.loop->mode() == DaemonMode::kSafeHold);
+  const int resets = spy.resets;
+  f.period_with_state(40);
+  REQUIRE(f.loop->mode() == DaemonMode::kRunningSkill);
+  CHECK(spy.resets == resets + 1);
+  CHECK(spy.last->disturbance.isZero());
+  check_answers_like_a_fresh_controller(f, observer_config(), planar_state(40, 400'000));
+
+  // Running again, the controller keeps its state from step to step.
+  f.period_with_state(41);
+  CHECK(spy.resets == resets + 1);
+  CHECK_FALSE(spy.last->disturbance.isZero());
+}
+
+TEST_CASE("safe hold: the hold torque is clipped to the torque limits and flagged", "[daemon]") {
+  using C = controller_status_t;
+  // Within the built-in limits (±40 N m) the hold torque is not clipped.
+  std::array<double, 2> hold{};
+  {
+    LoopFixture f;
+    enter_safe_hold(f);
+    const auto command = f.sink.command();
+    CHECK((command.flags & C::FLAG_TORQUE_CLIPPED) == 0);
+    CHECK((f.sink.status().flags & C::FLAG_TORQUE_CLIPPED) == 0);
+    hold[0] = command.tau[0];
+    hold[1] = command.tau[1];
+  }
+  SystemConfig config = LoopFixture::config();
+  int limited = 0;
+  double limit = 0.0;
+  SECTION("above the upper limit") {
+    limited = 0;
+    limit = hold[0] - 1.0;
+    config.skill.torque_max_nm[0] = limit;
+    config.skill.torque_min_nm[0] = hold[0] - 10.0;
+  }
+  SECTION("below the lower limit") {
+    limited = 1;
+    limit = hold[1] + 1.0;
+    config.skill.torque_min_nm[1] = limit;
+    config.skill.torque_max_nm[1] = hold[1] + 10.0;
+  }
+  CAPTURE(limited);
+  LoopFixture f(config, LoopOptions{});
+  enter_safe_hold(f);
+  const auto command = f.sink.command();
+  CHECK(command.tau[limited] == limit);
+  CHECK(command.tau[1 - limited] == Approx(hold[1 - limited]));  // within its limits: untouched
+  CHECK((command.flags & C::FLAG_TORQUE_CLIPPED) != 0);
+  CHECK((command.flags & C::FLAG_FALLBACK) != 0);
+  const auto status = f.sink.status();
+  CHECK(status.mode == C::MODE_SAFE_HOLD);
+  CHECK((status.flags & C::FLAG_TORQUE_CLIPPED) != 0);
+}
+
 TEST_CASE("without a sender, the restarted-seq state is a replay", "[daemon]") {
   LoopFixture f;
   for (int k = 0; k < 200; k += 1) f.period_with_state(k);
@@ -426,6 +595,27 @@ TEST_CASE("repeat: the skill starts again after its end plus the pause, in real 
   }
 }
 
+TEST_CASE("repeat: the controller is reset when the skill starts again, its first step is a fresh controller's",
+          "[daemon]") {
+  SpyState spy;
+  LoopFixture f(observer_config(), loop_options(true, 0.5), &spy);
+  const int resets = spy.resets;
+  const auto cycle_steps =
+      static_cast<std::int64_t>(std::llround((observer_config().skill.duration_s + 0.5) / 0.01));
+  std::int64_t k = 0;
+  bool estimate_before = false;  // the step before the repetition had a disturbance estimate
+  for (; k <= cycle_steps + 10 && f.loop->counters().repetitions == 0; ++k) {
+    estimate_before = spy.last != nullptr && !spy.last->disturbance.isZero();
+    f.feed(planar_state(k, k * 10'000));
+    f.loop->step();
+  }
+  REQUIRE(f.loop->counters().repetitions == 1);
+  CHECK(estimate_before);
+  CHECK(spy.resets == resets + 1);
+  CHECK(spy.last->disturbance.isZero());
+  check_answers_like_a_fresh_controller(f, observer_config(), planar_state(k - 1, (k - 1) * 10'000));
+}
+
 TEST_CASE("status decimation", "[daemon]") {
   LoopOptions options;
   options.status_every = 5;
@@ -435,4 +625,89 @@ TEST_CASE("status decimation", "[daemon]") {
                    clock, options);
   for (int k = 0; k < 23; ++k) loop.step();
   CHECK(sink.statuses() == 5);
+}
+
+TEST_CASE("status: each QP status is published under its QP_* code and logged when not optimal", "[daemon]") {
+  using gpmpc::core::QpStatus;
+  using C = controller_status_t;
+  struct Mapping {
+    QpStatus status;
+    std::int32_t code;
+    std::int32_t value;  // the code's number in lcmtypes/README.md
+  };
+  // Every enumerator, in declaration order; consecutive ones differ, so
+  // each non-optimal one is logged.
+  const std::array<Mapping, 6> mappings{{
+      {QpStatus::kOptimal, C::QP_OPTIMAL, 0},
+      {QpStatus::kIterationLimit, C::QP_ITERATION_LIMIT, 1},
+      {QpStatus::kTimeLimit, C::QP_TIME_LIMIT, 2},
+      {QpStatus::kInfeasible, C::QP_INFEASIBLE, 3},
+      {QpStatus::kNumericalFailure, C::QP_NUMERICAL_FAILURE, 4},
+      {QpStatus::kNotSetUp, C::QP_NOT_SET_UP, 5},
+  }};
+  CHECK(static_cast<std::size_t>(QpStatus::kNotSetUp) + 1 == mappings.size());
+  CHECK(C::QP_NOT_SOLVED == -1);
+  SpyState spy;
+  spy.edit = true;
+  LoopFixture f(LoopFixture::config(), LoopOptions{}, &spy);
+  LogRecord r;
+  std::int64_t seq = 0;
+  for (const Mapping& m : mappings) {
+    CAPTURE(static_cast<int>(m.status));
+    CHECK(m.code == m.value);
+    while (f.ring.pop(r)) {
+    }
+    spy.qp_status = m.status;
+    f.period_with_state(seq++);
+    CHECK(f.sink.status().qp_status == m.code);
+    int logged = 0;
+    std::int64_t logged_code = -100;
+    while (f.ring.pop(r)) {
+      if (r.event != LogEvent::kQpNotOptimal) continue;
+      ++logged;
+      logged_code = r.a;
+    }
+    CHECK(logged == (m.status == QpStatus::kOptimal ? 0 : 1));
+    if (m.status != QpStatus::kOptimal) CHECK(logged_code == m.code);
+  }
+  CHECK(f.loop->counters().qp_not_optimal == 5);
+}
+
+TEST_CASE("flags: FLAG_QP_RELAXED, FLAG_TORQUE_CLIPPED and FLAG_FALLBACK follow the controller's output",
+          "[daemon]") {
+  using gpmpc::core::MpcFallback;
+  using C = controller_status_t;
+  struct Case {
+    bool relaxed;
+    bool torque_clipped;
+    MpcFallback fallback;
+    std::int32_t flags;
+  };
+  // Each flag set alone and together, and cleared again after.
+  const std::array<Case, 7> cases{{
+      {false, false, MpcFallback::kNone, 0},
+      {true, false, MpcFallback::kNone, C::FLAG_QP_RELAXED},
+      {false, false, MpcFallback::kNone, 0},
+      {false, true, MpcFallback::kNone, C::FLAG_TORQUE_CLIPPED},
+      {true, true, MpcFallback::kNone, C::FLAG_QP_RELAXED | C::FLAG_TORQUE_CLIPPED},
+      {false, false, MpcFallback::kShiftedPlan, C::FLAG_FALLBACK},
+      {false, false, MpcFallback::kNone, 0},
+  }};
+  CHECK(static_cast<std::int32_t>(arm_command_t::FLAG_QP_RELAXED) == C::FLAG_QP_RELAXED);
+  CHECK(static_cast<std::int32_t>(arm_command_t::FLAG_FALLBACK) == C::FLAG_FALLBACK);
+  CHECK(static_cast<std::int32_t>(arm_command_t::FLAG_TORQUE_CLIPPED) == C::FLAG_TORQUE_CLIPPED);
+  SpyState spy;
+  spy.edit = true;
+  LoopFixture f(LoopFixture::config(), LoopOptions{}, &spy);
+  std::int64_t seq = 0;
+  for (const Case& c : cases) {
+    CAPTURE(seq, c.relaxed, c.torque_clipped, static_cast<int>(c.fallback));
+    spy.relaxed = c.relaxed;
+    spy.torque_clipped = c.torque_clipped;
+    spy.fallback = c.fallback;
+    f.period_with_state(seq++);
+    REQUIRE(f.loop->mode() == DaemonMode::kRunningSkill);
+    CHECK(f.sink.command().flags == c.flags);
+    CHECK(f.sink.status().flags == c.flags);
+  }
 }
