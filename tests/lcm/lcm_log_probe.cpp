@@ -1,9 +1,13 @@
 // Publishes the sample messages over a real LCM transport, and checks an
 // lcm-logger log of them with lcm's C++ LogFile API: every event decodes as
 // the type its channel carries and equals what was sent. Driven by
-// log_roundtrip.sh inside a private network namespace.
+// log_roundtrip.sh inside a private network namespace, which brackets the
+// samples with marker messages (channels "LOG_PROBE_MARK_*", one byte) to
+// see in the log when the logger listens and when it has everything; the
+// check skips those.
 //
 // Usage: lcm_log_probe publish URL ROUNDS
+//        lcm_log_probe mark URL NAME        (one marker on LOG_PROBE_MARK_<NAME>)
 //        lcm_log_probe check LOGFILE ROUNDS
 #include <chrono>
 #include <cstdint>
@@ -20,6 +24,8 @@
 #include "sample_messages.hpp"
 
 namespace {
+
+const std::string kMarkerPrefix = "LOG_PROBE_MARK_";
 
 // Round r carries the samples with seq advanced by r, so that the check can
 // tell rounds apart and match each event to what was sent.
@@ -48,6 +54,16 @@ int publish(const char* url, int rounds) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return 0;
+}
+
+int mark(const char* url, const char* name) {
+  lcm::LCM lcm(url);
+  if (!lcm.good()) {
+    std::fprintf(stderr, "lcm_log_probe: cannot open LCM at %s\n", url);
+    return 1;
+  }
+  const std::uint8_t byte = 0;
+  return lcm.publish(kMarkerPrefix + name, &byte, 1) == 0 ? 0 : 1;
 }
 
 // Decodes one logged payload as Message and compares it, byte for byte after
@@ -92,6 +108,7 @@ int check(const char* path, int rounds) {
   };
   int failures = 0;
   while (const lcm::LogEvent* event = log.readNextEvent()) {
+    if (event->channel.compare(0, kMarkerPrefix.size(), kMarkerPrefix) == 0) continue;
     bool ok = false;
     if (event->channel == gpmpc::test::kArmStateChannel) {
       ok = matches_a_sent_message(*event, gpmpc::test::sample_arm_state(), rounds);
@@ -126,11 +143,15 @@ int main(int argc, char** argv) {
   if (argc == 4 && std::strcmp(argv[1], "publish") == 0) {
     return publish(argv[2], std::atoi(argv[3]));
   }
+  if (argc == 4 && std::strcmp(argv[1], "mark") == 0) {
+    return mark(argv[2], argv[3]);
+  }
   if (argc == 4 && std::strcmp(argv[1], "check") == 0) {
     return check(argv[2], std::atoi(argv[3]));
   }
   std::fprintf(stderr,
                "usage: lcm_log_probe publish URL ROUNDS\n"
+               "       lcm_log_probe mark URL NAME\n"
                "       lcm_log_probe check LOGFILE ROUNDS\n");
   return 2;
 }
