@@ -18,7 +18,9 @@ gpmpc_add_test(test_sim_process LABELS sim SOURCES
 
 # gpmpc-sim as a process over UDP multicast (inside tools/lcm-netns), with a
 # scripted responder in place of the daemon: lockstep determinism, the
-# watchdog hold, --max-wait, clean exit on signals.
+# watchdog hold, --max-wait, clean exit on signals. RUN_SERIAL: its realtime
+# part needs the responder's answers within 3 periods of their states, which
+# a parallel test's load can delay.
 if(TARGET gpmpc-sim)
   add_executable(sim_command_responder sim_command_responder.cpp)
   target_link_libraries(sim_command_responder PRIVATE gpmpc::lcmtypes)
@@ -28,7 +30,7 @@ if(TARGET gpmpc-sim)
   add_test(NAME sim_process_over_lcm
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_process_check.sh
       $<TARGET_FILE:gpmpc-sim> $<TARGET_FILE:sim_command_responder>)
-  set_tests_properties(sim_process_over_lcm PROPERTIES LABELS sim TIMEOUT 180)
+  set_tests_properties(sim_process_over_lcm PROPERTIES LABELS sim TIMEOUT 180 RUN_SERIAL TRUE)
 endif()
 
 # gpmpc-sim with the real gpmpc-daemon (inside tools/lcm-netns): lockstep

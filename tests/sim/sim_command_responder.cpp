@@ -1,10 +1,11 @@
 // A scripted stand-in for the controller in multi-process tests of
 // gpmpc-sim: answers each new ARM_STATE with an ARM_COMMAND whose torque is
 // a fixed function of that state (so lock-step runs are reproducible), for
-// the first N states, then goes quiet as a stopped daemon would.
+// the first N states, then exits, going quiet as a stopped daemon would (its
+// exit tells a script that the last answer is out).
 //
 // Usage: sim_command_responder URL ANSWERS RUN_S
-//   ANSWERS  states to answer (-1: all)
+//   ANSWERS  states to answer, then exit (-1: all)
 //   RUN_S    exit after this many wall seconds, or after 1 s without a state
 // Prints "answered: N" and "last_answered_seq: S" on exit.
 #include <poll.h>
@@ -82,7 +83,7 @@ int main(int argc, char** argv) {
   r.last_state_s = start_s;
   for (;;) {
     const double now = monotonic_s();
-    if (now - start_s > run_s || now - r.last_state_s > 1.0) break;
+    if (r.answers_left == 0 || now - start_s > run_s || now - r.last_state_s > 1.0) break;
     pollfd fd{lcm.getFileno(), POLLIN, 0};
     if (poll(&fd, 1, 20) > 0 && (fd.revents & POLLIN) != 0) lcm.handle();
   }

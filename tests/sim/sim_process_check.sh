@@ -4,11 +4,15 @@
 # the daemon:
 #   1. lockstep: two runs give byte-identical CSV logs, one state per command;
 #   2. watchdog: in realtime, when the responder stops answering, the damped
-#      hold engages within the command timeout (counted in published states);
+#      hold engages within the command timeout plus one period, counted in
+#      the sim's own periods from the state that first carried the last
+#      command's torque;
 #   3. lockstep gives up after --max-wait without commands (exit 3), having
 #      re-sent its waiting state;
 #   4. SIGTERM and SIGINT end a realtime run cleanly, with the summary.
-# Every process runs under `timeout`; the script kills what it started.
+# Steps wait for events (log lines of --verbose, a process's exit), never
+# for a fixed time. Every process runs under `timeout`; the script kills
+# what it started.
 # Usage: sim_process_check.sh GPMPC_SIM SIM_COMMAND_RESPONDER
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/../support/lcm_process_test.sh"
@@ -43,48 +47,78 @@ echo "ok lockstep: 51 states, two runs byte-identical"
 
 # --- 2. watchdog: the responder stops, the hold engages ----------------------
 answers=40
-timeout 60 "$sim" --mode realtime --lcm-url "$url" --duration 1.5 --command-timeout 0.05 \
-  --log-csv "$work_dir/rt.csv" > "$work_dir/rt.summary" 2> "$work_dir/rt.log" &
+timeout_s=0.05
+# The realtime run ends on SIGTERM once the hold is seen; --duration only
+# bounds it should that never come.
+timeout 90 "$sim" --mode realtime --lcm-url "$url" --duration 60 --command-timeout "$timeout_s" \
+  --verbose --log-csv "$work_dir/rt.csv" > "$work_dir/rt.summary" 2> "$work_dir/rt.log" &
 sim_pid=$!
 pids+=("$sim_pid")
-# Its last start-up line comes right before the loop: from then on it holds
-# until answered. A fixed head start would not do: start-up takes longer in
-# slower builds (sanitizers) than the responder's.
-wait_for_line "$work_dir/rt.log" "realtime mode" 60 || fail "realtime run: gpmpc-sim did not start"
-sleep 0.2  # the sim starts in its hold; the answers then release it
-timeout 60 "$responder" "$url" "$answers" 1.0 > "$work_dir/rt.responder" &
+# The first loop cycle holds (no command yet) and --verbose says so; the
+# answers start after it, so that they release a hold. (Waiting on the
+# start-up line instead would let an answer to state 0 pre-empt the hold.)
+wait_for_line "$work_dir/rt.log" "damped hold engaged at seq" 60 ||
+  fail "realtime run: gpmpc-sim did not start ($(cat "$work_dir/rt.log"))"
+# It exits once it has sent its last answer (RUN_S only bounds it).
+timeout 90 "$responder" "$url" "$answers" 60 > "$work_dir/rt.responder" &
 responder_pid=$!
 pids+=("$responder_pid")
 wait "$responder_pid" || fail "responder exited with $?"
-wait "$sim_pid" || fail "realtime run exited with $? ($(cat "$work_dir/rt.log"))"
 answered=$(summary_value "$work_dir/rt.responder" answered)
 last_answered=$(awk '$1 == "last_answered_seq:" { print $2 }' "$work_dir/rt.responder")
 [ "$answered" = "$answers" ] || fail "watchdog: the responder answered $answered states"
+# Then the hold on a state after the last answer, and the sim is stopped.
+holds_after() {  # the first hold change logged after state $1 is an engagement
+  awk -v last="$1" '/damped hold engaged at seq/ && $NF > last { found = 1 }
+    END { exit found ? 0 : 1 }' "$work_dir/rt.log"
+}
+for ((i = 0; i < 600; i++)); do  # 30 s
+  holds_after "$last_answered" && break
+  sleep 0.05
+done
+holds_after "$last_answered" || fail "watchdog: no damped hold after the commands stopped"
+kill -TERM "$sim_pid"
+wait "$sim_pid" || fail "realtime run exited with $? ($(cat "$work_dir/rt.log"))"
 accepted=$(summary_value "$work_dir/rt.summary" commands_accepted)
+last_accepted=$(summary_value "$work_dir/rt.summary" last_accepted_state_seq)
+# Most answers come within the K = 3 recent states (a timing condition on
+# the responder: this test runs alone, RUN_SERIAL, and asks for half).
 [ "$accepted" -ge $((answers / 2)) ] || fail "watchdog: only $accepted commands accepted"
-# The first hold state after the last answered one. Nominally 7 states
-# later: the answer is taken in at the next period, the timeout is 5
-# periods (50 ms at 100 Hz) and must be exceeded, so the 6th period after
-# it holds. Two periods of scheduling slack on top.
-first_hold=$(awk -F, -v last="$last_answered" \
-  'NR > 1 && $2 > last && $3 % 2 == 1 { print $2; exit }' "$work_dir/rt.csv")
+# The row whose torque is the last accepted command's, computed as the
+# responder does from the state it answered: the state of the cycle that
+# took that command in (columns t_s, seq, flags, q1, q2, qd1, qd2, tau1, tau2).
+taken_in=$(awk -F, -v k="$last_accepted" '
+  NR > 1 && $2 == k { t1 = 20 * (0.5 - $4) - 3 * $6; t2 = 20 * (0.5 - $5) - 3 * $7; have = 1; next }
+  function near(a, b) { return (a - b < 1e-9 && b - a < 1e-9) }
+  have && $2 > k && $3 % 2 == 0 && near($8, t1) && near($9, t2) { print $2; exit }' "$work_dir/rt.csv")
+[ -n "$taken_in" ] || fail "watchdog: no state carries the torque of the command for state $last_accepted"
+first_hold=$(awk -F, -v j="$taken_in" 'NR > 1 && $2 > j && $3 % 2 == 1 { print $2; exit }' "$work_dir/rt.csv")
 [ -n "$first_hold" ] || fail "watchdog: no damped hold after the commands stopped"
-delay_states=$((first_hold - last_answered))
-[ "$delay_states" -le 9 ] ||
-  fail "watchdog: hold engaged $delay_states states after the last answered state $last_answered"
+# The hold comes at the first cycle more than the timeout after the
+# command was taken in. Every release point is at least a period after the
+# previous cycle's wake-up (late cycles re-anchor later, never earlier), so
+# the cycle timeout/period + 1 after the taking-in one is past the timeout
+# however late each woke: a bound in the sim's own periods, not in time.
+max_delay=$(awk -v t="$timeout_s" 'BEGIN { printf "%d", t / 0.01 + 0.5 + 1 }')
+delay_states=$((first_hold - taken_in))
+[ "$delay_states" -le "$max_delay" ] ||
+  fail "watchdog: hold engaged $delay_states periods after the last command was taken in (state $taken_in), over $max_delay"
 # Released while the commands came: a state without the hold flag exists
 # between the start and the last answer.
-awk -F, -v last="$last_answered" 'NR > 2 && $2 <= last && $3 % 2 == 0 { found = 1 }
+awk -F, -v last="$last_accepted" 'NR > 2 && $2 <= last && $3 % 2 == 0 { found = 1 }
   END { exit found ? 0 : 1 }' "$work_dir/rt.csv" ||
   fail "watchdog: the hold never released while commands came"
 [ "$(summary_value "$work_dir/rt.summary" hold_engagements)" -ge 2 ] ||
   fail "watchdog: expected a hold at the start and one when the commands stopped"
-echo "ok watchdog: hold engaged $delay_states states after the last answered state" \
-  "(max_hold_delay_s $(summary_value "$work_dir/rt.summary" max_hold_delay_s))"
+[ "$(summary_value "$work_dir/rt.summary" stopped_by)" = SIGTERM ] ||
+  fail "watchdog: the realtime run did not end on the SIGTERM"
+echo "ok watchdog: hold engaged $delay_states periods after the last command was taken in" \
+  "(bound $max_delay; max_hold_delay_s $(summary_value "$work_dir/rt.summary" max_hold_delay_s))"
 
 # --- 3. lockstep without commands gives up -----------------------------------
 set +e
-timeout 30 "$sim" --mode lockstep --lcm-url "$url" --max-wait 0.3 \
+# 1 s leaves room for the re-sends (every 20 ms) on a loaded machine.
+timeout 30 "$sim" --mode lockstep --lcm-url "$url" --max-wait 1 \
   > "$work_dir/wait.summary" 2> "$work_dir/wait.log"
 rc=$?
 set -e
@@ -97,16 +131,13 @@ echo "ok lockstep gives up after --max-wait"
 
 # --- 4. clean exit on a signal -----------------------------------------------
 for signal in TERM INT; do
-  timeout 30 "$sim" --mode realtime --lcm-url "$url" > "$work_dir/sig.summary" \
+  timeout 30 "$sim" --mode realtime --lcm-url "$url" --verbose > "$work_dir/sig.summary" \
     2> "$work_dir/sig.log" &
   sim_pid=$!
   pids+=("$sim_pid")
-  # Wait (bounded) until it runs, then signal it.
-  for _ in $(seq 100); do
-    grep -q "realtime mode" "$work_dir/sig.log" 2>/dev/null && break
-    sleep 0.05
-  done
-  sleep 0.2
+  # The first cycle's hold line comes from the loop, so the handlers are in
+  # place (the start-up line comes before they are).
+  wait_for_line "$work_dir/sig.log" "damped hold engaged" 20 || fail "SIG$signal: gpmpc-sim did not start"
   kill -s "$signal" "$sim_pid"
   set +e
   wait "$sim_pid"
