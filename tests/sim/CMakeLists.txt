@@ -35,9 +35,11 @@ endif()
 
 # gpmpc-sim with the real gpmpc-daemon (inside tools/lcm-netns): lockstep
 # closed loop, deterministic; stopping the daemon engages the sim's hold.
+# The daemon's statuses (daemon_status_probe, tests/daemon) tell when it
+# runs. RUN_SERIAL: in real time, daemon and sim share the cores.
 if(TARGET gpmpc-sim AND TARGET gpmpc-daemon)
   add_test(NAME sim_daemon_closed_loop
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_daemon_closed_loop.sh
-      $<TARGET_FILE:gpmpc-sim> $<TARGET_FILE:gpmpc-daemon>)
-  set_tests_properties(sim_daemon_closed_loop PROPERTIES LABELS sim TIMEOUT 300)
+      $<TARGET_FILE:gpmpc-sim> $<TARGET_FILE:gpmpc-daemon> $<TARGET_FILE:daemon_status_probe>)
+  set_tests_properties(sim_daemon_closed_loop PROPERTIES LABELS sim TIMEOUT 300 RUN_SERIAL TRUE)
 endif()

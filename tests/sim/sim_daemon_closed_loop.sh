@@ -6,12 +6,15 @@
 #   2. watchdog: in realtime, stopping the daemon makes the sim's damped
 #      hold engage within its command timeout (counted in published states
 #      after the last state the daemon answered).
-# Every process runs under `timeout`; the script kills what it started.
-# Usage: sim_daemon_closed_loop.sh GPMPC_SIM GPMPC_DAEMON
+# Steps wait for events (the daemon's statuses, log lines of the sim's
+# --verbose, a process's exit), never for a fixed time. Every process runs
+# under `timeout`; the script kills what it started.
+# Usage: sim_daemon_closed_loop.sh GPMPC_SIM GPMPC_DAEMON DAEMON_STATUS_PROBE
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/../support/lcm_process_test.sh"
 sim="$1"
 daemon="$2"
+probe="$3"
 stop() {  # pid: SIGTERM, then wait for it; returns its exit status (0 on a clean stop)
   kill -TERM "$1" 2>/dev/null || true
   local status=0
@@ -44,21 +47,50 @@ cmp -s "$work_dir/first.csv" "$work_dir/second.csv" ||
 echo "ok lockstep closed loop: 100 steps, two runs byte-identical"
 
 # --- 2. watchdog: stop the daemon ----------------------------------------------
-# The daemon first, and the simulator once the daemon's start-up (GP
-# training, schedules, warm-up; much longer in sanitizer builds) is over
-# and its loop runs: the sim's 3 s must cover the daemon answering, then
-# the hold after it stops.
+# The daemon's statuses ("step_count mode state_seq skill_time_s flags" per
+# line) show when it is up and when it has run the skill on the sim's
+# states for a while; then it is stopped, and the sim once its hold is on.
+status="$work_dir/status.txt"
+timeout 150 "$probe" "$url" CONTROLLER_STATUS "$status" 120 &
+pids+=("$!")
+# wait_for_status SECONDS AWK_CONDITION: until a status line satisfies it.
+wait_for_status() {
+  local i
+  for ((i = 0; i < $1 * 20; i++)); do
+    awk "$2 { found = 1 } END { exit found ? 0 : 1 }" "$status" 2>/dev/null && return 0
+    sleep 0.05
+  done
+  return 1
+}
 timeout 90 "$daemon" --lcm-url "$url" > "$work_dir/rt.daemon" 2>&1 &
 daemon_pid=$!
 pids+=("$daemon_pid")
-wait_for_line "$work_dir/rt.daemon" "status on" 60 || fail "realtime run: gpmpc-daemon did not start"
-timeout 90 "$sim" --mode realtime --lcm-url "$url" --duration 3.0 --command-timeout 0.05 \
-  --log-csv "$work_dir/rt.csv" > "$work_dir/rt.summary" 2> "$work_dir/rt.log" &
+# Waiting for state (mode 1): start-up (GP training, schedules, warm-up;
+# much longer in sanitizer builds) is over, and the probe hears it.
+wait_for_status 60 '$2 == 1' || fail "realtime run: no status from gpmpc-daemon ($(tail -3 "$work_dir/rt.daemon"))"
+# The sim ends on SIGTERM once its hold is seen; --duration only bounds it
+# should that never come.
+timeout 90 "$sim" --mode realtime --lcm-url "$url" --duration 60 --command-timeout 0.05 \
+  --verbose --log-csv "$work_dir/rt.csv" > "$work_dir/rt.summary" 2> "$work_dir/rt.log" &
 sim_pid=$!
 pids+=("$sim_pid")
-sleep 1.5
+# Running the skill (mode 2) for 0.3 s of skill time: some 30 states answered.
+wait_for_status 60 '$2 == 2 && $4 >= 0.3' || fail "realtime run: the daemon never ran the skill for 0.3 s"
 stop "$daemon_pid" || fail "realtime run: gpmpc-daemon exited with $? on SIGTERM ($(tail -3 "$work_dir/rt.daemon"))"
-wait "$sim_pid" || fail "realtime run: gpmpc-sim exited with $? ($(cat "$work_dir/rt.log"))"
+# No command comes after the daemon's exit, so the first hold the sim logs
+# from now on, or one it is already in, is the one after the last answer.
+holding() {  # the sim's last logged hold change is an engagement
+  awk '/damped hold engaged at seq/ { on = 1 } /hold released at seq/ { on = 0 }
+    END { exit on ? 0 : 1 }' "$work_dir/rt.log"
+}
+for ((i = 0; i < 600; i++)); do  # 30 s
+  holding && break
+  sleep 0.05
+done
+holding || fail "watchdog: the sim logged no damped hold after the daemon stopped"
+stop "$sim_pid" || fail "realtime run: gpmpc-sim exited with $? ($(cat "$work_dir/rt.log"))"
+[ "$(summary_value "$work_dir/rt.summary" stopped_by)" = SIGTERM ] ||
+  fail "realtime run: gpmpc-sim did not end on the SIGTERM"
 last_answered=$(summary_value "$work_dir/rt.summary" last_accepted_state_seq)
 [ "$last_answered" -ge 1 ] || fail "watchdog: the daemon's commands were never accepted"
 awk -F, -v last="$last_answered" 'NR > 2 && $2 <= last && $3 % 2 == 0 { found = 1 }
@@ -67,8 +99,11 @@ awk -F, -v last="$last_answered" 'NR > 2 && $2 <= last && $3 % 2 == 0 { found = 
 first_hold=$(awk -F, -v last="$last_answered" \
   'NR > 1 && $2 > last && $3 % 2 == 1 { print $2; exit }' "$work_dir/rt.csv")
 [ -n "$first_hold" ] || fail "watchdog: no damped hold after the daemon stopped"
-# Nominally 7 (the answer is taken in at the next period, then the 50 ms
-# timeout must be exceeded); two periods of scheduling slack.
+# A bound in the sim's own periods, not in time: the answer to state k is
+# taken in by the cycle publishing k + 3 at the latest (K = 3 recent
+# states, older answers are ignored), and the hold comes at the latest
+# timeout/period + 1 = 6 cycles after that, however late each cycle woke
+# (a late one re-anchors the release points later, never earlier).
 delay_states=$((first_hold - last_answered))
 [ "$delay_states" -le 9 ] ||
   fail "watchdog: hold engaged $delay_states states after the last answered state"
