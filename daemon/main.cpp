@@ -121,7 +121,7 @@ void log_summary(const ControlLoop& loop, std::int64_t missed_release_points, co
 
 // The loop's whole-run timing and counters as JSON (benchmarks, scripts).
 void write_stats_json(const std::string& path, const ControlLoop& loop, const LatencyHistogram& wake_lateness,
-                      bool lockstep, bool realtime) {
+                      const LogRing& ring, bool lockstep, bool realtime) {
   const auto distribution = [](const LatencyHistogram& h) {
     nlohmann::json d = {{"count", h.count()}};
     if (h.count() == 0) return d;
@@ -140,6 +140,8 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
       {"steps", c.steps},
       {"controller_steps", c.controller_steps},
       {"hold_steps", c.hold_steps},
+      {"commands", c.commands},
+      {"statuses", c.statuses},
       {"skill_time_s", loop.skill_time_s()},
       {"wake_lateness_us", distribution(wake_lateness)},
       {"compute_us", distribution(loop.compute_histogram())},
@@ -149,6 +151,9 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
       {"repetitions", c.repetitions},
       {"watchdog_trips", c.watchdog_trips},
       {"sessions", c.sessions},
+      {"states_republished", loop.validator().republished()},
+      {"republished_answers", c.republished_answers},
+      {"log_records_dropped", ring.dropped()},
       {"states_rejected",
        {{"non_finite", r[0]}, {"joint_count", r[1]}, {"seq_stale", r[2]}, {"seq_duplicate", r[3]},
         {"seq_replayed", r[4]}, {"time_jump", r[5]}, {"decode_failure", r[6]}}},
@@ -264,7 +269,8 @@ int run(const Options& o) {
     spdlog::info("wake-up lateness over {} release points: p50 {:.0f} us, p99 {:.0f} us, max {:.1f} us",
                  wake_lateness.count(), wake_lateness.percentile_us(50), wake_lateness.percentile_us(99),
                  wake_lateness.max_us());
-  if (!o.stats_json.empty()) write_stats_json(o.stats_json, loop, wake_lateness, o.lockstep, loop_options.realtime);
+  if (!o.stats_json.empty())
+    write_stats_json(o.stats_json, loop, wake_lateness, ring, o.lockstep, loop_options.realtime);
   return 0;
 }
 
