@@ -28,3 +28,15 @@ if(TARGET gpmpc-sim)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/refuses_bad_config.sh $<TARGET_FILE:gpmpc-daemon> $<TARGET_FILE:gpmpc-sim>)
   set_tests_properties(daemon_sim_refuse_bad_config PROPERTIES LABELS "daemon;sim" TIMEOUT 120)
 endif()
+
+# What the READMEs promise of the command lines, on the processes (inside
+# tools/lcm-netns): --print-config loads again as itself, --lcm-url and the
+# channel options override [run] (printed, logged and used), --stats-json
+# has the documented keys, and an LCM URL that cannot be set up ends either
+# program with exit code 1.
+if(TARGET gpmpc-sim)
+  add_test(NAME daemon_sim_command_line
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/command_line_promises.sh
+            $<TARGET_FILE:gpmpc-daemon> $<TARGET_FILE:gpmpc-sim> $<TARGET_FILE:daemon_status_probe>)
+  set_tests_properties(daemon_sim_command_line PROPERTIES LABELS "daemon;sim" TIMEOUT 180)
+endif()
