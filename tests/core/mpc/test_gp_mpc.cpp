@@ -361,6 +361,58 @@ TEST_CASE("each step's QP starts from the last working set moved one horizon ste
   CHECK(controller_iterations < cold_iterations);
 }
 
+// The stale-warm-start rule (drop a start that would lose at least 4 and
+// more than 1/4 of its inequalities) was tuned on the shared sequences; this
+// loop's QPs were not among them. Held out, the rule must still fire and
+// give the optimum a kept start gives. Whether it pays is reported, not
+// asserted: here it does not (core/qp/README.md, "Warm start").
+TEST_CASE("held out: on a loop of its own, a dropped stale warm start gives the kept start's optimum", "[mpc][qp]") {
+  using Solver = core::ActiveSetQp<PlanarMpc::kNu, PlanarMpc::kMaxHardRows>;
+  Skill skill(task_reference, 6.0, 0.01, 0.5, 0.3);
+  core::MpcSettings<2, 2> s = task_settings();
+  s.output_max(0) = 0.58;
+  s.output_min(1) = 0.3;  // the circle is cut on two sides
+  auto mpc = std::make_unique<PlanarMpc>(PlanarTwoLinkArm{}, skill.pointers, s);
+  core::QpSettings keep_all = s.qp;
+  keep_all.stale_warm_start_fraction = 1.0;
+  auto dropping = std::make_unique<Solver>(s.qp);
+  auto keeping = std::make_unique<Solver>(keep_all);
+  Integrator arm(PlanarTwoLinkArm{}, {});
+  const double y = 0.58, z = task_reference(1, 0.0);
+  const double q2 = -std::acos((y * y + z * z - 0.5) / 0.5);
+  arm.reset(Vec2(std::atan2(z, y) - std::atan2(0.5 * std::sin(q2), 0.5 + 0.5 * std::cos(q2)), q2), Vec2::Zero());
+  const Eigen::VectorXd free = Eigen::VectorXd::Constant(PlanarMpc::kNu, std::numeric_limits<double>::infinity());
+  int dropped = 0, problems = 0;
+  long dropping_iterations = 0, keeping_iterations = 0;  // where a start was dropped
+  for (int k = 0; k < 600; ++k) {
+    const auto& r = mpc->step(k * kDt, arm.q(), arm.qd());
+    arm.step(r.torque_nm);
+    if (r.relaxed) continue;  // the soft QP is not exposed
+    ++problems;
+    for (Solver* qp : {dropping.get(), keeping.get()}) {
+      REQUIRE(qp->set_matrices(mpc->qp_hessian(), mpc->qp_rows()) == core::QpError::kNone);
+      REQUIRE(qp->set_vectors(mpc->qp_gradient(), -free, free, mpc->qp_row_lower(), mpc->qp_row_upper()) ==
+              core::QpError::kNone);
+    }
+    const auto& d = dropping->solve();
+    const auto& kept = keeping->solve();
+    CAPTURE(k);
+    REQUIRE(d.status == core::QpStatus::kOptimal);
+    REQUIRE(kept.status == core::QpStatus::kOptimal);
+    REQUIRE((d.x - kept.x).cwiseAbs().maxCoeff() <= 1e-8);
+    REQUIRE_FALSE(kept.warm_start_dropped);
+    if (d.warm_start_dropped) {
+      ++dropped;
+      dropping_iterations += d.iterations;
+      keeping_iterations += kept.iterations;
+    }
+  }
+  WARN(problems << " problems, " << dropped << " unshifted starts dropped; on those, " << dropping_iterations
+                << " iterations, " << keeping_iterations << " with the starts kept");
+  CHECK(problems > 500);
+  CHECK(dropped > 0);  // the rule fires on data it was not tuned on
+}
+
 TEST_CASE("the disturbance observer removes the steady offset of a model error", "[mpc]") {
   // Hold a static pose against gravity with a 10 % model error.
   auto hold = [](int joint, double) { return joint == 0 ? 0.3 : 0.5; };
