@@ -2,10 +2,15 @@
 // with some margin (the runner reports the exact figures).
 #include <catch2/catch.hpp>
 
+#include <cmath>
+
 #include "closed_loop.hpp"
+#include "gpmpc/core/model/planar_two_link_arm.hpp"
+#include "gpmpc/core/skill/paper_skills.hpp"
 #include "paper_experiments.hpp"
 
 namespace ex = gpmpc::experiment;
+namespace core = gpmpc::core;
 
 namespace {
 
@@ -72,7 +77,38 @@ TEST_CASE("planar-task: limits hold within 1 mm and x100 trades position for sha
     CHECK(x100["rmse_vel_mps"][axis].get<double>() < x1["rmse_vel_mps"][axis].get<double>());
   }
   CHECK(x100["velocity_correlation"]["all"].get<double>() > x1["velocity_correlation"]["all"].get<double>());
-  const auto reach = x1["reachability"];
-  CHECK(reach["reachable_and_within_limits"].get<double>() > 0.0);
-  CHECK(reach["reachable_and_within_limits"].get<double>() < 1.0);
+  for (const auto* s : {&x1, &x100}) CHECK((*s)["torque_clipped_steps"].get<int>() == 0);  // the QP held τ
+}
+
+// The summary's reachability fractions, recounted another way: a point of the
+// placed path is reachable when the forward kinematics of its inverse
+// kinematics lands on it (the IK clamps beyond the arm's reach), and inside
+// the limits when its outputs and the IK's joints are.
+TEST_CASE("planar-task: the reported reachable fractions are the path's, recounted by forward kinematics", "[mpc]") {
+  const ex::Experiment e = ex::planar_task_experiment(1.0, false);
+  const auto reach = ex::planar_task_reachability(e.spec);
+  const core::SkillSpec& s = e.spec;
+  const core::PlanarTwoLinkArm arm(s.planar);
+  const int steps = static_cast<int>(std::lround(s.duration_s / s.period_s));
+  int reachable = 0, within = 0, both = 0;
+  for (int k = 0; k <= steps; ++k) {
+    const auto p = core::placed_task_reference(k * s.period_s, core::PlanarTaskPlacement{});
+    const auto q = core::planar_inverse_kinematics(p[0], p[1], s.planar);
+    const Eigen::Vector3d tip = arm.tool_position(Eigen::Vector2d(q[0], q[1]));
+    const bool in_reach = std::hypot(tip(1) - p[0], tip(2) - p[1]) < 1e-9;
+    const bool in_limits = p[0] >= s.outputs[0].min && p[0] <= s.outputs[0].max && p[1] >= s.outputs[1].min &&
+                           p[1] <= s.outputs[1].max && q[0] >= s.joint_min_rad[0] && q[0] <= s.joint_max_rad[0] &&
+                           q[1] >= s.joint_min_rad[1] && q[1] <= s.joint_max_rad[1];
+    reachable += in_reach ? 1 : 0;
+    within += in_limits ? 1 : 0;
+    both += in_reach && in_limits ? 1 : 0;
+  }
+  const double n = steps + 1;
+  CHECK(reach["samples"].get<int>() == steps + 1);
+  CHECK(reach["reachable"].get<double>() == Approx(reachable / n).epsilon(1e-12));
+  CHECK(reach["within_task_limits"].get<double>() == Approx(within / n).epsilon(1e-12));
+  CHECK(reach["reachable_and_within_limits"].get<double>() == Approx(both / n).epsilon(1e-12));
+  // The default placement leaves part of the path out of reach and part beyond the limits.
+  CHECK(reachable < steps + 1);
+  CHECK(both < within);
 }
