@@ -3,27 +3,56 @@
 // configuration file. A ConfigError is the expected answer to bad input;
 // anything else escaping, a crash or undefined behaviour is a finding. An
 // accepted configuration must survive to_toml and parse back.
+//
+// The text is parsed as a file in a scratch folder that holds one
+// demonstration file, demo.csv, and is also the LASA folder: a
+// [demonstrations] table then builds a skill from demo.csv (or fails to
+// read a name it spells), and never reaches the rest of the filesystem.
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
+#include <filesystem>
 #include <string>
 
 #include "gpmpc/daemon/config.hpp"
+#include "scratch_file.hpp"
+#include "synthetic_demonstrations.hpp"
+
+namespace {
+
+// The scratch folder, with demo.csv written once per process.
+const std::filesystem::path& demonstrations_folder() {
+  static const gpmpc::fuzz::ScratchFile demo("demo.csv");
+  static const std::filesystem::path folder = [] {
+    const std::string csv = gpmpc::fuzz::synthetic_demonstrations_csv();
+    return demo.write(reinterpret_cast<const std::uint8_t*>(csv.data()), csv.size()).parent_path();
+  }();
+  return folder;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  setenv("GPMPC_LASA_DIR", demonstrations_folder().c_str(), 1);
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
-  // A [demonstrations] table makes the parser read the file it names (any
-  // path the fuzzer spells, /dev/zero included); the readers have targets
-  // of their own, so this one stays off the filesystem.
-  if (text.find("demonstrations") != std::string::npos) return 0;
+  // A path with a separator (or an escape that could spell one) could name
+  // any file, /dev/zero included; names without one stay in the folder.
+  if (text.find("demonstrations") != std::string::npos && text.find_first_of("/\\") != std::string::npos)
+    return 0;
+  const std::string source = (demonstrations_folder() / "fuzz.toml").string();
   gpmpc::daemon::SystemConfig config;
   try {
-    config = gpmpc::daemon::parse_config(text, "fuzz.toml");
+    config = gpmpc::daemon::parse_config(text, source);
   } catch (const gpmpc::daemon::ConfigError&) {
     return 0;
   }
   // to_toml promises text that reads back as the same configuration.
   try {
-    gpmpc::daemon::parse_config(gpmpc::daemon::to_toml(config), "fuzz-roundtrip.toml");
+    gpmpc::daemon::parse_config(gpmpc::daemon::to_toml(config), source);
   } catch (const gpmpc::daemon::ConfigError&) {
     __builtin_trap();
   }

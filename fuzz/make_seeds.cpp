@@ -22,6 +22,7 @@
 #include "gpmpc/daemon/config.hpp"
 #include "lcm/sample_messages.hpp"
 #include "payload_frames.hpp"
+#include "synthetic_demonstrations.hpp"
 
 namespace {
 
@@ -148,19 +149,16 @@ void config_seeds(const fs::path& dir) {
     const std::string text = gpmpc::daemon::to_toml(gpmpc::daemon::builtin_config(name));
     write_file(dir / ("builtin-" + name + ".toml"), text.data(), text.size());
   }
+  // A skill learned from demonstrations: the fuzz target puts demo.csv (the
+  // synthetic CSV) beside the text it parses.
+  const std::string demonstrations =
+      "config_version = 1\n[skill]\nbase = \"lasa-wam4\"\n[demonstrations]\nfile = \"demo.csv\"\n"
+      "alignment = \"dtw\"\nlasa_run = \"constrained-vel100\"\n";
+  write_file(dir / "demonstrations-file.toml", demonstrations.data(), demonstrations.size());
 }
 
 void csv_seeds(const fs::path& dir) {
-  // Two demos of a figure drawn in two coordinates, rows interleaved.
-  std::string text = "# synthetic demonstrations\ndemo,time_s,x,y\n";
-  for (int k = 0; k < 6; ++k)
-    for (int demo = 0; demo < 2; ++demo) {
-      char row[96];
-      const double t = 0.1 * k;
-      std::snprintf(row, sizeof row, "%d,%.2f,%.3f,%.3f\n", demo, t, -40.0 + 8.0 * k + demo,
-                    10.0 * std::sin(t) - demo);
-      text += row;
-    }
+  const std::string text = gpmpc::fuzz::synthetic_demonstrations_csv();
   write_file(dir / "two-demos.csv", text.data(), text.size());
 }
 
