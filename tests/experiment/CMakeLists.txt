@@ -14,7 +14,7 @@ target_compile_definitions(test_experiment PRIVATE GPMPC_CONFIG_DIR="${PROJECT_S
 
 # The same skill through gpmpc-sim + gpmpc-daemon over LCM (tools/run-over-lcm,
 # inside a private network namespace): lock-step equal to 1e-9, real time
-# within a tolerance.
+# within a tolerance (skipped, never passed, after timing faults).
 if(TARGET gpmpc-sim AND TARGET gpmpc-daemon AND TARGET gpmpc-experiment)
   add_test(NAME lcm_run_matches_in_process
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lcm_run_matches_in_process.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})

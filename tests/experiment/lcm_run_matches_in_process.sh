@@ -5,8 +5,10 @@
 #   1. lock-step: every metric of summary.json but timing equal to 1e-9
 #      (the same arithmetic), one controller step per in-process step, no
 #      safe hold, no message lost;
-#   2. real time: the tracking RMSE of the low-variance regions within the
-#      tolerance below, torques within limits.
+#   2. real time, one attempt: the tracking RMSE of the low-variance regions
+#      within the tolerance below, torques within limits; beyond the
+#      tolerance it fails, or is skipped (77) when the programs report
+#      timing faults.
 # run-over-lcm runs inside a private network namespace (tools/lcm-netns) and
 # bounds each process in time.
 # Usage: lcm_run_matches_in_process.sh BIN_DIR
