@@ -20,7 +20,22 @@ python="${GPMPC_PYTHON:-/usr/bin/python3}"
 compare=("$python" "$repo_dir/tools/experiment/compare_summaries.py")
 
 work_dir="$(mktemp -d)"
-trap 'rm -rf "$work_dir"' EXIT
+# On any failure, the end of every program's log goes to stderr (the work
+# folder is removed), so that a failure in CI says where it happened.
+show_logs() {
+  local f
+  for f in "$work_dir"/*/*.log "$work_dir"/*/sim-summary.txt; do
+    [ -s "$f" ] || continue
+    echo "--- ${f#"$work_dir"/} (last 15 lines)" >&2
+    tail -n 15 "$f" >&2
+  done
+}
+on_exit() {
+  local status=$?
+  [ "$status" = 0 ] || [ "$status" = 77 ] || show_logs
+  rm -rf "$work_dir"
+}
+trap on_exit EXIT
 fail() { echo "FAIL $*" >&2; exit 1; }
 json_value() {  # file, python expression on s
   "$python" -c "import json, sys; s = json.load(open(sys.argv[1])); print($2)" "$1"
