@@ -147,18 +147,8 @@ pids+=("$daemon_pid")
 wait "$sim_pid" || fail "closed loop on the overrides: gpmpc-sim exited with $? ($(tail -3 "$work_dir/loop.log"))"
 [ "$(summary_value "$work_dir/loop.summary" commands_accepted)" = 50 ] ||
   fail "closed loop on the overrides: commands_accepted is not 50"
-# wait_for_status SECONDS AWK_CONDITION: until a status line satisfies it
-# (lines "step_count mode state_seq skill_time_s flags").
-wait_for_status() {
-  local i
-  for ((i = 0; i < $1 * 20; i++)); do
-    awk "$2 { found = 1 } END { exit found ? 0 : 1 }" "$status" 2>/dev/null && return 0
-    sleep 0.05
-  done
-  return 1
-}
 # The daemon's step on the sim's last state (seq 50), heard on CLI_STATUS.
-wait_for_status 30 '$3 == 50' || fail "closed loop on the overrides: no status on CLI_STATUS for state 50"
+wait_for_status "$status" 30 '$3 == 50' || fail "closed loop on the overrides: no status on CLI_STATUS for state 50"
 kill -TERM "$daemon_pid"
 wait "$daemon_pid" || fail "closed loop on the overrides: gpmpc-daemon exited with $? on SIGTERM"
 echo "ok [run] overridden by the options, and only the keys they name: printed, logged, and used"
@@ -224,7 +214,7 @@ pids+=("$!")
 timeout 90 "$daemon" --lcm-url "$url" --stats-json "$work_dir/realtime-stats.json" > "$work_dir/rt.daemon" 2>&1 &
 daemon_pid=$!
 pids+=("$daemon_pid")
-wait_for_status 60 'NR >= 20' || fail "real-time run: fewer than 20 statuses heard ($(tail -3 "$work_dir/rt.daemon"))"
+wait_for_status "$status" 60 'NR >= 20' || fail "real-time run: fewer than 20 statuses heard ($(tail -3 "$work_dir/rt.daemon"))"
 kill -TERM "$daemon_pid"
 wait "$daemon_pid" || fail "real-time run: gpmpc-daemon exited with $? on SIGTERM"
 check_stats "$work_dir/realtime-stats.json" realtime \

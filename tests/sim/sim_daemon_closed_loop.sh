@@ -53,21 +53,12 @@ echo "ok lockstep closed loop: 100 steps, two runs byte-identical"
 status="$work_dir/status.txt"
 timeout 150 "$probe" "$url" CONTROLLER_STATUS "$status" 120 &
 pids+=("$!")
-# wait_for_status SECONDS AWK_CONDITION: until a status line satisfies it.
-wait_for_status() {
-  local i
-  for ((i = 0; i < $1 * 20; i++)); do
-    awk "$2 { found = 1 } END { exit found ? 0 : 1 }" "$status" 2>/dev/null && return 0
-    sleep 0.05
-  done
-  return 1
-}
 timeout 90 "$daemon" --lcm-url "$url" > "$work_dir/rt.daemon" 2>&1 &
 daemon_pid=$!
 pids+=("$daemon_pid")
 # Waiting for state (mode 1): start-up (GP training, schedules, warm-up;
 # much longer in sanitizer builds) is over, and the probe hears it.
-wait_for_status 60 '$2 == 1' || fail "realtime run: no status from gpmpc-daemon ($(tail -3 "$work_dir/rt.daemon"))"
+wait_for_status "$status" 60 '$2 == 1' || fail "realtime run: no status from gpmpc-daemon ($(tail -3 "$work_dir/rt.daemon"))"
 # The sim ends on SIGTERM once its hold is seen; --duration only bounds it
 # should that never come.
 timeout 90 "$sim" --mode realtime --lcm-url "$url" --duration 60 --command-timeout 0.05 \
@@ -75,7 +66,7 @@ timeout 90 "$sim" --mode realtime --lcm-url "$url" --duration 60 --command-timeo
 sim_pid=$!
 pids+=("$sim_pid")
 # Running the skill (mode 2) for 0.3 s of skill time: some 30 states answered.
-wait_for_status 60 '$2 == 2 && $4 >= 0.3' || fail "realtime run: the daemon never ran the skill for 0.3 s"
+wait_for_status "$status" 60 '$2 == 2 && $4 >= 0.3' || fail "realtime run: the daemon never ran the skill for 0.3 s"
 stop "$daemon_pid" || fail "realtime run: gpmpc-daemon exited with $? on SIGTERM ($(tail -3 "$work_dir/rt.daemon"))"
 # No command comes after the daemon's exit, so the first hold the sim logs
 # from now on, or one it is already in, is the one after the last answer.

@@ -18,6 +18,17 @@ trap cleanup EXIT
 fail() { echo "FAIL $*" >&2; exit 1; }
 # summary_value FILE KEY: the value printed as "  KEY: value".
 summary_value() { awk -v key="$2:" '$1 == key { print $2 }' "$1"; }
+# wait_for_status FILE SECONDS AWK_CONDITION: polls FILE, the lines that
+# daemon_status_probe writes ("step_count mode state_seq skill_time_s
+# flags"), until one satisfies the awk condition.
+wait_for_status() {
+  local polls=$(($2 * 20)) i
+  for ((i = 0; i < polls; i++)); do
+    awk "$3 { found = 1 } END { exit found ? 0 : 1 }" "$1" 2>/dev/null && return 0
+    sleep 0.05
+  done
+  return 1
+}
 # wait_for_line FILE PATTERN SECONDS: polls FILE until PATTERN appears.
 wait_for_line() {
   local polls=$(($3 * 20)) i
