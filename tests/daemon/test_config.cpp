@@ -13,23 +13,18 @@
 #include "gpmpc/core/skill/skill_controller.hpp"
 #include "gpmpc/daemon/config.hpp"
 #include "gpmpc/demonstrations/demonstration_readers.hpp"
-#include "support/skip.hpp"
+#include "lasa/lasa_test_support.hpp"
+#include "support/config_files.hpp"
 
 namespace fs = std::filesystem;
 using gpmpc::daemon::ConfigError;
 using gpmpc::daemon::load_config;
 using gpmpc::daemon::parse_config;
 using Catch::Matchers::Contains;
+using gpmpc::test::config_files;
+using gpmpc::test::learned_from_lasa;
 
 namespace {
-
-std::vector<fs::path> config_files() {
-  std::vector<fs::path> files;
-  for (const auto& entry : fs::directory_iterator(GPMPC_CONFIG_DIR))
-    if (entry.path().extension() == ".toml") files.push_back(entry.path());
-  std::sort(files.begin(), files.end());
-  return files;
-}
 
 // A file under a fresh temporary folder, removed with the object.
 struct TempFile {
@@ -56,13 +51,6 @@ std::string error_of(const std::string& text) {
 
 const char* kHeader = "config_version = 1\n[skill]\nbase = \"planar-joint\"\n";
 
-// Whether a configuration file's skill is learned from the LASA dataset.
-bool learned_from_lasa(const fs::path& config_file) {
-  std::ifstream in(config_file);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return text.find("lasa_shape") != std::string::npos;
-}
-
 void check_loads_and_builds(const std::vector<fs::path>& files) {
   for (const auto& path : files) {
     CAPTURE(path.string());
@@ -77,23 +65,15 @@ void check_loads_and_builds(const std::vector<fs::path>& files) {
 }  // namespace
 
 TEST_CASE("every file in config/ loads and builds a controller", "[daemon][config]") {
-  std::vector<fs::path> files;
-  for (const auto& path : config_files())
-    if (!learned_from_lasa(path)) files.push_back(path);
+  const auto files = config_files(false);
   REQUIRE(files.size() >= 3);
   check_loads_and_builds(files);
 }
 
 TEST_CASE("every file in config/ learned from LASA loads and builds a controller", "[daemon][config][lasa]") {
-  std::vector<fs::path> files;
-  for (const auto& path : config_files())
-    if (learned_from_lasa(path)) files.push_back(path);
+  const auto files = config_files(true);
   REQUIRE(!files.empty());
-  const fs::path dataset = gpmpc::demonstrations::default_lasa_directory();
-  if (!fs::is_directory(dataset)) {
-    gpmpc::test::skip_test("the LASA dataset is not at " + dataset.string());
-    return;
-  }
+  if (gpmpc::test::skip_without_lasa(gpmpc::test::lasa_directory())) return;
   check_loads_and_builds(files);
 }
 

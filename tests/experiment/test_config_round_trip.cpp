@@ -15,7 +15,8 @@
 #include "closed_loop.hpp"
 #include "gpmpc/daemon/config.hpp"
 #include "gpmpc/demonstrations/demonstration_readers.hpp"
-#include "support/skip.hpp"
+#include "lasa/lasa_test_support.hpp"
+#include "support/config_files.hpp"
 
 namespace ex = gpmpc::experiment;
 namespace core = gpmpc::core;
@@ -132,27 +133,6 @@ void check_round_trip(const daemon::SystemConfig& config) {
   check_same_run(short_run(config.skill), short_run(again.skill));
 }
 
-// True (and the case reported as skipped) without the LASA dataset.
-bool skip_without_lasa() {
-  const fs::path dataset = gpmpc::demonstrations::default_lasa_directory();
-  if (fs::is_directory(dataset)) return false;
-  gpmpc::test::skip_test("the LASA dataset is not at " + dataset.string());
-  return true;
-}
-
-// The files in config/ whose skill is, or is not, learned from the LASA dataset.
-std::vector<fs::path> config_files(bool learned_from_lasa) {
-  std::vector<fs::path> files;
-  for (const auto& entry : fs::directory_iterator(GPMPC_CONFIG_DIR)) {
-    if (entry.path().extension() != ".toml") continue;
-    std::ifstream in(entry.path());
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if ((text.find("lasa_shape") != std::string::npos) == learned_from_lasa) files.push_back(entry.path());
-  }
-  std::sort(files.begin(), files.end());
-  return files;
-}
-
 }  // namespace
 
 TEST_CASE("every built-in configuration prints and reloads as the same skill and run", "[mpc][config]") {
@@ -163,7 +143,7 @@ TEST_CASE("every built-in configuration prints and reloads as the same skill and
 }
 
 TEST_CASE("every file in config/ prints and reloads as the same skill and run", "[mpc][config]") {
-  const std::vector<fs::path> files = config_files(false);
+  const std::vector<fs::path> files = gpmpc::test::config_files(false);
   REQUIRE(files.size() >= 4);
   for (const fs::path& file : files) {
     CAPTURE(file.string());
@@ -173,9 +153,9 @@ TEST_CASE("every file in config/ prints and reloads as the same skill and run", 
 
 TEST_CASE("every file in config/ learned from LASA prints and reloads as the same skill and run",
           "[mpc][config][lasa]") {
-  const std::vector<fs::path> files = config_files(true);
+  const std::vector<fs::path> files = gpmpc::test::config_files(true);
   REQUIRE(!files.empty());
-  if (skip_without_lasa()) return;
+  if (gpmpc::test::skip_without_lasa(gpmpc::test::lasa_directory())) return;
   for (const fs::path& file : files) {
     CAPTURE(file.string());
     check_round_trip(daemon::load_config(file.string()));
@@ -183,7 +163,7 @@ TEST_CASE("every file in config/ learned from LASA prints and reloads as the sam
 }
 
 TEST_CASE("a WAM skill learned from LASA keeps its per-axis GP prior means through --print-config", "[mpc][config]") {
-  if (skip_without_lasa()) return;
+  if (gpmpc::test::skip_without_lasa(gpmpc::test::lasa_directory())) return;
   const auto config = daemon::load_config(std::string(GPMPC_CONFIG_DIR) + "/lasa-gshape.toml");
   REQUIRE(config.skill.outputs.size() == 3);
   // The axes' prior means differ (each the mean of its demonstrations).
