@@ -84,6 +84,22 @@ PlanarTwoLinkArm controller_model() {
   return PlanarTwoLinkArm(core::controller_model_parameters(core::PlanarTwoLinkParameters{}, {}));
 }
 
+// At rest with the tip at (y, z), elbow up, by inverse kinematics (two 0.5 m links).
+void start_at_rest(Integrator& arm, double y, double z) {
+  const double q2 = -std::acos((y * y + z * z - 0.5) / 0.5);
+  const double q1 = std::atan2(z, y) - std::atan2(0.5 * std::sin(q2), 0.5 + 0.5 * std::cos(q2));
+  arm.reset(Vec2(q1, q2), Vec2::Zero());
+}
+
+// A solver of the controller's hard QP, loaded with the QP of its last step
+// as the controller exposes it (the plan itself is unbounded).
+using HardQp = core::ActiveSetQp<PlanarMpc::kNu, PlanarMpc::kMaxHardRows>;
+bool load_last_qp(HardQp& qp, const PlanarMpc& mpc) {
+  const Eigen::VectorXd free = Eigen::VectorXd::Constant(PlanarMpc::kNu, std::numeric_limits<double>::infinity());
+  return qp.set_matrices(mpc.qp_hessian(), mpc.qp_rows()) == core::QpError::kNone &&
+         qp.set_vectors(mpc.qp_gradient(), -free, free, mpc.qp_row_lower(), mpc.qp_row_upper()) == core::QpError::kNone;
+}
+
 struct LoopStats {
   double max_abs_tau = 0.0;
   double max_error_after = 0.0;  // max |tracking error| after the settle time
@@ -148,12 +164,8 @@ TEST_CASE("task-space GP-MPC tracks a circle within torque and task limits", "[m
   s.output_max(0) = 0.62;  // cuts the circle on the +y side
   auto mpc = std::make_unique<PlanarMpc>(controller_model(), skill.pointers, s);
   Integrator arm(PlanarTwoLinkArm{}, {});
-  // Start at rest at the circle's start point (elbow up), by inverse kinematics.
-  const double y = task_reference(0, 0.0) > 0.62 ? 0.6 : task_reference(0, 0.0), z = task_reference(1, 0.0);
-  const double c2 = (y * y + z * z - 0.5) / 0.5;
-  const double q2 = -std::acos(c2);
-  const double q1 = std::atan2(z, y) - std::atan2(0.5 * std::sin(q2), 0.5 + 0.5 * std::cos(q2));
-  arm.reset(Vec2(q1, q2), Vec2::Zero());
+  // Start at rest at the circle's start point, moved inside the cut.
+  start_at_rest(arm, task_reference(0, 0.0) > 0.62 ? 0.6 : task_reference(0, 0.0), task_reference(1, 0.0));
   const PlanarTwoLinkArm truth;
   double max_y = 0.0, max_abs_tau = 0.0;
   int non_optimal = 0, clipped = 0;
@@ -306,7 +318,6 @@ TEST_CASE("an unsolved step applies the previous plan one step on, or the hold w
 // the controller's iterations and find its plan.
 TEST_CASE("each step's QP starts from the last working set moved one horizon step", "[mpc]") {
   constexpr int kNq = 2;
-  using Replay = core::ActiveSetQp<PlanarMpc::kNu, PlanarMpc::kMaxHardRows>;
   CHECK(core::MpcSettings<2, 2>{}.shift_warm_start);
   Skill skill(task_reference, 6.0, 0.01, 0.5, 0.3);
   core::MpcSettings<2, 2> s = task_settings();
@@ -314,34 +325,27 @@ TEST_CASE("each step's QP starts from the last working set moved one horizon ste
   // The true model: no step starts outside the limit, so every step solves
   // the hard QP that the controller exposes.
   auto mpc = std::make_unique<PlanarMpc>(PlanarTwoLinkArm{}, skill.pointers, s);
-  const auto shifted = [&](const Replay::Working& w) {
-    Replay::Working out(w.n(), w.m());
+  const auto shifted = [&](const HardQp::Working& w) {
+    HardQp::Working out(w.n(), w.m());
     for (int l = 0; l + 1 < kN; ++l)
       for (int k = 0; k < kNq; ++k) out.set_row(l * kNq + k, w.row((l + 1) * kNq + k));
     for (int start = kNq * kN; start < w.m(); start += kN)
       for (int j = 0; j + 1 < kN; ++j) out.set_row(start + j, w.row(start + j + 1));
     return out;
   };
-  auto replay = std::make_unique<Replay>(s.qp);
+  auto replay = std::make_unique<HardQp>(s.qp);
   // The same QPs from the unshifted set and from none, for the record.
-  auto unshifted = std::make_unique<Replay>(s.qp);
-  auto cold = std::make_unique<Replay>(s.qp);
+  auto unshifted = std::make_unique<HardQp>(s.qp);
+  auto cold = std::make_unique<HardQp>(s.qp);
   Integrator arm(PlanarTwoLinkArm{}, {});
-  const double y = 0.6, z = task_reference(1, 0.0);
-  const double q2 = -std::acos((y * y + z * z - 0.5) / 0.5);
-  arm.reset(Vec2(std::atan2(z, y) - std::atan2(0.5 * std::sin(q2), 0.5 + 0.5 * std::cos(q2)), q2), Vec2::Zero());
-  const Eigen::VectorXd free = Eigen::VectorXd::Constant(PlanarMpc::kNu, std::numeric_limits<double>::infinity());
+  start_at_rest(arm, 0.6, task_reference(1, 0.0));
   long controller_iterations = 0, unshifted_iterations = 0, cold_iterations = 0;
   int mismatched = 0, active_steps = 0;
   for (int k = 0; k < 600; ++k) {
     const auto& r = mpc->step(k * kDt, arm.q(), arm.qd());
     REQUIRE_FALSE(r.relaxed);  // the hard QP is the one exposed
     REQUIRE(r.qp_status == core::QpStatus::kOptimal);
-    for (Replay* qp : {replay.get(), unshifted.get(), cold.get()}) {
-      REQUIRE(qp->set_matrices(mpc->qp_hessian(), mpc->qp_rows()) == core::QpError::kNone);
-      REQUIRE(qp->set_vectors(mpc->qp_gradient(), -free, free, mpc->qp_row_lower(), mpc->qp_row_upper()) ==
-              core::QpError::kNone);
-    }
+    for (HardQp* qp : {replay.get(), unshifted.get(), cold.get()}) REQUIRE(load_last_qp(*qp, *mpc));
     if (k > 0) replay->warm_start(shifted(replay->result().working_set));
     cold->cold_start();
     const auto& expected = replay->solve();
@@ -367,7 +371,6 @@ TEST_CASE("each step's QP starts from the last working set moved one horizon ste
 // give the optimum a kept start gives. Whether it pays is reported, not
 // asserted: here it does not (core/qp/README.md, "Warm start").
 TEST_CASE("held out: on a loop of its own, a dropped stale warm start gives the kept start's optimum", "[mpc][qp]") {
-  using Solver = core::ActiveSetQp<PlanarMpc::kNu, PlanarMpc::kMaxHardRows>;
   Skill skill(task_reference, 6.0, 0.01, 0.5, 0.3);
   core::MpcSettings<2, 2> s = task_settings();
   s.output_max(0) = 0.58;
@@ -375,13 +378,10 @@ TEST_CASE("held out: on a loop of its own, a dropped stale warm start gives the 
   auto mpc = std::make_unique<PlanarMpc>(PlanarTwoLinkArm{}, skill.pointers, s);
   core::QpSettings keep_all = s.qp;
   keep_all.stale_warm_start_fraction = 1.0;
-  auto dropping = std::make_unique<Solver>(s.qp);
-  auto keeping = std::make_unique<Solver>(keep_all);
+  auto dropping = std::make_unique<HardQp>(s.qp);
+  auto keeping = std::make_unique<HardQp>(keep_all);
   Integrator arm(PlanarTwoLinkArm{}, {});
-  const double y = 0.58, z = task_reference(1, 0.0);
-  const double q2 = -std::acos((y * y + z * z - 0.5) / 0.5);
-  arm.reset(Vec2(std::atan2(z, y) - std::atan2(0.5 * std::sin(q2), 0.5 + 0.5 * std::cos(q2)), q2), Vec2::Zero());
-  const Eigen::VectorXd free = Eigen::VectorXd::Constant(PlanarMpc::kNu, std::numeric_limits<double>::infinity());
+  start_at_rest(arm, 0.58, task_reference(1, 0.0));
   int dropped = 0, problems = 0;
   long dropping_iterations = 0, keeping_iterations = 0;  // where a start was dropped
   for (int k = 0; k < 600; ++k) {
@@ -389,11 +389,7 @@ TEST_CASE("held out: on a loop of its own, a dropped stale warm start gives the 
     arm.step(r.torque_nm);
     if (r.relaxed) continue;  // the soft QP is not exposed
     ++problems;
-    for (Solver* qp : {dropping.get(), keeping.get()}) {
-      REQUIRE(qp->set_matrices(mpc->qp_hessian(), mpc->qp_rows()) == core::QpError::kNone);
-      REQUIRE(qp->set_vectors(mpc->qp_gradient(), -free, free, mpc->qp_row_lower(), mpc->qp_row_upper()) ==
-              core::QpError::kNone);
-    }
+    for (HardQp* qp : {dropping.get(), keeping.get()}) REQUIRE(load_last_qp(*qp, *mpc));
     const auto& d = dropping->solve();
     const auto& kept = keeping->solve();
     CAPTURE(k);
