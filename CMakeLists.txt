@@ -57,15 +57,28 @@ endif()
 
 include(cmake/GpmpcWarnings.cmake)
 include(cmake/GpmpcSanitizers.cmake)
+include(cmake/GpmpcComponent.cmake)
+
+# The checked twins of the components (cmake/GpmpcComponent.cmake), for
+# the tests only.
+if(GPMPC_BUILD_TESTS AND GPMPC_CHECK_NO_MALLOC)
+  set(GPMPC_CHECKED_TWINS ON)
+else()
+  set(GPMPC_CHECKED_TWINS OFF)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(spdlog REQUIRED)
 find_package(PkgConfig REQUIRED)
 
+# One direction: core -> setup -> {daemon, sim, experiment} -> tools
+# (tests/architecture checks the includes).
 add_subdirectory(core)
 add_subdirectory(lcmtypes)
+add_subdirectory(setup)
 add_subdirectory(sim)
 add_subdirectory(daemon)
+add_subdirectory(experiment)
 add_subdirectory(tools)
 
 if(GPMPC_BUILD_TESTS)
