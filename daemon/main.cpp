@@ -25,7 +25,8 @@
 #include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/core/skill/skill_controller.hpp"
 #include "gpmpc/daemon/clock.hpp"
-#include "gpmpc/daemon/config.hpp"
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/daemon/control_loop.hpp"
 #include "gpmpc/daemon/latency_histogram.hpp"
 #include "gpmpc/daemon/lcm_port.hpp"
@@ -35,6 +36,7 @@
 namespace {
 
 using namespace gpmpc::daemon;
+using namespace gpmpc::setup;
 
 volatile std::sig_atomic_t g_stop = 0;
 

@@ -20,24 +20,19 @@ function(gpmpc_add_fuzzer name)
 endfunction()
 
 set(gpmpc_fuzzers "")
-# The validator's one source rather than the whole daemon library: it
-# needs only the generated message types.
-gpmpc_add_fuzzer(gpmpc-fuzz-arm-state
-  SOURCES fuzz_arm_state.cpp ${PROJECT_SOURCE_DIR}/daemon/src/state_validator.cpp
-  LIBRARIES gpmpc::lcmtypes)
-target_include_directories(gpmpc-fuzz-arm-state PRIVATE ${PROJECT_SOURCE_DIR}/daemon/include)
+gpmpc_add_fuzzer(gpmpc-fuzz-arm-state SOURCES fuzz_arm_state.cpp LIBRARIES gpmpc::daemon)
 gpmpc_add_fuzzer(gpmpc-fuzz-arm-command SOURCES fuzz_arm_command.cpp LIBRARIES gpmpc::sim)
-gpmpc_add_fuzzer(gpmpc-fuzz-config SOURCES fuzz_config.cpp LIBRARIES gpmpc::config)
+gpmpc_add_fuzzer(gpmpc-fuzz-config SOURCES fuzz_config.cpp LIBRARIES gpmpc::setup)
 gpmpc_add_fuzzer(gpmpc-fuzz-demonstrations-csv SOURCES fuzz_demonstrations_csv.cpp
-  LIBRARIES gpmpc::demonstrations)
+  LIBRARIES gpmpc::setup)
 gpmpc_add_fuzzer(gpmpc-fuzz-demonstrations-mat SOURCES fuzz_demonstrations_mat.cpp
-  LIBRARIES gpmpc::demonstrations)
+  LIBRARIES gpmpc::setup)
 
 # Writes the committed seed corpora (fuzz/corpus/); an ordinary program.
 add_executable(gpmpc-fuzz-make-seeds make_seeds.cpp)
 target_include_directories(gpmpc-fuzz-make-seeds PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(gpmpc-fuzz-make-seeds PRIVATE gpmpc::config gpmpc::lcmtypes PkgConfig::MATIO)
+target_link_libraries(gpmpc-fuzz-make-seeds PRIVATE gpmpc::setup gpmpc::lcmtypes PkgConfig::MATIO)
 gpmpc_set_warnings(gpmpc-fuzz-make-seeds)
 
 # `cmake --build build-fuzz --target gpmpc-fuzzers` builds only these.

@@ -14,7 +14,7 @@
 #include <filesystem>
 #include <string>
 
-#include "gpmpc/daemon/config.hpp"
+#include "gpmpc/setup/config.hpp"
 #include "scratch_file.hpp"
 #include "synthetic_demonstrations.hpp"
 
@@ -44,16 +44,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (text.find("demonstrations") != std::string::npos && text.find_first_of("/\\") != std::string::npos)
     return 0;
   const std::string source = (demonstrations_folder() / "fuzz.toml").string();
-  gpmpc::daemon::SystemConfig config;
+  gpmpc::setup::SystemConfig config;
   try {
-    config = gpmpc::daemon::parse_config(text, source);
-  } catch (const gpmpc::daemon::ConfigError&) {
+    config = gpmpc::setup::parse_config(text, source);
+  } catch (const gpmpc::setup::ConfigError&) {
     return 0;
   }
   // to_toml promises text that reads back as the same configuration.
   try {
-    gpmpc::daemon::parse_config(gpmpc::daemon::to_toml(config), source);
-  } catch (const gpmpc::daemon::ConfigError&) {
+    gpmpc::setup::parse_config(gpmpc::setup::to_toml(config), source);
+  } catch (const gpmpc::setup::ConfigError&) {
     __builtin_trap();
   }
   return 0;

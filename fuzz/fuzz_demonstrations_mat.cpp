@@ -7,14 +7,14 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "gpmpc/demonstrations/demonstration_readers.hpp"
+#include "gpmpc/setup/demonstration_readers.hpp"
 #include "scratch_file.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const gpmpc::fuzz::ScratchFile file("demonstrations.mat");
   try {
-    gpmpc::demonstrations::read_lasa_mat(file.write(data, size));
-  } catch (const gpmpc::demonstrations::DemonstrationReadError&) {
+    gpmpc::setup::read_lasa_mat(file.write(data, size));
+  } catch (const gpmpc::setup::DemonstrationReadError&) {
   }
   return 0;
 }

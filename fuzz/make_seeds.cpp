@@ -19,7 +19,8 @@
 #include <gpmpc/arm_command_t.hpp>
 #include <gpmpc/arm_state_t.hpp>
 
-#include "gpmpc/daemon/config.hpp"
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
 #include "lcm/sample_messages.hpp"
 #include "payload_frames.hpp"
 #include "synthetic_demonstrations.hpp"
@@ -145,8 +146,8 @@ void arm_command_seeds(const fs::path& dir) {
 }
 
 void config_seeds(const fs::path& dir) {
-  for (const std::string& name : gpmpc::daemon::builtin_config_names()) {
-    const std::string text = gpmpc::daemon::to_toml(gpmpc::daemon::builtin_config(name));
+  for (const std::string& name : gpmpc::setup::builtin_config_names()) {
+    const std::string text = gpmpc::setup::to_toml(gpmpc::setup::builtin_config(name));
     write_file(dir / ("builtin-" + name + ".toml"), text.data(), text.size());
   }
   // A skill learned from demonstrations: the fuzz target puts demo.csv (the

@@ -23,7 +23,8 @@
 #include <spdlog/spdlog.h>
 
 #include "gpmpc/core/setup_error.hpp"
-#include "gpmpc/daemon/config.hpp"
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/sim/simulator.hpp"
 
 namespace {
@@ -132,7 +133,7 @@ class CsvLog {
 
 struct Options {
   std::string config_file;
-  std::string builtin = gpmpc::daemon::kDefaultBuiltinConfig;
+  std::string builtin = gpmpc::setup::kDefaultBuiltinConfig;
   sim::SimMode mode = sim::SimMode::kRealtime;
   std::string lcm_url, state_channel, command_channel;
   double rate_hz = 0.0;         // 0: 1 / period_s of the skill
@@ -274,7 +275,7 @@ int main(int argc, char** argv) {
   auto* config_option = app.add_option("--config", o.config_file, "configuration file (TOML)")
                             ->check(CLI::ExistingFile);
   std::string builtin_help = "built-in configuration:";
-  for (const auto& name : gpmpc::daemon::builtin_config_names()) builtin_help += " " + name;
+  for (const auto& name : gpmpc::setup::builtin_config_names()) builtin_help += " " + name;
   app.add_option("--builtin", o.builtin, builtin_help)->excludes(config_option)->capture_default_str();
   std::string mode_name = "realtime";
   app.add_option("--mode", mode_name, "realtime (wall-clock paced) or lockstep (one period per command)")
@@ -307,9 +308,9 @@ int main(int argc, char** argv) {
   o.mode = mode_name == "lockstep" ? sim::SimMode::kLockstep : sim::SimMode::kRealtime;
 
   try {
-    const gpmpc::daemon::SystemConfig config = o.config_file.empty()
-                                                   ? gpmpc::daemon::builtin_config(o.builtin)
-                                                   : gpmpc::daemon::load_config(o.config_file);
+    const gpmpc::setup::SystemConfig config = o.config_file.empty()
+                                                   ? gpmpc::setup::builtin_config(o.builtin)
+                                                   : gpmpc::setup::load_config(o.config_file);
     const std::string lcm_url = o.lcm_url.empty() ? config.run.lcm_url : o.lcm_url;
     const std::string state_channel =
         o.state_channel.empty() ? config.run.state_channel : o.state_channel;

@@ -31,7 +31,7 @@ const char* to_string(DaemonMode mode) noexcept {
   return "unknown";
 }
 
-ControlLoop::ControlLoop(const SystemConfig& config, std::unique_ptr<core::SkillController> controller,
+ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core::SkillController> controller,
                          MessageSink& sink, const Clock& clock, const LoopOptions& options, LogRing* log)
     : controller_(std::move(controller)),
       sink_(sink),

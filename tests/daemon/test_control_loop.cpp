@@ -13,11 +13,14 @@
 #include <gpmpc/controller_status_t.hpp>
 
 #include "gpmpc/core/skill/skill_controller.hpp"
-#include "gpmpc/daemon/config.hpp"
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/daemon/control_loop.hpp"
 #include "support/allocation_counter.hpp"
 
 using namespace gpmpc::daemon;
+using gpmpc::setup::builtin_config;
+using gpmpc::setup::SystemConfig;
 using gpmpc::arm_command_t;
 using gpmpc::arm_state_t;
 using gpmpc::controller_status_t;

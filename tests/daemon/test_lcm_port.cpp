@@ -7,10 +7,13 @@
 #include <gpmpc/controller_status_t.hpp>
 
 #include "gpmpc/core/skill/skill_controller.hpp"
-#include "gpmpc/daemon/config.hpp"
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/daemon/lcm_port.hpp"
 
 using namespace gpmpc::daemon;
+using gpmpc::setup::builtin_config;
+using gpmpc::setup::SystemConfig;
 
 namespace {
 

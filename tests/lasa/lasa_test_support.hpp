@@ -5,12 +5,12 @@
 #include <filesystem>
 #include <string>
 
-#include "gpmpc/demonstrations/demonstration_readers.hpp"
+#include "gpmpc/setup/demonstration_readers.hpp"
 #include "support/skip.hpp"
 
 namespace gpmpc::test {
 
-inline std::filesystem::path lasa_directory() { return demonstrations::default_lasa_directory(); }
+inline std::filesystem::path lasa_directory() { return setup::default_lasa_directory(); }
 
 // True (and the case reported as skipped) when `needed` is not on this machine.
 inline bool skip_without_lasa(const std::filesystem::path& needed) {

@@ -6,13 +6,13 @@
 
 #include <catch2/catch.hpp>
 
-#include "gpmpc/demonstrations/demonstration_readers.hpp"
+#include "gpmpc/setup/demonstration_readers.hpp"
 #include "lasa_test_support.hpp"
 
 namespace fs = std::filesystem;
-using gpmpc::demonstrations::DemonstrationReadError;
-using gpmpc::demonstrations::read_demonstrations_csv;
-using gpmpc::demonstrations::read_lasa_mat;
+using gpmpc::setup::DemonstrationReadError;
+using gpmpc::setup::read_demonstrations_csv;
+using gpmpc::setup::read_lasa_mat;
 
 namespace {
 
@@ -113,6 +113,6 @@ TEST_CASE("the MAT reader reads LASA's GShape in place", "[lasa][mat]") {
     CHECK(std::hypot(d.positions[0].front(), d.positions[1].front()) > 10.0);
   }
   CHECK(set.demos[0].times_s.back() != set.demos[1].times_s.back());
-  const auto shapes = gpmpc::demonstrations::lasa_shapes(gpmpc::test::lasa_directory());
+  const auto shapes = gpmpc::setup::lasa_shapes(gpmpc::test::lasa_directory());
   CHECK(shapes.size() == 30);
 }

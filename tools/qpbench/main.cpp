@@ -17,7 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "gpmpc/core/qp/active_set_qp.hpp"
-#include "qpseq_reader.hpp"
+#include "gpmpc/setup/qpseq_reader.hpp"
 
 namespace {
 

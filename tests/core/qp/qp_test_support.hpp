@@ -10,7 +10,7 @@
 #include <Eigen/QR>
 
 #include "gpmpc/core/qp/qp_types.hpp"
-#include "qpseq_reader.hpp"
+#include "gpmpc/setup/qpseq_reader.hpp"
 
 namespace gpmpc::test {
 

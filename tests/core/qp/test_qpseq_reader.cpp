@@ -6,7 +6,7 @@
 
 #include <catch2/catch.hpp>
 
-#include "qpseq_reader.hpp"
+#include "gpmpc/setup/qpseq_reader.hpp"
 
 namespace {
 

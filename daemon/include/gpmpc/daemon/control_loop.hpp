@@ -47,7 +47,7 @@
 #include "gpmpc/core/skill/skill_controller.hpp"
 #include "gpmpc/daemon/clock.hpp"
 #include "gpmpc/daemon/compute_statistics.hpp"
-#include "gpmpc/daemon/config.hpp"
+#include "gpmpc/setup/config.hpp"
 #include "gpmpc/daemon/latency_histogram.hpp"
 #include "gpmpc/daemon/log_ring.hpp"
 #include "gpmpc/daemon/state_validator.hpp"
@@ -102,7 +102,7 @@ struct LoopCounters {
 
 class ControlLoop {
  public:
-  ControlLoop(const SystemConfig& config, std::unique_ptr<core::SkillController> controller, MessageSink& sink,
+  ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core::SkillController> controller, MessageSink& sink,
               const Clock& clock, const LoopOptions& options, LogRing* log = nullptr);
 
   // One controller step at the start state and a full encode, so that every
@@ -152,7 +152,7 @@ class ControlLoop {
   const Clock& clock_;
   LoopOptions options_;
   LogRing* log_;
-  RunConfig run_;
+  setup::RunConfig run_;
   std::string command_channel_, status_channel_;
   int nq_, ny_;
   double period_s_;

@@ -1,4 +1,4 @@
-#include "qpseq_reader.hpp"
+#include "gpmpc/setup/qpseq_reader.hpp"
 
 #include <zlib.h>
 

@@ -5,9 +5,9 @@
 #include <map>
 #include <sstream>
 
-#include "gpmpc/demonstrations/demonstration_readers.hpp"
+#include "gpmpc/setup/demonstration_readers.hpp"
 
-namespace gpmpc::demonstrations {
+namespace gpmpc::setup {
 namespace {
 
 std::string trim(const std::string& s) {
@@ -116,4 +116,4 @@ core::DemonstrationSet read_demonstrations_csv(const std::filesystem::path& file
   return set;
 }
 
-}  // namespace gpmpc::demonstrations
+}  // namespace gpmpc::setup

@@ -5,9 +5,9 @@
 
 #include <matio.h>
 
-#include "gpmpc/demonstrations/demonstration_readers.hpp"
+#include "gpmpc/setup/demonstration_readers.hpp"
 
-namespace gpmpc::demonstrations {
+namespace gpmpc::setup {
 namespace {
 
 [[noreturn]] void fail(const std::filesystem::path& file, const std::string& what) {
@@ -102,4 +102,4 @@ std::filesystem::path default_lasa_directory() {
   return GPMPC_DEFAULT_LASA_DIR;
 }
 
-}  // namespace gpmpc::demonstrations
+}  // namespace gpmpc::setup

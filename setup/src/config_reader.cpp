@@ -1,9 +1,7 @@
-#include "gpmpc/daemon/config.hpp"
-
+// Reading a configuration: TOML text into a SystemConfig, every key
+// checked (type, range, known name) with the file and line in the message.
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -14,16 +12,15 @@
 #include <toml++/toml.h>
 
 #include "gpmpc/core/setup_error.hpp"
-#include "gpmpc/core/model/planar_two_link_arm.hpp"
-#include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
 #include "gpmpc/core/skill/skill_controller.hpp"
-#include "gpmpc/demonstrations/demonstration_readers.hpp"
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/demonstration_readers.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
+#include "gpmpc/setup/skill_from_demonstrations.hpp"
 
-namespace gpmpc::daemon {
+namespace gpmpc::setup {
 namespace {
-
-// ---------------------------------------------------------------- reading
 
 // Where a value came from, for messages: "file:line".
 std::string where(const std::string& file, const toml::node& node) {
@@ -271,17 +268,6 @@ const std::vector<std::string> kCovarianceNames = {"full", "diagonal"};
 const std::vector<std::string> kPatternNames = {"uniform", "alternating"};
 const std::vector<std::string> kExtrapolationNames = {"hold_last", "revert_to_prior"};
 
-bool is_planar_task_base(const std::string& base) { return base == "planar-task" || base == "planar-task-vel100"; }
-
-core::SkillSpec builtin_skill(const std::string& name) {
-  if (name == "planar-joint") return core::planar_joint_skill();
-  if (name == "planar-task") return core::planar_task_skill(1.0);
-  if (name == "planar-task-vel100") return core::planar_task_skill(100.0);
-  std::string known;
-  for (const auto& n : builtin_config_names()) known += (known.empty() ? "\"" : ", \"") + n + "\"";
-  throw ConfigError("no built-in configuration \"" + name + "\"; expected one of " + known);
-}
-
 std::vector<std::string> lasa_run_names() {
   std::vector<std::string> names;
   for (core::LasaRun run : core::kAllLasaRuns) names.emplace_back(core::to_string(run));
@@ -299,7 +285,7 @@ void read_demonstrations(TableReader& t, SystemConfig& config) {
   namespace fs = std::filesystem;
   if (shape) {
     d.lasa_shape = *shape;
-    d.resolved_file = (demonstrations::default_lasa_directory() / (*shape + ".mat")).string();
+    d.resolved_file = (default_lasa_directory() / (*shape + ".mat")).string();
   } else {
     d.file = *file;
     fs::path path(*file);
@@ -314,15 +300,9 @@ void read_demonstrations(TableReader& t, SystemConfig& config) {
 
   const toml::node& anchor = shape ? *t.find("lasa_shape") : *t.find("file");
   try {
-    const core::DemonstrationStatistics stats = demonstration_statistics(d);
-    core::LasaSetting setting;
-    setting.run = d.lasa_run;
-    setting.disturbance_observer = d.disturbance_observer;
-    config.skill = core::lasa_wam_skill(stats, setting);
+    config.skill = skill_from_demonstrations(d);
   } catch (const ConfigError& e) {
     t.fail_at(anchor, shape ? "lasa_shape" : "file", e.what());
-  } catch (const core::SetupError& e) {
-    t.fail_at(anchor, shape ? "lasa_shape" : "file", std::string("the LASA skill cannot be built: ") + e.what());
   }
   config.from_demonstrations = true;
 }
@@ -344,7 +324,7 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
         t.fail_at(*t.find("base"), "base",
                   "[demonstrations] goes with base = \"" + std::string(kLasaWamBase) + "\", not \"" + *base + "\"");
       try {
-        config.skill = builtin_skill(*base);
+        config.skill = builtin_config(*base).skill;
       } catch (const ConfigError& e) {
         t.fail_at(*t.find("base"), "base", e.what());
       }
@@ -576,117 +556,7 @@ SystemConfig parse_text(const std::string& text, const std::string& source_name)
   return read_document(root, source_name);
 }
 
-// ---------------------------------------------------------------- writing
-
-// Shortest text that reads back as the same double; TOML's inf and nan.
-std::string format_double(double v) {
-  if (std::isnan(v)) return "nan";
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char buffer[40];
-  for (int precision = 6; precision <= 17; ++precision) {
-    std::snprintf(buffer, sizeof buffer, "%.*g", precision, v);
-    if (std::strtod(buffer, nullptr) == v) break;
-  }
-  std::string text = buffer;
-  // A TOML float needs a '.' or an exponent, else it reads as an integer.
-  if (text.find_first_of(".eEn") == std::string::npos) text += ".0";
-  return text;
-}
-
-std::string quote(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buffer[8];
-      std::snprintf(buffer, sizeof buffer, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
-      out += buffer;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
-
-std::string format_array(const std::vector<double>& v) {
-  std::string out = "[";
-  for (std::size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + format_double(v[i]);
-  return out + "]";
-}
-
 }  // namespace
-
-core::DemonstrationStatistics demonstration_statistics(const DemonstrationsConfig& d) {
-  const std::filesystem::path file = d.resolved_file;
-  try {
-    const bool csv = file.extension() == ".csv";
-    const core::DemonstrationSet set =
-        csv ? demonstrations::read_demonstrations_csv(file, "mm") : demonstrations::read_lasa_mat(file);
-    core::DemonstrationStatisticsOptions options;
-    options.alignment = d.alignment;
-    return core::demonstration_statistics(set, options);
-  } catch (const demonstrations::DemonstrationReadError& e) {
-    throw ConfigError(e.what());
-  } catch (const core::SetupError& e) {
-    throw ConfigError(file.string() + ": the demonstrations give no statistics: " + e.what());
-  }
-}
-
-std::vector<std::string> builtin_config_names() { return {"planar-joint", "planar-task", "planar-task-vel100"}; }
-
-SystemConfig builtin_config(const std::string& name) {
-  SystemConfig config;
-  config.skill = builtin_skill(name);
-  config.skill_base = name;
-  config.source = "builtin:" + name;
-  config.warnings = start_state_warnings(config.skill);
-  return config;
-}
-
-std::vector<std::string> start_state_warnings(const core::SkillSpec& s) {
-  // Rounding of an inverse-kinematics start onto a limit is not a warning.
-  constexpr double kTolerance = 1e-9;
-  std::vector<std::string> out;
-  const std::size_t nq = s.q0_rad.size();
-  const auto format = [](double v) { return format_double(v); };
-  for (std::size_t j = 0; j < nq; ++j) {
-    const std::string q = "[skill.start] q_rad[" + std::to_string(j) + "] = " + format(s.q0_rad[j]) + " rad";
-    if (j < s.joint_min_rad.size() && s.q0_rad[j] < s.joint_min_rad[j] - kTolerance)
-      out.push_back(q + " is below joint_min_rad[" + std::to_string(j) + "] = " + format(s.joint_min_rad[j]) + " rad");
-    if (j < s.joint_max_rad.size() && s.q0_rad[j] > s.joint_max_rad[j] + kTolerance)
-      out.push_back(q + " is above joint_max_rad[" + std::to_string(j) + "] = " + format(s.joint_max_rad[j]) + " rad");
-  }
-  // The outputs at the start: the joints themselves, or the true arm's tool point.
-  std::vector<double> y(s.outputs.size(), 0.0);
-  if (s.space == core::TrackingSpace::kJoint) {
-    for (std::size_t i = 0; i < y.size() && i < nq; ++i) y[i] = s.q0_rad[i];
-  } else {
-    core::Vector3 p = core::Vector3::Zero();
-    if (s.arm == core::ArmKind::kPlanar2 && nq == 2) {
-      p = core::PlanarTwoLinkArm(s.planar).tool_position(core::PlanarTwoLinkArm::JointVec(s.q0_rad[0], s.q0_rad[1]));
-    } else if (s.arm == core::ArmKind::kWam4 && nq == static_cast<std::size_t>(core::kWam4Joints)) {
-      core::SerialArm<core::kWam4Joints>::JointVec q;
-      for (std::size_t j = 0; j < nq; ++j) q(static_cast<Eigen::Index>(j)) = s.q0_rad[j];
-      p = core::SerialArm<core::kWam4Joints>(core::wam4_parameters(s.wam4)).tool_position(q);
-    } else {
-      return out;  // sizes validate() refuses
-    }
-    for (std::size_t i = 0; i < y.size() && i < s.task_rows.size(); ++i) y[i] = p(s.task_rows[i]);
-  }
-  const char* unit = s.space == core::TrackingSpace::kJoint ? " rad" : " m";
-  for (std::size_t i = 0; i < y.size(); ++i) {
-    const core::OutputSpec& o = s.outputs[i];
-    const std::string at = "the start state's output " + o.name + " = " + format(y[i]) + unit +
-                           (s.space == core::TrackingSpace::kTask ? " (the tool point)" : "");
-    if (y[i] < o.min - kTolerance)
-      out.push_back(at + " is below [skill.outputs] min[" + std::to_string(i) + "] = " + format(o.min) + unit);
-    if (y[i] > o.max + kTolerance)
-      out.push_back(at + " is above [skill.outputs] max[" + std::to_string(i) + "] = " + format(o.max) + unit);
-  }
-  return out;
-}
 
 SystemConfig parse_config(const std::string& toml_text, const std::string& source_name) {
   return parse_text(toml_text, source_name);
@@ -701,145 +571,4 @@ SystemConfig load_config(const std::string& path) {
   return parse_text(text.str(), path);
 }
 
-std::string to_toml(const SystemConfig& config) {
-  const core::SkillSpec& s = config.skill;
-  std::ostringstream out;
-  auto line = [&](const char* key, const std::string& value, const char* comment = nullptr) {
-    out << key << " = " << value;
-    if (comment) out << "  # " << comment;
-    out << "\n";
-  };
-  auto number = [&](const char* key, double v, const char* comment = nullptr) { line(key, format_double(v), comment); };
-  auto boolean = [](bool b) { return std::string(b ? "true" : "false"); };
-
-  out << "# Effective configuration (source: " << config.source << ")\n";
-  for (const std::string& w : config.warnings) out << "# warning: " << w << "\n";
-  line("config_version", std::to_string(kConfigVersion));
-
-  out << "\n[skill]\n";
-  line("base", quote(config.skill_base), "built-in skill: arm, outputs and their training data");
-  line("name", quote(s.name));
-  line("horizon", std::to_string(s.horizon), "N, steps");
-  number("period_s", s.period_s);
-  number("duration_s", s.duration_s);
-  line("covariance", quote(core::to_string(s.covariance)));
-
-  if (is_planar_task_base(config.skill_base)) {
-    const core::PlanarTaskPlacement& p = config.placement;
-    out << "\n[skill.placement]  # the printed path and its limits, placed about the arm's base\n";
-    number("scale", p.scale);
-    number("base_y_m", p.base_y_m, "the base in the printed coordinates, m");
-    number("base_z_m", p.base_z_m);
-  }
-
-  if (!s.outputs.empty()) {
-    // One value where every output has the same, else one per output.
-    std::string names;
-    for (const auto& o : s.outputs) names += (names.empty() ? "" : ", ") + o.name;
-    const std::string per_output = "per output: " + names;
-    auto gp_number = [&](const char* key, double core::GpSettings::*field, const char* comment) {
-      std::vector<double> v;
-      for (const auto& o : s.outputs) v.push_back(o.gp.*field);
-      if (std::all_of(v.begin(), v.end(), [&](double x) { return x == v.front(); }))
-        number(key, v.front(), comment);
-      else
-        line(key, format_array(v), per_output.c_str());
-    };
-    out << "\n[skill.gp]  # one value for every output, or an array per output\n";
-    gp_number("sigma_f", &core::GpSettings::sigma_f, "unit of the variable");
-    gp_number("length_scale_s", &core::GpSettings::length_scale_s, nullptr);
-    gp_number("prior_mean", &core::GpSettings::prior_mean, nullptr);
-    std::vector<std::string> extrapolation;
-    for (const auto& o : s.outputs) extrapolation.push_back(quote(core::to_string(o.gp.extrapolation)));
-    const auto same = [&](const std::string& e) { return e == extrapolation.front(); };
-    if (std::all_of(extrapolation.begin(), extrapolation.end(), same)) {
-      line("extrapolation", extrapolation.front());
-    } else {
-      std::string array = "[";
-      for (std::size_t i = 0; i < extrapolation.size(); ++i) array += (i ? ", " : "") + extrapolation[i];
-      line("extrapolation", array + "]", per_output.c_str());
-    }
-
-    out << "\n[skill.outputs]  # one entry per output:";
-    for (const auto& o : s.outputs) out << " " << o.name;
-    out << "\n";
-    std::string wrap = "[", min, max;
-    std::vector<double> mins, maxs;
-    for (std::size_t i = 0; i < s.outputs.size(); ++i) {
-      wrap += (i ? ", " : "") + boolean(s.outputs[i].wrap_angle);
-      mins.push_back(s.outputs[i].min);
-      maxs.push_back(s.outputs[i].max);
-    }
-    line("wrap_angle", wrap + "]");
-    line("min", format_array(mins), "rad or m");
-    line("max", format_array(maxs), "rad or m");
-  }
-
-  out << "\n[skill.weights]\n";
-  number("position", s.position_weight);
-  number("velocity", s.velocity_weight);
-  number("velocity_outside_limits", s.velocity_weight_outside_limits);
-  line("torque", format_array(s.torque_weight), "diag R_tau, 1/(N m)^2");
-  number("joint_velocity_damping", s.joint_velocity_damping);
-  number("acceleration_regularisation", s.acceleration_regularisation);
-  number("slack_linear", s.slack_linear_weight);
-  number("slack_quadratic", s.slack_quadratic_weight);
-
-  out << "\n[skill.limits]\n";
-  line("torque_min_nm", format_array(s.torque_min_nm));
-  line("torque_max_nm", format_array(s.torque_max_nm));
-  if (!s.joint_min_rad.empty()) line("joint_min_rad", format_array(s.joint_min_rad));
-  if (!s.joint_max_rad.empty()) line("joint_max_rad", format_array(s.joint_max_rad));
-
-  out << "\n[skill.start]\n";
-  line("q_rad", format_array(s.q0_rad));
-  if (!s.qd0_radps.empty()) line("qd_radps", format_array(s.qd0_radps));
-
-  out << "\n[skill.model_error]\n";
-  number("relative_error", s.model_error.relative_error);
-  line("pattern", quote(core::to_string(s.model_error.pattern)));
-
-  out << "\n[skill.observer]\n";
-  line("enabled", boolean(s.disturbance_observer));
-  number("gain", s.disturbance_gain);
-
-  out << "\n[skill.qp]\n";
-  line("max_iterations", std::to_string(s.qp.max_iterations));
-  number("time_budget_s", s.qp.time_budget_s);
-  number("primal_tolerance", s.qp.primal_tolerance);
-  number("dual_tolerance", s.qp.dual_tolerance);
-  number("dependency_tolerance", s.qp.dependency_tolerance);
-  line("compute_kkt_residuals", boolean(s.qp.compute_kkt_residuals));
-
-  out << "\n[skill.sim]\n";
-  number("step_s", s.sim_step_s);
-  if (!s.viscous_friction_nms.empty()) line("viscous_friction_nms", format_array(s.viscous_friction_nms));
-
-  if (config.from_demonstrations) {
-    const DemonstrationsConfig& d = config.demonstrations;
-    out << "\n[demonstrations]  # the skill's training data (" << kLasaWamBase << ")\n";
-    if (!d.lasa_shape.empty())
-      line("lasa_shape", quote(d.lasa_shape), d.resolved_file.c_str());
-    else
-      line("file", quote(d.resolved_file));
-    line("alignment", quote(core::to_string(d.alignment)));
-    line("lasa_run", quote(core::to_string(d.lasa_run)));
-    line("observer", boolean(d.disturbance_observer));
-  }
-
-  const RunConfig& r = config.run;
-  out << "\n[run]\n";
-  line("lcm_url", quote(r.lcm_url));
-  line("state_channel", quote(r.state_channel));
-  line("command_channel", quote(r.command_channel));
-  line("status_channel", quote(r.status_channel));
-  number("command_timeout_s", r.command_timeout_s);
-  number("state_timeout_periods", r.state_timeout_periods);
-  number("hold_damping_nms", r.hold_damping_nms);
-  number("max_abs_position_rad", r.max_abs_position_rad);
-  number("max_abs_velocity_radps", r.max_abs_velocity_radps);
-  number("max_time_jump_s", r.max_time_jump_s);
-  return out.str();
-}
-
-}  // namespace gpmpc::daemon
+}  // namespace gpmpc::setup

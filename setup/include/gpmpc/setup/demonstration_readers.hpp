@@ -32,7 +32,7 @@
 
 #include "gpmpc/core/skill/demonstration_statistics.hpp"
 
-namespace gpmpc::demonstrations {
+namespace gpmpc::setup {
 
 // Every reader error: the message names the file, the line (CSV) or the
 // variable (MAT), and what was expected.
@@ -54,4 +54,4 @@ std::filesystem::path default_lasa_directory();
 core::DemonstrationSet read_demonstrations_csv(const std::filesystem::path& file,
                                                const std::string& position_unit = "m");
 
-}  // namespace gpmpc::demonstrations
+}  // namespace gpmpc::setup

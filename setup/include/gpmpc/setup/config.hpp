@@ -1,6 +1,7 @@
 // The system configuration: the skill the controller runs and the process
 // settings shared by the daemon and the simulator (LCM URL, channels,
-// timeouts, the damped hold).
+// timeouts, the damped hold). Start-up code: reading it may read files
+// (demonstrations), allocate and throw.
 //
 // A configuration is either built in (by name) or read from a TOML file
 // whose schema config/README.md documents. A file starts from a built-in
@@ -19,7 +20,7 @@
 #include "gpmpc/core/skill/paper_skills.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
 
-namespace gpmpc::daemon {
+namespace gpmpc::setup {
 
 // Process-level settings, not the skill.
 struct RunConfig {
@@ -43,8 +44,8 @@ struct RunConfig {
 // [demonstrations] table): the LASA skill of the 4-dof WAM
 // (core::lasa_wam_skill), built from the demonstrations' statistics.
 struct DemonstrationsConfig {
-  std::string lasa_shape;     // a LASA shape, read in place from demonstrations::default_lasa_directory()
-  std::string file;           // or a file as written: .mat (LASA layout) or .csv (tools/demonstrations)
+  std::string lasa_shape;     // a LASA shape, read in place from default_lasa_directory()
+  std::string file;           // or a file as written: .mat (LASA layout) or .csv (demonstration_readers.hpp)
   std::string resolved_file;  // the file read (file relative to the configuration's folder)
   core::TimeAlignment alignment = core::TimeAlignment::kNormalised;
   core::LasaRun lasa_run = core::LasaRun::kTorqueCost;
@@ -73,10 +74,6 @@ struct SystemConfig {
 // sentence each; empty when the start is within every limit.
 std::vector<std::string> start_state_warnings(const core::SkillSpec& skill);
 
-// The statistics a demonstrations-based skill was built from (reads the
-// files again); throws ConfigError naming the file.
-core::DemonstrationStatistics demonstration_statistics(const DemonstrationsConfig& demonstrations);
-
 // Every load or lookup failure. The message names the file (or the
 // built-in name), the key or line, and the expected form.
 class ConfigError : public std::runtime_error {
@@ -94,16 +91,10 @@ SystemConfig load_config(const std::string& path);
 // configurations embedded in other files); throws ConfigError.
 SystemConfig parse_config(const std::string& toml_text, const std::string& source_name);
 
-// Built-in configurations by name: "planar-joint" (the default),
-// "planar-task", "planar-task-vel100". Throws ConfigError on another name.
-SystemConfig builtin_config(const std::string& name);
-std::vector<std::string> builtin_config_names();
-inline constexpr const char* kDefaultBuiltinConfig = "planar-joint";
-
 // The effective configuration as TOML text in the file schema: loading it
 // again gives the same configuration (logged once at start-up; also
 // `gpmpc-daemon --print-config`). GP settings that differ between outputs
 // are written per output; the warnings come first, as comments.
 std::string to_toml(const SystemConfig& config);
 
-}  // namespace gpmpc::daemon
+}  // namespace gpmpc::setup

@@ -11,15 +11,16 @@
 #include <vector>
 
 #include "gpmpc/core/skill/skill_controller.hpp"
-#include "gpmpc/daemon/config.hpp"
-#include "gpmpc/demonstrations/demonstration_readers.hpp"
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
+#include "gpmpc/setup/demonstration_readers.hpp"
 #include "lasa/lasa_test_support.hpp"
 #include "support/config_files.hpp"
 
 namespace fs = std::filesystem;
-using gpmpc::daemon::ConfigError;
-using gpmpc::daemon::load_config;
-using gpmpc::daemon::parse_config;
+using gpmpc::setup::ConfigError;
+using gpmpc::setup::load_config;
+using gpmpc::setup::parse_config;
 using Catch::Matchers::Contains;
 using gpmpc::test::config_files;
 using gpmpc::test::learned_from_lasa;
@@ -81,7 +82,7 @@ TEST_CASE("the experiment files are the built-in skills they name", "[daemon][co
   for (const std::string name : {"planar-joint", "planar-task", "planar-task-vel100"}) {
     CAPTURE(name);
     const auto from_file = load_config(std::string(GPMPC_CONFIG_DIR) + "/" + name + ".toml");
-    const auto builtin = gpmpc::daemon::builtin_config(name);
+    const auto builtin = gpmpc::setup::builtin_config(name);
     // The effective configurations print the same, apart from their source.
     const auto strip_source = [](std::string text) { return text.substr(text.find('\n')); };
     CHECK(strip_source(to_toml(from_file)) == strip_source(to_toml(builtin)));
@@ -89,21 +90,21 @@ TEST_CASE("the experiment files are the built-in skills they name", "[daemon][co
 }
 
 TEST_CASE("built-in configurations by name", "[daemon][config]") {
-  const auto names = gpmpc::daemon::builtin_config_names();
+  const auto names = gpmpc::setup::builtin_config_names();
   REQUIRE(names.size() == 3);
-  CHECK(names.front() == gpmpc::daemon::kDefaultBuiltinConfig);
+  CHECK(names.front() == gpmpc::setup::kDefaultBuiltinConfig);
   for (const auto& name : names) {
-    const auto config = gpmpc::daemon::builtin_config(name);
+    const auto config = gpmpc::setup::builtin_config(name);
     CHECK(config.source == "builtin:" + name);
     CHECK(config.skill.name == name);
   }
-  CHECK(gpmpc::daemon::builtin_config("planar-task-vel100").skill.velocity_weight == 100.0);
-  CHECK(gpmpc::daemon::builtin_config("planar-task-vel100").skill.velocity_weight_outside_limits == 1.0);
-  REQUIRE_THROWS_WITH(gpmpc::daemon::builtin_config("wam"), Contains("\"wam\"") && Contains("planar-joint"));
+  CHECK(gpmpc::setup::builtin_config("planar-task-vel100").skill.velocity_weight == 100.0);
+  CHECK(gpmpc::setup::builtin_config("planar-task-vel100").skill.velocity_weight_outside_limits == 1.0);
+  REQUIRE_THROWS_WITH(gpmpc::setup::builtin_config("wam"), Contains("\"wam\"") && Contains("planar-joint"));
 }
 
 TEST_CASE("to_toml reads back as the same configuration", "[daemon][config]") {
-  auto config = gpmpc::daemon::builtin_config("planar-task");
+  auto config = gpmpc::setup::builtin_config("planar-task");
   config.skill.horizon = 45;
   config.skill.period_s = 0.1 + 0.2;  // not a short decimal
   config.skill.qp.time_budget_s = 0.004;
@@ -342,9 +343,9 @@ TEST_CASE("a start state outside the limits loads with a warning", "[daemon][con
     CHECK_THAT(config.warnings[0], Contains("output y") && Contains("above [skill.outputs] max[0] = 0.3 m"));
   }
   SECTION("none for the built-in configurations and the files of config/") {
-    for (const auto& name : gpmpc::daemon::builtin_config_names()) {
+    for (const auto& name : gpmpc::setup::builtin_config_names()) {
       CAPTURE(name);
-      CHECK(gpmpc::daemon::builtin_config(name).warnings.empty());
+      CHECK(gpmpc::setup::builtin_config(name).warnings.empty());
     }
     for (const auto& path : config_files()) {
       CAPTURE(path.string());
@@ -379,7 +380,7 @@ TEST_CASE("[skill.placement] moves planar-task's path, limits and start, and pri
                      "placed-vel100.toml")
             .skill.velocity_weight == 100.0);
 
-  const auto again = parse_config(gpmpc::daemon::to_toml(config), "again.toml");
+  const auto again = parse_config(gpmpc::setup::to_toml(config), "again.toml");
   CHECK(again.placement.scale == 0.4);
   CHECK(again.placement.base_y_m == 0.5);
   CHECK(again.skill.outputs[0].training.targets == s.outputs[0].training.targets);

@@ -1,0 +1,28 @@
+# gpmpc::setup — what runs only at start-up and may read files, allocate
+# and throw: the configuration (read, written, warned about), the
+# catalogue of built-in skills, the demonstration readers and the skill
+# learned from them. Depends on core only.
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
+find_package(ZLIB REQUIRED)
+
+gpmpc_add_component(setup
+  SOURCES
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/config_reader.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/config_warnings.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/config_writer.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/csv_reader.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/lasa_mat_reader.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/skill_catalogue.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/skill_from_demonstrations.cpp
+  COMPONENTS core
+  PRIVATE PkgConfig::TOMLPP PkgConfig::MATIO
+  DEFINITIONS GPMPC_DEFAULT_LASA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/lasa/mat")
+
+# The reader of recorded QP sequences (.qpseq), for the QP benchmark and
+# tests; Eigen only, so one build serves both cores.
+add_library(gpmpc_qpseq STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/qpseq_reader.cpp)
+target_include_directories(gpmpc_qpseq PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(gpmpc_qpseq PUBLIC Eigen3::Eigen PRIVATE ZLIB::ZLIB)
+gpmpc_set_warnings(gpmpc_qpseq)
+add_library(gpmpc::qpseq ALIAS gpmpc_qpseq)

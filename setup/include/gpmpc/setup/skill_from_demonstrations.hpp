@@ -1,0 +1,22 @@
+// A skill learned from demonstrations: the files of a [demonstrations]
+// table read (demonstration_readers.hpp), their statistics computed
+// (core::demonstration_statistics) and the LASA skill of the 4-dof WAM
+// built from them (core::lasa_wam_skill).
+#pragma once
+
+#include "gpmpc/core/skill/demonstration_statistics.hpp"
+#include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/setup/config.hpp"
+
+namespace gpmpc::setup {
+
+// The statistics of the demonstrations' file (read again on every call);
+// throws ConfigError naming the file.
+core::DemonstrationStatistics demonstration_statistics(const DemonstrationsConfig& demonstrations);
+
+// The LASA skill of those demonstrations, as the table sets it up (run and
+// observer); throws ConfigError naming the file, also when the skill
+// cannot be built from them.
+core::SkillSpec skill_from_demonstrations(const DemonstrationsConfig& demonstrations);
+
+}  // namespace gpmpc::setup

@@ -1,0 +1,200 @@
+// Writing a configuration: the effective SystemConfig as TOML text in the
+// file schema, which reads back as the same configuration.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
+#include "toml_text.hpp"
+
+namespace gpmpc::setup {
+
+// Shortest text that reads back as the same double; TOML's inf and nan.
+std::string format_double(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buffer[40];
+  for (int precision = 6; precision <= 17; ++precision) {
+    std::snprintf(buffer, sizeof buffer, "%.*g", precision, v);
+    if (std::strtod(buffer, nullptr) == v) break;
+  }
+  std::string text = buffer;
+  // A TOML float needs a '.' or an exponent, else it reads as an integer.
+  if (text.find_first_of(".eEn") == std::string::npos) text += ".0";
+  return text;
+}
+
+namespace {
+
+std::string quote(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buffer[8];
+      std::snprintf(buffer, sizeof buffer, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
+      out += buffer;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+std::string format_array(const std::vector<double>& v) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + format_double(v[i]);
+  return out + "]";
+}
+
+}  // namespace
+
+std::string to_toml(const SystemConfig& config) {
+  const core::SkillSpec& s = config.skill;
+  std::ostringstream out;
+  auto line = [&](const char* key, const std::string& value, const char* comment = nullptr) {
+    out << key << " = " << value;
+    if (comment) out << "  # " << comment;
+    out << "\n";
+  };
+  auto number = [&](const char* key, double v, const char* comment = nullptr) { line(key, format_double(v), comment); };
+  auto boolean = [](bool b) { return std::string(b ? "true" : "false"); };
+
+  out << "# Effective configuration (source: " << config.source << ")\n";
+  for (const std::string& w : config.warnings) out << "# warning: " << w << "\n";
+  line("config_version", std::to_string(kConfigVersion));
+
+  out << "\n[skill]\n";
+  line("base", quote(config.skill_base), "built-in skill: arm, outputs and their training data");
+  line("name", quote(s.name));
+  line("horizon", std::to_string(s.horizon), "N, steps");
+  number("period_s", s.period_s);
+  number("duration_s", s.duration_s);
+  line("covariance", quote(core::to_string(s.covariance)));
+
+  if (is_planar_task_base(config.skill_base)) {
+    const core::PlanarTaskPlacement& p = config.placement;
+    out << "\n[skill.placement]  # the printed path and its limits, placed about the arm's base\n";
+    number("scale", p.scale);
+    number("base_y_m", p.base_y_m, "the base in the printed coordinates, m");
+    number("base_z_m", p.base_z_m);
+  }
+
+  if (!s.outputs.empty()) {
+    // One value where every output has the same, else one per output.
+    std::string names;
+    for (const auto& o : s.outputs) names += (names.empty() ? "" : ", ") + o.name;
+    const std::string per_output = "per output: " + names;
+    auto gp_number = [&](const char* key, double core::GpSettings::*field, const char* comment) {
+      std::vector<double> v;
+      for (const auto& o : s.outputs) v.push_back(o.gp.*field);
+      if (std::all_of(v.begin(), v.end(), [&](double x) { return x == v.front(); }))
+        number(key, v.front(), comment);
+      else
+        line(key, format_array(v), per_output.c_str());
+    };
+    out << "\n[skill.gp]  # one value for every output, or an array per output\n";
+    gp_number("sigma_f", &core::GpSettings::sigma_f, "unit of the variable");
+    gp_number("length_scale_s", &core::GpSettings::length_scale_s, nullptr);
+    gp_number("prior_mean", &core::GpSettings::prior_mean, nullptr);
+    std::vector<std::string> extrapolation;
+    for (const auto& o : s.outputs) extrapolation.push_back(quote(core::to_string(o.gp.extrapolation)));
+    const auto same = [&](const std::string& e) { return e == extrapolation.front(); };
+    if (std::all_of(extrapolation.begin(), extrapolation.end(), same)) {
+      line("extrapolation", extrapolation.front());
+    } else {
+      std::string array = "[";
+      for (std::size_t i = 0; i < extrapolation.size(); ++i) array += (i ? ", " : "") + extrapolation[i];
+      line("extrapolation", array + "]", per_output.c_str());
+    }
+
+    out << "\n[skill.outputs]  # one entry per output:";
+    for (const auto& o : s.outputs) out << " " << o.name;
+    out << "\n";
+    std::string wrap = "[", min, max;
+    std::vector<double> mins, maxs;
+    for (std::size_t i = 0; i < s.outputs.size(); ++i) {
+      wrap += (i ? ", " : "") + boolean(s.outputs[i].wrap_angle);
+      mins.push_back(s.outputs[i].min);
+      maxs.push_back(s.outputs[i].max);
+    }
+    line("wrap_angle", wrap + "]");
+    line("min", format_array(mins), "rad or m");
+    line("max", format_array(maxs), "rad or m");
+  }
+
+  out << "\n[skill.weights]\n";
+  number("position", s.position_weight);
+  number("velocity", s.velocity_weight);
+  number("velocity_outside_limits", s.velocity_weight_outside_limits);
+  line("torque", format_array(s.torque_weight), "diag R_tau, 1/(N m)^2");
+  number("joint_velocity_damping", s.joint_velocity_damping);
+  number("acceleration_regularisation", s.acceleration_regularisation);
+  number("slack_linear", s.slack_linear_weight);
+  number("slack_quadratic", s.slack_quadratic_weight);
+
+  out << "\n[skill.limits]\n";
+  line("torque_min_nm", format_array(s.torque_min_nm));
+  line("torque_max_nm", format_array(s.torque_max_nm));
+  if (!s.joint_min_rad.empty()) line("joint_min_rad", format_array(s.joint_min_rad));
+  if (!s.joint_max_rad.empty()) line("joint_max_rad", format_array(s.joint_max_rad));
+
+  out << "\n[skill.start]\n";
+  line("q_rad", format_array(s.q0_rad));
+  if (!s.qd0_radps.empty()) line("qd_radps", format_array(s.qd0_radps));
+
+  out << "\n[skill.model_error]\n";
+  number("relative_error", s.model_error.relative_error);
+  line("pattern", quote(core::to_string(s.model_error.pattern)));
+
+  out << "\n[skill.observer]\n";
+  line("enabled", boolean(s.disturbance_observer));
+  number("gain", s.disturbance_gain);
+
+  out << "\n[skill.qp]\n";
+  line("max_iterations", std::to_string(s.qp.max_iterations));
+  number("time_budget_s", s.qp.time_budget_s);
+  number("primal_tolerance", s.qp.primal_tolerance);
+  number("dual_tolerance", s.qp.dual_tolerance);
+  number("dependency_tolerance", s.qp.dependency_tolerance);
+  line("compute_kkt_residuals", boolean(s.qp.compute_kkt_residuals));
+
+  out << "\n[skill.sim]\n";
+  number("step_s", s.sim_step_s);
+  if (!s.viscous_friction_nms.empty()) line("viscous_friction_nms", format_array(s.viscous_friction_nms));
+
+  if (config.from_demonstrations) {
+    const DemonstrationsConfig& d = config.demonstrations;
+    out << "\n[demonstrations]  # the skill's training data (" << kLasaWamBase << ")\n";
+    if (!d.lasa_shape.empty())
+      line("lasa_shape", quote(d.lasa_shape), d.resolved_file.c_str());
+    else
+      line("file", quote(d.resolved_file));
+    line("alignment", quote(core::to_string(d.alignment)));
+    line("lasa_run", quote(core::to_string(d.lasa_run)));
+    line("observer", boolean(d.disturbance_observer));
+  }
+
+  const RunConfig& r = config.run;
+  out << "\n[run]\n";
+  line("lcm_url", quote(r.lcm_url));
+  line("state_channel", quote(r.state_channel));
+  line("command_channel", quote(r.command_channel));
+  line("status_channel", quote(r.status_channel));
+  number("command_timeout_s", r.command_timeout_s);
+  number("state_timeout_periods", r.state_timeout_periods);
+  number("hold_damping_nms", r.hold_damping_nms);
+  number("max_abs_position_rad", r.max_abs_position_rad);
+  number("max_abs_velocity_radps", r.max_abs_velocity_radps);
+  number("max_time_jump_s", r.max_time_jump_s);
+  return out.str();
+}
+
+}  // namespace gpmpc::setup

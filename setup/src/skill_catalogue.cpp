@@ -1,0 +1,55 @@
+#include "gpmpc/setup/skill_catalogue.hpp"
+
+#include "gpmpc/core/skill/paper_skills.hpp"
+
+namespace gpmpc::setup {
+
+const std::vector<BuiltinSkill>& builtin_skills() {
+  static const std::vector<BuiltinSkill> skills = {
+      {"planar-joint", PlanarFamily::kJoint, "IV.A.1: joint space, the two joints of eq. (26)",
+       [] { return core::planar_joint_skill(); }},
+      {"planar-task", PlanarFamily::kTask, "IV.A.2: task space, the tool point on eq. (26) in metres",
+       [] { return core::planar_task_skill(1.0); }},
+      {"planar-task-vel100", PlanarFamily::kTask,
+       "IV.A.2, Fig. 5: planar-task with the GP velocity cost x100 for the whole run",
+       [] { return core::planar_task_skill(100.0); }},
+  };
+  return skills;
+}
+
+const BuiltinSkill* find_builtin_skill(const std::string& name) {
+  for (const BuiltinSkill& skill : builtin_skills())
+    if (name == skill.name) return &skill;
+  return nullptr;
+}
+
+std::vector<std::string> builtin_config_names() {
+  std::vector<std::string> names;
+  for (const BuiltinSkill& skill : builtin_skills()) names.emplace_back(skill.name);
+  return names;
+}
+
+std::string quoted_builtin_names() {
+  std::string known;
+  for (const BuiltinSkill& skill : builtin_skills()) known += (known.empty() ? "\"" : ", \"") + std::string(skill.name) + "\"";
+  return known;
+}
+
+SystemConfig builtin_config(const std::string& name) {
+  const BuiltinSkill* entry = find_builtin_skill(name);
+  if (entry == nullptr)
+    throw ConfigError("no built-in configuration \"" + name + "\"; expected one of " + quoted_builtin_names());
+  SystemConfig config;
+  config.skill = entry->build();
+  config.skill_base = name;
+  config.source = "builtin:" + name;
+  config.warnings = start_state_warnings(config.skill);
+  return config;
+}
+
+bool is_planar_task_base(const std::string& base) {
+  const BuiltinSkill* entry = find_builtin_skill(base);
+  return entry != nullptr && entry->family == PlanarFamily::kTask;
+}
+
+}  // namespace gpmpc::setup

@@ -1,0 +1,38 @@
+#include "gpmpc/setup/skill_from_demonstrations.hpp"
+
+#include <filesystem>
+
+#include "gpmpc/core/setup_error.hpp"
+#include "gpmpc/core/skill/lasa_skills.hpp"
+#include "gpmpc/setup/demonstration_readers.hpp"
+
+namespace gpmpc::setup {
+
+core::DemonstrationStatistics demonstration_statistics(const DemonstrationsConfig& d) {
+  const std::filesystem::path file = d.resolved_file;
+  try {
+    const bool csv = file.extension() == ".csv";
+    const core::DemonstrationSet set = csv ? read_demonstrations_csv(file, "mm") : read_lasa_mat(file);
+    core::DemonstrationStatisticsOptions options;
+    options.alignment = d.alignment;
+    return core::demonstration_statistics(set, options);
+  } catch (const DemonstrationReadError& e) {
+    throw ConfigError(e.what());
+  } catch (const core::SetupError& e) {
+    throw ConfigError(file.string() + ": the demonstrations give no statistics: " + e.what());
+  }
+}
+
+core::SkillSpec skill_from_demonstrations(const DemonstrationsConfig& d) {
+  const core::DemonstrationStatistics stats = demonstration_statistics(d);
+  core::LasaSetting setting;
+  setting.run = d.lasa_run;
+  setting.disturbance_observer = d.disturbance_observer;
+  try {
+    return core::lasa_wam_skill(stats, setting);
+  } catch (const core::SetupError& e) {
+    throw ConfigError(std::string("the LASA skill cannot be built: ") + e.what());
+  }
+}
+
+}  // namespace gpmpc::setup

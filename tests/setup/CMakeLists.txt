@@ -1,0 +1,7 @@
+# Tests of setup/: the configuration (read, written, warned about), the
+# catalogue of built-in skills and the files of config/. Labelled daemon
+# too: the configuration is what the daemon (and the simulator) start from.
+gpmpc_add_test(test_config LABELS setup daemon
+  SOURCES test_config.cpp
+  LIBRARIES gpmpc::setup_tested)
+target_compile_definitions(test_config PRIVATE GPMPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
