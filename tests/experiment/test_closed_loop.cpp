@@ -4,10 +4,10 @@
 
 #include <cmath>
 
-#include "closed_loop.hpp"
+#include "gpmpc/experiment/closed_loop.hpp"
 #include "gpmpc/core/model/planar_two_link_arm.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
-#include "paper_experiments.hpp"
+#include "gpmpc/experiment/paper_experiments.hpp"
 
 namespace ex = gpmpc::experiment;
 namespace core = gpmpc::core;

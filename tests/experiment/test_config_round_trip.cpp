@@ -12,15 +12,16 @@
 #include <string>
 #include <vector>
 
-#include "closed_loop.hpp"
-#include "gpmpc/daemon/config.hpp"
-#include "gpmpc/demonstrations/demonstration_readers.hpp"
+#include "gpmpc/experiment/closed_loop.hpp"
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
+#include "gpmpc/setup/demonstration_readers.hpp"
 #include "lasa/lasa_test_support.hpp"
 #include "support/config_files.hpp"
 
 namespace ex = gpmpc::experiment;
 namespace core = gpmpc::core;
-namespace daemon = gpmpc::daemon;
+namespace setup = gpmpc::setup;
 namespace fs = std::filesystem;
 
 namespace {
@@ -122,10 +123,10 @@ void check_same_run(const ex::RecordTable& a, const ex::RecordTable& b) {
   }
 }
 
-void check_round_trip(const daemon::SystemConfig& config) {
-  const std::string text = daemon::to_toml(config);
+void check_round_trip(const setup::SystemConfig& config) {
+  const std::string text = setup::to_toml(config);
   CAPTURE(text);
-  const daemon::SystemConfig again = daemon::parse_config(text, config.source + " (printed)");
+  const setup::SystemConfig again = setup::parse_config(text, config.source + " (printed)");
   check_same_skill(config.skill, again.skill);
   CHECK(again.skill_base == config.skill_base);
   CHECK(again.from_demonstrations == config.from_demonstrations);
@@ -136,9 +137,9 @@ void check_round_trip(const daemon::SystemConfig& config) {
 }  // namespace
 
 TEST_CASE("every built-in configuration prints and reloads as the same skill and run", "[mpc][config]") {
-  for (const std::string& name : daemon::builtin_config_names()) {
+  for (const std::string& name : setup::builtin_config_names()) {
     CAPTURE(name);
-    check_round_trip(daemon::builtin_config(name));
+    check_round_trip(setup::builtin_config(name));
   }
 }
 
@@ -147,7 +148,7 @@ TEST_CASE("every file in config/ prints and reloads as the same skill and run", 
   REQUIRE(files.size() >= 4);
   for (const fs::path& file : files) {
     CAPTURE(file.string());
-    check_round_trip(daemon::load_config(file.string()));
+    check_round_trip(setup::load_config(file.string()));
   }
 }
 
@@ -158,16 +159,16 @@ TEST_CASE("every file in config/ learned from LASA prints and reloads as the sam
   if (gpmpc::test::skip_without_lasa(gpmpc::test::lasa_directory())) return;
   for (const fs::path& file : files) {
     CAPTURE(file.string());
-    check_round_trip(daemon::load_config(file.string()));
+    check_round_trip(setup::load_config(file.string()));
   }
 }
 
 TEST_CASE("a WAM skill learned from LASA keeps its per-axis GP prior means through --print-config", "[mpc][config]") {
   if (gpmpc::test::skip_without_lasa(gpmpc::test::lasa_directory())) return;
-  const auto config = daemon::load_config(std::string(GPMPC_CONFIG_DIR) + "/lasa-gshape.toml");
+  const auto config = setup::load_config(std::string(GPMPC_CONFIG_DIR) + "/lasa-gshape.toml");
   REQUIRE(config.skill.outputs.size() == 3);
   // The axes' prior means differ (each the mean of its demonstrations).
   CHECK(config.skill.outputs[0].gp.prior_mean != config.skill.outputs[1].gp.prior_mean);
-  const auto again = daemon::parse_config(daemon::to_toml(config), "printed.toml");
+  const auto again = setup::parse_config(setup::to_toml(config), "printed.toml");
   for (std::size_t i = 0; i < 3; ++i) CHECK(again.skill.outputs[i].gp.prior_mean == config.skill.outputs[i].gp.prior_mean);
 }

@@ -14,8 +14,8 @@
 #include <gpmpc/arm_state_t.hpp>
 #include <gpmpc/controller_status_t.hpp>
 
-#include "lcm_log_records.hpp"
-#include "paper_experiments.hpp"
+#include "gpmpc/experiment/lcm_log_records.hpp"
+#include "gpmpc/experiment/paper_experiments.hpp"
 
 namespace ex = gpmpc::experiment;
 

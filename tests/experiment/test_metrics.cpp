@@ -3,8 +3,8 @@
 #include <cmath>
 #include <sstream>
 
-#include "metrics.hpp"
-#include "records.hpp"
+#include "gpmpc/experiment/metrics.hpp"
+#include "gpmpc/experiment/records.hpp"
 
 namespace ex = gpmpc::experiment;
 namespace core = gpmpc::core;

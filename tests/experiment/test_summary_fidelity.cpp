@@ -6,13 +6,14 @@
 #include <cmath>
 #include <string>
 
-#include "closed_loop.hpp"
-#include "gpmpc/daemon/config.hpp"
-#include "paper_experiments.hpp"
+#include "gpmpc/experiment/closed_loop.hpp"
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
+#include "gpmpc/experiment/paper_experiments.hpp"
 
 namespace ex = gpmpc::experiment;
-using gpmpc::daemon::load_config;
-using gpmpc::daemon::parse_config;
+using gpmpc::setup::load_config;
+using gpmpc::setup::parse_config;
 using Catch::Matchers::Contains;
 
 namespace {
@@ -82,7 +83,7 @@ TEST_CASE("the built-in experiments are their built-in configurations", "[mpc]")
   for (const std::string& name : ex::paper_experiment_names()) {
     CAPTURE(name);
     const ex::Experiment builtin = ex::paper_experiment(name, false);
-    const ex::Experiment from_config = ex::experiment_from_config(gpmpc::daemon::builtin_config(name));
+    const ex::Experiment from_config = ex::experiment_from_config(gpmpc::setup::builtin_config(name));
     CHECK(builtin.name == name);
     CHECK(builtin.description == from_config.description);
     CHECK(builtin.metrics.limits.size() == from_config.metrics.limits.size());
@@ -100,7 +101,7 @@ TEST_CASE("the built-in experiments are their built-in configurations", "[mpc]")
 }
 
 TEST_CASE("a configuration that is not a planar experiment is refused by its base", "[mpc]") {
-  auto config = gpmpc::daemon::builtin_config("planar-joint");
+  auto config = gpmpc::setup::builtin_config("planar-joint");
   config.skill_base = "lasa-wam4";
   CHECK_THROWS_WITH(ex::experiment_from_config(config), Contains("lasa-wam4"));
 }

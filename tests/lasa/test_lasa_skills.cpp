@@ -4,8 +4,8 @@
 #include <catch2/catch.hpp>
 
 #include "gpmpc/core/skill/lasa_skills.hpp"
-#include "gpmpc/demonstrations/demonstration_readers.hpp"
-#include "lasa_closed_loop.hpp"
+#include "gpmpc/setup/demonstration_readers.hpp"
+#include "gpmpc/experiment/lasa_closed_loop.hpp"
 #include "lasa_test_support.hpp"
 
 namespace core = gpmpc::core;
@@ -129,11 +129,11 @@ TEST_CASE("the constrained run's limit cuts the mean path but not its start or g
 TEST_CASE("every LASA shape is reachable with margin in the mapped workspace", "[lasa][skill]") {
   const fs::path dir = gpmpc::test::lasa_directory();
   if (gpmpc::test::skip_without_lasa(dir)) return;
-  const auto shapes = gpmpc::demonstrations::lasa_shapes(dir);
+  const auto shapes = gpmpc::setup::lasa_shapes(dir);
   REQUIRE(shapes.size() == 30);
   const auto mapping = core::lasa_wam_mapping();
   for (const auto& shape : shapes) {
-    const auto stats = core::demonstration_statistics(gpmpc::demonstrations::read_lasa_mat(dir / (shape + ".mat")));
+    const auto stats = core::demonstration_statistics(gpmpc::setup::read_lasa_mat(dir / (shape + ".mat")));
     const auto reach = core::lasa_reachability(stats, mapping);
     INFO(shape << ": " << reach.reason << "; joint margin " << reach.min_joint_margin_rad << " rad, smallest singular value "
                << reach.min_singular_value << " m/rad, farthest " << reach.max_distance_from_shoulder_m << " m");
@@ -150,7 +150,7 @@ namespace {
 std::optional<core::DemonstrationStatistics> gshape_statistics() {
   const fs::path file = gpmpc::test::lasa_directory() / "GShape.mat";
   if (gpmpc::test::skip_without_lasa(file)) return std::nullopt;
-  return core::demonstration_statistics(gpmpc::demonstrations::read_lasa_mat(file));
+  return core::demonstration_statistics(gpmpc::setup::read_lasa_mat(file));
 }
 
 }  // namespace

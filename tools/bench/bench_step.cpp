@@ -15,11 +15,11 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "closed_loop.hpp"
+#include "gpmpc/experiment/closed_loop.hpp"
 #include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/core/setup_error.hpp"
-#include "metrics.hpp"
-#include "paper_experiments.hpp"
+#include "gpmpc/experiment/metrics.hpp"
+#include "gpmpc/experiment/paper_experiments.hpp"
 
 namespace {
 

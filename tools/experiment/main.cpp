@@ -21,12 +21,12 @@
 
 #include <CLI/CLI.hpp>
 
-#include "closed_loop.hpp"
-#include "lcm_log_records.hpp"
-#include "lasa_experiment.hpp"
+#include "gpmpc/experiment/closed_loop.hpp"
+#include "gpmpc/experiment/lcm_log_records.hpp"
+#include "lasa/lasa_command.hpp"
 #include "gpmpc/core/setup_error.hpp"
-#include "gpmpc/daemon/config.hpp"
-#include "paper_experiments.hpp"
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/experiment/paper_experiments.hpp"
 
 namespace {
 
@@ -107,19 +107,19 @@ void add_lcm_log_section(nlohmann::json& summary, const ex::LogRun& run, const s
 
 // A configuration file for the experiment of a base: loaded (its warnings
 // printed) and checked to start from that base. Throws ConfigError.
-gpmpc::daemon::SystemConfig load_experiment_config(const std::string& file, const std::string& base) {
-  gpmpc::daemon::SystemConfig config = gpmpc::daemon::load_config(file);
+gpmpc::setup::SystemConfig load_experiment_config(const std::string& file, const std::string& base) {
+  gpmpc::setup::SystemConfig config = gpmpc::setup::load_config(file);
   for (const auto& w : config.warnings)
     std::fprintf(stderr, "gpmpc-experiment: warning: %s: %s\n", file.c_str(), w.c_str());
   const auto names = ex::paper_experiment_names();
   if (std::find(names.begin(), names.end(), config.skill_base) == names.end()) {
     const std::string hint = config.from_demonstrations ? "; run it with gpmpc-experiment lasa --config" : "";
-    throw gpmpc::daemon::ConfigError(file + ": [skill] base = \"" + config.skill_base +
+    throw gpmpc::setup::ConfigError(file + ": [skill] base = \"" + config.skill_base +
                                      "\" is not a planar experiment (planar-joint, planar-task, "
                                      "planar-task-vel100)" + hint);
   }
   if (!base.empty() && config.skill_base != base)
-    throw gpmpc::daemon::ConfigError(file + ": [skill] base = \"" + config.skill_base + "\", not \"" + base +
+    throw gpmpc::setup::ConfigError(file + ": [skill] base = \"" + config.skill_base + "\", not \"" + base +
                                      "\"; run it with gpmpc-experiment " + config.skill_base + " --config");
   return config;
 }
@@ -244,7 +244,7 @@ int main(int argc, char** argv) {
       if (config_file.empty()) {
         e = ex::paper_experiment(summarise_name, summarise_options->observer);
       } else {
-        const gpmpc::daemon::SystemConfig config = load_experiment_config(config_file, summarise_name);
+        const gpmpc::setup::SystemConfig config = load_experiment_config(config_file, summarise_name);
         e = ex::experiment_from_config(config);
         // The log is on the channels the configuration gave the programs, unless told otherwise.
         if (state_channel->count() == 0) summarise_channels.state = config.run.state_channel;
@@ -281,7 +281,7 @@ int main(int argc, char** argv) {
       print_headline(summary);
       return !summarise_options->plot || run_plotter({dir.string()}) ? 0 : 1;
     }
-  } catch (const gpmpc::daemon::ConfigError& e) {
+  } catch (const gpmpc::setup::ConfigError& e) {
     std::fprintf(stderr, "gpmpc-experiment: error: %s\n", e.what());
     return 2;
   } catch (const gpmpc::core::SetupError& e) {

@@ -2,7 +2,7 @@
 // (the same as `gpmpc-experiment lasa`).
 #include <CLI/CLI.hpp>
 
-#include "lasa_experiment.hpp"
+#include "lasa_command.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"gpmpc-experiment-lasa: LASA handwriting shapes imitated by the 4-dof WAM"};

@@ -24,7 +24,7 @@
 #include <vector>
 
 #include "gpmpc/core/skill/skill_spec.hpp"
-#include "records.hpp"
+#include "gpmpc/experiment/records.hpp"
 
 namespace gpmpc::experiment {
 

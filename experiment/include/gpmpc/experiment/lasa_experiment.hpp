@@ -1,7 +1,7 @@
-// `gpmpc-experiment lasa`: the LASA handwriting shapes imitated by the
+// The LASA experiment (`gpmpc-experiment lasa`): the LASA handwriting shapes imitated by the
 // 4-dof WAM in task space (Joukov & Kulić, section IV.B, Table I, Fig. 5).
 //
-// Per shape: the demonstrations read in place (tools/demonstrations), their
+// Per shape: the demonstrations read in place (gpmpc/setup/demonstration_readers.hpp), their
 // statistics on a common time axis, the variance the time normalisation and
 // the DTW alignment remove, the workspace mapping's reachability, and the
 // five settings (zero torque cost, torque cost, torque cost with velocity
@@ -24,8 +24,6 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
-
 #include "gpmpc/core/skill/lasa_skills.hpp"
 
 namespace gpmpc::experiment::lasa {
@@ -37,6 +35,7 @@ struct LasaExperimentOptions {
   std::filesystem::path out_dir = "out/lasa";
   core::TimeAlignment alignment = core::TimeAlignment::kNormalised;
   bool plot = true;
+  std::filesystem::path plot_script;       // tools/experiment/lasa/plot_lasa.py; empty: no plots
   bool without_observer = true;            // also run every setting without it
   double joint_velocity_damping = core::kLasaJointVelocityDamping;
   double normal_std_m = core::kLasaNormalStdM;  // the normal axis' prescribed noise std
@@ -55,10 +54,8 @@ struct LasaConfigRun {
   std::filesystem::path lcm_log;  // empty: in process
   std::filesystem::path out_dir = "out/lasa";
   bool plot = true;
+  std::filesystem::path plot_script;  // as in LasaExperimentOptions
 };
 int run_lasa_config(const LasaConfigRun& run);
-
-// Adds the `lasa` subcommand to an experiment runner's CLI.
-void add_lasa_subcommand(CLI::App& app);
 
 }  // namespace gpmpc::experiment::lasa

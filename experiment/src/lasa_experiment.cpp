@@ -1,4 +1,4 @@
-#include "lasa_experiment.hpp"
+#include "gpmpc/experiment/lasa_experiment.hpp"
 
 #include <array>
 #include <chrono>
@@ -14,10 +14,12 @@
 #include <nlohmann/json.hpp>
 
 #include "gpmpc/core/skill/lasa_skills.hpp"
-#include "gpmpc/daemon/config.hpp"
-#include "gpmpc/demonstrations/demonstration_readers.hpp"
-#include "lasa_closed_loop.hpp"
-#include "lcm_log_records.hpp"
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/skill_from_demonstrations.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
+#include "gpmpc/setup/demonstration_readers.hpp"
+#include "gpmpc/experiment/lasa_closed_loop.hpp"
+#include "gpmpc/experiment/lcm_log_records.hpp"
 
 namespace gpmpc::experiment::lasa {
 namespace {
@@ -117,7 +119,7 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
   r.shape = shape;
   const auto started = std::chrono::steady_clock::now();
   try {
-    const core::DemonstrationSet set = demonstrations::read_lasa_mat(lasa_dir / (shape + ".mat"));
+    const core::DemonstrationSet set = setup::read_lasa_mat(lasa_dir / (shape + ".mat"));
     core::DemonstrationStatisticsOptions so;
     so.alignment = o.alignment;
     const core::DemonstrationStatistics stats = core::demonstration_statistics(set, so);
@@ -184,8 +186,8 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
                   << " us (cpu " << m.step_cpu_us_p99 << ")" << std::defaultfloat << '\n';
       }
     std::ofstream(dir / "summary.json") << s.dump(2) << '\n';
-    if (o.plot) {
-      const std::string command = find_python() + " \"" + std::string(GPMPC_LASA_PLOT_SCRIPT) + "\" \"" +
+    if (o.plot && !o.plot_script.empty()) {
+      const std::string command = find_python() + " \"" + o.plot_script.string() + "\" \"" +
                                   dir.string() + "\"";
       if (std::system(command.c_str()) != 0) std::cerr << "  " << shape << ": plotting failed (" << command << ")\n";
     }
@@ -412,13 +414,13 @@ std::vector<LasaStep> steps_from_log(const RecordTable& table, int num_steps, st
 
 int run_lasa_config(const LasaConfigRun& o) {
   try {
-    const daemon::SystemConfig config = daemon::load_config(o.config_file.string());
+    const setup::SystemConfig config = setup::load_config(o.config_file.string());
     if (!config.from_demonstrations) {
       std::cerr << "gpmpc-experiment lasa: " << o.config_file.string() << " is not a skill learned from demonstrations "
-                << "([skill] base = \"" << daemon::kLasaWamBase << "\" with [demonstrations])\n";
+                << "([skill] base = \"" << setup::kLasaWamBase << "\" with [demonstrations])\n";
       return 2;
     }
-    const core::DemonstrationStatistics stats = daemon::demonstration_statistics(config.demonstrations);
+    const core::DemonstrationStatistics stats = setup::demonstration_statistics(config.demonstrations);
     const core::LasaWorkspaceMapping mapping = core::lasa_wam_mapping();
     const core::SkillSpec& spec = config.skill;
     const std::string key = run_key(config.demonstrations.lasa_run, spec.disturbance_observer);
@@ -464,8 +466,8 @@ int run_lasa_config(const LasaConfigRun& o) {
     std::cerr << "  " << shape << " " << key << ": goal " << std::fixed << std::setprecision(2) << 1e3 * m.goal_error_m
               << " mm, err/std " << m.max_err_over_std << ", |tau| " << m.mean_abs_tau_nm << " N.m" << std::defaultfloat
               << '\n';
-    if (o.plot) {
-      const std::string command = find_python() + " \"" + std::string(GPMPC_LASA_PLOT_SCRIPT) + "\" \"" +
+    if (o.plot && !o.plot_script.empty()) {
+      const std::string command = find_python() + " \"" + o.plot_script.string() + "\" \"" +
                                   o.out_dir.string() + "\"";
       if (std::system(command.c_str()) != 0) {
         std::cerr << "  plotting failed (" << command << ")\n";
@@ -473,7 +475,7 @@ int run_lasa_config(const LasaConfigRun& o) {
       }
     }
     return 0;
-  } catch (const daemon::ConfigError& e) {
+  } catch (const setup::ConfigError& e) {
     std::cerr << "gpmpc-experiment lasa: " << e.what() << '\n';
     return 2;
   } catch (const std::exception& e) {
@@ -483,14 +485,14 @@ int run_lasa_config(const LasaConfigRun& o) {
 }
 
 int run_lasa_experiment(const LasaExperimentOptions& options) {
-  const fs::path lasa_dir = options.lasa_dir.empty() ? demonstrations::default_lasa_directory() : options.lasa_dir;
+  const fs::path lasa_dir = options.lasa_dir.empty() ? setup::default_lasa_directory() : options.lasa_dir;
   if (!fs::is_directory(lasa_dir)) {
     std::cerr << "gpmpc-experiment lasa: the LASA dataset is not at " << lasa_dir
               << " (set --lasa-dir or GPMPC_LASA_DIR)\n";
     return 1;
   }
   std::vector<std::string> shapes = options.shapes;
-  if (options.all) shapes = demonstrations::lasa_shapes(lasa_dir);
+  if (options.all) shapes = setup::lasa_shapes(lasa_dir);
   if (shapes.empty()) {
     std::cerr << "gpmpc-experiment lasa: no shape given (--shape NAME or --all)\n";
     return 1;
@@ -511,50 +513,6 @@ int run_lasa_experiment(const LasaExperimentOptions& options) {
   write_table(options.out_dir / "table.md", results);
   std::cerr << "wrote " << (options.out_dir / "table.md").string() << " and summary.json\n";
   return failed == 0 ? 0 : 1;
-}
-
-void add_lasa_subcommand(CLI::App& app) {
-  auto options = std::make_shared<LasaExperimentOptions>();
-  auto alignment = std::make_shared<std::string>("normalised");
-  CLI::App* sub = app.add_subcommand("lasa", "LASA handwriting shapes imitated by the 4-dof WAM (paper IV.B)");
-  sub->add_option("--shape", options->shapes, "shape name (file stem in the LASA folder), repeatable");
-  sub->add_flag("--all", options->all, "every shape in the LASA folder");
-  sub->add_option("--out", options->out_dir, "output folder")->capture_default_str();
-  sub->add_option("--lasa-dir", options->lasa_dir, "folder of the LASA .mat files (default: $GPMPC_LASA_DIR or the built-in path)");
-  sub->add_option("--alignment", *alignment, "time axis of the GP's statistics: normalised (the paper) or dtw")
-      ->check(CLI::IsMember({"normalised", "dtw"}))
-      ->capture_default_str();
-  sub->add_option("--null-space-damping", options->joint_velocity_damping,
-                  "joint-velocity (null-space) damping weight, 1/(rad/s)^2")
-      ->capture_default_str();
-  sub->add_option("--normal-std", options->normal_std_m,
-                  "noise std of the plane's normal axis, m (the paper's \"variance of 1e-3\" read as a std)")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  sub->add_flag("!--no-plot", options->plot, "write JSON, CSV and the table only");
-  sub->add_flag("!--observer-only", options->without_observer, "skip the runs without the disturbance observer");
-  auto config_run = std::make_shared<LasaConfigRun>();
-  auto* config_option =
-      sub->add_option("--config", config_run->config_file,
-                      "one setting from a configuration file ([skill] base = \"lasa-wam4\"), in process, or "
-                      "with --lcm-log summarised from a daemon + sim run of it")
-          ->check(CLI::ExistingFile);
-  sub->add_option("--lcm-log", config_run->lcm_log, "lcm-logger log of a daemon + sim run of --config")
-      ->check(CLI::ExistingFile)
-      ->needs(config_option);
-  sub->callback([options, alignment, config_run, config_option]() {
-    if (config_option->count() > 0) {
-      if (!options->shapes.empty() || options->all) throw CLI::ValidationError("--config", "excludes --shape and --all");
-      config_run->out_dir = options->out_dir;
-      config_run->plot = options->plot;
-      const int code = run_lasa_config(*config_run);
-      if (code != 0) throw CLI::RuntimeError(code);
-      return;
-    }
-    options->alignment = *alignment == "dtw" ? core::TimeAlignment::kDynamicTimeWarping : core::TimeAlignment::kNormalised;
-    const int code = run_lasa_experiment(*options);
-    if (code != 0) throw CLI::RuntimeError(code);
-  });
 }
 
 }  // namespace gpmpc::experiment::lasa

@@ -13,8 +13,8 @@
 #include <nlohmann/json.hpp>
 
 #include "gpmpc/core/skill/skill_spec.hpp"
-#include "metrics.hpp"
-#include "records.hpp"
+#include "gpmpc/experiment/metrics.hpp"
+#include "gpmpc/experiment/records.hpp"
 
 namespace gpmpc::experiment {
 

@@ -1,4 +1,4 @@
-#include "records.hpp"
+#include "gpmpc/experiment/records.hpp"
 
 #include <cmath>
 #include <fstream>

@@ -41,7 +41,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "records.hpp"
+#include "gpmpc/experiment/records.hpp"
 
 namespace gpmpc::experiment {
 

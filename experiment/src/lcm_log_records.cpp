@@ -1,4 +1,4 @@
-#include "lcm_log_records.hpp"
+#include "gpmpc/experiment/lcm_log_records.hpp"
 
 #include <cerrno>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "paper_experiments.hpp"
+#include "gpmpc/experiment/paper_experiments.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "gpmpc/core/skill/paper_skills.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
 
 namespace gpmpc::experiment {
 namespace {
@@ -15,13 +16,14 @@ constexpr const char* kReferenceNote = "the paper's eq. (26), see core/skill/pap
 constexpr double kStaticRegionEnd = 2.0;   // s, planar-joint
 constexpr double kLowVarianceStart = 4.0;  // s, planar-joint: where σn = 0.05 begins
 
-enum class Family { kJoint, kTask };
+using Family = setup::PlanarFamily;
 
 Family family_of(const std::string& base) {
-  if (base == "planar-joint") return Family::kJoint;
-  if (base == "planar-task" || base == "planar-task-vel100") return Family::kTask;
-  throw std::invalid_argument("no planar experiment starts from base '" + base +
-                              "' (known: planar-joint, planar-task, planar-task-vel100)");
+  const setup::BuiltinSkill* entry = setup::find_builtin_skill(base);
+  if (entry == nullptr)
+    throw std::invalid_argument("no planar experiment starts from base '" + base + "' (known: " +
+                                setup::quoted_builtin_names() + ")");
+  return entry->family;
 }
 
 // Rate of a reference by central differences, one-sided at its ends (the
@@ -175,7 +177,7 @@ json angle_error_note(const core::SkillSpec& s) {
 }
 
 // The start as the base describes it, or as the configuration sets it.
-std::string start_note(const daemon::SystemConfig& config, const core::SkillSpec& base, const char* base_note) {
+std::string start_note(const setup::SystemConfig& config, const core::SkillSpec& base, const char* base_note) {
   const core::SkillSpec& s = config.skill;
   if (s.q0_rad != base.q0_rad || s.qd0_radps != base.qd0_radps)
     return "as configured ([skill.start]; controller.start_q_rad, start_qd_radps), not the base's";
@@ -222,9 +224,9 @@ json planar_task_reachability(const core::SkillSpec& s, const core::PlanarTaskPl
               {"as_printed_base_at_origin_reachable", printed_reachable / n}};
 }
 
-Experiment experiment_from_config(const daemon::SystemConfig& config) {
+Experiment experiment_from_config(const setup::SystemConfig& config) {
   const Family family = family_of(config.skill_base);
-  const core::SkillSpec base = daemon::builtin_config(config.skill_base).skill;
+  const core::SkillSpec base = setup::builtin_config(config.skill_base).skill;
   Experiment e;
   e.spec = config.skill;
   e.name = e.spec.name;
@@ -295,7 +297,7 @@ Experiment experiment_from_config(const daemon::SystemConfig& config) {
 Experiment planar_joint_experiment(bool disturbance_observer) { return paper_experiment("planar-joint", disturbance_observer); }
 
 Experiment planar_task_experiment(double velocity_weight, bool disturbance_observer) {
-  daemon::SystemConfig config = daemon::builtin_config(velocity_weight > 1.0 ? "planar-task-vel100" : "planar-task");
+  setup::SystemConfig config = setup::builtin_config(velocity_weight > 1.0 ? "planar-task-vel100" : "planar-task");
   config.skill.velocity_weight = velocity_weight;
   config.skill.disturbance_observer = disturbance_observer;
   return experiment_from_config(config);
@@ -304,12 +306,13 @@ Experiment planar_task_experiment(double velocity_weight, bool disturbance_obser
 Experiment paper_experiment(const std::string& name, bool disturbance_observer) {
   const std::vector<std::string> names = paper_experiment_names();
   if (std::find(names.begin(), names.end(), name) == names.end())
-    throw std::invalid_argument("unknown experiment '" + name + "' (known: planar-joint, planar-task, planar-task-vel100)");
-  daemon::SystemConfig config = daemon::builtin_config(name);
+    throw std::invalid_argument("unknown experiment '" + name + "' (known: " + setup::quoted_builtin_names() + ")");
+  setup::SystemConfig config = setup::builtin_config(name);
   config.skill.disturbance_observer = disturbance_observer;
   return experiment_from_config(config);
 }
 
-std::vector<std::string> paper_experiment_names() { return {"planar-joint", "planar-task", "planar-task-vel100"}; }
+// The paper's planar experiments are the built-in skills.
+std::vector<std::string> paper_experiment_names() { return setup::builtin_config_names(); }
 
 }  // namespace gpmpc::experiment

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "closed_loop.hpp"
-#include "gpmpc/daemon/config.hpp"
+#include "gpmpc/experiment/closed_loop.hpp"
+#include "gpmpc/setup/config.hpp"
 
 namespace gpmpc::experiment {
 
@@ -18,7 +18,7 @@ namespace gpmpc::experiment {
 // and the controller and simulator settings the description reports, all
 // taken from the configuration's skill. Throws std::invalid_argument when
 // the base is not a planar experiment (paper_experiment_names()).
-Experiment experiment_from_config(const daemon::SystemConfig& config);
+Experiment experiment_from_config(const setup::SystemConfig& config);
 
 // planar-joint (IV.A.1): regions static [0, 2), middle [2, 4), low [4, 8],
 // low_steady [5, 8] s; joint errors wrapped to (−π, π].

@@ -1,4 +1,4 @@
-#include "closed_loop.hpp"
+#include "gpmpc/experiment/closed_loop.hpp"
 
 #include <chrono>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "lasa_closed_loop.hpp"
+#include "gpmpc/experiment/lasa_closed_loop.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/sim/arm_integrator.hpp"
-#include "../correlation.hpp"
+#include "gpmpc/experiment/correlation.hpp"
 
 namespace gpmpc::experiment::lasa {
 namespace {

@@ -1,10 +1,10 @@
-#include "metrics.hpp"
+#include "gpmpc/experiment/metrics.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "correlation.hpp"
+#include "gpmpc/experiment/correlation.hpp"
 
 namespace gpmpc::experiment {
 namespace {
