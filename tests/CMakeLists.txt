@@ -10,18 +10,14 @@ target_include_directories(gpmpc_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_link_libraries(gpmpc_test_support PUBLIC Catch2::Catch2 Eigen3::Eigen)
 gpmpc_set_warnings(gpmpc_test_support)
 
-if(TARGET gpmpc::core_checked)
-  set(GPMPC_TEST_CORE gpmpc::core_checked)
-else()
-  set(GPMPC_TEST_CORE gpmpc::core)
-endif()
-
 # gpmpc_add_test(<name> LABELS <label>... SOURCES <file>... [LIBRARIES <lib>...])
+# Tests link the components' gpmpc::<name>_tested builds (the checked twins,
+# cmake/GpmpcComponent.cmake), never other components' sources.
 function(gpmpc_add_test name)
   cmake_parse_arguments(arg "" "" "LABELS;SOURCES;LIBRARIES" ${ARGN})
   add_executable(${name} ${arg_SOURCES})
   target_link_libraries(${name} PRIVATE
-    gpmpc_test_support ${GPMPC_TEST_CORE} ${arg_LIBRARIES} Catch2::Catch2WithMain)
+    gpmpc_test_support gpmpc::core_tested ${arg_LIBRARIES} Catch2::Catch2WithMain)
   target_compile_definitions(${name} PRIVATE
     GPMPC_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
   # Test binaries keep their assertions: Eigen's allocation check is one.
@@ -31,6 +27,7 @@ function(gpmpc_add_test name)
   # --warn NoTests: a test whose name selects no test case fails instead of
   # passing empty. A case that cannot run here prints the marker of
   # support/skip.hpp and is reported as skipped.
+  set_property(GLOBAL APPEND PROPERTY GPMPC_TEST_PROGRAMS ${name})
   catch_discover_tests(${name} EXTRA_ARGS --warn NoTests PROPERTIES LABELS "${arg_LABELS}"
     SKIP_REGULAR_EXPRESSION "GPMPC_TEST_SKIPPED")
 endfunction()
@@ -38,8 +35,29 @@ endfunction()
 # The counter itself: it must count, also under a sanitizer's malloc.
 gpmpc_add_test(test_allocation_counter LABELS alloc SOURCES support/test_allocation_counter.cpp)
 
-foreach(room core/gp core/qp core/model core/mpc core/skill sim lcm daemon experiment lasa fault)
+foreach(room core/gp core/qp core/model core/mpc core/skill setup sim lcm daemon experiment lasa fault)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
     add_subdirectory(${room})
   endif()
 endforeach()
+
+# The dependency directions (core -> setup -> {daemon, sim, experiment} ->
+# tools), on the sources; its self-test plants one violation of each rule.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME dependency_directions
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_dependencies.py ${PROJECT_SOURCE_DIR})
+add_test(NAME dependency_directions_self_test
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_dependencies.py --self-test)
+set_tests_properties(dependency_directions dependency_directions_self_test PROPERTIES LABELS architecture)
+
+# gpmpc-tested: every program the suite runs, and nothing else (the
+# benchmarks, the demo and the QP benchmark are not run by a test); the
+# sanitizer job (tools/ci/sanitizers.sh) builds only this.
+get_property(gpmpc_test_programs GLOBAL PROPERTY GPMPC_TEST_PROGRAMS)
+foreach(program daemon_status_probe sim_command_responder lcm_log_probe
+                gpmpc-sim gpmpc-daemon gpmpc-experiment gpmpc-fault-inject)
+  if(TARGET ${program})
+    list(APPEND gpmpc_test_programs ${program})
+  endif()
+endforeach()
+add_custom_target(gpmpc-tested DEPENDS ${gpmpc_test_programs})
