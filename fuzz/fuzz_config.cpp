@@ -1,4 +1,4 @@
-// gpmpc-fuzz-config: TOML text through gpmpc::config's parser and
+// gpmpc-fuzz-config: TOML text through gpmpc::setup's parser and
 // validation (parse_config), as the daemon and the simulator read their
 // configuration file. A ConfigError is the expected answer to bad input;
 // anything else escaping, a crash or undefined behaviour is a finding. An

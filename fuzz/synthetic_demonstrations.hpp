@@ -1,4 +1,4 @@
-// A small synthetic demonstration CSV (tools/demonstrations' format): two
+// A small synthetic demonstration CSV (the format of gpmpc/setup/demonstration_readers.hpp): two
 // demos of a figure in two coordinates, rows interleaved. Made up here;
 // nothing comes from a dataset.
 #pragma once

@@ -1,6 +1,6 @@
 // From a few demonstrations of one movement to the per-time mean and
 // variance the GP cost is trained on. No I/O: the readers live in
-// tools/demonstrations; this file only processes what they return.
+// setup/ (demonstration_readers.hpp); this file only processes what they return.
 //
 // Demonstrations of one movement have different durations (LASA's GShape:
 // 4.7–6.7 s). Two ways of putting them on one time axis:
