@@ -6,10 +6,18 @@
 # clean too. Any sanitizer report fails the job.
 #
 # Usage: tools/ci/sanitizers.sh [BUILD_DIR]    (default build-asan)
+# It builds what the suite runs (the target gpmpc-tested: the test binaries
+# and the programs the tests start), each library once: the checked twins
+# of the default build (EIGEN_RUNTIME_NO_MALLOC, cmake/GpmpcComponent.cmake)
+# are off here, since the tests' counting allocator proves the
+# no-allocation claims under the sanitizers as well, and the default build
+# runs Eigen's own check. Assertions stay on (no -DNDEBUG) in every
+# translation unit, so that inline Eigen code agrees across the binary.
+#
 # Environment: JOBS (default 2) for the build and CTest. For a time-boxed
 # run, GPMPC_SANITIZE_TARGETS (space-separated) builds only those targets
 # and GPMPC_SANITIZE_LABELS (a `ctest -L` regex) runs only those tests.
-# Unset (as in .ci/run), everything is built and run.
+# Unset (as in .ci/run), the whole suite is built and run.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 build_dir=${1:-build-asan}
@@ -27,13 +35,9 @@ export LSAN_OPTIONS=report_objects=1
 # reports' stack traces and much cheaper to compile than full debug
 # information on the Eigen templates.
 cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" -DGPMPC_SANITIZE=address,undefined
-read -r -d "" -a targets <<< "${GPMPC_SANITIZE_TARGETS:-}" || true  # every word, across lines
-if [ ${#targets[@]} -gt 0 ]; then
-  cmake --build "$build_dir" -j"$jobs" --target "${targets[@]}"
-else
-  cmake --build "$build_dir" -j"$jobs"
-fi
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1" -DGPMPC_SANITIZE=address,undefined -DGPMPC_CHECK_NO_MALLOC=OFF
+read -r -d "" -a targets <<< "${GPMPC_SANITIZE_TARGETS:-gpmpc-tested}" || true  # every word, across lines
+cmake --build "$build_dir" -j"$jobs" --target "${targets[@]}"
 ctest_filter=()
 if [ -n "${GPMPC_SANITIZE_LABELS:-}" ]; then
   ctest_filter=(-L "$GPMPC_SANITIZE_LABELS")
