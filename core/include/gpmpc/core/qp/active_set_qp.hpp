@@ -25,6 +25,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -106,6 +107,8 @@ class ActiveSetQp {
   using ActiveVector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, kMaxN, 1>;
 
   enum class StartKind : std::int8_t { kCold, kWorkingSet, kPrimal };
+
+  static constexpr Scalar kInf = std::numeric_limits<Scalar>::infinity();
 
   // Constraint ids: 0..n-1 are the bounds, n..n+m-1 the rows of A.
   bool is_bound(int c) const noexcept { return c < n_; }
@@ -271,4 +274,9 @@ class ActiveSetQp {
 
 }  // namespace gpmpc::core
 
-#include "gpmpc/core/qp/detail/active_set_qp-inl.hpp"
+// The template bodies, one file per phase of the solver.
+#include "gpmpc/core/qp/detail/active_set_qp_setup-inl.hpp"
+#include "gpmpc/core/qp/detail/active_set_qp_working_set-inl.hpp"
+#include "gpmpc/core/qp/detail/active_set_qp_warm_start-inl.hpp"
+#include "gpmpc/core/qp/detail/active_set_qp_scan-inl.hpp"
+#include "gpmpc/core/qp/detail/active_set_qp_solve-inl.hpp"

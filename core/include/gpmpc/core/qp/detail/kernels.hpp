@@ -1,6 +1,6 @@
 // Kernels of the QP solver's iterations: triangular solves with its
-// Cholesky factor L (column-major, lower) and dot products with a subset
-// of the rows of A.
+// Cholesky factor L (column-major, lower), dot products with a subset of
+// the rows of A, and the removal of a column from an upper triangle.
 //
 // The solver does one or two of these per iteration at n = 40..180, where
 // a column-by-column solve is bound by its dependency chain (each unknown
@@ -12,6 +12,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Jacobi>
 
 namespace gpmpc::core::qp_detail {
 
@@ -136,6 +137,25 @@ inline void dot_rows(const double* A, int n, const int* rows, int count, const d
     double sum = a.sum();
     for (; j < n; ++j) sum += r[j] * x[j];
     out[k] = sum;
+  }
+}
+
+// Removes column k of the size x size upper triangle R (ld any), leaving
+// a size - 1 triangle: the columns after k move left, and Givens rotations
+// of rows j, j + 1 restore the triangle; rotate(j, rotation) is called for
+// each, for whatever else must turn with R.
+template <typename Triangle, typename Rotate>
+void remove_triangle_column(Triangle& R, int size, int k, Rotate rotate) noexcept {
+  for (int j = k; j + 1 < size; ++j) R.col(j).head(j + 2) = R.col(j + 1).head(j + 2);
+  for (int j = k; j + 1 < size; ++j) {
+    Eigen::JacobiRotation<double> rotation;
+    double diagonal = 0.0;
+    rotation.makeGivens(R(j, j), R(j + 1, j), &diagonal);
+    R(j, j) = diagonal;
+    R(j + 1, j) = 0.0;
+    const int right = size - 2 - j;  // columns j+1 .. size-2
+    if (right > 0) R.block(0, j + 1, size, right).applyOnTheLeft(j, j + 1, rotation.adjoint());
+    rotate(j, rotation);
   }
 }
 
