@@ -113,16 +113,16 @@ class ActiveSetQp {
   // Constraint ids: 0..n-1 are the bounds, n..n+m-1 the rows of A.
   bool is_bound(int c) const noexcept { return c < n_; }
 
-  MatrixMap cholesky_storage() noexcept { return MatrixMap(l_storage_.data(), n_, n_); }
-  ConstMatrixMap factor() const noexcept { return ConstMatrixMap(l_storage_.data(), n_, n_); }
+  MatrixMap cholesky_storage() noexcept { return MatrixMap(factor_storage_.data(), n_, n_); }
+  ConstMatrixMap factor() const noexcept { return ConstMatrixMap(factor_storage_.data(), n_, n_); }
   RowMatrixMap rows_storage() noexcept { return RowMatrixMap(a_storage_.data(), m_, n_); }
   ConstRowMatrixMap rows() const noexcept { return ConstRowMatrixMap(a_storage_.data(), m_, n_); }
   // Orthonormal basis of L^-1 N (N: the working set's normals), n x q.
-  MatrixMap basis() noexcept { return MatrixMap(q_storage_.data(), n_, q_); }
-  ConstMatrixMap basis() const noexcept { return ConstMatrixMap(q_storage_.data(), n_, q_); }
+  MatrixMap basis() noexcept { return MatrixMap(basis_storage_.data(), n_, working_set_size_); }
+  ConstMatrixMap basis() const noexcept { return ConstMatrixMap(basis_storage_.data(), n_, working_set_size_); }
   Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> basis_column(int k) noexcept {
     return Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>(
-        q_storage_.data() + static_cast<Eigen::Index>(k) * n_, n_);
+        basis_storage_.data() + static_cast<Eigen::Index>(k) * n_, n_);
   }
 
   // Lower and upper normalised bound of constraint c.
@@ -147,7 +147,8 @@ class ActiveSetQp {
   // stale_warm_start_min_drops of them and more than
   // stale_warm_start_fraction. Works on their Gram matrix, not on the
   // factorisation, so that a stale set costs no basis updates. Needs the
-  // candidates' L^-1 n in the basis columns q_.. q_ + candidate_count_ - 1.
+  // candidates' L^-1 n in the candidate_count_ basis columns from
+  // working_set_size_ on.
   bool warm_start_is_stale() noexcept;
   // Factorisation update: w = L^-1 n for normal n = sign * n_c.
   void transform_normal(int c, Scalar sign) noexcept;
@@ -169,10 +170,10 @@ class ActiveSetQp {
   void update_x() noexcept;
   // v = L^-1 v and v = L^-T v.
   void solve_with_factor(VectorN& v) const noexcept {
-    qp_detail::solve_lower_in_place(l_storage_.data(), n_, inverse_diagonal_.data(), n_, v.data());
+    qp_detail::solve_lower_in_place(factor_storage_.data(), n_, inverse_diagonal_.data(), n_, v.data());
   }
   void solve_with_factor_transpose(VectorN& v) const noexcept {
-    qp_detail::solve_lower_transpose_in_place(l_storage_.data(), n_, inverse_diagonal_.data(), n_, v.data());
+    qp_detail::solve_lower_transpose_in_place(factor_storage_.data(), n_, inverse_diagonal_.data(), n_, v.data());
   }
   // Removes inequalities with multipliers below -dual_tolerance, most
   // negative first, re-solving after each; clamps the rest at >= 0.
@@ -191,16 +192,16 @@ class ActiveSetQp {
   QpSettings settings_;
   bool matrices_set_ = false;
   bool vectors_set_ = false;
-  bool trivially_infeasible_ = false;
   int n_ = 0;
   int m_ = 0;
-  int q_ = 0;  // size of the working set
+  int working_set_size_ = 0;  // q: constraints in the working set
 
   // Heap buffers sized once in the constructor.
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> l_storage_;  // n x n: Cholesky factor L (lower)
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> a_storage_;  // m x n, row-major: A with unit rows
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> q_storage_;  // n x q: basis of L^-1 N
-  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> r_storage_;  // q x q (ld kMaxN): L^-1 N = Q R
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> factor_storage_;  // n x n: Cholesky factor L (lower)
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> a_storage_;       // m x n, row-major: A with unit rows
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> basis_storage_;   // n x q: Q, orthonormal basis of L^-1 N
+  // q x q (ld kMaxN), upper: R, with L^-1 N = Q R.
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> basis_triangle_;
 
   // Problem vectors (bounds of rows divided by the row norms).
   VectorN g_, lb_, ub_;

@@ -68,15 +68,15 @@ inline void scale(const double* from, double factor, int size, double* to) noexc
 template <int kMaxN, int kMaxM>
 ActiveSetQp<kMaxN, kMaxM>::ActiveSetQp(const QpSettings& settings)
     : settings_(qp_detail::settings_valid(settings) ? settings : QpSettings{}),
-      l_storage_(static_cast<Eigen::Index>(kMaxN) * kMaxN),
+      factor_storage_(static_cast<Eigen::Index>(kMaxN) * kMaxN),
       a_storage_(static_cast<Eigen::Index>(kMaxM) * kMaxN),
-      q_storage_(static_cast<Eigen::Index>(kMaxN) * kMaxN),
-      r_storage_(kMaxN, kMaxN),
+      basis_storage_(static_cast<Eigen::Index>(kMaxN) * kMaxN),
+      basis_triangle_(kMaxN, kMaxN),
       preview_r_(kMaxN, kMaxN) {
-  l_storage_.setZero();
+  factor_storage_.setZero();
   a_storage_.setZero();
-  q_storage_.setZero();
-  r_storage_.setZero();
+  basis_storage_.setZero();
+  basis_triangle_.setZero();
   preview_r_.setZero();
   preview_rhs_.setZero(kMaxN);
   preview_u_.setZero(kMaxN);

@@ -148,14 +148,14 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
     while (!added) {
       const Scalar norm_w2 = orthogonalize(norm_w);
       const bool dependent = !(norm_w2 > settings_.dependency_tolerance * norm_w);
-      r_.head(q_) = d_.head(q_);
-      r_storage_.topLeftCorner(q_, q_).template triangularView<Eigen::Upper>().solveInPlace(r_.head(q_));
+      r_.head(working_set_size_) = d_.head(working_set_size_);
+      basis_triangle_.topLeftCorner(working_set_size_, working_set_size_).template triangularView<Eigen::Upper>().solveInPlace(r_.head(working_set_size_));
 
       // Dual step length: the first inequality multiplier to reach zero.
-      const Scalar r_scale = q_ > 0 ? r_.head(q_).cwiseAbs().maxCoeff() : 0.0;
+      const Scalar r_scale = working_set_size_ > 0 ? r_.head(working_set_size_).cwiseAbs().maxCoeff() : 0.0;
       Scalar t_dual = kInf;
       int blocking = -1;
-      for (int k = 0; k < q_; ++k) {
+      for (int k = 0; k < working_set_size_; ++k) {
         if (active_equality_[k] || !(r_[k] > tol_ratio * r_scale)) continue;
         const Scalar ratio = std::max(u_[k], 0.0) / r_[k];
         if (ratio < t_dual) {
@@ -189,7 +189,7 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
         x_current_ = false;
         last_scan_current_ = false;
       }
-      u_.head(q_).noalias() -= t * r_.head(q_);
+      u_.head(working_set_size_).noalias() -= t * r_.head(working_set_size_);
       u_p += t;
       ++iterations_;
       from_factors = false;
@@ -219,13 +219,13 @@ void ActiveSetQp<kMaxN, kMaxM>::finish() noexcept {
   res.status = status_;
   res.iterations = iterations_;
   res.rows_scanned = rows_scanned_;
-  res.active_count = q_;
+  res.active_count = working_set_size_;
   res.warm_start_dropped = warm_start_dropped_;
   res.x = x_;
   res.lambda_bounds.setZero(n_);
   res.lambda_rows.setZero(m_);
   res.working_set.clear(n_, m_);
-  for (int k = 0; k < q_; ++k) {
+  for (int k = 0; k < working_set_size_; ++k) {
     const int c = active_id_[k];
     const Scalar signed_u = active_sign_[k] * u_[k];
     if (is_bound(c)) {
@@ -263,7 +263,7 @@ void ActiveSetQp<kMaxN, kMaxM>::finish() noexcept {
     z_ -= res.lambda_bounds;
     kkt.dual = 0.0;
     kkt.complementarity = 0.0;
-    for (int k = 0; k < q_; ++k) {
+    for (int k = 0; k < working_set_size_; ++k) {
       const int c = active_id_[k];
       const Scalar signed_u = active_sign_[k] * u_[k];
       if (!is_bound(c)) z_.noalias() -= signed_u * rows().row(c - n_).transpose();

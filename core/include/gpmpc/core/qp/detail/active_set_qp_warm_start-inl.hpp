@@ -99,10 +99,10 @@ template <int kMaxN, int kMaxM>
 bool ActiveSetQp<kMaxN, kMaxM>::add_warm_start_constraints() noexcept {
   list_warm_start_candidates();
   const int count = candidate_count_;
-  const int first_column = q_;
+  const int first_column = working_set_size_;
   // The candidates' L^-1 n go into the free basis columns (when they fit),
   // for the preview and then for the appends.
-  const bool fits = count <= n_ - q_;
+  const bool fits = count <= n_ - working_set_size_;
   if (fits) {
     for (int j = 0; j < count; ++j) {
       const auto k = static_cast<std::size_t>(j);
@@ -118,7 +118,7 @@ bool ActiveSetQp<kMaxN, kMaxM>::add_warm_start_constraints() noexcept {
       try_append(candidate_id_[k], candidate_sign_[k], false, 0.0);
       continue;
     }
-    // Column first_column + j is at or after the next basis column q_.
+    // Column first_column + j is at or after the next free basis column.
     w_ = basis_column(first_column + j);
     try_append_transformed(candidate_id_[k], candidate_sign_[k], false, 0.0, candidate_norm_[k]);
   }
@@ -133,10 +133,10 @@ bool ActiveSetQp<kMaxN, kMaxM>::warm_start_is_stale() noexcept {
   // W orthogonal to Q_E (P = Q_E'W) and h = b - W'y0 - P'v_E, v_E being
   // the equalities' R_E^-T b_E - Q_E'y0. G = R'R is factorised in
   // candidate order, skipping dependent candidates as the appends would.
-  const int e = q_;
+  const int e = working_set_size_;
   const int count = candidate_count_;
-  const ConstMatrixMap W(q_storage_.data() + static_cast<Eigen::Index>(e) * n_, n_, count);
-  const ConstMatrixMap QE(q_storage_.data(), n_, e);
+  const ConstMatrixMap W(basis_storage_.data() + static_cast<Eigen::Index>(e) * n_, n_, count);
+  const ConstMatrixMap QE(basis_storage_.data(), n_, e);
   auto& R = preview_r_;
   // G's upper triangle, four dot products at a time.
   for (int j = 0; j < count; ++j) {
@@ -154,7 +154,8 @@ bool ActiveSetQp<kMaxN, kMaxM>::warm_start_is_stale() noexcept {
     // P is kept below the rows G uses (count + e <= n).
     auto P = preview_r_.block(count, 0, e, count);
     for (int k = 0; k < e; ++k) work_q_[k] = active_rhs_[static_cast<std::size_t>(k)];
-    r_storage_.topLeftCorner(e, e).transpose().template triangularView<Eigen::Lower>().solveInPlace(work_q_.head(e));
+    basis_triangle_.topLeftCorner(e, e).transpose().template triangularView<Eigen::Lower>().solveInPlace(
+        work_q_.head(e));
     work_q_.head(e).noalias() -= QE.transpose() * y0_;
     for (int j = 0; j < count; ++j) {
       P.col(j).noalias() = QE.transpose() * W.col(j);

@@ -31,7 +31,7 @@ typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::normal_dot
 
 template <int kMaxN, int kMaxM>
 void ActiveSetQp<kMaxN, kMaxM>::reset_working_set() noexcept {
-  q_ = 0;
+  working_set_size_ = 0;
   std::fill(side_of_.begin(), side_of_.begin() + n_ + m_, ActiveSide::kInactive);
 }
 
@@ -43,7 +43,7 @@ void ActiveSetQp<kMaxN, kMaxM>::transform_normal(int c, Scalar sign) noexcept {
     w_.setZero();
     w_[c] = sign;
     const Eigen::Index corner = static_cast<Eigen::Index>(c) * n_ + c;
-    qp_detail::solve_lower_in_place(l_storage_.data() + corner, n_, inverse_diagonal_.data() + c, tail,
+    qp_detail::solve_lower_in_place(factor_storage_.data() + corner, n_, inverse_diagonal_.data() + c, tail,
                                     w_.data() + c);
   } else {
     w_ = rows().row(c - n_).transpose() * sign;
@@ -53,10 +53,11 @@ void ActiveSetQp<kMaxN, kMaxM>::transform_normal(int c, Scalar sign) noexcept {
 
 template <int kMaxN, int kMaxM>
 typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::orthogonalize(Scalar norm_w) noexcept {
+  const int size = working_set_size_;
   w2_ = w_;
-  if (q_ == 0) return w2_.norm();
-  if (q_ >= n_) {
-    d_.head(q_).noalias() = basis().transpose() * w_;
+  if (size == 0) return w2_.norm();
+  if (size >= n_) {
+    d_.head(size).noalias() = basis().transpose() * w_;
     w2_.setZero();
     return 0.0;
   }
@@ -65,13 +66,13 @@ typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::orthogonal
   // cancelled much of w ("twice is enough"; the test of Daniel, Gragg,
   // Kaufman and Stewart, 1976): the remainder is then orthogonal to the
   // basis to working precision.
-  d_.head(q_).noalias() = Q.transpose() * w2_;
-  w2_.noalias() -= Q * d_.head(q_);
+  d_.head(size).noalias() = Q.transpose() * w2_;
+  w2_.noalias() -= Q * d_.head(size);
   Scalar norm_w2 = w2_.norm();
   if (norm_w2 < qp_detail::kReorthogonalizeBelow * norm_w) {
-    work_q_.head(q_).noalias() = Q.transpose() * w2_;
-    w2_.noalias() -= Q * work_q_.head(q_);
-    d_.head(q_) += work_q_.head(q_);
+    work_q_.head(size).noalias() = Q.transpose() * w2_;
+    w2_.noalias() -= Q * work_q_.head(size);
+    d_.head(size) += work_q_.head(size);
     norm_w2 = w2_.norm();
   }
   return norm_w2;
@@ -80,22 +81,22 @@ typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::orthogonal
 template <int kMaxN, int kMaxM>
 void ActiveSetQp<kMaxN, kMaxM>::append(int c, Scalar sign, bool equality, Scalar multiplier,
                                        Scalar norm_w2) noexcept {
-  const int k = q_;
+  const int k = working_set_size_;
   basis_column(k) = w2_ * (1.0 / norm_w2);
-  r_storage_.col(k).head(k) = d_.head(k);
-  r_storage_(k, k) = norm_w2;
+  basis_triangle_.col(k).head(k) = d_.head(k);
+  basis_triangle_(k, k) = norm_w2;
   active_id_[k] = c;
   active_sign_[k] = sign;
   active_rhs_[k] = signed_bound(c, sign);
   active_equality_[k] = equality;
   u_[k] = multiplier;
   side_of_[c] = equality ? ActiveSide::kEquality : (sign > 0.0 ? ActiveSide::kLower : ActiveSide::kUpper);
-  ++q_;
+  ++working_set_size_;
 }
 
 template <int kMaxN, int kMaxM>
 bool ActiveSetQp<kMaxN, kMaxM>::try_append(int c, Scalar sign, bool equality, Scalar multiplier) noexcept {
-  if (q_ >= n_) return false;
+  if (working_set_size_ >= n_) return false;
   transform_normal(c, sign);
   return try_append_transformed(c, sign, equality, multiplier, w_.norm());
 }
@@ -111,9 +112,9 @@ bool ActiveSetQp<kMaxN, kMaxM>::try_append_transformed(int c, Scalar sign, bool 
 
 template <int kMaxN, int kMaxM>
 void ActiveSetQp<kMaxN, kMaxM>::remove(int k) noexcept {
-  const int q = q_;
+  const int size = working_set_size_;
   side_of_[active_id_[k]] = ActiveSide::kInactive;
-  for (int j = k; j + 1 < q; ++j) {
+  for (int j = k; j + 1 < size; ++j) {
     active_id_[j] = active_id_[j + 1];
     active_sign_[j] = active_sign_[j + 1];
     active_rhs_[j] = active_rhs_[j + 1];
@@ -121,15 +122,16 @@ void ActiveSetQp<kMaxN, kMaxM>::remove(int k) noexcept {
     u_[j] = u_[j + 1];
   }
   // The basis turns with R, so that basis * R is still L^-1 N.
-  MatrixMap Q(q_storage_.data(), n_, q);
-  qp_detail::remove_triangle_column(r_storage_, q, k, [&Q](int j, const Eigen::JacobiRotation<Scalar>& rotation) {
-    Q.applyOnTheRight(j, j + 1, rotation);
-  });
-  --q_;
+  MatrixMap Q(basis_storage_.data(), n_, size);
+  qp_detail::remove_triangle_column(basis_triangle_, size, k,
+                                    [&Q](int j, const Eigen::JacobiRotation<Scalar>& rotation) {
+                                      Q.applyOnTheRight(j, j + 1, rotation);
+                                    });
+  --working_set_size_;
   // Keep R's diagonal positive: flip the sign of a column pair if needed.
-  for (int j = k; j < q_; ++j) {
-    if (r_storage_(j, j) < 0.0) {
-      r_storage_.row(j).segment(j, q_ - j) *= -1.0;
+  for (int j = k; j < working_set_size_; ++j) {
+    if (basis_triangle_(j, j) < 0.0) {
+      basis_triangle_.row(j).segment(j, working_set_size_ - j) *= -1.0;
       Q.col(j) *= -1.0;
     }
   }
@@ -137,23 +139,24 @@ void ActiveSetQp<kMaxN, kMaxM>::remove(int k) noexcept {
 
 template <int kMaxN, int kMaxM>
 void ActiveSetQp<kMaxN, kMaxM>::solve_on_working_set(bool with_x) noexcept {
-  if (q_ == 0) {
+  const int size = working_set_size_;
+  if (size == 0) {
     y_ = y0_;
   } else {
     // With L^-1 N = Q R: v = R^-T b - Q'y0, u = R^-1 v, y = y0 + Q v.
     const auto Q = basis();
-    const auto R = r_storage_.topLeftCorner(q_, q_);
-    for (int k = 0; k < q_; ++k) v_[k] = active_rhs_[k];
-    R.transpose().template triangularView<Eigen::Lower>().solveInPlace(v_.head(q_));
-    v_.head(q_).noalias() -= Q.transpose() * y0_;
-    u_.head(q_) = v_.head(q_);
-    R.template triangularView<Eigen::Upper>().solveInPlace(u_.head(q_));
+    const auto R = basis_triangle_.topLeftCorner(size, size);
+    for (int k = 0; k < size; ++k) v_[k] = active_rhs_[k];
+    R.transpose().template triangularView<Eigen::Lower>().solveInPlace(v_.head(size));
+    v_.head(size).noalias() -= Q.transpose() * y0_;
+    u_.head(size) = v_.head(size);
+    R.template triangularView<Eigen::Upper>().solveInPlace(u_.head(size));
     y_ = y0_;
-    y_.noalias() += Q * v_.head(q_);
+    y_.noalias() += Q * v_.head(size);
   }
   x_current_ = false;
   last_scan_current_ = false;
-  refinement_pending_ = q_ > 0;
+  refinement_pending_ = size > 0;
   if (with_x) update_x();
 }
 
@@ -170,24 +173,25 @@ void ActiveSetQp<kMaxN, kMaxM>::update_x() noexcept {
   // One step of iterative refinement when the working set is not met to
   // working precision (nearly dependent rows): residual b - N'x, then
   // v += R^-T res, u += R^-1 (R^-T res), y += Q (R^-T res).
-  const auto R = r_storage_.topLeftCorner(q_, q_);
+  const int size = working_set_size_;
+  const auto R = basis_triangle_.topLeftCorner(size, size);
   int active_rows = 0;
-  for (int k = 0; k < q_; ++k) {
+  for (int k = 0; k < size; ++k) {
     if (!is_bound(active_id_[k])) scan_rows_[static_cast<std::size_t>(active_rows++)] = active_id_[k] - n_;
   }
   qp_detail::dot_rows(a_storage_.data(), n_, scan_rows_.data(), active_rows, x_.data(), work_n_.data());
   Scalar worst = 0.0;
-  for (int k = 0, row = 0; k < q_; ++k) {
+  for (int k = 0, row = 0; k < size; ++k) {
     const int c = active_id_[k];
     const Scalar value = is_bound(c) ? x_[c] : work_n_[row++];
     work_q_[k] = active_rhs_[k] - active_sign_[k] * value;
     worst = std::max(worst, std::abs(work_q_[k]) / std::max(1.0, std::abs(active_rhs_[k])));
   }
   if (!(worst > qp_detail::kRefinementThreshold)) return;
-  R.transpose().template triangularView<Eigen::Lower>().solveInPlace(work_q_.head(q_));
-  y_.noalias() += basis() * work_q_.head(q_);
-  R.template triangularView<Eigen::Upper>().solveInPlace(work_q_.head(q_));
-  u_.head(q_) += work_q_.head(q_);
+  R.transpose().template triangularView<Eigen::Lower>().solveInPlace(work_q_.head(size));
+  y_.noalias() += basis() * work_q_.head(size);
+  R.template triangularView<Eigen::Upper>().solveInPlace(work_q_.head(size));
+  u_.head(size) += work_q_.head(size);
   x_ = y_;
   solve_with_factor_transpose(x_);
 }
@@ -209,14 +213,14 @@ int ActiveSetQp<kMaxN, kMaxM>::most_negative_multiplier(const ActiveVector& u, i
 template <int kMaxN, int kMaxM>
 bool ActiveSetQp<kMaxN, kMaxM>::restore_dual_feasibility() noexcept {
   for (;;) {
-    const int worst = most_negative_multiplier(u_, q_, active_equality_.data());
+    const int worst = most_negative_multiplier(u_, working_set_size_, active_equality_.data());
     if (worst < 0) break;
     if (limit_reached()) return false;
     remove(worst);
     ++iterations_;
     solve_on_working_set(false);
   }
-  for (int k = 0; k < q_; ++k) {
+  for (int k = 0; k < working_set_size_; ++k) {
     if (!active_equality_[k] && u_[k] < 0.0) u_[k] = 0.0;
   }
   return true;
