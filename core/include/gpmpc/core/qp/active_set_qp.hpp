@@ -187,6 +187,39 @@ class ActiveSetQp {
   int most_violated(Scalar* sign) noexcept;
   Scalar max_scaled_violation(const VectorN& x) noexcept;
   bool limit_reached() noexcept;
+
+  // What bringing a violated constraint into the working set came to.
+  enum class Entry : std::int8_t {
+    kAdded,    // a full step made it active
+    kRecheck,  // no step reaches it, but the iterate came from the steps' updates:
+               // re-solve from the factors and scan again
+    kStopped,  // infeasible (status_ says so) or a limit was hit
+  };
+  // Resets the counters and flags of one solve and starts its clock.
+  void begin_solve() noexcept;
+  // The result of a solve() before the set-up has succeeded.
+  void finish_not_set_up() noexcept;
+  // The main loop, from a dual feasible working set: brings the most
+  // violated constraint in until none is violated, or a limit,
+  // infeasibility or a numerical failure ends the solve (status_).
+  void iterate() noexcept;
+  // Brings the violated constraint p (side sign) in: partial steps drop
+  // blocking constraints until the full step makes p active (or no step
+  // exists: infeasible).
+  Entry bring_in(int p, Scalar sign) noexcept;
+  // r_ = R^-1 d_ (the entering normal's basis coefficients) and the dual
+  // step length: where the first inequality multiplier reaches zero (inf
+  // if none decreases); *blocking is its position, or -1.
+  Scalar dual_step_length(int* blocking) noexcept;
+  // The primal step length that makes the entering constraint active
+  // (w_ = L^-1 sign n_p, rhs_p its signed bound, norm_w2 = |w2_| > 0).
+  Scalar primal_step_length(Scalar rhs_p, Scalar norm_w2) const noexcept;
+  // Moves y_ by t w2_ (unless the normal is dependent) and the multipliers
+  // by -t r_, and counts the step.
+  void take_step(Scalar t, bool dependent) noexcept;
+  // The working set's minimum recomputed from the factors, then
+  // restore_dual_feasibility(); false if a limit was hit.
+  bool resolve_from_factors() noexcept;
   void finish() noexcept;
 
   QpSettings settings_;
@@ -223,6 +256,9 @@ class ActiveSetQp {
   bool x_current_ = false;
   // The working set was re-solved and its residual not yet checked.
   bool refinement_pending_ = false;
+  // y_ and u_ come from the factors (solve_on_working_set) rather than
+  // from the steps' updates.
+  bool from_factors_ = false;
   bool warm_start_dropped_ = false;
 
   // Iterates and work vectors.

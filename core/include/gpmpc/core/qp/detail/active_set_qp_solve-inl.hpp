@@ -13,6 +13,10 @@ namespace gpmpc::core {
 
 namespace qp_detail {
 
+// An entry of the dual step direction r blocks a step only above this
+// fraction of r's largest entry.
+constexpr double kBlockingRatio = 1e-12;
+
 inline double monotonic_seconds() noexcept {
   using Clock = std::chrono::steady_clock;
   return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
@@ -66,22 +70,9 @@ bool ActiveSetQp<kMaxN, kMaxM>::limit_reached() noexcept {
 
 template <int kMaxN, int kMaxM>
 const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::solve() noexcept {
-  start_time_s_ = qp_detail::monotonic_seconds();
-  iterations_ = 0;
-  rows_scanned_ = 0;
-  last_scan_current_ = false;
-  scan_reference_valid_ = false;
-  x_current_ = false;
-  refinement_pending_ = false;
-  warm_start_dropped_ = false;
+  begin_solve();
   if (!is_set_up()) {
-    result_.status = QpStatus::kNotSetUp;
-    result_.iterations = 0;
-    result_.rows_scanned = 0;
-    result_.x_feasible = false;
-    result_.x_from_guess = false;
-    result_.warm_start_dropped = false;
-    result_.solve_time_s = qp_detail::monotonic_seconds() - start_time_s_;
+    finish_not_set_up();
     return result_;
   }
 
@@ -96,120 +87,151 @@ const typename ActiveSetQp<kMaxN, kMaxM>::Result& ActiveSetQp<kMaxN, kMaxM>::sol
   if (!consistent) {
     status_ = QpStatus::kInfeasible;
     solve_on_working_set(true);
-    finish();
-    return result_;
-  }
-
-  add_equalities();
-  warm_start_dropped_ = add_warm_start_constraints();
-  solve_on_working_set(true);
-  if (!restore_dual_feasibility()) {
-    finish();
-    return result_;
-  }
-
-  const Scalar tol_ratio = 1e-12;
-  // Whether y_ and u_ come from the factors (solve_on_working_set) rather
-  // than from the steps' updates.
-  bool from_factors = true;
-  const auto resolve_from_factors = [this, &from_factors] {
+  } else {
+    add_equalities();
+    warm_start_dropped_ = add_warm_start_constraints();
     solve_on_working_set(true);
-    from_factors = true;
-    return restore_dual_feasibility();
-  };
+    if (restore_dual_feasibility()) iterate();
+  }
+  finish();
+  return result_;
+}
+
+template <int kMaxN, int kMaxM>
+void ActiveSetQp<kMaxN, kMaxM>::begin_solve() noexcept {
+  start_time_s_ = qp_detail::monotonic_seconds();
+  iterations_ = 0;
+  rows_scanned_ = 0;
+  last_scan_current_ = false;
+  scan_reference_valid_ = false;
+  x_current_ = false;
+  refinement_pending_ = false;
+  warm_start_dropped_ = false;
+}
+
+template <int kMaxN, int kMaxM>
+void ActiveSetQp<kMaxN, kMaxM>::finish_not_set_up() noexcept {
+  result_.status = QpStatus::kNotSetUp;
+  result_.iterations = 0;
+  result_.rows_scanned = 0;
+  result_.x_feasible = false;
+  result_.x_from_guess = false;
+  result_.warm_start_dropped = false;
+  result_.solve_time_s = qp_detail::monotonic_seconds() - start_time_s_;
+}
+
+template <int kMaxN, int kMaxM>
+void ActiveSetQp<kMaxN, kMaxM>::iterate() noexcept {
+  from_factors_ = true;
   for (;;) {
     update_x();
     if (!x_.allFinite()) {
       status_ = QpStatus::kNumericalFailure;
-      break;
+      return;
     }
     Scalar sign = 1.0;
     const int p = most_violated(&sign);
     if (p < 0) {
-      if (from_factors) {
+      if (from_factors_) {
         status_ = QpStatus::kOptimal;
-        break;
+        return;
       }
       // The steps' updates carry rounding: the optimum is confirmed on the
       // minimum recomputed from the factors (and refined).
-      if (!resolve_from_factors()) break;
+      if (!resolve_from_factors()) return;
       continue;
     }
-    if (limit_reached()) break;
-
-    // Bring p in: partial steps drop blocking constraints until the full
-    // step makes p active (or no step exists: infeasible).
-    transform_normal(p, sign);
-    const Scalar norm_w = w_.norm();
-    const Scalar rhs_p = signed_bound(p, sign);
-    Scalar u_p = 0.0;
-    bool added = false;
-    bool resolve = false;
-    while (!added) {
-      const Scalar norm_w2 = orthogonalize(norm_w);
-      const bool dependent = !(norm_w2 > settings_.dependency_tolerance * norm_w);
-      r_.head(working_set_size_) = d_.head(working_set_size_);
-      basis_triangle_.topLeftCorner(working_set_size_, working_set_size_).template triangularView<Eigen::Upper>().solveInPlace(r_.head(working_set_size_));
-
-      // Dual step length: the first inequality multiplier to reach zero.
-      const Scalar r_scale = working_set_size_ > 0 ? r_.head(working_set_size_).cwiseAbs().maxCoeff() : 0.0;
-      Scalar t_dual = kInf;
-      int blocking = -1;
-      for (int k = 0; k < working_set_size_; ++k) {
-        if (active_equality_[k] || !(r_[k] > tol_ratio * r_scale)) continue;
-        const Scalar ratio = std::max(u_[k], 0.0) / r_[k];
-        if (ratio < t_dual) {
-          t_dual = ratio;
-          blocking = k;
-        }
-      }
-      // Primal step length: the step that makes p active. The iterate is
-      // kept as y = L'x, where p's slack is w'y (w = L^-1 sign n_p), and
-      // moves by t w2 (x by t L^-T w2): w2 is orthogonal to the working
-      // set's L^-1 n, and w'w2 = |w2|^2.
-      Scalar t_primal = kInf;
-      if (!dependent) {
-        const Scalar slack = w_.dot(y_) - rhs_p;
-        t_primal = std::max(-slack, 0.0) / (norm_w2 * norm_w2);
-      }
-      if (blocking < 0 && !std::isfinite(t_primal)) {
-        // Before p is declared unreachable, make sure that its violation
-        // is not the updates' rounding.
-        if (!from_factors) {
-          resolve = true;
-          break;
-        }
-        status_ = QpStatus::kInfeasible;
+    if (limit_reached()) return;
+    switch (bring_in(p, sign)) {
+      case Entry::kAdded:
+        if (!restore_dual_feasibility()) return;
         break;
-      }
-      const Scalar t = std::min(t_dual, t_primal);
-      const bool full_step = t_primal <= t_dual;
-      if (!dependent && t > 0.0) {
-        y_.noalias() += t * w2_;
-        x_current_ = false;
-        last_scan_current_ = false;
-      }
-      u_.head(working_set_size_).noalias() -= t * r_.head(working_set_size_);
-      u_p += t;
-      ++iterations_;
-      from_factors = false;
-      if (full_step) {
-        append(p, sign, lower_of(p) == upper_of(p), u_p, norm_w2);
-        added = true;
-      } else {
-        remove(blocking);
-        if (limit_reached()) break;
-      }
+      case Entry::kRecheck:
+        if (!resolve_from_factors()) return;
+        break;
+      case Entry::kStopped:
+        return;
     }
-    if (resolve) {
-      if (!resolve_from_factors()) break;
-      continue;
-    }
-    if (!added) break;
-    if (!restore_dual_feasibility()) break;
   }
-  finish();
-  return result_;
+}
+
+template <int kMaxN, int kMaxM>
+typename ActiveSetQp<kMaxN, kMaxM>::Entry ActiveSetQp<kMaxN, kMaxM>::bring_in(int p, Scalar sign) noexcept {
+  transform_normal(p, sign);
+  const Scalar norm_w = w_.norm();
+  const Scalar rhs_p = signed_bound(p, sign);
+  Scalar u_p = 0.0;
+  for (;;) {
+    const Scalar norm_w2 = orthogonalize(norm_w);
+    const bool dependent = !(norm_w2 > settings_.dependency_tolerance * norm_w);
+    int blocking = -1;
+    const Scalar t_dual = dual_step_length(&blocking);
+    const Scalar t_primal = dependent ? kInf : primal_step_length(rhs_p, norm_w2);
+    if (blocking < 0 && !std::isfinite(t_primal)) {
+      // Before p is declared unreachable, make sure that its violation
+      // is not the updates' rounding.
+      if (!from_factors_) return Entry::kRecheck;
+      status_ = QpStatus::kInfeasible;
+      return Entry::kStopped;
+    }
+    const Scalar t = std::min(t_dual, t_primal);
+    take_step(t, dependent);
+    u_p += t;
+    if (t_primal <= t_dual) {
+      append(p, sign, lower_of(p) == upper_of(p), u_p, norm_w2);
+      return Entry::kAdded;
+    }
+    remove(blocking);
+    if (limit_reached()) return Entry::kStopped;
+  }
+}
+
+template <int kMaxN, int kMaxM>
+typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::dual_step_length(int* blocking) noexcept {
+  const int size = working_set_size_;
+  r_.head(size) = d_.head(size);
+  basis_triangle_.topLeftCorner(size, size).template triangularView<Eigen::Upper>().solveInPlace(r_.head(size));
+  const Scalar r_scale = size > 0 ? r_.head(size).cwiseAbs().maxCoeff() : 0.0;
+  Scalar t_dual = kInf;
+  *blocking = -1;
+  for (int k = 0; k < size; ++k) {
+    if (active_equality_[k] || !(r_[k] > qp_detail::kBlockingRatio * r_scale)) continue;
+    const Scalar ratio = std::max(u_[k], 0.0) / r_[k];
+    if (ratio < t_dual) {
+      t_dual = ratio;
+      *blocking = k;
+    }
+  }
+  return t_dual;
+}
+
+template <int kMaxN, int kMaxM>
+typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::primal_step_length(
+    Scalar rhs_p, Scalar norm_w2) const noexcept {
+  // The iterate is kept as y = L'x, where p's slack is w'y (w = L^-1 sign
+  // n_p), and moves by t w2 (x by t L^-T w2): w2 is orthogonal to the
+  // working set's L^-1 n, and w'w2 = |w2|^2.
+  const Scalar slack = w_.dot(y_) - rhs_p;
+  return std::max(-slack, 0.0) / (norm_w2 * norm_w2);
+}
+
+template <int kMaxN, int kMaxM>
+void ActiveSetQp<kMaxN, kMaxM>::take_step(Scalar t, bool dependent) noexcept {
+  if (!dependent && t > 0.0) {
+    y_.noalias() += t * w2_;
+    x_current_ = false;
+    last_scan_current_ = false;
+  }
+  u_.head(working_set_size_).noalias() -= t * r_.head(working_set_size_);
+  ++iterations_;
+  from_factors_ = false;
+}
+
+template <int kMaxN, int kMaxM>
+bool ActiveSetQp<kMaxN, kMaxM>::resolve_from_factors() noexcept {
+  solve_on_working_set(true);
+  from_factors_ = true;
+  return restore_dual_feasibility();
 }
 
 template <int kMaxN, int kMaxM>
