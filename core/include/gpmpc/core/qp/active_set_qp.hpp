@@ -133,6 +133,18 @@ class ActiveSetQp {
   // n_c' x for the normalised (unsigned) normal of c.
   Scalar normal_dot(int c, const VectorN& v) const noexcept;
 
+  // Sets n_ and m_ and gives the problem vectors those sizes (their
+  // capacity is inline: nothing is allocated). Only when they change, so
+  // that the set_matrices() of every control step resizes nothing.
+  void set_dimensions(int n, int m) noexcept;
+  // Copies the lower triangle of H into L's storage and factorises it in
+  // place (and 1 / diag(L)), prefetching A's coefficients meanwhile.
+  template <typename DerivedH>
+  QpError factorize(const Eigen::MatrixBase<DerivedH>& H, qp_detail::ByteSpan prefetch) noexcept;
+  // The rows of A scaled to unit norm, into the row-major storage, and
+  // their norms.
+  template <typename DerivedA>
+  QpError load_rows(const Eigen::MatrixBase<DerivedA>& A) noexcept;
   bool prepare_problem() noexcept;
   void reset_working_set() noexcept;
   void add_equalities() noexcept;
@@ -236,7 +248,8 @@ class ActiveSetQp {
   // q x q (ld kMaxN), upper: R, with L^-1 N = Q R.
   Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> basis_triangle_;
 
-  // Problem vectors (bounds of rows divided by the row norms).
+  // Problem vectors (bounds of rows divided by the row norms) and the
+  // iterates below: n or m long, set by set_dimensions().
   VectorN g_, lb_, ub_;
   VectorN inverse_diagonal_;  // n: 1 / diag(L)
   VectorM lba_, uba_;          // m: as given

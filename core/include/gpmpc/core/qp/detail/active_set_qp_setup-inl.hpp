@@ -3,8 +3,8 @@
 // scaling of A) and set_vectors().
 #pragma once
 
-#include <algorithm>
 #include <cmath>
+#include <initializer_list>
 
 #include "gpmpc/core/qp/active_set_qp.hpp"
 #include "gpmpc/core/qp/detail/kernels.hpp"
@@ -24,21 +24,6 @@ inline bool settings_valid(const QpSettings& s) noexcept {
 
 // From this size on Eigen's blocked Cholesky beats the left-looking one.
 constexpr int kBlockedCholeskyFrom = 128;
-
-constexpr Eigen::Index kCacheLine = 64;
-
-// Asks for `count` cache lines of data[0, bytes), starting at line
-// `first`, to be brought into the caches (a hint; no effect elsewhere).
-inline void prefetch_lines(const char* data, Eigen::Index bytes, Eigen::Index first, Eigen::Index count) noexcept {
-#if defined(__GNUC__)
-  const Eigen::Index end = std::min(bytes, (first + count) * kCacheLine);
-  for (Eigen::Index offset = first * kCacheLine; offset < end; offset += kCacheLine) {
-    __builtin_prefetch(data + offset, 0, 2);
-  }
-#else
-  (void)data, (void)bytes, (void)first, (void)count;
-#endif
-}
 
 // Sum of squares of a contiguous array, four lanes at a time: Eigen's
 // reduction of a short dynamic row spends more on set-up than on the sum.
@@ -108,11 +93,42 @@ QpError ActiveSetQp<kMaxN, kMaxM>::set_matrices(const Eigen::MatrixBase<DerivedH
   if (n != n_ || m != m_) {
     vectors_set_ = false;
     start_kind_ = StartKind::kCold;
+    set_dimensions(static_cast<int>(n), static_cast<int>(m));
   }
-  n_ = static_cast<int>(n);
-  m_ = static_cast<int>(m);
   matrices_set_ = false;
 
+  const QpError factor_error = factorize(H, qp_detail::coefficient_span(A));
+  if (factor_error != QpError::kNone) return factor_error;
+  const QpError rows_error = load_rows(A);
+  if (rows_error != QpError::kNone) return rows_error;
+  if (!vectors_set_) {
+    g_.setZero();
+    lb_.setConstant(-kInf);
+    ub_.setConstant(kInf);
+    lba_.setConstant(-kInf);
+    uba_.setConstant(kInf);
+  }
+  matrices_set_ = true;
+  return QpError::kNone;
+}
+
+template <int kMaxN, int kMaxM>
+void ActiveSetQp<kMaxN, kMaxM>::set_dimensions(int n, int m) noexcept {
+  n_ = n;
+  m_ = m;
+  for (VectorN* v : {&g_, &lb_, &ub_, &inverse_diagonal_, &x_scan_, &y0_, &x_, &y_, &w_, &w2_, &z_, &work_n_,
+                     &primal_guess_}) {
+    v->resize(n);
+  }
+  for (VectorM* v : {&lba_, &uba_, &row_norm_, &row_inverse_norm_, &row_lb_, &row_ub_, &row_values_, &row_margin_}) {
+    v->resize(m);
+  }
+}
+
+template <int kMaxN, int kMaxM>
+template <typename DerivedH>
+QpError ActiveSetQp<kMaxN, kMaxM>::factorize(const Eigen::MatrixBase<DerivedH>& H,
+                                             qp_detail::ByteSpan prefetch) noexcept {
   // Only the lower triangle is read (and factorised in place). A NaN or inf
   // in it always reaches the factor's diagonal, so finiteness is checked
   // there rather than element by element.
@@ -120,26 +136,14 @@ QpError ActiveSetQp<kMaxN, kMaxM>::set_matrices(const Eigen::MatrixBase<DerivedH
   L.template triangularView<Eigen::Lower>() = H.template triangularView<Eigen::Lower>();
   // A is read right after the factorisation, which works on H alone: its
   // lines are requested from memory meanwhile, a share per column.
-  const char* a_lines = nullptr;
-  Eigen::Index a_bytes = 0;
-  if constexpr (static_cast<bool>(DerivedA::Flags & Eigen::DirectAccessBit)) {
-    // The span from the first to the last coefficient, strides included.
-    const Eigen::Index outer = DerivedA::IsRowMajor ? A.rows() : A.cols();
-    const Eigen::Index inner = DerivedA::IsRowMajor ? A.cols() : A.rows();
-    if (outer > 0 && inner > 0) {
-      a_lines = reinterpret_cast<const char*>(A.derived().data());
-      a_bytes = static_cast<Eigen::Index>(sizeof(Scalar)) *
-                ((outer - 1) * A.derived().outerStride() + (inner - 1) * A.derived().innerStride() + 1);
-    }
-  }
-  const Eigen::Index lines_per_column = (a_bytes / qp_detail::kCacheLine + n_) / n_;
+  const Eigen::Index lines_per_column = (prefetch.bytes / qp_detail::kCacheLine + n_) / n_;
   bool factored = false;
   if (n_ < qp_detail::kBlockedCholeskyFrom) {
     // Left-looking, one matrix-vector product per column: faster than the
     // blocked factorisation below this size (measured: n = 90, 23 vs 35 us).
     factored = true;
     for (int j = 0; j < n_ && factored; ++j) {
-      qp_detail::prefetch_lines(a_lines, a_bytes, j * lines_per_column, lines_per_column);
+      qp_detail::prefetch_lines(prefetch.data, prefetch.bytes, j * lines_per_column, lines_per_column);
       const int below = n_ - j;
       if (j > 0) L.col(j).tail(below).noalias() -= L.bottomLeftCorner(below, j) * L.row(j).head(j).transpose();
       const Scalar pivot = L(j, j);
@@ -164,15 +168,17 @@ QpError ActiveSetQp<kMaxN, kMaxM>::set_matrices(const Eigen::MatrixBase<DerivedH
     }
     return QpError::kNotPositiveDefinite;
   }
-  inverse_diagonal_.resize(n_);
   for (int j = 0; j < n_; ++j) inverse_diagonal_[j] = 1.0 / L(j, j);
+  return QpError::kNone;
+}
 
+template <int kMaxN, int kMaxM>
+template <typename DerivedA>
+QpError ActiveSetQp<kMaxN, kMaxM>::load_rows(const Eigen::MatrixBase<DerivedA>& A) noexcept {
   // Rows get unit 2-norm so that one tolerance fits position rows (entries
-  // ~1e-4) and torque rows alike.
-  row_norm_.resize(m_);
-  row_inverse_norm_.resize(m_);
-  // Contiguous rows are read in place; anything else is first copied into
-  // the row-major storage and normalised there.
+  // ~1e-4) and torque rows alike. Contiguous rows are read in place;
+  // anything else is first copied into the row-major storage and
+  // normalised there.
   const Scalar* source = a_storage_.data();
   Eigen::Index source_stride = n_;
   if constexpr (static_cast<bool>(DerivedA::IsRowMajor) &&
@@ -192,33 +198,6 @@ QpError ActiveSetQp<kMaxN, kMaxM>::set_matrices(const Eigen::MatrixBase<DerivedH
     row_inverse_norm_[i] = norm > 0.0 ? 1.0 / norm : 0.0;
     qp_detail::scale(row, row_inverse_norm_[i], n_, scaled);
   }
-
-  g_.resize(n_);
-  lb_.resize(n_);
-  ub_.resize(n_);
-  y0_.resize(n_);
-  x_.resize(n_);
-  y_.resize(n_);
-  w_.resize(n_);
-  w2_.resize(n_);
-  z_.resize(n_);
-  work_n_.resize(n_);
-  primal_guess_.resize(n_);
-  lba_.resize(m_);
-  uba_.resize(m_);
-  row_lb_.resize(m_);
-  row_ub_.resize(m_);
-  row_values_.resize(m_);
-  row_margin_.resize(m_);
-  x_scan_.resize(n_);
-  if (!vectors_set_) {
-    g_.setZero();
-    lb_.setConstant(-kInf);
-    ub_.setConstant(kInf);
-    lba_.setConstant(-kInf);
-    uba_.setConstant(kInf);
-  }
-  matrices_set_ = true;
   return QpError::kNone;
 }
 

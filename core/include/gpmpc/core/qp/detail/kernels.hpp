@@ -1,6 +1,7 @@
-// Kernels of the QP solver's iterations: triangular solves with its
-// Cholesky factor L (column-major, lower), dot products with a subset of
-// the rows of A, and the removal of a column from an upper triangle.
+// Kernels of the QP solver: triangular solves with its Cholesky factor L
+// (column-major, lower), dot products with a subset of the rows of A, the
+// removal of a column from an upper triangle, and the prefetching of a
+// matrix's coefficients.
 //
 // The solver does one or two of these per iteration at n = 40..180, where
 // a column-by-column solve is bound by its dependency chain (each unknown
@@ -10,6 +11,8 @@
 // paid once per block, multiply by the reciprocal diagonal instead of
 // dividing, and vectorise the rest of each block (0.24 and 0.16-0.20 us).
 #pragma once
+
+#include <algorithm>
 
 #include <Eigen/Core>
 #include <Eigen/Jacobi>
@@ -157,6 +160,43 @@ void remove_triangle_column(Triangle& R, int size, int k, Rotate rotate) noexcep
     if (right > 0) R.block(0, j + 1, size, right).applyOnTheLeft(j, j + 1, rotation.adjoint());
     rotate(j, rotation);
   }
+}
+
+constexpr Eigen::Index kCacheLine = 64;
+
+// A matrix's coefficients in memory, from the first to the last, strides
+// included; empty when they are not in memory or there are none.
+struct ByteSpan {
+  const char* data = nullptr;
+  Eigen::Index bytes = 0;
+};
+
+template <typename Derived>
+ByteSpan coefficient_span(const Eigen::MatrixBase<Derived>& A) noexcept {
+  ByteSpan span;
+  if constexpr (static_cast<bool>(Derived::Flags & Eigen::DirectAccessBit)) {
+    const Eigen::Index outer = Derived::IsRowMajor ? A.rows() : A.cols();
+    const Eigen::Index inner = Derived::IsRowMajor ? A.cols() : A.rows();
+    if (outer > 0 && inner > 0) {
+      span.data = reinterpret_cast<const char*>(A.derived().data());
+      span.bytes = static_cast<Eigen::Index>(sizeof(typename Derived::Scalar)) *
+                   ((outer - 1) * A.derived().outerStride() + (inner - 1) * A.derived().innerStride() + 1);
+    }
+  }
+  return span;
+}
+
+// Asks for `count` cache lines of data[0, bytes), starting at line
+// `first`, to be brought into the caches (a hint; no effect elsewhere).
+inline void prefetch_lines(const char* data, Eigen::Index bytes, Eigen::Index first, Eigen::Index count) noexcept {
+#if defined(__GNUC__)
+  const Eigen::Index end = std::min(bytes, (first + count) * kCacheLine);
+  for (Eigen::Index offset = first * kCacheLine; offset < end; offset += kCacheLine) {
+    __builtin_prefetch(data + offset, 0, 2);
+  }
+#else
+  (void)data, (void)bytes, (void)first, (void)count;
+#endif
 }
 
 }  // namespace gpmpc::core::qp_detail
