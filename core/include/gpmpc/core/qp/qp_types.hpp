@@ -49,8 +49,7 @@ const char* to_string(ActiveSide side) noexcept;
 
 struct QpSettings {
   // Active-set changes (additions and removals) allowed in one solve(). A
-  // cold solve needs at least one per constraint active at the solution
-  // (random problems with n = 200 and 200 active rows take ~1300).
+  // cold solve needs at least one per constraint active at the solution.
   int max_iterations = 5000;
   // Wall-clock budget of one solve(), checked once per iteration.
   double time_budget_s = std::numeric_limits<double>::infinity();
@@ -79,10 +78,9 @@ struct QpSettings {
   // set, not shifted along the horizon, while the active constraints move
   // one stage per step). It is judged before the set is factorised, and
   // the solve then starts from the equalities alone, as the constraints
-  // the stale set keeps lead the dual iterates astray: on the shared small
-  // sequence, unshifted, at most 26 iterations against 52 when every warm
-  // start is kept; a shifted set was never dropped there. fraction in
-  // [0, 1] (1: keep every warm start), min_drops >= 1.
+  // the stale set keeps lead the dual iterates astray (README.md has the
+  // figures the thresholds were chosen on). fraction in [0, 1] (1: keep
+  // every warm start), min_drops >= 1.
   double stale_warm_start_fraction = 0.25;
   int stale_warm_start_min_drops = 4;
 };

@@ -67,9 +67,8 @@ int ActiveSetQp<kMaxN, kMaxM>::most_violated(Scalar* sign) noexcept {
       return std::min(value - lower, upper - value);
     };
     // A full scan (one matrix-vector product) also renews the reference
-    // point; row by row pays while at most half the rows are left (with
-    // three quarters, more rows were evaluated in all on the shared small
-    // sequence, as the margins wear down without renewal).
+    // point, without which the margins wear down; row by row pays while
+    // at most half the rows are left (README.md, Method).
     rows_scanned_ += to_evaluate;
     if (2 * to_evaluate > m_) {
       rows_scanned_ += m_ - to_evaluate;

@@ -140,7 +140,7 @@ QpError ActiveSetQp<kMaxN, kMaxM>::factorize(const Eigen::MatrixBase<DerivedH>& 
   bool factored = false;
   if (n_ < qp_detail::kBlockedCholeskyFrom) {
     // Left-looking, one matrix-vector product per column: faster than the
-    // blocked factorisation below this size (measured: n = 90, 23 vs 35 us).
+    // blocked factorisation below this size (README.md, Cost per problem).
     factored = true;
     for (int j = 0; j < n_ && factored; ++j) {
       qp_detail::prefetch_lines(prefetch.data, prefetch.bytes, j * lines_per_column, lines_per_column);

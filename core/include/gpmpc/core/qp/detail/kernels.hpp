@@ -3,13 +3,13 @@
 // removal of a column from an upper triangle, and the prefetching of a
 // matrix's coefficients.
 //
-// The solver does one or two of these per iteration at n = 40..180, where
-// a column-by-column solve is bound by its dependency chain (each unknown
-// waits for the one before, through a division) rather than by arithmetic:
-// measured at n = 40, Eigen's solveInPlace took 0.63 us for L'x = b and
-// 0.43 us for L x = b. These take four unknowns per block, so the chain is
+// The solver does one or two triangular solves per iteration at
+// n = 40..180, where a column-by-column solve is bound by its dependency
+// chain (each unknown waits for the one before, through a division) rather
+// than by arithmetic. These take four unknowns per block, so the chain is
 // paid once per block, multiply by the reciprocal diagonal instead of
-// dividing, and vectorise the rest of each block (0.24 and 0.16-0.20 us).
+// dividing, and vectorise the rest of each block (timings against Eigen's
+// solveInPlace in README.md).
 #pragma once
 
 #include <algorithm>
