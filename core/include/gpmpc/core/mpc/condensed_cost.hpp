@@ -10,10 +10,11 @@
 // acceleration_offset, zero unless a disturbance is estimated): the
 // predictions see u_k + d, the torque only the commanded u_k.
 //
-// (DESIGN §3: the torque term carries no ½, so it enters H as 2 MᵀR_τM while
-// the GP terms enter as SᵀΣ⁻¹S.) Y_i, Ẏ_i are the predicted tracked output i
-// over the horizon (horizon_prediction.hpp), x̄_i, ẋ̄_i and Σ⁻¹ the GP
-// schedule's window for this step. M and V are frozen at the current state.
+// (As written above, the torque term carries no ½, so it enters H as
+// 2 MᵀR_τM while the GP terms enter as SᵀΣ⁻¹S.) Y_i, Ẏ_i are the
+// predicted tracked output i over the horizon (horizon_prediction.hpp),
+// x̄_i, ẋ̄_i and Σ⁻¹ the GP schedule's window for this step. M and V are
+// frozen at the current state.
 //
 // The damping term matters for redundant arms: with fewer tracked
 // coordinates than joints the tracking terms do not see the null space, the

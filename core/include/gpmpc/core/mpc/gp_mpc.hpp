@@ -1,7 +1,8 @@
 // The GP-MPC controller: one step() per control period turns the measured
-// state into a torque.
+// state into a torque (README.md at the top of the repository places it
+// among the other components, under "Components").
 //
-// Each step (DESIGN §3):
+// Each step:
 //   1. read the GP schedule's window for this step (means, precisions);
 //   2. linearise at the measured state: M, V from the controller's model,
 //      and the tracked outputs y with J, J̇ (task space) or y = q (joint
