@@ -25,6 +25,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -107,19 +108,21 @@ class ActiveSetQp {
 
   enum class StartKind : std::int8_t { kCold, kWorkingSet, kPrimal };
 
+  static constexpr Scalar kInf = std::numeric_limits<Scalar>::infinity();
+
   // Constraint ids: 0..n-1 are the bounds, n..n+m-1 the rows of A.
   bool is_bound(int c) const noexcept { return c < n_; }
 
-  MatrixMap cholesky_storage() noexcept { return MatrixMap(l_storage_.data(), n_, n_); }
-  ConstMatrixMap factor() const noexcept { return ConstMatrixMap(l_storage_.data(), n_, n_); }
+  MatrixMap cholesky_storage() noexcept { return MatrixMap(factor_storage_.data(), n_, n_); }
+  ConstMatrixMap factor() const noexcept { return ConstMatrixMap(factor_storage_.data(), n_, n_); }
   RowMatrixMap rows_storage() noexcept { return RowMatrixMap(a_storage_.data(), m_, n_); }
   ConstRowMatrixMap rows() const noexcept { return ConstRowMatrixMap(a_storage_.data(), m_, n_); }
   // Orthonormal basis of L^-1 N (N: the working set's normals), n x q.
-  MatrixMap basis() noexcept { return MatrixMap(q_storage_.data(), n_, q_); }
-  ConstMatrixMap basis() const noexcept { return ConstMatrixMap(q_storage_.data(), n_, q_); }
+  MatrixMap basis() noexcept { return MatrixMap(basis_storage_.data(), n_, working_set_size_); }
+  ConstMatrixMap basis() const noexcept { return ConstMatrixMap(basis_storage_.data(), n_, working_set_size_); }
   Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> basis_column(int k) noexcept {
     return Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>(
-        q_storage_.data() + static_cast<Eigen::Index>(k) * n_, n_);
+        basis_storage_.data() + static_cast<Eigen::Index>(k) * n_, n_);
   }
 
   // Lower and upper normalised bound of constraint c.
@@ -130,6 +133,18 @@ class ActiveSetQp {
   // n_c' x for the normalised (unsigned) normal of c.
   Scalar normal_dot(int c, const VectorN& v) const noexcept;
 
+  // Sets n_ and m_ and gives the problem vectors those sizes (their
+  // capacity is inline: nothing is allocated). Only when they change, so
+  // that the set_matrices() of every control step resizes nothing.
+  void set_dimensions(int n, int m) noexcept;
+  // Copies the lower triangle of H into L's storage and factorises it in
+  // place (and 1 / diag(L)), prefetching A's coefficients meanwhile.
+  template <typename DerivedH>
+  QpError factorize(const Eigen::MatrixBase<DerivedH>& H, qp_detail::ByteSpan prefetch) noexcept;
+  // The rows of A scaled to unit norm, into the row-major storage, and
+  // their norms.
+  template <typename DerivedA>
+  QpError load_rows(const Eigen::MatrixBase<DerivedA>& A) noexcept;
   bool prepare_problem() noexcept;
   void reset_working_set() noexcept;
   void add_equalities() noexcept;
@@ -144,7 +159,8 @@ class ActiveSetQp {
   // stale_warm_start_min_drops of them and more than
   // stale_warm_start_fraction. Works on their Gram matrix, not on the
   // factorisation, so that a stale set costs no basis updates. Needs the
-  // candidates' L^-1 n in the basis columns q_.. q_ + candidate_count_ - 1.
+  // candidates' L^-1 n in the candidate_count_ basis columns from
+  // working_set_size_ on.
   bool warm_start_is_stale() noexcept;
   // Factorisation update: w = L^-1 n for normal n = sign * n_c.
   void transform_normal(int c, Scalar sign) noexcept;
@@ -166,10 +182,10 @@ class ActiveSetQp {
   void update_x() noexcept;
   // v = L^-1 v and v = L^-T v.
   void solve_with_factor(VectorN& v) const noexcept {
-    qp_detail::solve_lower_in_place(l_storage_.data(), n_, inverse_diagonal_.data(), n_, v.data());
+    qp_detail::solve_lower_in_place(factor_storage_.data(), n_, inverse_diagonal_.data(), n_, v.data());
   }
   void solve_with_factor_transpose(VectorN& v) const noexcept {
-    qp_detail::solve_lower_transpose_in_place(l_storage_.data(), n_, inverse_diagonal_.data(), n_, v.data());
+    qp_detail::solve_lower_transpose_in_place(factor_storage_.data(), n_, inverse_diagonal_.data(), n_, v.data());
   }
   // Removes inequalities with multipliers below -dual_tolerance, most
   // negative first, re-solving after each; clamps the rest at >= 0.
@@ -183,23 +199,57 @@ class ActiveSetQp {
   int most_violated(Scalar* sign) noexcept;
   Scalar max_scaled_violation(const VectorN& x) noexcept;
   bool limit_reached() noexcept;
+
+  // What bringing a violated constraint into the working set came to.
+  enum class Entry : std::int8_t {
+    kAdded,    // a full step made it active
+    kRecheck,  // no step reaches it, but the iterate came from the steps' updates:
+               // re-solve from the factors and scan again
+    kStopped,  // infeasible (status_ says so) or a limit was hit
+  };
+  // Resets the counters and flags of one solve and starts its clock.
+  void begin_solve() noexcept;
+  // The result of a solve() before the set-up has succeeded.
+  void finish_not_set_up() noexcept;
+  // The main loop, from a dual feasible working set: brings the most
+  // violated constraint in until none is violated, or a limit,
+  // infeasibility or a numerical failure ends the solve (status_).
+  void iterate() noexcept;
+  // Brings the violated constraint p (side sign) in: partial steps drop
+  // blocking constraints until the full step makes p active (or no step
+  // exists: infeasible).
+  Entry bring_in(int p, Scalar sign) noexcept;
+  // r_ = R^-1 d_ (the entering normal's basis coefficients) and the dual
+  // step length: where the first inequality multiplier reaches zero (inf
+  // if none decreases); *blocking is its position, or -1.
+  Scalar dual_step_length(int* blocking) noexcept;
+  // The primal step length that makes the entering constraint active
+  // (w_ = L^-1 sign n_p, rhs_p its signed bound, norm_w2 = |w2_| > 0).
+  Scalar primal_step_length(Scalar rhs_p, Scalar norm_w2) const noexcept;
+  // Moves y_ by t w2_ (unless the normal is dependent) and the multipliers
+  // by -t r_, and counts the step.
+  void take_step(Scalar t, bool dependent) noexcept;
+  // The working set's minimum recomputed from the factors, then
+  // restore_dual_feasibility(); false if a limit was hit.
+  bool resolve_from_factors() noexcept;
   void finish() noexcept;
 
   QpSettings settings_;
   bool matrices_set_ = false;
   bool vectors_set_ = false;
-  bool trivially_infeasible_ = false;
   int n_ = 0;
   int m_ = 0;
-  int q_ = 0;  // size of the working set
+  int working_set_size_ = 0;  // q: constraints in the working set
 
   // Heap buffers sized once in the constructor.
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> l_storage_;  // n x n: Cholesky factor L (lower)
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> a_storage_;  // m x n, row-major: A with unit rows
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> q_storage_;  // n x q: basis of L^-1 N
-  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> r_storage_;  // q x q (ld kMaxN): L^-1 N = Q R
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> factor_storage_;  // n x n: Cholesky factor L (lower)
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> a_storage_;       // m x n, row-major: A with unit rows
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> basis_storage_;   // n x q: Q, orthonormal basis of L^-1 N
+  // q x q (ld kMaxN), upper: R, with L^-1 N = Q R.
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> basis_triangle_;
 
-  // Problem vectors (bounds of rows divided by the row norms).
+  // Problem vectors (bounds of rows divided by the row norms) and the
+  // iterates below: n or m long, set by set_dimensions().
   VectorN g_, lb_, ub_;
   VectorN inverse_diagonal_;  // n: 1 / diag(L)
   VectorM lba_, uba_;          // m: as given
@@ -219,6 +269,9 @@ class ActiveSetQp {
   bool x_current_ = false;
   // The working set was re-solved and its residual not yet checked.
   bool refinement_pending_ = false;
+  // y_ and u_ come from the factors (solve_on_working_set) rather than
+  // from the steps' updates.
+  bool from_factors_ = false;
   bool warm_start_dropped_ = false;
 
   // Iterates and work vectors.
@@ -271,4 +324,9 @@ class ActiveSetQp {
 
 }  // namespace gpmpc::core
 
-#include "gpmpc/core/qp/detail/active_set_qp-inl.hpp"
+// The template bodies, one file per phase of the solver.
+#include "gpmpc/core/qp/detail/active_set_qp_setup-inl.hpp"
+#include "gpmpc/core/qp/detail/active_set_qp_working_set-inl.hpp"
+#include "gpmpc/core/qp/detail/active_set_qp_warm_start-inl.hpp"
+#include "gpmpc/core/qp/detail/active_set_qp_scan-inl.hpp"
+#include "gpmpc/core/qp/detail/active_set_qp_solve-inl.hpp"
