@@ -229,6 +229,7 @@ Experiment experiment_from_config(const setup::SystemConfig& config) {
   const core::SkillSpec base = setup::builtin_config(config.skill_base).skill;
   Experiment e;
   e.spec = config.skill;
+  e.hold_damping_nms = config.run.hold_damping_nms;
   e.name = e.spec.name;
   const core::SkillSpec& s = e.spec;
 

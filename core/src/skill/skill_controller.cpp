@@ -108,13 +108,16 @@ void validate(const SkillSpec& s) {
   if (!(s.sim_step_s > 0.0)) fail("sim_step_s must be positive");
 }
 
-std::unique_ptr<SkillController> make_skill_controller(const SkillSpec& spec) {
+std::unique_ptr<SkillController> make_skill_controller(const SkillSpec& spec, double hold_damping_nms) {
   validate(spec);
   const int ny = static_cast<int>(spec.outputs.size());
   std::unique_ptr<SkillController> controller = spec.arm == ArmKind::kPlanar2
                                                     ? skill_detail::make_planar_controller(spec)
                                                     : skill_detail::make_wam4_controller(spec);
-  if (controller) return controller;
+  if (controller) {
+    controller->set_hold_damping(hold_damping_nms);
+    return controller;
+  }
   fail("no controller is built for ", to_string(spec.arm), " with horizon N = ", spec.horizon, " and ", ny,
        " outputs; supported: ", supported_controller_shapes());
 }

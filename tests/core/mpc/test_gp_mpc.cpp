@@ -303,10 +303,13 @@ TEST_CASE("an unsolved step applies the previous plan one step on, or the hold w
   CHECK(shifted.fallback == core::MpcFallback::kShiftedPlan);
   CHECK((shifted.planned_acceleration - second_u).cwiseAbs().maxCoeff() <= 1e-9);
 
+  // Without a plan to shift, the damped hold, with the damping it is given
+  // ([run] hold_damping_nms), not the default.
   auto fresh = std::make_unique<PlanarMpc>(controller_model(), skill.pointers, s);
+  fresh->set_hold_damping(5.0);
   const auto& held = fresh->step(kDt, far_q, far_qd);
   CHECK(held.fallback == core::MpcFallback::kHold);
-  const Vec2 hold = controller_model().gravity_torques(far_q) - s.hold_damping_nms.cwiseProduct(far_qd);
+  const Vec2 hold = controller_model().gravity_torques(far_q) - 5.0 * far_qd;
   CAPTURE(held.torque_nm.transpose(), hold.transpose());
   CHECK((held.torque_nm - hold).cwiseAbs().maxCoeff() <= 1e-9);
 }

@@ -1,9 +1,10 @@
 // A skill run in closed loop against the simulated true arm, in process
-// (no LCM): controller at 1/Δt (100 Hz), the true arm integrated by
-// gpmpc::sim::ArmIntegrator (RK4 at spec.sim_step_s, 1 kHz) with the
-// torque held over each period and saturated at the spec's limits. The
-// controller's model carries the spec's model error (make_skill_controller
-// applies it); the simulator uses the true parameters.
+// (no LCM): controller at 1/Δt (100 Hz), the true arm the simulator
+// process's (sim::SimulatedArm: RK4 at spec.sim_step_s, 1 kHz), the torque
+// saturated by the simulator's rule (sim::clip_torque, at the spec's
+// limits) and held over each period. The controller's model carries the
+// spec's model error (make_skill_controller applies it); the simulated arm
+// uses the true parameters. Every experiment, planar and LASA, runs here.
 #pragma once
 
 #include <functional>
@@ -12,6 +13,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include "gpmpc/core/model/damped_hold.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
 #include "gpmpc/experiment/metrics.hpp"
 #include "gpmpc/experiment/records.hpp"
@@ -23,6 +25,7 @@ namespace gpmpc::experiment {
 struct Experiment {
   std::string name;
   core::SkillSpec spec;
+  double hold_damping_nms = core::kDefaultHoldDampingNms;  // the controller's fallback hold ([run])
   // The demonstrated reference of every output and its rate at skill time t (ny each).
   std::function<void(double t_s, Eigen::Ref<Eigen::VectorXd> y, Eigen::Ref<Eigen::VectorXd> yd)> reference;
   MetricsSpec metrics;

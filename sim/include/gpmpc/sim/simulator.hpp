@@ -35,6 +35,7 @@
 #include <gpmpc/arm_command_t.hpp>
 #include <gpmpc/arm_state_t.hpp>
 
+#include "gpmpc/core/model/damped_hold.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
 #include "gpmpc/sim/simulated_arm.hpp"
 
@@ -61,7 +62,7 @@ struct SimulatorSettings {
   SimMode mode = SimMode::kRealtime;
   double control_period_s = 0.01;   // one state per period; a whole number of µs and of sim steps
   double command_timeout_s = 0.05;  // realtime: no accepted command for longer → damped hold
-  double hold_damping_nms = 2.0;    // K_d of the hold, N·m·s/rad on every joint
+  double hold_damping_nms = core::kDefaultHoldDampingNms;  // K_d of the hold (core/model/damped_hold.hpp)
   int recent_states = 3;            // K: a command must answer one of the last K states
 };
 

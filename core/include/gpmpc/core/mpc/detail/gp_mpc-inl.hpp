@@ -376,7 +376,8 @@ void GpMpc<Model, N, Ny>::apply_fallback(const JointVec& q, const JointVec& qd) 
     return;
   }
   // Gravity compensation with damping: the acceleration it produces.
-  const JointVec tau = model_.gravity_torques(q) - settings_.hold_damping_nms.cwiseProduct(qd);
+  JointVec tau;
+  damped_hold_torque(model_.gravity_torques(q), qd, settings_.hold_damping_nms, tau);
   const JointVec u = M_.llt().solve(tau - V_);
   for (int l = 0; l < N; ++l) plan_.template segment<kNq>(l * kNq) = u;
   result_.fallback = MpcFallback::kHold;
