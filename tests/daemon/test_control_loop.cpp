@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <gpmpc/arm_command_t.hpp>
@@ -110,20 +111,18 @@ class SpyController final : public gpmpc::core::SkillController {
     const gpmpc::core::SkillStepOutput& real = inner_->step(t_s, q, qd);
     state_.last = &real;
     if (!state_.edit) return real;
-    edited_ = real;
-    edited_.qp_status = state_.qp_status;
-    edited_.relaxed = state_.relaxed;
-    edited_.torque_clipped = state_.torque_clipped;
-    edited_.fallback = state_.fallback;
-    return edited_;
+    edited_.emplace(real);  // the same views, its own status
+    edited_->qp_status = state_.qp_status;
+    edited_->relaxed = state_.relaxed;
+    edited_->torque_clipped = state_.torque_clipped;
+    edited_->fallback = state_.fallback;
+    return *edited_;
   }
   void reset() noexcept override {
     ++state_.resets;
     inner_->reset();
   }
-  void true_outputs(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> y) const noexcept override {
-    inner_->true_outputs(q, y);
-  }
+  void set_hold_damping(double damping_nms) noexcept override { inner_->set_hold_damping(damping_nms); }
   void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> tau) const noexcept override {
     inner_->model_gravity(q, tau);
   }
@@ -133,7 +132,7 @@ class SpyController final : public gpmpc::core::SkillController {
  private:
   std::unique_ptr<gpmpc::core::SkillController> inner_;
   SpyState& state_;
-  gpmpc::core::SkillStepOutput edited_;
+  std::optional<gpmpc::core::SkillStepOutput> edited_;
 };
 
 LoopOptions loop_options(bool lockstep, double repeat_after_s) {

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "gpmpc/core/model/planar_two_link_arm.hpp"
@@ -33,13 +34,13 @@ Eigen::Matrix<double, Nq, 1> joint_vector(const std::vector<double>& v, double f
   return out;
 }
 
-// The controller's and the true model of an arm kind.
+// The controller's model of an arm kind: the spec's arm with its model
+// error. The true arm is the simulator's (sim::make_simulated_arm).
 template <class Model>
 struct ArmModels;
 
 template <>
 struct ArmModels<PlanarTwoLinkArm> {
-  static PlanarTwoLinkArm truth(const SkillSpec& s) { return PlanarTwoLinkArm(s.planar); }
   static PlanarTwoLinkArm controller(const SkillSpec& s) {
     return PlanarTwoLinkArm(controller_model_parameters(s.planar, s.model_error));
   }
@@ -47,7 +48,6 @@ struct ArmModels<PlanarTwoLinkArm> {
 
 template <>
 struct ArmModels<SerialArm<kWam4Joints>> {
-  static SerialArm<kWam4Joints> truth(const SkillSpec& s) { return SerialArm<kWam4Joints>(wam4_parameters(s.wam4)); }
   static SerialArm<kWam4Joints> controller(const SkillSpec& s) {
     return SerialArm<kWam4Joints>(controller_model_parameters(wam4_parameters(s.wam4), s.model_error));
   }
@@ -61,7 +61,7 @@ class SkillControllerImpl final : public SkillController {
 
  public:
   explicit SkillControllerImpl(const SkillSpec& spec)
-      : SkillController(spec), truth_(ArmModels<Model>::truth(spec)) {
+      : SkillController(spec) {
     HorizonGrid grid;
     grid.start_s = 0.0;
     grid.period_s = spec.period_s;
@@ -108,15 +108,7 @@ class SkillControllerImpl final : public SkillController {
     s.qp = spec.qp;
     mpc_ = std::make_unique<Mpc>(ArmModels<Model>::controller(spec), pointers, s);
 
-    out_.torque_nm.setZero(kNq);
-    out_.planned_acceleration.setZero(kNq);
-    out_.predicted_q.setZero(N, kNq);
-    out_.predicted_y.setZero(N, Ny);
-    out_.predicted_yd.setZero(N, Ny);
-    out_.gp_mean.setZero(Ny);
-    out_.gp_std.setZero(Ny);
-    out_.tracking_error.setZero(Ny);
-    out_.disturbance.setZero(kNq);
+    out_.emplace(mpc_->last_result());
   }
 
   const SkillStepOutput& step(double t_s, const Eigen::Ref<const Eigen::VectorXd>& q,
@@ -124,42 +116,12 @@ class SkillControllerImpl final : public SkillController {
     const JointVec qf = q;
     const JointVec qdf = qd;
     const auto& r = mpc_->step(t_s, qf, qdf);
-    out_.step = r.step;
-    out_.torque_nm = r.torque_nm;
-    out_.planned_acceleration = r.planned_acceleration;
-    out_.torque_clipped = r.torque_clipped;
-    out_.predicted_q = r.predicted_q;
-    out_.predicted_y = r.predicted_y;
-    out_.predicted_yd = r.predicted_yd;
-    out_.qp_status = r.qp_status;
-    out_.qp_iterations = r.qp_iterations;
-    out_.active_set_size = r.active_set_size;
-    out_.relaxed = r.relaxed;
-    out_.max_slack = r.max_slack;
-    out_.fallback = r.fallback;
-    out_.velocity_weight_raised = r.velocity_weight_raised;
-    out_.gp_mean = r.gp_mean;
-    out_.gp_std = r.gp_std;
-    out_.tracking_error = r.tracking_error;
-    out_.disturbance = r.disturbance;
-    out_.gp_read_us = r.gp_read_us;
-    out_.condense_us = r.condense_us;
-    out_.qp_us = r.qp_us;
-    out_.total_us = r.total_us;
-    return out_;
+    static_cast<MpcStepStatus&>(*out_) = r;  // the arrays are views of r
+    return *out_;
   }
 
   void reset() noexcept override { mpc_->reset(); }
-
-  void true_outputs(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> y) const noexcept override {
-    const JointVec qf = q;
-    if (spec_.space == TrackingSpace::kJoint) {
-      y = qf;
-      return;
-    }
-    const Vector3 p = truth_.tool_position(qf);
-    for (int i = 0; i < Ny; ++i) y(i) = p(spec_.task_rows[static_cast<std::size_t>(i)]);
-  }
+  void set_hold_damping(double damping_nms) noexcept override { mpc_->set_hold_damping(damping_nms); }
 
   void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> tau) const noexcept override {
     const JointVec qf = q;
@@ -172,11 +134,10 @@ class SkillControllerImpl final : public SkillController {
   }
 
  private:
-  Model truth_;
   std::vector<TimeGp> gps_;
   std::vector<std::unique_ptr<HorizonSchedule<N>>> schedules_;
   std::unique_ptr<Mpc> mpc_;
-  SkillStepOutput out_;
+  std::optional<SkillStepOutput> out_;  // views of *mpc_'s result, made once mpc_ is
 };
 
 

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "gpmpc/core/model/planar_two_link_arm.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
 #include "gpmpc/core/skill/skill_controller.hpp"
 #include "support/allocation_counter.hpp"
@@ -37,9 +38,9 @@ TEST_CASE("a skill step through the run-time interface allocates nothing", "[mpc
 
 TEST_CASE("the planar task start lies within the limits and on the path's start", "[mpc]") {
   const core::SkillSpec spec = core::planar_task_skill(1.0);
-  const auto controller = core::make_skill_controller(spec);
-  Eigen::VectorXd y(2);
-  controller->true_outputs(Eigen::Map<const Eigen::VectorXd>(spec.q0_rad.data(), 2), y);
+  const core::Vector3 tool = core::PlanarTwoLinkArm(spec.planar).tool_position(
+      core::PlanarTwoLinkArm::JointVec(spec.q0_rad[0], spec.q0_rad[1]));  // the true arm
+  const Eigen::Vector2d y(tool(spec.task_rows[0]), tool(spec.task_rows[1]));
   const auto start = core::planar_task_reference(0.0);
   CHECK(y(0) <= spec.outputs[0].max + 1e-12);
   CHECK(y(1) >= spec.outputs[1].min - 1e-12);

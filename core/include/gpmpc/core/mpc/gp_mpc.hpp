@@ -59,6 +59,7 @@
 
 #include <Eigen/Core>
 
+#include "gpmpc/core/model/damped_hold.hpp"
 #include "gpmpc/core/gp/horizon_schedule.hpp"
 #include "gpmpc/core/model/arm_types.hpp"
 #include "gpmpc/core/mpc/condensed_cost.hpp"
@@ -104,36 +105,40 @@ struct MpcSettings {
   double slack_quadratic_weight = 1e2;  // μ
   bool disturbance_observer = false;
   double disturbance_gain = 0.5;  // β in (0, 1]
-  JointVec hold_damping_nms = JointVec::Constant(2.0);  // fallback hold: τ = g − K_d q̇
+  double hold_damping_nms = kDefaultHoldDampingNms;  // fallback hold (model/damped_hold.hpp)
   bool shift_warm_start = true;
   QpSettings qp;
 };
 
-template <int Nq, int N, int Ny>
-struct MpcStepResult {
-  using JointVec = Eigen::Matrix<double, Nq, 1>;
-  using OutputVec = Eigen::Matrix<double, Ny, 1>;
-
-  int step = 0;                          // schedule step used
-  JointVec torque_nm = JointVec::Zero();  // applied, within limits
-  JointVec planned_acceleration = JointVec::Zero();  // q̈_0 of the plan
+// A step's result without its arrays: the same for every shape.
+struct MpcStepStatus {
+  int step = 0;  // schedule step used
   bool torque_clipped = false;
-  Eigen::Matrix<double, N, Nq> predicted_q;   // horizon steps 1..N
-  Eigen::Matrix<double, N, Nq> predicted_qd;
-  Eigen::Matrix<double, N, Ny> predicted_y;   // outputs (task space: m)
-  Eigen::Matrix<double, N, Ny> predicted_yd;  // their rates
   QpStatus qp_status = QpStatus::kNotSetUp;
   int qp_iterations = 0;
   int active_set_size = 0;
   bool relaxed = false;
   double max_slack = 0.0;  // largest state-row violation allowed, rad or m
   MpcFallback fallback = MpcFallback::kNone;
-  bool velocity_weight_raised = false;   // velocity_weight_outside_limits applied this step
+  bool velocity_weight_raised = false;  // velocity_weight_outside_limits applied this step
+  double gp_read_us = 0.0, condense_us = 0.0, qp_us = 0.0, total_us = 0.0;
+};
+
+template <int Nq, int N, int Ny>
+struct MpcStepResult : MpcStepStatus {
+  using JointVec = Eigen::Matrix<double, Nq, 1>;
+  using OutputVec = Eigen::Matrix<double, Ny, 1>;
+
+  JointVec torque_nm = JointVec::Zero();  // applied, within limits
+  JointVec planned_acceleration = JointVec::Zero();  // q̈_0 of the plan
+  Eigen::Matrix<double, N, Nq> predicted_q;   // horizon steps 1..N
+  Eigen::Matrix<double, N, Nq> predicted_qd;
+  Eigen::Matrix<double, N, Ny> predicted_y;   // outputs (task space: m)
+  Eigen::Matrix<double, N, Ny> predicted_yd;  // their rates
   OutputVec gp_mean = OutputVec::Zero();  // GP mean and std at the current time
   OutputVec gp_std = OutputVec::Zero();
   OutputVec tracking_error = OutputVec::Zero();  // y − mean (wrapped where set)
   JointVec disturbance = JointVec::Zero();       // estimated q̈ disturbance
-  double gp_read_us = 0.0, condense_us = 0.0, qp_us = 0.0, total_us = 0.0;
 
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
@@ -166,6 +171,8 @@ class GpMpc {
   void reset() noexcept;
 
   const Settings& settings() const noexcept { return settings_; }
+  // K_d of the fallback's damped hold ([run] hold_damping_nms); start-up.
+  void set_hold_damping(double damping_nms) noexcept { settings_.hold_damping_nms = damping_nms; }
   const Model& model() const noexcept { return model_; }
   int num_hard_rows() const noexcept { return hard_rows_; }
 

@@ -2,8 +2,8 @@
 // controller, behind one interface whose sizes are chosen at run time.
 //
 // The controller underneath is GpMpc<Model, N, Ny> for one of the compiled
-// combinations (supported_controller_shapes()); the wrapper copies its
-// results into preallocated vectors. step() is allocation-free and
+// combinations (supported_controller_shapes()); its result is seen through
+// SkillStepOutput, in run-time sizes. step() is allocation-free and
 // noexcept, like GpMpc::step.
 #pragma once
 
@@ -12,29 +12,42 @@
 
 #include <Eigen/Core>
 
+#include "gpmpc/core/model/damped_hold.hpp"
+#include "gpmpc/core/mpc/gp_mpc.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
 
 namespace gpmpc::core {
 
-// What one step produced, in run-time sizes (nq joints, ny outputs, N steps).
-struct SkillStepOutput {
-  int step = 0;
-  Eigen::VectorXd torque_nm;            // nq, within limits
-  Eigen::VectorXd planned_acceleration; // nq
-  bool torque_clipped = false;
-  Eigen::MatrixXd predicted_q;          // N × nq, horizon steps 1..N
-  Eigen::MatrixXd predicted_y;          // N × ny
-  Eigen::MatrixXd predicted_yd;         // N × ny
-  QpStatus qp_status = QpStatus::kNotSetUp;
-  int qp_iterations = 0;
-  int active_set_size = 0;
-  bool relaxed = false;
-  double max_slack = 0.0;
-  MpcFallback fallback = MpcFallback::kNone;
-  bool velocity_weight_raised = false;
-  Eigen::VectorXd gp_mean, gp_std, tracking_error;  // ny, at the current time
-  Eigen::VectorXd disturbance;                      // nq
-  double gp_read_us = 0.0, condense_us = 0.0, qp_us = 0.0, total_us = 0.0;
+// What one step produced (MpcStepResult), in run-time sizes (nq joints,
+// ny outputs, N steps): the status is the step's, the arrays are views of
+// the controller's own result, valid while the controller lives and
+// updated by its every step. Nothing is copied but the status.
+struct SkillStepOutput : MpcStepStatus {
+  using VectorView = Eigen::Map<const Eigen::VectorXd>;
+  using MatrixView = Eigen::Map<const Eigen::MatrixXd>;
+
+  template <int Nq, int N, int Ny>
+  explicit SkillStepOutput(const MpcStepResult<Nq, N, Ny>& r)
+      : MpcStepStatus(r),
+        torque_nm(r.torque_nm.data(), Nq),
+        planned_acceleration(r.planned_acceleration.data(), Nq),
+        predicted_q(r.predicted_q.data(), N, Nq),
+        predicted_qd(r.predicted_qd.data(), N, Nq),
+        predicted_y(r.predicted_y.data(), N, Ny),
+        predicted_yd(r.predicted_yd.data(), N, Ny),
+        gp_mean(r.gp_mean.data(), Ny),
+        gp_std(r.gp_std.data(), Ny),
+        tracking_error(r.tracking_error.data(), Ny),
+        disturbance(r.disturbance.data(), Nq) {}
+
+  VectorView torque_nm;             // nq, within limits
+  VectorView planned_acceleration;  // nq
+  MatrixView predicted_q;           // N × nq, horizon steps 1..N
+  MatrixView predicted_qd;          // N × nq
+  MatrixView predicted_y;           // N × ny
+  MatrixView predicted_yd;          // N × ny
+  VectorView gp_mean, gp_std, tracking_error;  // ny, at the current time
+  VectorView disturbance;                      // nq
 };
 
 class SkillController {
@@ -50,10 +63,9 @@ class SkillController {
   virtual const SkillStepOutput& step(double t_s, const Eigen::Ref<const Eigen::VectorXd>& q,
                                       const Eigen::Ref<const Eigen::VectorXd>& qd) noexcept = 0;
   virtual void reset() noexcept = 0;
+  // K_d of the fallback's damped hold (model/damped_hold.hpp), start-up.
+  virtual void set_hold_damping(double damping_nms) noexcept = 0;
 
-  // The tracked outputs of a joint state with the TRUE arm's kinematics
-  // (what was actually achieved; for metrics), ny.
-  virtual void true_outputs(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> y) const noexcept = 0;
   // Gravity torques of the controller's model (the hold mode's feed-forward), nq.
   virtual void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q,
                              Eigen::Ref<Eigen::VectorXd> tau) const noexcept = 0;
@@ -82,8 +94,10 @@ const std::vector<ControllerShape>& built_controller_shapes();
 bool controller_shape_built(ArmKind arm, int horizon, int outputs);
 
 // Validates the spec, trains one GP per output, precomputes the schedules
-// and builds the controller. Throws SetupError with a message naming the
+// and builds the controller, whose fallback holds with hold_damping_nms
+// ([run] hold_damping_nms). Throws SetupError with a message naming the
 // problem.
-std::unique_ptr<SkillController> make_skill_controller(const SkillSpec& spec);
+std::unique_ptr<SkillController> make_skill_controller(const SkillSpec& spec,
+                                                       double hold_damping_nms = kDefaultHoldDampingNms);
 
 }  // namespace gpmpc::core
