@@ -55,7 +55,9 @@ add_library(gpmpc::lcmtypes ALIAS gpmpc_lcmtypes)
 add_dependencies(gpmpc_lcmtypes gpmpc_lcmtypes_cpp)
 # The generated headers compile clean under -Wall -Wextra -Wpedantic (the
 # test target includes them with those flags), so they are ordinary includes.
-target_include_directories(gpmpc_lcmtypes INTERFACE ${gpmpc_lcm_cpp_dir})
+# Beside them, include/gpmpc/lcm/protocol.hpp: the arrays' capacity and the
+# default channel names.
+target_include_directories(gpmpc_lcmtypes INTERFACE ${gpmpc_lcm_cpp_dir} ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(gpmpc_lcmtypes INTERFACE PkgConfig::LCM)
 target_compile_features(gpmpc_lcmtypes INTERFACE cxx_std_11)
 

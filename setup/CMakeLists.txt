@@ -1,7 +1,7 @@
 # gpmpc::setup — what runs only at start-up and may read files, allocate
 # and throw: the configuration (read, written, warned about), the
 # catalogue of built-in skills, the demonstration readers and the skill
-# learned from them. Depends on core only.
+# learned from them. Depends on core (and on lcmtypes' protocol constants).
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 find_package(ZLIB REQUIRED)
@@ -15,7 +15,9 @@ gpmpc_add_component(setup
     ${CMAKE_CURRENT_SOURCE_DIR}/src/lasa_mat_reader.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/skill_catalogue.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/skill_from_demonstrations.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/stop_signals.cpp
   COMPONENTS core
+  PUBLIC gpmpc::lcmtypes  # protocol.hpp: the default channel names
   PRIVATE PkgConfig::TOMLPP PkgConfig::MATIO
   DEFINITIONS GPMPC_DEFAULT_LASA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/lasa/mat")
 

@@ -24,6 +24,7 @@
 
 #include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/stop_signals.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/sim/simulator.hpp"
 
@@ -35,19 +36,6 @@ constexpr double kRepublishInterval_s = 0.02;  // lockstep: re-send the waiting 
 constexpr int kMaxMessagesPerDrain = 1000;     // bounds one drain of the socket
 constexpr int kExitSetupError = 1;
 constexpr int kExitGaveUpWaiting = 3;
-
-volatile std::sig_atomic_t g_stop_signal = 0;
-
-void on_stop_signal(int signal_number) { g_stop_signal = signal_number; }
-
-void install_stop_handlers() {
-  struct sigaction action {};
-  action.sa_handler = on_stop_signal;
-  sigemptyset(&action.sa_mask);
-  action.sa_flags = 0;  // no SA_RESTART: sleeps and polls return EINTR at once
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
-}
 
 double monotonic_s() noexcept {
   timespec t{};
@@ -167,13 +155,13 @@ LoopResult run_realtime(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv,
   simulator.start(to_s(next));
   csv.write(simulator.state());
   bool was_holding = false;
-  while (g_stop_signal == 0 && !duration_reached(simulator, duration_us)) {
+  while (gpmpc::setup::stop_signal() == 0 && !duration_reached(simulator, duration_us)) {
     next = add_ns(next, period_ns);
     int rc = 0;
     do {
       rc = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
-    } while (rc == EINTR && g_stop_signal == 0);
-    if (g_stop_signal != 0) break;
+    } while (rc == EINTR && gpmpc::setup::stop_signal() == 0);
+    if (gpmpc::setup::stop_signal() != 0) break;
     drain(lcm);
     const double now = monotonic_s();
     // Overrun: count the release points missed and re-anchor; never burst.
@@ -205,7 +193,7 @@ LoopResult run_lockstep(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv,
   csv.write(simulator.state());
   double last_progress = now;
   double last_send = now;
-  while (g_stop_signal == 0 && !duration_reached(simulator, duration_us)) {
+  while (gpmpc::setup::stop_signal() == 0 && !duration_reached(simulator, duration_us)) {
     double wait_s = last_send + kRepublishInterval_s - now;
     if (simulator.command_pending()) wait_s = std::min(wait_s, last_progress + min_interval_s - now);
     const int wait_ms = wait_s > 0.0 ? static_cast<int>(std::ceil(wait_s * 1e3)) : 0;
@@ -345,17 +333,16 @@ int main(int argc, char** argv) {
                      simulator.torque_limits().min_nm[i], simulator.torque_limits().max_nm[i]);
     }
 
-    install_stop_handlers();
+    gpmpc::setup::install_stop_signal_handlers();
     const std::int64_t duration_us = std::llround(o.duration_s * 1e6);
     const LoopResult loop =
         settings.mode == sim::SimMode::kRealtime
             ? run_realtime(simulator, lcm, csv, duration_us, o.verbose)
             : run_lockstep(simulator, lcm, csv, duration_us, o.max_wait_s, o.max_rate_hz);
 
-    const char* reason = g_stop_signal == SIGINT    ? "SIGINT"
-                         : g_stop_signal == SIGTERM ? "SIGTERM"
-                         : loop.gave_up             ? "max_wait"
-                                                    : "duration";
+    const char* reason = gpmpc::setup::stop_signal() != 0 ? gpmpc::setup::stop_signal_name()
+                         : loop.gave_up                    ? "max_wait"
+                                                           : "duration";
     print_summary(simulator, loop, publisher, reason);
     if (loop.gave_up) {
       spdlog::error("no command for {} s in lockstep: giving up", o.max_wait_s);

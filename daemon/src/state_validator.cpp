@@ -18,6 +18,19 @@ const char* to_string(RejectCause cause) noexcept {
   return "unknown";
 }
 
+const char* key_of(RejectCause cause) noexcept {
+  switch (cause) {
+    case RejectCause::kNonFinite: return "non_finite";
+    case RejectCause::kJointCount: return "joint_count";
+    case RejectCause::kSeqStale: return "seq_stale";
+    case RejectCause::kSeqDuplicate: return "seq_duplicate";
+    case RejectCause::kSeqReplayed: return "seq_replayed";
+    case RejectCause::kTimeJump: return "time_jump";
+    case RejectCause::kDecodeFailure: return "decode_failure";
+  }
+  return "unknown";
+}
+
 StateVerdict StateValidator::reject(RejectCause cause) noexcept {
   last_cause_ = cause;
   ++rejected_[static_cast<std::size_t>(cause)];

@@ -5,7 +5,7 @@
 
 - core includes only core (and the standard library and Eigen): no I/O
   header, no LCM, no setup, daemon, sim, experiment or tools;
-- setup includes core and setup only;
+- setup includes core, setup and the protocol constants of lcmtypes only;
 - daemon and sim never include each other; neither includes experiment;
 - experiment includes core, setup, sim, experiment and the LCM types;
 - nothing outside tools/ includes a header of tools/;
@@ -27,7 +27,7 @@ COMPONENTS = ("core", "setup", "daemon", "sim", "experiment")
 LCM_TYPE = re.compile(r"^gpmpc/[a-z0-9_]+_t\.hpp$")
 ALLOWED = {
     "core": {"core"},
-    "setup": {"core", "setup"},
+    "setup": {"core", "setup", "lcmtypes"},  # the default channel names
     "daemon": {"core", "setup", "daemon", "lcmtypes"},
     "sim": {"core", "setup", "sim", "lcmtypes"},
     "experiment": {"core", "setup", "sim", "experiment", "lcmtypes"},
@@ -59,7 +59,9 @@ def component_of_include(name):
     if LCM_TYPE.match(name):
         return "lcmtypes"
     m = re.match(r"^gpmpc/([a-z_]+)/", name)
-    return m.group(1) if m else None
+    if not m:
+        return None
+    return "lcmtypes" if m.group(1) == "lcm" else m.group(1)
 
 
 def tools_headers(root):

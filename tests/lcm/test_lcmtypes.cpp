@@ -13,6 +13,7 @@
 #include <catch2/catch.hpp>
 #include <lcm/lcm-cpp.hpp>
 
+#include "gpmpc/lcm/protocol.hpp"
 #include "sample_messages.hpp"
 #include "support/allocation_counter.hpp"
 
@@ -69,6 +70,16 @@ TEST_CASE("Every message type's fingerprint equals its pinned value", "[lcm]") {
     CHECK(hex(pins.at(name)) == hex(hash));
   }
 }
+
+// The protocol header's capacities are the generated arrays' sizes.
+static_assert(sizeof(gpmpc::arm_state_t::q) / sizeof(double) == gpmpc::protocol::kMaxJoints);
+static_assert(sizeof(gpmpc::arm_state_t::qd) / sizeof(double) == gpmpc::protocol::kMaxJoints);
+static_assert(sizeof(gpmpc::arm_state_t::tau_measured) / sizeof(double) == gpmpc::protocol::kMaxJoints);
+static_assert(sizeof(gpmpc::arm_command_t::tau) / sizeof(double) == gpmpc::protocol::kMaxJoints);
+static_assert(sizeof(gpmpc::controller_status_t::tracking_error) / sizeof(double) ==
+              gpmpc::protocol::kMaxTrackedOutputs);
+static_assert(sizeof(gpmpc::controller_status_t::gp_mean) / sizeof(double) == gpmpc::protocol::kMaxTrackedOutputs);
+static_assert(sizeof(gpmpc::controller_status_t::gp_std) / sizeof(double) == gpmpc::protocol::kMaxTrackedOutputs);
 
 TEST_CASE("Encoded sizes are fixed, whatever the live joint or variable count", "[lcm]") {
   // The wire layout, byte for byte: 8 bytes of fingerprint, then the fields.

@@ -38,6 +38,7 @@
 #include <lcm/lcm-cpp.hpp>
 #include <nlohmann/json.hpp>
 
+#include "gpmpc/lcm/protocol.hpp"
 #include <gpmpc/arm_command_t.hpp>
 #include <gpmpc/arm_state_t.hpp>
 #include <gpmpc/controller_status_t.hpp>
@@ -216,9 +217,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   Observer observer;
-  lcm.subscribe("ARM_STATE", &Observer::on_state, &observer);
-  lcm.subscribe("ARM_COMMAND", &Observer::on_command, &observer);
-  lcm.subscribe("CONTROLLER_STATUS", &Observer::on_status, &observer);
+  lcm.subscribe(gpmpc::protocol::kStateChannel, &Observer::on_state, &observer);
+  lcm.subscribe(gpmpc::protocol::kCommandChannel, &Observer::on_command, &observer);
+  lcm.subscribe(gpmpc::protocol::kStatusChannel, &Observer::on_status, &observer);
 
   const fs::path stats = work / "daemon-stats.json";
   const pid_t sim_pid = spawn({sim.string(), "--builtin", builtin, "--mode", "realtime", "--lcm-url", url},

@@ -50,8 +50,15 @@ enum class RejectCause : std::int8_t {
   kDecodeFailure = 6,
 };
 inline constexpr int kRejectCounters = 8;  // the size of controller_status_t::rejected
+inline constexpr std::array<RejectCause, 7> kAllRejectCauses = {
+    RejectCause::kNonFinite,    RejectCause::kJointCount, RejectCause::kSeqStale,      RejectCause::kSeqDuplicate,
+    RejectCause::kSeqReplayed,  RejectCause::kTimeJump,   RejectCause::kDecodeFailure,
+};
 
+// In words, for logs ("stale seq").
 const char* to_string(RejectCause cause) noexcept;
+// As a key, for JSON ("seq_stale").
+const char* key_of(RejectCause cause) noexcept;
 
 // A content rejection says the arm's state is unusable (hold now); an order
 // rejection only says this message is not newer than what was used.
@@ -93,6 +100,7 @@ class StateValidator {
   void rearm() noexcept { has_accepted_ = false; }
 
   const std::array<std::int64_t, kRejectCounters>& rejected() const noexcept { return rejected_; }
+  std::int64_t rejected(RejectCause cause) const noexcept { return rejected_[static_cast<std::size_t>(cause)]; }
   std::int64_t republished() const noexcept { return republished_; }
 
  private:

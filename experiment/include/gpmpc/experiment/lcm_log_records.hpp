@@ -24,14 +24,15 @@
 #include <vector>
 
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/lcm/protocol.hpp"
 #include "gpmpc/experiment/records.hpp"
 
 namespace gpmpc::experiment {
 
 struct LcmChannels {
-  std::string state = "ARM_STATE";
-  std::string command = "ARM_COMMAND";
-  std::string status = "CONTROLLER_STATUS";
+  std::string state = protocol::kStateChannel;
+  std::string command = protocol::kCommandChannel;
+  std::string status = protocol::kStatusChannel;
 };
 
 struct LogRun {

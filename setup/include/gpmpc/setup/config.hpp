@@ -15,22 +15,24 @@
 #include <string>
 #include <vector>
 
+#include "gpmpc/core/model/damped_hold.hpp"
 #include "gpmpc/core/skill/demonstration_statistics.hpp"
 #include "gpmpc/core/skill/lasa_skills.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/lcm/protocol.hpp"
 
 namespace gpmpc::setup {
 
 // Process-level settings, not the skill.
 struct RunConfig {
   std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
-  std::string state_channel = "ARM_STATE";
-  std::string command_channel = "ARM_COMMAND";
-  std::string status_channel = "CONTROLLER_STATUS";
-  double command_timeout_s = 0.05;   // sim: damped hold when commands stop this long
-  double state_timeout_periods = 3;  // daemon watchdog, in control periods
-  double hold_damping_nms = 2.0;     // both holds: tau = g(q) - K_d qd, K_d in N·m·s/rad
+  std::string state_channel = protocol::kStateChannel;
+  std::string command_channel = protocol::kCommandChannel;
+  std::string status_channel = protocol::kStatusChannel;
+  double command_timeout_s = 0.05;                         // sim: damped hold when commands stop this long
+  double state_timeout_periods = 3;                        // daemon watchdog, in control periods
+  double hold_damping_nms = core::kDefaultHoldDampingNms;  // K_d of every hold (core/model/damped_hold.hpp), N·m·s/rad
 
   // Daemon: what a state may hold before it is rejected as absurd.
   double max_abs_position_rad = 100.0;
