@@ -26,6 +26,7 @@
 #include "gpmpc/core/skill/skill_controller.hpp"
 #include "gpmpc/daemon/clock.hpp"
 #include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/stop_signals.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/daemon/control_loop.hpp"
 #include "gpmpc/daemon/latency_histogram.hpp"
@@ -37,19 +38,6 @@ namespace {
 
 using namespace gpmpc::daemon;
 using namespace gpmpc::setup;
-
-volatile std::sig_atomic_t g_stop = 0;
-
-extern "C" void on_signal(int) { g_stop = 1; }
-
-void install_signal_handlers() {
-  struct sigaction action {};
-  action.sa_handler = on_signal;
-  sigemptyset(&action.sa_mask);
-  action.sa_flags = 0;  // no SA_RESTART: sleeps and polls return on a signal
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
-}
 
 // Touches the stack the loop may use, so that its pages are mapped (and,
 // under mlockall, locked) before the first step.
@@ -114,11 +102,13 @@ void log_summary(const ControlLoop& loop, std::int64_t missed_release_points, co
                s.count(), s.min_us(), s.mean_us(), s.max_us(), s.stdev_us());
   spdlog::info("overruns: {}, missed release points: {}, QP not optimal: {}", c.overruns, missed_release_points,
                c.qp_not_optimal);
-  const auto& r = loop.validator().rejected();
-  spdlog::info("states rejected: non-finite {}, joint count {}, stale {}, duplicate {}, replayed {}, time jump {}, "
-               "decode {}; re-published {} (answered {}); sessions {}, watchdog trips {}; log records dropped {}",
-               r[0], r[1], r[2], r[3], r[4], r[5], r[6], loop.validator().republished(), c.republished_answers,
-               c.sessions, c.watchdog_trips, ring.dropped());
+  std::string rejected;
+  for (RejectCause cause : kAllRejectCauses)
+    rejected += (rejected.empty() ? "" : ", ") + std::string(to_string(cause)) + " " +
+                std::to_string(loop.validator().rejected(cause));
+  spdlog::info("states rejected: {}; re-published {} (answered {}); sessions {}, watchdog trips {}; log records dropped {}",
+               rejected, loop.validator().republished(), c.republished_answers, c.sessions, c.watchdog_trips,
+               ring.dropped());
 }
 
 // The loop's whole-run timing and counters as JSON (benchmarks, scripts).
@@ -134,7 +124,8 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
     return d;
   };
   const LoopCounters& c = loop.counters();
-  const auto& r = loop.validator().rejected();
+  nlohmann::json states_rejected = nlohmann::json::object();
+  for (RejectCause cause : kAllRejectCauses) states_rejected[key_of(cause)] = loop.validator().rejected(cause);
   nlohmann::json stats = {
       {"mode", lockstep ? "lockstep" : "realtime"},
       {"realtime_scheduling", realtime},
@@ -156,9 +147,7 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
       {"states_republished", loop.validator().republished()},
       {"republished_answers", c.republished_answers},
       {"log_records_dropped", ring.dropped()},
-      {"states_rejected",
-       {{"non_finite", r[0]}, {"joint_count", r[1]}, {"seq_stale", r[2]}, {"seq_duplicate", r[3]},
-        {"seq_replayed", r[4]}, {"time_jump", r[5]}, {"decode_failure", r[6]}}},
+      {"states_rejected", states_rejected},
   };
   if (lockstep) stats["wake_lateness_us"]["note"] = "lock-step steps on arrival, not on release points";
   std::ofstream out(path);
@@ -176,8 +165,8 @@ void run_periodic(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock,
                   LatencyHistogram& wake_lateness) {
   const auto period_ns = static_cast<std::int64_t>(std::llround(loop.period_s() * 1e9));
   ReleaseSchedule schedule(period_ns, clock.now_ns() + period_ns);
-  while (!g_stop) {
-    if (!sleep_until_ns(schedule.next_release_ns())) continue;  // a signal: check g_stop
+  while (stop_signal() == 0) {
+    if (!sleep_until_ns(schedule.next_release_ns())) continue;  // a signal: check it
     wake_lateness.record(static_cast<double>(clock.now_ns() - schedule.next_release_ns()) * 1e-3);
     port.drain();
     loop.step();
@@ -194,7 +183,7 @@ void run_lockstep(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock,
   pollfd fd{};
   fd.fd = port.file_descriptor();
   fd.events = POLLIN;
-  while (!g_stop) {
+  while (stop_signal() == 0) {
     const std::int64_t wait_ns = std::max<std::int64_t>(0, next_tick_ns - clock.now_ns());
     timespec timeout{};
     timeout.tv_sec = static_cast<time_t>(wait_ns / 1000000000);
@@ -224,7 +213,7 @@ int run(const Options& o) {
   const auto t0 = std::chrono::steady_clock::now();
   std::unique_ptr<gpmpc::core::SkillController> controller;
   try {
-    controller = gpmpc::core::make_skill_controller(config.skill);
+    controller = gpmpc::core::make_skill_controller(config.skill, config.run.hold_damping_nms);
   } catch (const gpmpc::core::SetupError& e) {
     throw ConfigError(config.source + ": the skill cannot be built: " + e.what());
   }
@@ -256,7 +245,7 @@ int run(const Options& o) {
   }
   // FLAG_REALTIME is reported only when both mlockall and SCHED_FIFO took.
   if (loop_options.realtime) loop.set_realtime(true);
-  install_signal_handlers();
+  install_stop_signal_handlers();
 
   LatencyHistogram wake_lateness;
   if (o.lockstep)
@@ -265,7 +254,7 @@ int run(const Options& o) {
     run_periodic(loop, port, clock, o.exit_after_s, wake_lateness);
 
   writer.stop();
-  spdlog::info("gpmpc-daemon: stopping ({})", g_stop ? "signal" : "--exit-after");
+  spdlog::info("gpmpc-daemon: stopping ({})", stop_signal() != 0 ? stop_signal_name() : "--exit-after");
   log_summary(loop, loop.counters().missed_release_points, ring);
   if (wake_lateness.count() > 0)
     spdlog::info("wake-up lateness over {} release points: p50 {:.0f} us, p99 {:.0f} us, max {:.1f} us",

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "gpmpc/core/model/damped_hold.hpp"
+
 namespace gpmpc::daemon {
 namespace {
 
@@ -167,7 +169,7 @@ void ControlLoop::hold_torque() noexcept {
     qd_(j) = state_.qd[j];
   }
   controller_->model_gravity(q_, gravity_);
-  tau_ = gravity_ - run_.hold_damping_nms * qd_;
+  core::damped_hold_torque(gravity_, qd_, run_.hold_damping_nms, tau_);
   torque_clipped_ = false;
   for (int j = 0; j < nq_; ++j) {
     const double clipped = std::clamp(tau_(j), tau_min_(j), tau_max_(j));
@@ -256,6 +258,80 @@ void ControlLoop::fill_status(std::int64_t now_ns, double compute_us, bool comma
   s.skill_time_s = skill_time_s_;
 }
 
+// The watchdog fired on a stale or bad state: safe hold, commanded.
+void ControlLoop::safe_hold_step(WatchdogCause cause, std::int64_t start_ns) noexcept {
+  if (mode_ != DaemonMode::kSafeHold || watchdog_cause_ != cause) {
+    if (mode_ != DaemonMode::kSafeHold) ++counters_.watchdog_trips;
+    log(LogEvent::kWatchdogTrip, static_cast<std::int64_t>(cause), state_.seq,
+        static_cast<double>(start_ns - state_receive_ns_) * 1e-9);
+  }
+  watchdog_cause_ = cause;
+  set_mode(DaemonMode::kSafeHold, start_ns);
+  // The sender is gone: whatever comes next starts a new session.
+  if (cause == WatchdogCause::kStale) validator_.rearm();
+  hold_torque();
+  publish_command(start_ns);
+  ++counters_.hold_steps;
+  clock_running_ = false;
+}
+
+// Skill time of this step: 0 at the first, then the state's utime in
+// lock-step or the elapsed clock in real time; wrapped for repeats.
+void ControlLoop::advance_skill_time(std::int64_t start_ns) noexcept {
+  if (!skill_started_) {
+    skill_started_ = true;
+    skill_time_s_ = 0.0;
+  } else if (options_.lockstep) {
+    skill_time_s_ = session_start_skill_s_ + static_cast<double>(state_.utime - session_first_utime_) * 1e-6;
+  } else if (clock_running_) {
+    skill_time_s_ += static_cast<double>(start_ns - last_step_ns_) * 1e-9;
+  }
+  if (options_.repeat_after_s >= 0.0 && skill_time_s_ >= duration_s() + options_.repeat_after_s) {
+    // The skill again from its start; lock-step skill time follows the
+    // state's utime, so its origin moves by the same cycle.
+    const double cycle = duration_s() + options_.repeat_after_s;
+    skill_time_s_ -= cycle;
+    session_start_skill_s_ -= cycle;
+    controller_->reset();
+    ++counters_.repetitions;
+  }
+  clock_running_ = true;
+  last_step_ns_ = start_ns;
+}
+
+// A usable state: the skill (or its final pose), commanded. Returns false
+// when lock-step has no new state to answer (nothing is sent).
+bool ControlLoop::skill_step(std::int64_t start_ns) noexcept {
+  watchdog_cause_ = WatchdogCause::kNone;
+  if (options_.lockstep && !new_state_) return false;
+  if (mode_ == DaemonMode::kSafeHold) controller_->reset();  // the warm start and estimate are stale
+  advance_skill_time(start_ns);
+  set_mode(skill_time_s_ > duration_s() ? DaemonMode::kHoldingFinalPose : DaemonMode::kRunningSkill, start_ns);
+  run_controller();
+  publish_command(start_ns);
+  new_state_ = false;
+  return true;
+}
+
+void ControlLoop::record_compute_time(std::int64_t start_ns) noexcept {
+  compute_us_ = static_cast<double>(clock_.now_ns() - start_ns) * 1e-3;
+  compute_.add(compute_us_);
+  compute_histogram_.record(compute_us_);
+  if (compute_us_ > period_s_ * 1e6) {
+    ++counters_.overruns;
+    log(LogEvent::kOverrun, counters_.steps, 0, compute_us_);
+  }
+}
+
+void ControlLoop::publish_status(std::int64_t start_ns, bool commanded) noexcept {
+  if (--status_countdown_ > 0) return;
+  status_countdown_ = options_.status_every;
+  fill_status(start_ns, commanded ? compute_us_ : 0.0, commanded);
+  const int size = status_.encode(status_buffer_.data(), 0, static_cast<int>(status_buffer_.size()));
+  if (size > 0) sink_.publish(status_channel_, status_buffer_.data(), size);
+  ++counters_.statuses;
+}
+
 void ControlLoop::step() noexcept {
   const std::int64_t start_ns = clock_.now_ns();
   ++counters_.steps;
@@ -268,69 +344,13 @@ void ControlLoop::step() noexcept {
     watchdog_cause_ = cause;
     set_mode(DaemonMode::kWaitingForState, start_ns);
   } else if (cause != WatchdogCause::kNone) {
-    if (mode_ != DaemonMode::kSafeHold || watchdog_cause_ != cause) {
-      if (mode_ != DaemonMode::kSafeHold) ++counters_.watchdog_trips;
-      log(LogEvent::kWatchdogTrip, static_cast<std::int64_t>(cause), state_.seq,
-          static_cast<double>(start_ns - state_receive_ns_) * 1e-9);
-    }
-    watchdog_cause_ = cause;
-    set_mode(DaemonMode::kSafeHold, start_ns);
-    // The sender is gone: whatever comes next starts a new session.
-    if (cause == WatchdogCause::kStale) validator_.rearm();
-    hold_torque();
-    publish_command(start_ns);
+    safe_hold_step(cause, start_ns);
     commanded = true;
-    ++counters_.hold_steps;
-    clock_running_ = false;
   } else {
-    watchdog_cause_ = WatchdogCause::kNone;
-    const bool advance = !options_.lockstep || new_state_;
-    if (advance) {
-      if (mode_ == DaemonMode::kSafeHold) controller_->reset();  // the warm start and estimate are stale
-      if (!skill_started_) {
-        skill_started_ = true;
-        skill_time_s_ = 0.0;
-      } else if (options_.lockstep) {
-        skill_time_s_ = session_start_skill_s_ + static_cast<double>(state_.utime - session_first_utime_) * 1e-6;
-      } else if (clock_running_) {
-        skill_time_s_ += static_cast<double>(start_ns - last_step_ns_) * 1e-9;
-      }
-      if (options_.repeat_after_s >= 0.0 && skill_time_s_ >= duration_s() + options_.repeat_after_s) {
-        // The skill again from its start; lock-step skill time follows the
-        // state's utime, so its origin moves by the same cycle.
-        const double cycle = duration_s() + options_.repeat_after_s;
-        skill_time_s_ -= cycle;
-        session_start_skill_s_ -= cycle;
-        controller_->reset();
-        ++counters_.repetitions;
-      }
-      clock_running_ = true;
-      last_step_ns_ = start_ns;
-      set_mode(skill_time_s_ > duration_s() ? DaemonMode::kHoldingFinalPose : DaemonMode::kRunningSkill, start_ns);
-      run_controller();
-      publish_command(start_ns);
-      commanded = true;
-      new_state_ = false;
-    }
+    commanded = skill_step(start_ns);
   }
-
-  double compute_us = 0.0;
-  if (commanded) {
-    compute_us = static_cast<double>(clock_.now_ns() - start_ns) * 1e-3;
-    compute_.add(compute_us);
-    compute_histogram_.record(compute_us);
-    if (compute_us > period_s_ * 1e6) {
-      ++counters_.overruns;
-      log(LogEvent::kOverrun, counters_.steps, 0, compute_us);
-    }
-  }
-  if (--status_countdown_ <= 0) {
-    status_countdown_ = options_.status_every;
-    fill_status(start_ns, compute_us, commanded);
-    const int size = status_.encode(status_buffer_.data(), 0, static_cast<int>(status_buffer_.size()));
-    if (size > 0) sink_.publish(status_channel_, status_buffer_.data(), size);
-    ++counters_.statuses;
-  }
+  if (commanded) record_compute_time(start_ns);
+  publish_status(start_ns, commanded);
 }
 
 }  // namespace gpmpc::daemon

@@ -47,6 +47,7 @@
 #include "gpmpc/core/skill/skill_controller.hpp"
 #include "gpmpc/daemon/clock.hpp"
 #include "gpmpc/daemon/compute_statistics.hpp"
+#include "gpmpc/lcm/protocol.hpp"
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/daemon/latency_histogram.hpp"
 #include "gpmpc/daemon/log_ring.hpp"
@@ -54,9 +55,11 @@
 
 namespace gpmpc::daemon {
 
-static_assert(sizeof(arm_state_t::q) / sizeof(double) == 8, "arm_state_t carries 8 joints");
-inline constexpr int kMessageJoints = 8;
-inline constexpr int kMessageTracked = 8;
+inline constexpr int kMessageJoints = protocol::kMaxJoints;
+inline constexpr int kMessageTracked = protocol::kMaxTrackedOutputs;
+static_assert(sizeof(arm_state_t::q) / sizeof(double) == kMessageJoints, "arm_state_t's joint capacity");
+static_assert(sizeof(arm_command_t::tau) / sizeof(double) == kMessageJoints, "arm_command_t's joint capacity");
+static_assert(sizeof(controller_status_t::gp_mean) / sizeof(double) == kMessageTracked, "controller_status_t's outputs");
 
 enum class DaemonMode : std::int32_t {
   kWaitingForState = controller_status_t::MODE_WAITING_FOR_STATE,
@@ -141,6 +144,12 @@ class ControlLoop {
  private:
   WatchdogCause watchdog(std::int64_t now_ns) const noexcept;
   void set_mode(DaemonMode mode, std::int64_t now_ns) noexcept;
+  // step(), by mode.
+  void safe_hold_step(WatchdogCause cause, std::int64_t start_ns) noexcept;
+  bool skill_step(std::int64_t start_ns) noexcept;
+  void advance_skill_time(std::int64_t start_ns) noexcept;
+  void record_compute_time(std::int64_t start_ns) noexcept;
+  void publish_status(std::int64_t start_ns, bool commanded) noexcept;
   void run_controller() noexcept;
   void hold_torque() noexcept;
   void publish_command(std::int64_t now_ns) noexcept;
@@ -182,6 +191,7 @@ class ControlLoop {
 
   Eigen::VectorXd q_, qd_, tau_, gravity_;  // nq
   const core::SkillStepOutput* output_ = nullptr;  // of this step, or null
+  double compute_us_ = 0.0;                         // state in to command out, this step
   bool torque_clipped_ = false;
   int status_countdown_ = 0;
 
