@@ -114,8 +114,8 @@ class TableReader {
   std::optional<std::vector<double>> numbers(std::string_view key, int size, const char* expected) {
     const toml::node* node = find(key);
     if (!node) return std::nullopt;
-    const std::string form = "an array of " + (size >= 0 ? std::to_string(size) + " " : std::string()) +
-                             "numbers (" + expected + ")";
+    const std::string form =
+        "an array of " + (size >= 0 ? std::to_string(size) + " " : std::string()) + "numbers (" + expected + ")";
     const toml::array* array = node->as_array();
     if (!array) fail_at(*node, key, "expected " + form + ", got " + type_name(*node));
     if (size >= 0 && static_cast<int>(array->size()) != size)
@@ -132,8 +132,9 @@ class TableReader {
     if (!node) return std::nullopt;
     if (node->is_array()) return numbers(key, size, expected);
     if (!node->is_number())
-      fail_at(*node, key, std::string("expected ") + expected + " (a number, or an array of " + std::to_string(size) +
-                              " numbers), got " + type_name(*node));
+      fail_at(*node, key,
+              std::string("expected ") + expected + " (a number, or an array of " + std::to_string(size) +
+                  " numbers), got " + type_name(*node));
     return std::vector<double>(static_cast<std::size_t>(size), to_number(*node, key, expected));
   }
 
@@ -184,7 +185,8 @@ class TableReader {
   std::optional<TableReader> table(std::string_view key) {
     const toml::node* node = find(key);
     if (!node) return std::nullopt;
-    if (!node->is_table()) fail_at(*node, key, std::string("expected a table [") + key_path(key) + "], got " + type_name(*node));
+    if (!node->is_table())
+      fail_at(*node, key, std::string("expected a table [") + key_path(key) + "], got " + type_name(*node));
     return TableReader(file_, *node->as_table(), key_path(key));
   }
 
@@ -231,11 +233,13 @@ struct Check {
 
   [[noreturn]] void fail(const std::string& problem) const { reader.fail_at(*reader.find(key), key, problem); }
   double positive_finite(double v, const char* unit) const {
-    if (!(v > 0.0) || !std::isfinite(v)) fail("expected a positive finite number (" + std::string(unit) + "), got " + format(v));
+    if (!(v > 0.0) || !std::isfinite(v))
+      fail("expected a positive finite number (" + std::string(unit) + "), got " + format(v));
     return v;
   }
   double non_negative_finite(double v, const char* unit) const {
-    if (!(v >= 0.0) || !std::isfinite(v)) fail("expected a finite number >= 0 (" + std::string(unit) + "), got " + format(v));
+    if (!(v >= 0.0) || !std::isfinite(v))
+      fail("expected a finite number >= 0 (" + std::string(unit) + "), got " + format(v));
     return v;
   }
   double finite(double v, const char* unit) const {
@@ -253,7 +257,8 @@ struct Check {
   }
   const std::vector<double>& all_non_negative(const std::vector<double>& v, const char* unit) const {
     for (double x : v)
-      if (!(x >= 0.0) || !std::isfinite(x)) fail("expected finite numbers >= 0 (" + std::string(unit) + "), got " + format(x));
+      if (!(x >= 0.0) || !std::isfinite(x))
+        fail("expected finite numbers >= 0 (" + std::string(unit) + "), got " + format(x));
     return v;
   }
   static std::string format(double v) {
@@ -307,48 +312,197 @@ void read_demonstrations(TableReader& t, SystemConfig& config) {
   config.from_demonstrations = true;
 }
 
-void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstrations) {
-  {
-    std::string expected = "the skill to start from, one of";
-    for (const auto& n : builtin_config_names()) expected += " \"" + n + "\"";
-    expected += std::string(" or \"") + kLasaWamBase + "\" (with [demonstrations])";
-    const auto base = t.string("base", expected.c_str());
-    if (!base) t.fail_missing("base", "base = \"planar-joint\" (" + expected + ")");
-    if (*base == kLasaWamBase) {
-      if (demonstrations == nullptr)
-        t.fail_at(*t.find("base"), "base",
-                  std::string("\"") + kLasaWamBase + "\" is learned from demonstrations: add a [demonstrations] table");
-      read_demonstrations(*demonstrations, config);
-    } else {
-      if (demonstrations != nullptr)
-        t.fail_at(*t.find("base"), "base",
-                  "[demonstrations] goes with base = \"" + std::string(kLasaWamBase) + "\", not \"" + *base + "\"");
-      try {
-        config.skill = builtin_config(*base).skill;
-      } catch (const ConfigError& e) {
-        t.fail_at(*t.find("base"), "base", e.what());
-      }
-    }
-    config.skill_base = *base;
-    // The placement rebuilds the base's path, limits and start, so it comes
-    // before every other override.
-    if (auto p = t.table("placement")) {
-      if (!is_planar_task_base(*base))
-        t.fail_at(*t.find("placement"), "placement",
-                  "[skill.placement] goes with base = \"planar-task\" or \"planar-task-vel100\", not \"" + *base + "\"");
-      core::PlanarTaskPlacement& placement = config.placement;
-      if (auto v = p->number("scale", "scale of the printed path about the base, > 0"))
-        placement.scale = Check{*p, "scale"}.positive_finite(*v, "factor");
-      if (auto v = p->number("base_y_m", "the base's y in the printed coordinates, m"))
-        placement.base_y_m = Check{*p, "base_y_m"}.finite(*v, "m");
-      if (auto v = p->number("base_z_m", "the base's z in the printed coordinates, m"))
-        placement.base_z_m = Check{*p, "base_z_m"}.finite(*v, "m");
-      p->finish();
-      config.skill = core::planar_task_skill(config.skill.velocity_weight, placement);
+// [skill.gp]: each key one value for every output, or an array with one
+// per output.
+void read_gp(TableReader& g, core::SkillSpec& s) {
+  const int ny = static_cast<int>(s.outputs.size());
+  const auto each = [&](auto&& assign) {
+    for (std::size_t i = 0; i < s.outputs.size(); ++i) assign(s.outputs[i].gp, i);
+  };
+  if (auto v = g.number_or_numbers("sigma_f", ny, "signal std, unit of the variable")) {
+    for (double x : *v) Check{g, "sigma_f"}.positive_finite(x, "unit of the variable");
+    each([&](core::GpSettings& gp, std::size_t i) { gp.sigma_f = (*v)[i]; });
+  }
+  if (auto v = g.number_or_numbers("length_scale_s", ny, "kernel length scale, s")) {
+    for (double x : *v) Check{g, "length_scale_s"}.positive_finite(x, "s");
+    each([&](core::GpSettings& gp, std::size_t i) { gp.length_scale_s = (*v)[i]; });
+  }
+  if (auto v = g.number_or_numbers("prior_mean", ny, "prior mean, unit of the variable")) {
+    for (double x : *v)
+      if (!std::isfinite(x)) Check{g, "prior_mean"}.fail("expected finite numbers, got " + Check::format(x));
+    each([&](core::GpSettings& gp, std::size_t i) { gp.prior_mean = (*v)[i]; });
+  }
+  if (auto v = g.choice_or_choices("extrapolation", kExtrapolationNames, ny))
+    each([&](core::GpSettings& gp, std::size_t i) {
+      gp.extrapolation = (*v)[i] == 0 ? core::GpExtrapolation::kHoldLast : core::GpExtrapolation::kRevertToPrior;
+    });
+  g.finish();
+}
+
+// [skill.outputs]
+void read_outputs(TableReader& o, core::SkillSpec& s) {
+  const int ny = static_cast<int>(s.outputs.size());
+  if (auto v = o.booleans("wrap_angle", ny))
+    for (int i = 0; i < ny; ++i) s.outputs[static_cast<std::size_t>(i)].wrap_angle = (*v)[static_cast<std::size_t>(i)];
+  if (auto v = o.numbers("min", ny, "per output, rad or m; -inf: none"))
+    for (int i = 0; i < ny; ++i) s.outputs[static_cast<std::size_t>(i)].min = (*v)[static_cast<std::size_t>(i)];
+  if (auto v = o.numbers("max", ny, "per output, rad or m; inf: none"))
+    for (int i = 0; i < ny; ++i) s.outputs[static_cast<std::size_t>(i)].max = (*v)[static_cast<std::size_t>(i)];
+  o.finish();
+}
+
+// [skill.weights]
+void read_weights(TableReader& w, core::SkillSpec& s) {
+  const int nq = core::joint_count(s.arm);
+  if (auto v = w.number("position", "w_pos")) s.position_weight = Check{w, "position"}.non_negative_finite(*v, "w_pos");
+  if (auto v = w.number("velocity", "w_vel")) s.velocity_weight = Check{w, "velocity"}.non_negative_finite(*v, "w_vel");
+  if (auto v = w.number("velocity_outside_limits", "w_vel factor where the GP mean leaves a task limit"))
+    s.velocity_weight_outside_limits = Check{w, "velocity_outside_limits"}.non_negative_finite(*v, "factor");
+  if (auto v = w.numbers("torque", nq, "diag R_tau per joint, 1/(N m)^2"))
+    s.torque_weight = Check{w, "torque"}.all_non_negative(*v, "1/(N m)^2");
+  if (auto v = w.number("joint_velocity_damping", "w_qd, 1/(rad/s)^2"))
+    s.joint_velocity_damping = Check{w, "joint_velocity_damping"}.non_negative_finite(*v, "1/(rad/s)^2");
+  if (auto v = w.number("acceleration_regularisation", "epsilon, 1/(rad/s^2)^2"))
+    s.acceleration_regularisation = Check{w, "acceleration_regularisation"}.non_negative_finite(*v, "1/(rad/s^2)^2");
+  if (auto v = w.number("slack_linear", "L1 weight of state-limit slacks"))
+    s.slack_linear_weight = Check{w, "slack_linear"}.non_negative_finite(*v, "weight");
+  if (auto v = w.number("slack_quadratic", "quadratic weight of state-limit slacks"))
+    s.slack_quadratic_weight = Check{w, "slack_quadratic"}.non_negative_finite(*v, "weight");
+  w.finish();
+}
+
+// [skill.limits]
+void read_limits(TableReader& l, core::SkillSpec& s) {
+  const int nq = core::joint_count(s.arm);
+  if (auto v = l.numbers("torque_min_nm", nq, "per joint, N m"))
+    s.torque_min_nm = Check{l, "torque_min_nm"}.all_finite(*v, "N m");
+  if (auto v = l.numbers("torque_max_nm", nq, "per joint, N m"))
+    s.torque_max_nm = Check{l, "torque_max_nm"}.all_finite(*v, "N m");
+  for (int j = 0; j < nq; ++j)
+    if (!(s.torque_min_nm[static_cast<std::size_t>(j)] < s.torque_max_nm[static_cast<std::size_t>(j)]))
+      Check{l, l.find("torque_max_nm") ? "torque_max_nm" : "torque_min_nm"}.fail(
+          "joint " + std::to_string(j) + ": expected torque_min_nm < torque_max_nm");
+  if (auto v = l.numbers("joint_min_rad", nq, "per joint, rad; -inf: none")) s.joint_min_rad = *v;
+  if (auto v = l.numbers("joint_max_rad", nq, "per joint, rad; inf: none")) s.joint_max_rad = *v;
+  if (!s.joint_min_rad.empty() || !s.joint_max_rad.empty()) {
+    if (s.joint_min_rad.empty()) s.joint_min_rad.assign(static_cast<std::size_t>(nq), -INFINITY);
+    if (s.joint_max_rad.empty()) s.joint_max_rad.assign(static_cast<std::size_t>(nq), INFINITY);
+    for (int j = 0; j < nq; ++j)
+      if (!(s.joint_min_rad[static_cast<std::size_t>(j)] <= s.joint_max_rad[static_cast<std::size_t>(j)]))
+        Check{l, l.find("joint_max_rad") ? "joint_max_rad" : "joint_min_rad"}.fail(
+            "joint " + std::to_string(j) + ": expected joint_min_rad <= joint_max_rad");
+  }
+  l.finish();
+}
+
+// [skill.start]
+void read_start(TableReader& st, core::SkillSpec& s) {
+  const int nq = core::joint_count(s.arm);
+  if (auto v = st.numbers("q_rad", nq, "per joint, rad")) s.q0_rad = Check{st, "q_rad"}.all_finite(*v, "rad");
+  if (auto v = st.numbers("qd_radps", nq, "per joint, rad/s"))
+    s.qd0_radps = Check{st, "qd_radps"}.all_finite(*v, "rad/s");
+  st.finish();
+}
+
+// [skill.model_error]
+void read_model_error(TableReader& m, core::SkillSpec& s) {
+  if (auto v = m.number("relative_error", "e, |e| < 1")) {
+    if (!(std::fabs(*v) < 1.0))
+      Check{m, "relative_error"}.fail("expected a number with |e| < 1, got " + Check::format(*v));
+    s.model_error.relative_error = *v;
+  }
+  if (auto v = m.choice("pattern", kPatternNames))
+    s.model_error.pattern = *v == 0 ? core::ModelErrorPattern::kUniform : core::ModelErrorPattern::kAlternating;
+  m.finish();
+}
+
+// [skill.observer]
+void read_observer(TableReader& o, core::SkillSpec& s) {
+  if (auto v = o.boolean("enabled")) s.disturbance_observer = *v;
+  if (auto v = o.number("gain", "disturbance estimate gain in (0, 1]")) {
+    if (!(*v > 0.0 && *v <= 1.0)) Check{o, "gain"}.fail("expected a number in (0, 1], got " + Check::format(*v));
+    s.disturbance_gain = *v;
+  }
+  o.finish();
+}
+
+// [skill.qp]
+void read_qp(TableReader& q, core::SkillSpec& s) {
+  if (auto v = q.integer("max_iterations", "active-set iterations per solve")) {
+    if (*v < 1 || *v > 1000000)
+      Check{q, "max_iterations"}.fail("expected an integer in [1, 1000000], got " + std::to_string(*v));
+    s.qp.max_iterations = static_cast<int>(*v);
+  }
+  if (auto v = q.number("time_budget_s", "wall-clock budget per solve, s; inf: none"))
+    s.qp.time_budget_s = Check{q, "time_budget_s"}.positive(*v, "s");
+  if (auto v = q.number("primal_tolerance", "relative"))
+    s.qp.primal_tolerance = Check{q, "primal_tolerance"}.positive_finite(*v, "relative");
+  if (auto v = q.number("dual_tolerance", "relative"))
+    s.qp.dual_tolerance = Check{q, "dual_tolerance"}.positive_finite(*v, "relative");
+  if (auto v = q.number("dependency_tolerance", "relative"))
+    s.qp.dependency_tolerance = Check{q, "dependency_tolerance"}.positive_finite(*v, "relative");
+  if (auto v = q.boolean("compute_kkt_residuals")) s.qp.compute_kkt_residuals = *v;
+  q.finish();
+}
+
+// [skill.sim]
+void read_sim(TableReader& sim, core::SkillSpec& s) {
+  const int nq = core::joint_count(s.arm);
+  if (auto v = sim.number("step_s", "integrator step, s")) {
+    s.sim_step_s = Check{sim, "step_s"}.positive_finite(*v, "s");
+    if (s.sim_step_s > s.period_s)
+      Check{sim, "step_s"}.fail("expected at most the control period (" + Check::format(s.period_s) + " s)");
+  }
+  if (auto v = sim.numbers("viscous_friction_nms", nq, "per joint, N m s/rad"))
+    s.viscous_friction_nms = Check{sim, "viscous_friction_nms"}.all_non_negative(*v, "N m s/rad");
+  sim.finish();
+}
+
+// [skill] base (a built-in skill, or one learned from [demonstrations]) and
+// [skill.placement], which rebuild the skill and so come before the rest.
+void read_base(TableReader& t, SystemConfig& config, TableReader* demonstrations) {
+  std::string expected = "the skill to start from, one of";
+  for (const auto& n : builtin_config_names()) expected += " \"" + n + "\"";
+  expected += std::string(" or \"") + kLasaWamBase + "\" (with [demonstrations])";
+  const auto base = t.string("base", expected.c_str());
+  if (!base) t.fail_missing("base", "base = \"planar-joint\" (" + expected + ")");
+  if (*base == kLasaWamBase) {
+    if (demonstrations == nullptr)
+      t.fail_at(*t.find("base"), "base",
+                std::string("\"") + kLasaWamBase + "\" is learned from demonstrations: add a [demonstrations] table");
+    read_demonstrations(*demonstrations, config);
+  } else {
+    if (demonstrations != nullptr)
+      t.fail_at(*t.find("base"), "base",
+                "[demonstrations] goes with base = \"" + std::string(kLasaWamBase) + "\", not \"" + *base + "\"");
+    try {
+      config.skill = builtin_config(*base).skill;
+    } catch (const ConfigError& e) {
+      t.fail_at(*t.find("base"), "base", e.what());
     }
   }
+  config.skill_base = *base;
+  // The placement rebuilds the base's path, limits and start, so it comes
+  // before every other override.
+  if (auto p = t.table("placement")) {
+    if (!is_planar_task_base(*base))
+      t.fail_at(*t.find("placement"), "placement",
+                "[skill.placement] goes with base = \"planar-task\" or \"planar-task-vel100\", not \"" + *base + "\"");
+    core::PlanarTaskPlacement& placement = config.placement;
+    if (auto v = p->number("scale", "scale of the printed path about the base, > 0"))
+      placement.scale = Check{*p, "scale"}.positive_finite(*v, "factor");
+    if (auto v = p->number("base_y_m", "the base's y in the printed coordinates, m"))
+      placement.base_y_m = Check{*p, "base_y_m"}.finite(*v, "m");
+    if (auto v = p->number("base_z_m", "the base's z in the printed coordinates, m"))
+      placement.base_z_m = Check{*p, "base_z_m"}.finite(*v, "m");
+    p->finish();
+    config.skill = core::planar_task_skill(config.skill.velocity_weight, placement);
+  }
+}
+
+void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstrations) {
+  read_base(t, config, demonstrations);
   core::SkillSpec& s = config.skill;
-  const int nq = core::joint_count(s.arm);
   const int ny = static_cast<int>(s.outputs.size());
 
   if (auto v = t.string("name", "the skill's name")) s.name = *v;
@@ -358,138 +512,26 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
                                std::to_string(*v) + " (built: " + core::supported_controller_shapes() + ")");
     // The arm and the outputs come with the base, so the shape is known here.
     if (!core::controller_shape_built(s.arm, static_cast<int>(*v), ny))
-      Check{t, "horizon"}.fail("no controller is built for " + std::string(core::to_string(s.arm)) + " with N = " +
-                               std::to_string(*v) + " and " + std::to_string(ny) +
+      Check{t, "horizon"}.fail("no controller is built for " + std::string(core::to_string(s.arm)) +
+                               " with N = " + std::to_string(*v) + " and " + std::to_string(ny) +
                                " outputs; built: " + core::supported_controller_shapes());
     s.horizon = static_cast<int>(*v);
   }
   if (auto v = t.number("period_s", "control period, s")) s.period_s = Check{t, "period_s"}.positive_finite(*v, "s");
-  if (auto v = t.number("duration_s", "skill length, s")) s.duration_s = Check{t, "duration_s"}.positive_finite(*v, "s");
+  if (auto v = t.number("duration_s", "skill length, s"))
+    s.duration_s = Check{t, "duration_s"}.positive_finite(*v, "s");
   if (auto v = t.choice("covariance", kCovarianceNames))
     s.covariance = *v == 0 ? core::HorizonCovariance::kFull : core::HorizonCovariance::kDiagonal;
 
-  // Each key: one value for every output, or an array with one per output.
-  if (auto g = t.table("gp")) {
-    const auto each = [&](auto&& assign) {
-      for (std::size_t i = 0; i < s.outputs.size(); ++i) assign(s.outputs[i].gp, i);
-    };
-    if (auto v = g->number_or_numbers("sigma_f", ny, "signal std, unit of the variable")) {
-      for (double x : *v) Check{*g, "sigma_f"}.positive_finite(x, "unit of the variable");
-      each([&](core::GpSettings& gp, std::size_t i) { gp.sigma_f = (*v)[i]; });
-    }
-    if (auto v = g->number_or_numbers("length_scale_s", ny, "kernel length scale, s")) {
-      for (double x : *v) Check{*g, "length_scale_s"}.positive_finite(x, "s");
-      each([&](core::GpSettings& gp, std::size_t i) { gp.length_scale_s = (*v)[i]; });
-    }
-    if (auto v = g->number_or_numbers("prior_mean", ny, "prior mean, unit of the variable")) {
-      for (double x : *v)
-        if (!std::isfinite(x)) Check{*g, "prior_mean"}.fail("expected finite numbers, got " + Check::format(x));
-      each([&](core::GpSettings& gp, std::size_t i) { gp.prior_mean = (*v)[i]; });
-    }
-    if (auto v = g->choice_or_choices("extrapolation", kExtrapolationNames, ny))
-      each([&](core::GpSettings& gp, std::size_t i) {
-        gp.extrapolation = (*v)[i] == 0 ? core::GpExtrapolation::kHoldLast : core::GpExtrapolation::kRevertToPrior;
-      });
-    g->finish();
-  }
-
-  if (auto o = t.table("outputs")) {
-    if (auto v = o->booleans("wrap_angle", ny))
-      for (int i = 0; i < ny; ++i) s.outputs[static_cast<std::size_t>(i)].wrap_angle = (*v)[static_cast<std::size_t>(i)];
-    if (auto v = o->numbers("min", ny, "per output, rad or m; -inf: none"))
-      for (int i = 0; i < ny; ++i) s.outputs[static_cast<std::size_t>(i)].min = (*v)[static_cast<std::size_t>(i)];
-    if (auto v = o->numbers("max", ny, "per output, rad or m; inf: none"))
-      for (int i = 0; i < ny; ++i) s.outputs[static_cast<std::size_t>(i)].max = (*v)[static_cast<std::size_t>(i)];
-    o->finish();
-  }
-
-  if (auto w = t.table("weights")) {
-    if (auto v = w->number("position", "w_pos")) s.position_weight = Check{*w, "position"}.non_negative_finite(*v, "w_pos");
-    if (auto v = w->number("velocity", "w_vel")) s.velocity_weight = Check{*w, "velocity"}.non_negative_finite(*v, "w_vel");
-    if (auto v = w->number("velocity_outside_limits", "w_vel factor where the GP mean leaves a task limit"))
-      s.velocity_weight_outside_limits = Check{*w, "velocity_outside_limits"}.non_negative_finite(*v, "factor");
-    if (auto v = w->numbers("torque", nq, "diag R_tau per joint, 1/(N m)^2"))
-      s.torque_weight = Check{*w, "torque"}.all_non_negative(*v, "1/(N m)^2");
-    if (auto v = w->number("joint_velocity_damping", "w_qd, 1/(rad/s)^2"))
-      s.joint_velocity_damping = Check{*w, "joint_velocity_damping"}.non_negative_finite(*v, "1/(rad/s)^2");
-    if (auto v = w->number("acceleration_regularisation", "epsilon, 1/(rad/s^2)^2"))
-      s.acceleration_regularisation = Check{*w, "acceleration_regularisation"}.non_negative_finite(*v, "1/(rad/s^2)^2");
-    if (auto v = w->number("slack_linear", "L1 weight of state-limit slacks"))
-      s.slack_linear_weight = Check{*w, "slack_linear"}.non_negative_finite(*v, "weight");
-    if (auto v = w->number("slack_quadratic", "quadratic weight of state-limit slacks"))
-      s.slack_quadratic_weight = Check{*w, "slack_quadratic"}.non_negative_finite(*v, "weight");
-    w->finish();
-  }
-
-  if (auto l = t.table("limits")) {
-    if (auto v = l->numbers("torque_min_nm", nq, "per joint, N m")) s.torque_min_nm = Check{*l, "torque_min_nm"}.all_finite(*v, "N m");
-    if (auto v = l->numbers("torque_max_nm", nq, "per joint, N m")) s.torque_max_nm = Check{*l, "torque_max_nm"}.all_finite(*v, "N m");
-    for (int j = 0; j < nq; ++j)
-      if (!(s.torque_min_nm[static_cast<std::size_t>(j)] < s.torque_max_nm[static_cast<std::size_t>(j)]))
-        Check{*l, l->find("torque_max_nm") ? "torque_max_nm" : "torque_min_nm"}.fail(
-            "joint " + std::to_string(j) + ": expected torque_min_nm < torque_max_nm");
-    if (auto v = l->numbers("joint_min_rad", nq, "per joint, rad; -inf: none")) s.joint_min_rad = *v;
-    if (auto v = l->numbers("joint_max_rad", nq, "per joint, rad; inf: none")) s.joint_max_rad = *v;
-    if (!s.joint_min_rad.empty() || !s.joint_max_rad.empty()) {
-      if (s.joint_min_rad.empty()) s.joint_min_rad.assign(static_cast<std::size_t>(nq), -INFINITY);
-      if (s.joint_max_rad.empty()) s.joint_max_rad.assign(static_cast<std::size_t>(nq), INFINITY);
-      for (int j = 0; j < nq; ++j)
-        if (!(s.joint_min_rad[static_cast<std::size_t>(j)] <= s.joint_max_rad[static_cast<std::size_t>(j)]))
-          Check{*l, l->find("joint_max_rad") ? "joint_max_rad" : "joint_min_rad"}.fail(
-              "joint " + std::to_string(j) + ": expected joint_min_rad <= joint_max_rad");
-    }
-    l->finish();
-  }
-
-  if (auto st = t.table("start")) {
-    if (auto v = st->numbers("q_rad", nq, "per joint, rad")) s.q0_rad = Check{*st, "q_rad"}.all_finite(*v, "rad");
-    if (auto v = st->numbers("qd_radps", nq, "per joint, rad/s")) s.qd0_radps = Check{*st, "qd_radps"}.all_finite(*v, "rad/s");
-    st->finish();
-  }
-
-  if (auto m = t.table("model_error")) {
-    if (auto v = m->number("relative_error", "e, |e| < 1")) {
-      if (!(std::fabs(*v) < 1.0)) Check{*m, "relative_error"}.fail("expected a number with |e| < 1, got " + Check::format(*v));
-      s.model_error.relative_error = *v;
-    }
-    if (auto v = m->choice("pattern", kPatternNames))
-      s.model_error.pattern = *v == 0 ? core::ModelErrorPattern::kUniform : core::ModelErrorPattern::kAlternating;
-    m->finish();
-  }
-
-  if (auto o = t.table("observer")) {
-    if (auto v = o->boolean("enabled")) s.disturbance_observer = *v;
-    if (auto v = o->number("gain", "disturbance estimate gain in (0, 1]")) {
-      if (!(*v > 0.0 && *v <= 1.0)) Check{*o, "gain"}.fail("expected a number in (0, 1], got " + Check::format(*v));
-      s.disturbance_gain = *v;
-    }
-    o->finish();
-  }
-
-  if (auto q = t.table("qp")) {
-    if (auto v = q->integer("max_iterations", "active-set iterations per solve")) {
-      if (*v < 1 || *v > 1000000) Check{*q, "max_iterations"}.fail("expected an integer in [1, 1000000], got " + std::to_string(*v));
-      s.qp.max_iterations = static_cast<int>(*v);
-    }
-    if (auto v = q->number("time_budget_s", "wall-clock budget per solve, s; inf: none"))
-      s.qp.time_budget_s = Check{*q, "time_budget_s"}.positive(*v, "s");
-    if (auto v = q->number("primal_tolerance", "relative")) s.qp.primal_tolerance = Check{*q, "primal_tolerance"}.positive_finite(*v, "relative");
-    if (auto v = q->number("dual_tolerance", "relative")) s.qp.dual_tolerance = Check{*q, "dual_tolerance"}.positive_finite(*v, "relative");
-    if (auto v = q->number("dependency_tolerance", "relative"))
-      s.qp.dependency_tolerance = Check{*q, "dependency_tolerance"}.positive_finite(*v, "relative");
-    if (auto v = q->boolean("compute_kkt_residuals")) s.qp.compute_kkt_residuals = *v;
-    q->finish();
-  }
-
-  if (auto sim = t.table("sim")) {
-    if (auto v = sim->number("step_s", "integrator step, s")) {
-      s.sim_step_s = Check{*sim, "step_s"}.positive_finite(*v, "s");
-      if (s.sim_step_s > s.period_s) Check{*sim, "step_s"}.fail("expected at most the control period (" + Check::format(s.period_s) + " s)");
-    }
-    if (auto v = sim->numbers("viscous_friction_nms", nq, "per joint, N m s/rad"))
-      s.viscous_friction_nms = Check{*sim, "viscous_friction_nms"}.all_non_negative(*v, "N m s/rad");
-    sim->finish();
-  }
+  if (auto g = t.table("gp")) read_gp(*g, s);
+  if (auto o = t.table("outputs")) read_outputs(*o, s);
+  if (auto w = t.table("weights")) read_weights(*w, s);
+  if (auto l = t.table("limits")) read_limits(*l, s);
+  if (auto st = t.table("start")) read_start(*st, s);
+  if (auto m = t.table("model_error")) read_model_error(*m, s);
+  if (auto o = t.table("observer")) read_observer(*o, s);
+  if (auto q = t.table("qp")) read_qp(*q, s);
+  if (auto sim = t.table("sim")) read_sim(*sim, s);
   t.finish();
 }
 
@@ -504,15 +546,22 @@ void read_run(TableReader& t, RunConfig& run) {
   text("state_channel", run.state_channel, "a channel name");
   text("command_channel", run.command_channel, "a channel name");
   text("status_channel", run.status_channel, "a channel name");
-  if (auto v = t.number("command_timeout_s", "s")) run.command_timeout_s = Check{t, "command_timeout_s"}.positive_finite(*v, "s");
+  if (auto v = t.number("command_timeout_s", "s"))
+    run.command_timeout_s = Check{t, "command_timeout_s"}.positive_finite(*v, "s");
   if (auto v = t.number("state_timeout_periods", "control periods")) {
-    if (!(*v >= 1.0) || !std::isfinite(*v)) Check{t, "state_timeout_periods"}.fail("expected a finite number >= 1 (control periods), got " + Check::format(*v));
+    if (!(*v >= 1.0) || !std::isfinite(*v))
+      Check{t, "state_timeout_periods"}.fail("expected a finite number >= 1 (control periods), got " +
+                                             Check::format(*v));
     run.state_timeout_periods = *v;
   }
-  if (auto v = t.number("hold_damping_nms", "N m s/rad")) run.hold_damping_nms = Check{t, "hold_damping_nms"}.non_negative_finite(*v, "N m s/rad");
-  if (auto v = t.number("max_abs_position_rad", "rad")) run.max_abs_position_rad = Check{t, "max_abs_position_rad"}.positive_finite(*v, "rad");
-  if (auto v = t.number("max_abs_velocity_radps", "rad/s")) run.max_abs_velocity_radps = Check{t, "max_abs_velocity_radps"}.positive_finite(*v, "rad/s");
-  if (auto v = t.number("max_time_jump_s", "s")) run.max_time_jump_s = Check{t, "max_time_jump_s"}.positive_finite(*v, "s");
+  if (auto v = t.number("hold_damping_nms", "N m s/rad"))
+    run.hold_damping_nms = Check{t, "hold_damping_nms"}.non_negative_finite(*v, "N m s/rad");
+  if (auto v = t.number("max_abs_position_rad", "rad"))
+    run.max_abs_position_rad = Check{t, "max_abs_position_rad"}.positive_finite(*v, "rad");
+  if (auto v = t.number("max_abs_velocity_radps", "rad/s"))
+    run.max_abs_velocity_radps = Check{t, "max_abs_velocity_radps"}.positive_finite(*v, "rad/s");
+  if (auto v = t.number("max_time_jump_s", "s"))
+    run.max_time_jump_s = Check{t, "max_time_jump_s"}.positive_finite(*v, "s");
   t.finish();
 }
 
@@ -524,8 +573,9 @@ SystemConfig read_document(const toml::table& root, const std::string& file) {
   const auto version = top.integer("config_version", "the schema version");
   if (!version) top.fail_missing("config_version", "config_version = " + std::to_string(kConfigVersion));
   if (*version != kConfigVersion)
-    top.fail_at(*top.find("config_version"), "config_version",
-                "this program reads version " + std::to_string(kConfigVersion) + ", the file says " + std::to_string(*version));
+    top.fail_at(
+        *top.find("config_version"), "config_version",
+        "this program reads version " + std::to_string(kConfigVersion) + ", the file says " + std::to_string(*version));
 
   auto demonstrations = top.table("demonstrations");
   auto skill = top.table("skill");
@@ -564,7 +614,8 @@ SystemConfig parse_config(const std::string& toml_text, const std::string& sourc
 
 SystemConfig load_config(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path + ": cannot open the configuration file (missing or unreadable); expected a TOML file");
+  if (!in)
+    throw ConfigError(path + ": cannot open the configuration file (missing or unreadable); expected a TOML file");
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw ConfigError(path + ": cannot read the configuration file");

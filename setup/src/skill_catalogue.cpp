@@ -31,7 +31,8 @@ std::vector<std::string> builtin_config_names() {
 
 std::string quoted_builtin_names() {
   std::string known;
-  for (const BuiltinSkill& skill : builtin_skills()) known += (known.empty() ? "\"" : ", \"") + std::string(skill.name) + "\"";
+  for (const BuiltinSkill& skill : builtin_skills())
+    known += (known.empty() ? "\"" : ", \"") + std::string(skill.name) + "\"";
   return known;
 }
 

@@ -26,10 +26,10 @@ struct QpProblem {
   int index = 0;  // position in the file, from 0
   int n = 0;
   int m = 0;
-  Eigen::MatrixXd H;  // n x n
-  Eigen::VectorXd g;  // n
-  Eigen::VectorXd lb, ub;  // n
-  RowMatrix A;  // m x n
+  Eigen::MatrixXd H;         // n x n
+  Eigen::VectorXd g;         // n
+  Eigen::VectorXd lb, ub;    // n
+  RowMatrix A;               // m x n
   Eigen::VectorXd lbA, ubA;  // m
   bool has_reference = false;
   Eigen::VectorXd x_reference;  // n, if has_reference
