@@ -2,60 +2,61 @@
 
 #include <chrono>
 #include <cmath>
+#include <ctime>
 
-#include "gpmpc/core/model/planar_two_link_arm.hpp"
-#include "gpmpc/core/model/serial_arm.hpp"
+#include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/core/skill/skill_controller.hpp"
-#include "gpmpc/sim/arm_integrator.hpp"
+#include "gpmpc/sim/simulated_arm.hpp"
 
 namespace gpmpc::experiment {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+double thread_cpu_us() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e6 * static_cast<double>(ts.tv_sec) + 1e-3 * static_cast<double>(ts.tv_nsec);
 }
 
-template <class Model>
-ClosedLoopRun run_on(const Experiment& e, const Model& truth, const ClosedLoopOptions& options) {
-  constexpr int kNq = Model::kNq;
-  using JointVec = typename Model::JointVec;
+}  // namespace
+
+ClosedLoopRun run_closed_loop(const Experiment& e, const ClosedLoopOptions& options) {
   const core::SkillSpec& spec = e.spec;
+  core::validate(spec);
+  if (spec.q0_rad.empty()) throw core::SetupError("experiment " + e.name + ": no start state");
+  const int nq = core::joint_count(spec.arm);
   ClosedLoopRun run;
 
   const auto setup_start = Clock::now();
-  const std::unique_ptr<core::SkillController> controller = core::make_skill_controller(spec);
+  const std::unique_ptr<core::SkillController> controller = core::make_skill_controller(spec, e.hold_damping_nms);
   run.setup_s = seconds_since(setup_start);
 
-  typename sim::ArmIntegrator<Model>::Settings settings;
-  settings.step_s = spec.sim_step_s;
-  settings.control_period_s = spec.period_s;
-  for (int j = 0; j < kNq; ++j) {
-    const auto jj = static_cast<std::size_t>(j);
-    settings.torque_limit_nm(j) = std::min(-spec.torque_min_nm[jj], spec.torque_max_nm[jj]);
-    if (!spec.viscous_friction_nms.empty()) settings.viscous_friction_nms(j) = spec.viscous_friction_nms[jj];
+  // The simulated arm of the simulator process, with its saturation rule.
+  const std::unique_ptr<sim::SimulatedArm> arm = sim::make_simulated_arm(spec, spec.period_s);
+  const sim::TorqueLimits torque_limits = sim::torque_limits(spec);
+  sim::JointArray q0{}, qd0{};
+  for (int j = 0; j < nq; ++j) {
+    q0[static_cast<std::size_t>(j)] = spec.q0_rad[static_cast<std::size_t>(j)];
+    if (!spec.qd0_radps.empty()) qd0[static_cast<std::size_t>(j)] = spec.qd0_radps[static_cast<std::size_t>(j)];
   }
-  sim::ArmIntegrator<Model> arm(truth, settings);
-  JointVec q0, qd0 = JointVec::Zero();
-  for (int j = 0; j < kNq; ++j) {
-    q0(j) = spec.q0_rad[static_cast<std::size_t>(j)];
-    if (!spec.qd0_radps.empty()) qd0(j) = spec.qd0_radps[static_cast<std::size_t>(j)];
-  }
-  arm.reset(q0, qd0);
+  arm->reset(q0, qd0);
 
   const std::vector<Limit>& limits = e.metrics.limits;
   std::vector<double> substep_violation(limits.size(), 0.0);
-  const auto check_limits = [&](const JointVec& q) {
+  const auto check_limits = [&]() {
     if (limits.empty()) return;
-    const core::Vector3 p = truth.tool_position(q);
+    const core::Vector3 p = arm->tool_position();
     for (std::size_t k = 0; k < limits.size(); ++k) {
       const Limit& l = limits[k];
+      const double q_l = arm->q_rad()[static_cast<std::size_t>(l.index)];
       double v = 0.0;
       if (l.target == Limit::Target::kJoint)
-        v = q(l.index);
+        v = q_l;
       else
-        v = spec.space == core::TrackingSpace::kJoint ? q(l.index) : p(spec.task_rows[static_cast<std::size_t>(l.index)]);
+        v = spec.space == core::TrackingSpace::kJoint ? q_l : p(spec.task_rows[static_cast<std::size_t>(l.index)]);
       substep_violation[k] = std::max(substep_violation[k], l.upper ? v - l.value : l.value - v);
     }
   };
@@ -63,14 +64,19 @@ ClosedLoopRun run_on(const Experiment& e, const Model& truth, const ClosedLoopOp
   run.table = make_record_table(spec);
   const int last_step = static_cast<int>(std::lround(spec.duration_s / spec.period_s));
   run.table.rows.reserve(static_cast<std::size_t>(last_step) + 1);
-  Eigen::VectorXd q(kNq), qd(kNq);
+  Eigen::VectorXd q(nq), qd(nq);
+  sim::JointArray tau{}, applied{};
   const auto loop_start = Clock::now();
   for (int k = 0; k <= last_step; ++k) {
     const double t = k * spec.period_s;
-    q = arm.q();
-    qd = arm.qd();
-    check_limits(arm.q());
+    for (int j = 0; j < nq; ++j) {
+      q(j) = arm->q_rad()[static_cast<std::size_t>(j)];
+      qd(j) = arm->qd_radps()[static_cast<std::size_t>(j)];
+    }
+    check_limits();
+    const double cpu_before = thread_cpu_us();
     const core::SkillStepOutput& out = controller->step(t, q, qd);
+    const double step_cpu_us = thread_cpu_us() - cpu_before;
     StepRecord r = make_record(run.table);
     r.step = k;
     r.t_s = t;
@@ -84,16 +90,19 @@ ClosedLoopRun run_on(const Experiment& e, const Model& truth, const ClosedLoopOp
     r.max_slack = out.max_slack;
     r.fallback = out.fallback;
     r.torque_clipped = out.torque_clipped;
+    r.velocity_weight_raised = out.velocity_weight_raised;
     r.gp_read_us = out.gp_read_us;
     r.condense_us = out.condense_us;
     r.qp_us = out.qp_us;
     r.total_us = out.total_us;
+    r.step_cpu_us = step_cpu_us;
     run.table.rows.push_back(std::move(r));
     if (k < last_step) {
-      const JointVec tau = out.torque_nm;
-      for (int s = 0; s < arm.substeps_per_period(); ++s) {
-        arm.integrate(tau, 1);
-        check_limits(arm.q());
+      for (int j = 0; j < nq; ++j) tau[static_cast<std::size_t>(j)] = out.torque_nm(j);
+      sim::clip_torque(tau, torque_limits, nq, applied);
+      for (int s = 0; s < arm->substeps_per_period(); ++s) {
+        arm->substep(applied);
+        check_limits();
       }
     }
     if (options.progress && (k % std::max(1, options.progress_every) == 0 || k == last_step))
@@ -107,16 +116,6 @@ ClosedLoopRun run_on(const Experiment& e, const Model& truth, const ClosedLoopOp
   for (std::size_t k = 0; k < limits.size(); ++k)
     run.max_violation_substeps[limits[k].name] = std::max(0.0, substep_violation[k]);
   return run;
-}
-
-}  // namespace
-
-ClosedLoopRun run_closed_loop(const Experiment& experiment, const ClosedLoopOptions& options) {
-  core::validate(experiment.spec);
-  if (experiment.spec.q0_rad.empty()) throw core::SetupError("experiment " + experiment.name + ": no start state");
-  if (experiment.spec.arm == core::ArmKind::kPlanar2)
-    return run_on(experiment, core::PlanarTwoLinkArm(experiment.spec.planar), options);
-  return run_on(experiment, core::SerialArm<core::kWam4Joints>(core::wam4_parameters(experiment.spec.wam4)), options);
 }
 
 void fill_reference(const Experiment& experiment, RecordTable& table) {

@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <ctime>
+#include <stdexcept>
+#include <string>
 
 #include "gpmpc/core/model/serial_arm.hpp"
-#include "gpmpc/sim/arm_integrator.hpp"
+#include "gpmpc/experiment/closed_loop.hpp"
 #include "gpmpc/experiment/correlation.hpp"
+#include "gpmpc/experiment/metrics.hpp"
 
 namespace gpmpc::experiment::lasa {
 namespace {
@@ -14,24 +16,35 @@ namespace {
 using Wam = core::SerialArm<4>;
 using JointVec = Wam::JointVec;
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const std::size_t i = static_cast<std::size_t>(std::ceil(p / 100.0 * static_cast<double>(v.size()))) ;
-  return v[std::min(v.size() - 1, i == 0 ? 0 : i - 1)];
-}
+double percentile_or_zero(const std::vector<double>& v, double p) { return v.empty() ? 0.0 : percentile(v, p); }
 
-double thread_cpu_us() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return 1e6 * static_cast<double>(ts.tv_sec) + 1e-3 * static_cast<double>(ts.tv_nsec);
+// The rows of steps 0 … num_steps − 1, and the row of step num_steps (its
+// state is the arm after the last step's period).
+std::vector<const StepRecord*> skill_rows(const RecordTable& table, int num_steps, const StepRecord*& final_row) {
+  std::vector<const StepRecord*> rows;
+  final_row = nullptr;
+  for (const StepRecord& r : table.rows) {
+    if (r.step == num_steps) {
+      final_row = &r;
+      break;
+    }
+    if (r.step > num_steps) break;
+    rows.push_back(&r);
+  }
+  if (final_row == nullptr)
+    throw std::runtime_error("the run ends before the state one period after the skill (step " +
+                             std::to_string(num_steps) + "); run the daemon with --exit-after > 0");
+  return rows;
 }
 
 }  // namespace
 
 LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::DemonstrationStatistics& stats,
-                            const core::LasaWorkspaceMapping& mapping, const std::vector<LasaStep>& steps,
-                            const std::array<double, 4>& final_q, std::vector<LasaTraceRow>* trace) {
+                            const core::LasaWorkspaceMapping& mapping, const RecordTable& table,
+                            std::vector<LasaTraceRow>* trace) {
+  const int num_steps = static_cast<int>(std::lround(spec.duration_s / spec.period_s));
+  const StepRecord* final_row = nullptr;
+  const std::vector<const StepRecord*> steps = skill_rows(table, num_steps, final_row);
   const Wam truth(core::wam4_parameters(spec.wam4));
   const Eigen::Vector3d normal = mapping.normal();
   const Eigen::Vector3d goal = mapping.to_world(0.0, 0.0);
@@ -54,16 +67,17 @@ LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::Demonstrati
   int skill_samples = 0;
   if (trace != nullptr) trace->clear();
 
-  for (const LasaStep& step : steps) {
+  for (const StepRecord* row : steps) {
+    const StepRecord& step = *row;
     const double t = step.t_s;
-    const JointVec q = Eigen::Map<const JointVec>(step.q.data());
-    step_us.push_back(step.step_us);
+    const JointVec q = step.q_rad;
+    step_us.push_back(step.total_us);
     if (step.step_cpu_us >= 0.0) step_cpu_us.push_back(step.step_cpu_us);
     if (step.relaxed) ++m.relaxed_steps;
-    if (step.fallback) ++m.fallback_steps;
-    if (step.non_optimal) ++m.non_optimal_steps;
+    if (step.fallback != core::MpcFallback::kNone) ++m.fallback_steps;
+    if (step.qp_status != core::QpStatus::kOptimal) ++m.non_optimal_steps;
     if (step.torque_clipped) ++m.torque_clipped_steps;
-    if (step.velocity_raised) ++m.velocity_raised_steps;
+    if (step.velocity_weight_raised) ++m.velocity_raised_steps;
 
     const Eigen::Vector3d tool = truth.tool_position(q);
     const Eigen::Vector3d mean = core::lasa_exemplar_mean(stats, mapping, t);
@@ -99,8 +113,8 @@ LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::Demonstrati
       ++skill_samples;
       squared_error_sum += error.squaredNorm();
       for (int j = 0; j < 4; ++j) {
-        tau_joint_sum[static_cast<std::size_t>(j)] += std::abs(step.tau[static_cast<std::size_t>(j)]);
-        tau_sum += std::abs(step.tau[static_cast<std::size_t>(j)]);
+        tau_joint_sum[static_cast<std::size_t>(j)] += std::abs(step.tau_nm(j));
+        tau_sum += std::abs(step.tau_nm(j));
       }
       for (int i = 0; i < 3; ++i) {
         const double ratio = std::abs(error(i)) / std(i);
@@ -116,24 +130,26 @@ LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::Demonstrati
     if (trace != nullptr) {
       LasaTraceRow row;
       row.t_s = t;
-      row.q = step.q;
-      row.tau = step.tau;
+      for (int j = 0; j < 4; ++j) {
+        row.q[static_cast<std::size_t>(j)] = step.q_rad(j);
+        row.tau[static_cast<std::size_t>(j)] = step.tau_nm(j);
+      }
       for (int i = 0; i < 3; ++i) {
         const auto u = static_cast<std::size_t>(i);
         row.tool[u] = tool(i);
         row.exemplar_mean[u] = mean(i);
         row.exemplar_std[u] = std(i);
+        row.gp_mean[u] = step.gp_mean(i);
+        row.gp_std[u] = step.gp_std(i);
       }
-      row.gp_mean = step.gp_mean;
-      row.gp_std = step.gp_std;
-      row.step_us = step.step_us;
+      row.step_us = step.total_us;
       row.relaxed = step.relaxed;
-      row.fallback = step.fallback;
+      row.fallback = step.fallback != core::MpcFallback::kNone;
       trace->push_back(row);
     }
   }
 
-  const Eigen::Vector3d final_tool = truth.tool_position(Eigen::Map<const JointVec>(final_q.data()));
+  const Eigen::Vector3d final_tool = truth.tool_position(JointVec(final_row->q_rad));
   const Eigen::Vector3d goal_error = final_tool - goal;
   m.goal_error_m = goal_error.norm();
   m.goal_normal_offset_m = goal_error.dot(normal);
@@ -144,61 +160,27 @@ LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::Demonstrati
   m.velocity_correlation = pearson_correlation(tool_rates, mean_rates);
   m.mean_abs_tau_nm = tau_sum / (4.0 * std::max(1, skill_samples));
   for (int j = 0; j < 4; ++j)
-    m.mean_abs_tau_joint_nm[static_cast<std::size_t>(j)] = tau_joint_sum[static_cast<std::size_t>(j)] / std::max(1, skill_samples);
-  m.step_us_p50 = percentile(step_us, 50.0);
-  m.step_us_p90 = percentile(step_us, 90.0);
-  m.step_us_p99 = percentile(step_us, 99.0);
-  m.step_us_max = percentile(step_us, 100.0);
+    m.mean_abs_tau_joint_nm[static_cast<std::size_t>(j)] =
+        tau_joint_sum[static_cast<std::size_t>(j)] / std::max(1, skill_samples);
+  m.step_us_p50 = percentile_or_zero(step_us, 50.0);
+  m.step_us_p90 = percentile_or_zero(step_us, 90.0);
+  m.step_us_p99 = percentile_or_zero(step_us, 99.0);
+  m.step_us_max = percentile_or_zero(step_us, 100.0);
   const bool cpu_measured = !step_cpu_us.empty();
-  m.step_cpu_us_p50 = cpu_measured ? percentile(step_cpu_us, 50.0) : -1.0;
-  m.step_cpu_us_p99 = cpu_measured ? percentile(step_cpu_us, 99.0) : -1.0;
-  m.step_cpu_us_max = cpu_measured ? percentile(step_cpu_us, 100.0) : -1.0;
+  m.step_cpu_us_p50 = cpu_measured ? percentile_or_zero(step_cpu_us, 50.0) : -1.0;
+  m.step_cpu_us_p99 = cpu_measured ? percentile_or_zero(step_cpu_us, 99.0) : -1.0;
+  m.step_cpu_us_max = cpu_measured ? percentile_or_zero(step_cpu_us, 100.0) : -1.0;
   return m;
 }
 
 LasaRunMetrics run_lasa_closed_loop(const core::SkillSpec& spec, const core::DemonstrationStatistics& stats,
-                                    const core::LasaWorkspaceMapping& mapping, std::vector<LasaTraceRow>* trace) {
-  auto controller = core::make_skill_controller(spec);
-  const Wam truth(core::wam4_parameters(spec.wam4));
-  sim::IntegratorSettings<4> sim_settings;
-  sim_settings.step_s = spec.sim_step_s;
-  sim_settings.control_period_s = spec.period_s;
-  for (int j = 0; j < 4; ++j)
-    sim_settings.torque_limit_nm(j) = std::max(std::abs(spec.torque_min_nm[static_cast<std::size_t>(j)]),
-                                               std::abs(spec.torque_max_nm[static_cast<std::size_t>(j)]));
-  sim::ArmIntegrator<Wam> arm(truth, sim_settings);
-  arm.reset(Eigen::Map<const JointVec>(spec.q0_rad.data()), JointVec::Zero());
-
-  const int num_steps = static_cast<int>(std::lround(spec.duration_s / spec.period_s));
-  std::vector<LasaStep> steps;
-  steps.reserve(static_cast<std::size_t>(num_steps));
-  for (int k = 0; k < num_steps; ++k) {
-    LasaStep step;
-    step.t_s = k * spec.period_s;
-    const JointVec q = arm.q(), qd = arm.qd();
-    const double cpu_before = thread_cpu_us();
-    const core::SkillStepOutput& out = controller->step(step.t_s, q, qd);
-    step.step_cpu_us = thread_cpu_us() - cpu_before;
-    step.step_us = out.total_us;
-    step.relaxed = out.relaxed;
-    step.fallback = out.fallback != core::MpcFallback::kNone;
-    step.non_optimal = out.qp_status != core::QpStatus::kOptimal;
-    step.torque_clipped = out.torque_clipped;
-    step.velocity_raised = out.velocity_weight_raised;
-    for (int j = 0; j < 4; ++j) {
-      step.q[static_cast<std::size_t>(j)] = q(j);
-      step.tau[static_cast<std::size_t>(j)] = out.torque_nm(j);
-    }
-    for (int i = 0; i < 3; ++i) {
-      step.gp_mean[static_cast<std::size_t>(i)] = out.gp_mean(i);
-      step.gp_std[static_cast<std::size_t>(i)] = out.gp_std(i);
-    }
-    steps.push_back(step);
-    arm.step(out.torque_nm);
-  }
-  std::array<double, 4> final_q{};
-  for (int j = 0; j < 4; ++j) final_q[static_cast<std::size_t>(j)] = arm.q()(j);
-  return lasa_metrics(spec, stats, mapping, steps, final_q, trace);
+                                    const core::LasaWorkspaceMapping& mapping, std::vector<LasaTraceRow>* trace,
+                                    double hold_damping_nms) {
+  Experiment e;
+  e.name = spec.name;
+  e.spec = spec;
+  e.hold_damping_nms = hold_damping_nms;
+  return lasa_metrics(spec, stats, mapping, run_closed_loop(e).table, trace);
 }
 
 }  // namespace gpmpc::experiment::lasa

@@ -377,39 +377,6 @@ void write_table(const fs::path& file, const std::vector<ShapeResult>& results) 
 
 // The steps of a daemon + sim run, from its LCM log, as the metrics take
 // them: k = 0 … steps − 1, and the state after the last one's period.
-std::vector<LasaStep> steps_from_log(const RecordTable& table, int num_steps, std::array<double, 4>& final_q) {
-  std::vector<LasaStep> steps;
-  bool have_final = false;
-  for (const StepRecord& r : table.rows) {
-    if (r.step == num_steps) {
-      for (int j = 0; j < 4; ++j) final_q[static_cast<std::size_t>(j)] = r.q_rad(j);
-      have_final = true;
-      break;
-    }
-    if (r.step > num_steps) break;
-    LasaStep step;
-    step.t_s = r.t_s;
-    for (int j = 0; j < 4; ++j) {
-      step.q[static_cast<std::size_t>(j)] = r.q_rad(j);
-      step.tau[static_cast<std::size_t>(j)] = r.tau_nm(j);
-    }
-    for (int i = 0; i < 3; ++i) {
-      step.gp_mean[static_cast<std::size_t>(i)] = r.gp_mean(i);
-      step.gp_std[static_cast<std::size_t>(i)] = r.gp_std(i);
-    }
-    step.relaxed = r.relaxed;
-    step.fallback = r.fallback != core::MpcFallback::kNone;
-    step.non_optimal = r.qp_status != core::QpStatus::kOptimal;
-    step.torque_clipped = r.torque_clipped;
-    step.step_us = r.total_us;
-    steps.push_back(step);
-  }
-  if (!have_final)
-    throw std::runtime_error("the log ends before the state one period after the skill (step " +
-                             std::to_string(num_steps) + "); run the daemon with --exit-after > 0");
-  return steps;
-}
-
 }  // namespace
 
 int run_lasa_config(const LasaConfigRun& o) {
@@ -432,17 +399,14 @@ int run_lasa_config(const LasaConfigRun& o) {
     json summary;
     if (o.lcm_log.empty()) {
       std::cerr << "gpmpc-experiment lasa: " << shape << " " << key << " in process -> " << o.out_dir.string() << '\n';
-      m = run_lasa_closed_loop(spec, stats, mapping, &trace);
+      m = run_lasa_closed_loop(spec, stats, mapping, &trace, config.run.hold_damping_nms);
       summary["source"] = "in-process";
     } else {
       // The channels the configuration gives the daemon and the simulator.
       const LogRun run = read_lcm_log(o.lcm_log.string(), spec,
                                       LcmChannels{config.run.state_channel, config.run.command_channel,
                                                   config.run.status_channel});
-      const int num_steps = static_cast<int>(std::lround(spec.duration_s / spec.period_s));
-      std::array<double, 4> final_q{};
-      const std::vector<LasaStep> steps = steps_from_log(run.table, num_steps, final_q);
-      m = lasa_metrics(spec, stats, mapping, steps, final_q, &trace);
+      m = lasa_metrics(spec, stats, mapping, run.table, &trace);
       summary["source"] = "lcm-log";
       summary["lcm_log"] = {{"file", o.lcm_log.string()},         {"controller_steps", run.table.rows.size()},
                             {"lost_states", run.lost_states},     {"lost_commands", run.lost_commands},

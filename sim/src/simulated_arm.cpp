@@ -1,8 +1,11 @@
 #include "gpmpc/sim/simulated_arm.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <string>
+#include <vector>
 
+#include "gpmpc/core/model/damped_hold.hpp"
 #include "gpmpc/core/model/planar_two_link_arm.hpp"
 #include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/core/model/wam4_parameters.hpp"
@@ -10,6 +13,30 @@
 #include "gpmpc/sim/arm_integrator.hpp"
 
 namespace gpmpc::sim {
+
+TorqueLimits torque_limits(const core::SkillSpec& spec) {
+  const int nq = core::joint_count(spec.arm);
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const auto values = [&](const std::vector<double>& v, double fill, const char* name) {
+    JointArray out{};
+    if (v.empty()) {
+      for (int i = 0; i < nq; ++i) out[i] = fill;
+      return out;
+    }
+    if (static_cast<int>(v.size()) != nq)
+      throw core::SetupError(std::string(name) + " has " + std::to_string(v.size()) + " entries, the arm has " +
+                             std::to_string(nq) + " joints");
+    for (int i = 0; i < nq; ++i) out[i] = v[static_cast<std::size_t>(i)];
+    return out;
+  };
+  TorqueLimits limits;
+  limits.min_nm = values(spec.torque_min_nm, -kInf, "torque_min_nm");
+  limits.max_nm = values(spec.torque_max_nm, kInf, "torque_max_nm");
+  for (int i = 0; i < nq; ++i)
+    if (!(limits.min_nm[i] < limits.max_nm[i]))
+      throw core::SetupError("torque limits of joint " + std::to_string(i) + " must satisfy min < max");
+  return limits;
+}
 
 bool clip_torque(const JointArray& tau_nm, const TorqueLimits& limits, int num_joints,
                  JointArray& clipped_nm) noexcept {
@@ -55,13 +82,20 @@ class IntegratedArm final : public SimulatedArm {
     copy_state();
   }
 
+  void substep(const JointArray& tau_nm) noexcept override {
+    integrator_.integrate(to_vec(tau_nm), 1);
+    ++substeps_;
+    copy_state();
+  }
+
   bool hold_step(double damping_nms, const TorqueLimits& limits,
                  JointArray& last_tau_nm) noexcept override {
     bool clipped = false;
     JointArray tau{};
     for (int n = 0; n < integrator_.substeps_per_period(); ++n) {
-      const JointVec hold = integrator_.model().gravity_torques(integrator_.q()) -
-                            damping_nms * integrator_.qd();
+      JointVec hold;
+      core::damped_hold_torque(integrator_.model().gravity_torques(integrator_.q()), integrator_.qd(), damping_nms,
+                               hold);
       for (int i = 0; i < kNq; ++i) tau[i] = hold(i);
       clipped = clip_torque(tau, limits, kNq, last_tau_nm) || clipped;
       integrator_.integrate(to_vec(last_tau_nm), 1);
@@ -73,6 +107,7 @@ class IntegratedArm final : public SimulatedArm {
 
   const JointArray& q_rad() const noexcept override { return q_; }
   const JointArray& qd_radps() const noexcept override { return qd_; }
+  core::Vector3 tool_position() const noexcept override { return integrator_.model().tool_position(integrator_.q()); }
   std::int64_t substeps() const noexcept override { return substeps_; }
   int substeps_per_period() const noexcept override {
     return integrator_.substeps_per_period();

@@ -93,12 +93,11 @@ Simulator::Simulator(const core::SkillSpec& spec, const SimulatorSettings& setti
   arm_ = make_simulated_arm(spec, settings.control_period_s);
   num_joints_ = arm_->num_joints();
 
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  limits_.min_nm = joint_values(spec.torque_min_nm, num_joints_, -kInf, "torque_min_nm");
-  limits_.max_nm = joint_values(spec.torque_max_nm, num_joints_, kInf, "torque_max_nm");
-  for (int i = 0; i < num_joints_; ++i)
-    if (!(limits_.min_nm[i] < limits_.max_nm[i]))
-      fail("torque limits of joint " + std::to_string(i) + " must satisfy min < max");
+  try {
+    limits_ = sim::torque_limits(spec);
+  } catch (const core::SetupError& e) {
+    fail(e.what());
+  }
 
   const JointArray q0 = joint_values(spec.q0_rad, num_joints_, 0.0, "q0_rad");
   const JointArray qd0 = joint_values(spec.qd0_radps, num_joints_, 0.0, "qd0_radps");

@@ -1,8 +1,9 @@
-// One LASA skill run in closed loop, in process: the skill's controller
-// (its model carries the skill's model error) against the TRUE WAM
-// integrated with RK4 at the skill's simulator step (1 kHz), the torque held
-// over each 10 ms control period (zero-order hold), and the metrics of the
-// paper's Table I and claims.
+// One LASA skill run in closed loop, in process (closed_loop.hpp: the
+// skill's controller, its model carrying the skill's model error, against
+// the TRUE WAM of sim::SimulatedArm at the skill's simulator step, 1 kHz,
+// the torque held over each 10 ms control period), and the metrics of the
+// paper's Table I and claims, from the run's record table or from one
+// read from a daemon + sim LCM log.
 //
 // Metrics, over the skill (t ∈ [0, T], T the demos' common duration) unless
 // said otherwise:
@@ -44,8 +45,10 @@
 #include <string>
 #include <vector>
 
+#include "gpmpc/core/model/damped_hold.hpp"
 #include "gpmpc/core/skill/lasa_skills.hpp"
 #include "gpmpc/core/skill/skill_controller.hpp"
+#include "gpmpc/experiment/records.hpp"
 
 namespace gpmpc::experiment::lasa {
 
@@ -88,28 +91,20 @@ struct LasaRunMetrics {
   double step_cpu_us_p50 = 0.0, step_cpu_us_p99 = 0.0, step_cpu_us_max = 0.0;
 };
 
-// What one control step saw and did: the metrics' input, from the
-// in-process loop or from a daemon + sim LCM log.
-struct LasaStep {
-  double t_s = 0.0;
-  std::array<double, 4> q{}, tau{};
-  std::array<double, 3> gp_mean{}, gp_std{};
-  bool relaxed = false, fallback = false, non_optimal = false, torque_clipped = false;
-  bool velocity_raised = false;
-  double step_us = 0.0;
-  double step_cpu_us = -1.0;  // < 0: not measured (an LCM log carries wall time only)
-};
-
-// The metrics of steps k = 0 … spec.duration_s/Δt − 1 and the joint angles
-// after the last one's period (final_q, for the goal error); fills trace
-// when given.
+// The metrics of a run's record table (the closed loop of closed_loop.hpp,
+// or read_lcm_log of a daemon + sim run): steps k = 0 … spec.duration_s/Δt − 1,
+// and the joint angles of the row after the last one (for the goal error);
+// fills trace when given. Throws std::runtime_error when the table ends
+// before that row.
 LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::DemonstrationStatistics& stats,
-                            const core::LasaWorkspaceMapping& mapping, const std::vector<LasaStep>& steps,
-                            const std::array<double, 4>& final_q, std::vector<LasaTraceRow>* trace = nullptr);
+                            const core::LasaWorkspaceMapping& mapping, const RecordTable& table,
+                            std::vector<LasaTraceRow>* trace = nullptr);
 
-// Runs the skill once (duration spec.duration_s); fills trace when given.
+// Runs the skill once (duration spec.duration_s), the controller's fallback
+// holding with hold_damping_nms ([run]); fills trace when given.
 LasaRunMetrics run_lasa_closed_loop(const core::SkillSpec& spec, const core::DemonstrationStatistics& stats,
                                     const core::LasaWorkspaceMapping& mapping,
-                                    std::vector<LasaTraceRow>* trace = nullptr);
+                                    std::vector<LasaTraceRow>* trace = nullptr,
+                                    double hold_damping_nms = core::kDefaultHoldDampingNms);
 
 }  // namespace gpmpc::experiment::lasa

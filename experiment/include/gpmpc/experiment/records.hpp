@@ -36,7 +36,9 @@ struct StepRecord {
   double max_slack = 0.0;  // rad or m
   core::MpcFallback fallback = core::MpcFallback::kNone;
   bool torque_clipped = false;
+  bool velocity_weight_raised = false;  // in process only: the protocol does not carry it
   double gp_read_us = 0.0, condense_us = 0.0, qp_us = 0.0, total_us = 0.0;
+  double step_cpu_us = -1.0;  // the step's thread CPU time in process; < 0: not measured (LCM logs)
 };
 
 struct RecordTable {

@@ -12,11 +12,12 @@
 #include <memory>
 
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/lcm/protocol.hpp"
 
 namespace gpmpc::sim {
 
-// arm_state_t and arm_command_t carry 8 joints.
-inline constexpr int kMaxJoints = 8;
+// As many joints as arm_state_t and arm_command_t carry.
+inline constexpr int kMaxJoints = protocol::kMaxJoints;
 using JointArray = std::array<double, kMaxJoints>;  // first num_joints() used, rest 0
 
 // Per-joint torque limits, N·m (min < max; ±inf where unlimited).
@@ -25,8 +26,13 @@ struct TorqueLimits {
   JointArray max_nm{};
 };
 
+// The spec's torque limits (±inf where it gives none); throws
+// core::SetupError for a vector of the wrong size or min >= max.
+TorqueLimits torque_limits(const core::SkillSpec& spec);
+
 // Clamps the first num_joints entries of tau_nm into the limits, zeroes the
-// rest; returns whether any entry was changed.
+// rest; returns whether any entry was changed. The one saturation rule of
+// the simulated arm, in the simulator process and in the experiments.
 bool clip_torque(const JointArray& tau_nm, const TorqueLimits& limits, int num_joints,
                  JointArray& clipped_nm) noexcept;
 
@@ -39,6 +45,9 @@ class SimulatedArm {
 
   // Holds tau_nm (already within the limits) for one control period.
   virtual void step(const JointArray& tau_nm) noexcept = 0;
+  // Holds tau_nm for one integration substep (sim_step_s): substeps_per_period()
+  // of them are one step(), for a caller that watches every substep.
+  virtual void substep(const JointArray& tau_nm) noexcept = 0;
 
   // One control period of damped hold, recomputed at every integration
   // substep (a driver holds at its servo rate, not at the command rate):
@@ -50,6 +59,8 @@ class SimulatedArm {
 
   virtual const JointArray& q_rad() const noexcept = 0;
   virtual const JointArray& qd_radps() const noexcept = 0;
+  // The tool point of the true arm at the current state, m.
+  virtual core::Vector3 tool_position() const noexcept = 0;
   // Substeps integrated since reset() (RK4 steps of sim_step_s).
   virtual std::int64_t substeps() const noexcept = 0;
   virtual int substeps_per_period() const noexcept = 0;
