@@ -21,12 +21,13 @@
 
 #include <CLI/CLI.hpp>
 
+#include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/experiment/closed_loop.hpp"
 #include "gpmpc/experiment/lcm_log_records.hpp"
-#include "lasa/lasa_command.hpp"
-#include "gpmpc/core/setup_error.hpp"
-#include "gpmpc/setup/config.hpp"
 #include "gpmpc/experiment/paper_experiments.hpp"
+#include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
+#include "lasa/lasa_command.hpp"
 
 namespace {
 
@@ -171,12 +172,9 @@ int main(int argc, char** argv) {
     return c;
   };
   std::vector<Common*> single_options;
-  for (const std::string& name : ex::paper_experiment_names()) {
-    CLI::App* sub = app.add_subcommand(name, name == "planar-joint"
-                                                 ? "paper IV.A.1: joint-space tracking with variance regions"
-                                                 : (name == "planar-task" ? "paper IV.A.2: task-space path with limits"
-                                                                          : "paper IV.A.2: the same with the "
-                                                                            "velocity weight x100 outside the limits"));
+  for (const gpmpc::setup::BuiltinSkill& skill : gpmpc::setup::builtin_skills()) {
+    const std::string name = skill.name;
+    CLI::App* sub = app.add_subcommand(name, std::string("paper ") + skill.description);
     single.emplace_back(sub, name);
     single_options.push_back(add_common(sub, true));
   }

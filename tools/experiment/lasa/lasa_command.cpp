@@ -14,7 +14,8 @@ void add_lasa_subcommand(CLI::App& app) {
   sub->add_option("--shape", options->shapes, "shape name (file stem in the LASA folder), repeatable");
   sub->add_flag("--all", options->all, "every shape in the LASA folder");
   sub->add_option("--out", options->out_dir, "output folder")->capture_default_str();
-  sub->add_option("--lasa-dir", options->lasa_dir, "folder of the LASA .mat files (default: $GPMPC_LASA_DIR or the built-in path)");
+  sub->add_option("--lasa-dir", options->lasa_dir,
+                  "folder of the LASA .mat files (default: $GPMPC_LASA_DIR or the built-in path)");
   sub->add_option("--alignment", *alignment, "time axis of the GP's statistics: normalised (the paper) or dtw")
       ->check(CLI::IsMember({"normalised", "dtw"}))
       ->capture_default_str();
@@ -39,7 +40,8 @@ void add_lasa_subcommand(CLI::App& app) {
   options->plot_script = GPMPC_LASA_PLOT_SCRIPT;
   sub->callback([options, alignment, config_run, config_option]() {
     if (config_option->count() > 0) {
-      if (!options->shapes.empty() || options->all) throw CLI::ValidationError("--config", "excludes --shape and --all");
+      if (!options->shapes.empty() || options->all)
+        throw CLI::ValidationError("--config", "excludes --shape and --all");
       config_run->out_dir = options->out_dir;
       config_run->plot = options->plot;
       config_run->plot_script = options->plot_script;
@@ -47,7 +49,8 @@ void add_lasa_subcommand(CLI::App& app) {
       if (code != 0) throw CLI::RuntimeError(code);
       return;
     }
-    options->alignment = *alignment == "dtw" ? core::TimeAlignment::kDynamicTimeWarping : core::TimeAlignment::kNormalised;
+    options->alignment =
+        *alignment == "dtw" ? core::TimeAlignment::kDynamicTimeWarping : core::TimeAlignment::kNormalised;
     const int code = run_lasa_experiment(*options);
     if (code != 0) throw CLI::RuntimeError(code);
   });

@@ -29,7 +29,7 @@ using JointMatrix = Eigen::Matrix<Scalar, Nq, Nq>;  // Nq x Nq
 //   x, ẋ = J q̇, J = ∂x/∂q, J̇ = dJ/dt = Σ_k ∂J/∂q_k q̇_k,
 //   J̇ q̇ = ẍ − J q̈ (the acceleration at q̈ = 0).
 // The MPC predicts with a_k = J̇ q̇_k + J q̈_k, J and J̇ frozen at the
-// current state (DESIGN.md §3).
+// current state (mpc/horizon_prediction.hpp).
 template <int Nq, int Nx>
 struct TaskKinematics {
   Eigen::Matrix<Scalar, Nx, 1> position_m;            // Nx
