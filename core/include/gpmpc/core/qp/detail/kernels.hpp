@@ -1,17 +1,21 @@
-// Kernels of the QP solver's iterations: triangular solves with its
-// Cholesky factor L (column-major, lower) and dot products with a subset
-// of the rows of A.
+// Kernels of the QP solver: triangular solves with its Cholesky factor L
+// (column-major, lower), dot products with a subset of the rows of A, the
+// removal of a column from an upper triangle, and the prefetching of a
+// matrix's coefficients.
 //
-// The solver does one or two of these per iteration at n = 40..180, where
-// a column-by-column solve is bound by its dependency chain (each unknown
-// waits for the one before, through a division) rather than by arithmetic:
-// measured at n = 40, Eigen's solveInPlace took 0.63 us for L'x = b and
-// 0.43 us for L x = b. These take four unknowns per block, so the chain is
+// The solver does one or two triangular solves per iteration at
+// n = 40..180, where a column-by-column solve is bound by its dependency
+// chain (each unknown waits for the one before, through a division) rather
+// than by arithmetic. These take four unknowns per block, so the chain is
 // paid once per block, multiply by the reciprocal diagonal instead of
-// dividing, and vectorise the rest of each block (0.24 and 0.16-0.20 us).
+// dividing, and vectorise the rest of each block (timings against Eigen's
+// solveInPlace in README.md).
 #pragma once
 
+#include <algorithm>
+
 #include <Eigen/Core>
+#include <Eigen/Jacobi>
 
 namespace gpmpc::core::qp_detail {
 
@@ -137,6 +141,62 @@ inline void dot_rows(const double* A, int n, const int* rows, int count, const d
     for (; j < n; ++j) sum += r[j] * x[j];
     out[k] = sum;
   }
+}
+
+// Removes column k of the size x size upper triangle R (ld any), leaving
+// a size - 1 triangle: the columns after k move left, and Givens rotations
+// of rows j, j + 1 restore the triangle; rotate(j, rotation) is called for
+// each, for whatever else must turn with R.
+template <typename Triangle, typename Rotate>
+void remove_triangle_column(Triangle& R, int size, int k, Rotate rotate) noexcept {
+  for (int j = k; j + 1 < size; ++j) R.col(j).head(j + 2) = R.col(j + 1).head(j + 2);
+  for (int j = k; j + 1 < size; ++j) {
+    Eigen::JacobiRotation<double> rotation;
+    double diagonal = 0.0;
+    rotation.makeGivens(R(j, j), R(j + 1, j), &diagonal);
+    R(j, j) = diagonal;
+    R(j + 1, j) = 0.0;
+    const int right = size - 2 - j;  // columns j+1 .. size-2
+    if (right > 0) R.block(0, j + 1, size, right).applyOnTheLeft(j, j + 1, rotation.adjoint());
+    rotate(j, rotation);
+  }
+}
+
+constexpr Eigen::Index kCacheLine = 64;
+
+// A matrix's coefficients in memory, from the first to the last, strides
+// included; empty when they are not in memory or there are none.
+struct ByteSpan {
+  const char* data = nullptr;
+  Eigen::Index bytes = 0;
+};
+
+template <typename Derived>
+ByteSpan coefficient_span(const Eigen::MatrixBase<Derived>& A) noexcept {
+  ByteSpan span;
+  if constexpr (static_cast<bool>(Derived::Flags & Eigen::DirectAccessBit)) {
+    const Eigen::Index outer = Derived::IsRowMajor ? A.rows() : A.cols();
+    const Eigen::Index inner = Derived::IsRowMajor ? A.cols() : A.rows();
+    if (outer > 0 && inner > 0) {
+      span.data = reinterpret_cast<const char*>(A.derived().data());
+      span.bytes = static_cast<Eigen::Index>(sizeof(typename Derived::Scalar)) *
+                   ((outer - 1) * A.derived().outerStride() + (inner - 1) * A.derived().innerStride() + 1);
+    }
+  }
+  return span;
+}
+
+// Asks for `count` cache lines of data[0, bytes), starting at line
+// `first`, to be brought into the caches (a hint; no effect elsewhere).
+inline void prefetch_lines(const char* data, Eigen::Index bytes, Eigen::Index first, Eigen::Index count) noexcept {
+#if defined(__GNUC__)
+  const Eigen::Index end = std::min(bytes, (first + count) * kCacheLine);
+  for (Eigen::Index offset = first * kCacheLine; offset < end; offset += kCacheLine) {
+    __builtin_prefetch(data + offset, 0, 2);
+  }
+#else
+  (void)data, (void)bytes, (void)first, (void)count;
+#endif
 }
 
 }  // namespace gpmpc::core::qp_detail
