@@ -55,7 +55,7 @@ set_tests_properties(dependency_directions dependency_directions_self_test PROPE
 # sanitizer job (tools/ci/sanitizers.sh) builds only this.
 get_property(gpmpc_test_programs GLOBAL PROPERTY GPMPC_TEST_PROGRAMS)
 foreach(program daemon_status_probe sim_command_responder lcm_log_probe
-                gpmpc-sim gpmpc-daemon gpmpc-experiment gpmpc-fault-inject)
+                gpmpc-sim gpmpc-daemon gpmpc-experiment gpmpc-fault-inject gpmpc_lcmtypes_jar)
   if(TARGET ${program})
     list(APPEND gpmpc_test_programs ${program})
   endif()
