@@ -175,7 +175,6 @@ class ControlLoop {
   bool have_state_ = false;      // a state has ever been accepted
   bool new_state_ = false;
   bool bad_state_pending_ = false;  // newest message a content rejection
-  bool republish_pending_ = false;
 
   // Session bookkeeping for lock-step skill time.
   double session_start_skill_s_ = 0.0;
