@@ -40,11 +40,12 @@ class CheckingPublisher final : public gpmpc::sim::StatePublisher {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;
-  static const gpmpc::core::SkillSpec spec = gpmpc::core::planar_joint_skill();
+  static const gpmpc::core::World world = gpmpc::core::planar_paper_world();
+  static const gpmpc::core::SkillSpec spec = gpmpc::core::planar_joint_skill(world);
   SimulatorSettings settings;
   settings.mode = (data[0] & 1) == 0 ? SimMode::kLockstep : SimMode::kRealtime;
   CheckingPublisher publisher;
-  Simulator sim(spec, settings, publisher);
+  Simulator sim(world, spec, settings, publisher);
   double now_s = 0.0;
   sim.start(now_s);
 

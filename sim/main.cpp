@@ -317,13 +317,13 @@ int main(int argc, char** argv) {
     lcm::LCM lcm(lcm_url);
     if (!lcm.good()) throw gpmpc::core::SetupError("LCM could not start on " + lcm_url);
     LcmStatePublisher publisher(lcm, state_channel);
-    sim::Simulator simulator(config.skill, settings, publisher);
+    sim::Simulator simulator(config.world, config.skill, settings, publisher);
     lcm.subscribeFunction(command_channel, &on_command_message, &simulator);
     CsvLog csv(o.log_csv, simulator.num_joints());
 
-    spdlog::info("{} arm, {} mode, {:.1f} Hz, RK4 step {} s, from {}",
-                 gpmpc::core::to_string(config.skill.arm), sim::to_string(settings.mode),
-                 1.0 / settings.control_period_s, config.skill.sim_step_s, config.source);
+    spdlog::info("{} arm, {} mode, {:.1f} Hz, RK4 step {} s, from {}", gpmpc::core::to_string(config.world.arm),
+                 sim::to_string(settings.mode), 1.0 / settings.control_period_s, config.world.sim_step_s,
+                 config.source);
     if (o.verbose) {
       spdlog::info("lcm {}; states on {}, commands on {}", lcm_url, state_channel, command_channel);
       spdlog::info("command timeout {} s, hold damping {} N·m·s/rad, K = {}",

@@ -26,8 +26,9 @@ double thread_cpu_us() {
 ClosedLoopRun run_closed_loop(const Experiment& e, const ClosedLoopOptions& options) {
   const core::SkillSpec& spec = e.spec;
   core::validate(spec);
+  core::validate(e.world, spec);
   if (spec.q0_rad.empty()) throw core::SetupError("experiment " + e.name + ": no start state");
-  const int nq = core::joint_count(spec.arm);
+  const int nq = core::joint_count(spec.model.kind);
   ClosedLoopRun run;
 
   const auto setup_start = Clock::now();
@@ -35,14 +36,9 @@ ClosedLoopRun run_closed_loop(const Experiment& e, const ClosedLoopOptions& opti
   run.setup_s = seconds_since(setup_start);
 
   // The simulated arm of the simulator process, with its saturation rule.
-  const std::unique_ptr<sim::SimulatedArm> arm = sim::make_simulated_arm(spec, spec.period_s);
+  const std::unique_ptr<sim::SimulatedArm> arm = sim::make_simulated_arm(e.world, spec.period_s);
   const sim::TorqueLimits torque_limits = sim::torque_limits(spec);
-  sim::JointArray q0{}, qd0{};
-  for (int j = 0; j < nq; ++j) {
-    q0[static_cast<std::size_t>(j)] = spec.q0_rad[static_cast<std::size_t>(j)];
-    if (!spec.qd0_radps.empty()) qd0[static_cast<std::size_t>(j)] = spec.qd0_radps[static_cast<std::size_t>(j)];
-  }
-  arm->reset(q0, qd0);
+  arm->reset(sim::joint_array(spec.q0_rad, nq, 0.0, "q0_rad"), sim::joint_array(spec.qd0_radps, nq, 0.0, "qd0_radps"));
 
   const std::vector<Limit>& limits = e.metrics.limits;
   std::vector<double> substep_violation(limits.size(), 0.0);
@@ -110,7 +106,7 @@ ClosedLoopRun run_closed_loop(const Experiment& e, const ClosedLoopOptions& opti
   }
   run.run_s = seconds_since(loop_start);
 
-  fill_true_outputs(spec, run.table);
+  fill_true_outputs(e.world, spec, run.table);
   fill_gp_statistics(spec, run.table);
   fill_reference(e, run.table);
   for (std::size_t k = 0; k < limits.size(); ++k)

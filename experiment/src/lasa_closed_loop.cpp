@@ -39,13 +39,14 @@ std::vector<const StepRecord*> skill_rows(const RecordTable& table, int num_step
 
 }  // namespace
 
-LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::DemonstrationStatistics& stats,
-                            const core::LasaWorkspaceMapping& mapping, const RecordTable& table,
-                            std::vector<LasaTraceRow>* trace) {
+LasaRunMetrics lasa_metrics(const core::World& world, const core::SkillSpec& spec,
+                            const core::DemonstrationStatistics& stats, const core::LasaWorkspaceMapping& mapping,
+                            const RecordTable& table, std::vector<LasaTraceRow>* trace) {
   const int num_steps = static_cast<int>(std::lround(spec.duration_s / spec.period_s));
   const StepRecord* final_row = nullptr;
   const std::vector<const StepRecord*> steps = skill_rows(table, num_steps, final_row);
-  const Wam truth(core::wam4_parameters(spec.wam4));
+  if (world.arm != core::ArmKind::kWam4) throw std::runtime_error("lasa_metrics: the world's arm is not the WAM");
+  const Wam truth(core::wam4_parameters(world.wam4));
   const Eigen::Vector3d normal = mapping.normal();
   const Eigen::Vector3d goal = mapping.to_world(0.0, 0.0);
   const double skill_end_s = stats.duration_s;
@@ -173,14 +174,16 @@ LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::Demonstrati
   return m;
 }
 
-LasaRunMetrics run_lasa_closed_loop(const core::SkillSpec& spec, const core::DemonstrationStatistics& stats,
+LasaRunMetrics run_lasa_closed_loop(const core::World& world, const core::SkillSpec& spec,
+                                    const core::DemonstrationStatistics& stats,
                                     const core::LasaWorkspaceMapping& mapping, std::vector<LasaTraceRow>* trace,
                                     double hold_damping_nms) {
   Experiment e;
   e.name = spec.name;
+  e.world = world;
   e.spec = spec;
   e.hold_damping_nms = hold_damping_nms;
-  return lasa_metrics(spec, stats, mapping, run_closed_loop(e).table, trace);
+  return lasa_metrics(world, spec, stats, mapping, run_closed_loop(e).table, trace);
 }
 
 }  // namespace gpmpc::experiment::lasa

@@ -172,10 +172,11 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
         setting.run = run;
         setting.disturbance_observer = observer;
         setting.joint_velocity_damping = o.joint_velocity_damping;
-        const core::SkillSpec spec = core::lasa_wam_skill(stats, setting, mapping);
+        const core::World world = core::lasa_wam_world();
+        const core::SkillSpec spec = core::lasa_wam_skill(stats, setting, mapping, world);
         if (!s.contains("q0_rad")) s["q0_rad"] = spec.q0_rad;
         std::vector<LasaTraceRow> trace;
-        const LasaRunMetrics m = run_lasa_closed_loop(spec, stats, mapping, &trace);
+        const LasaRunMetrics m = run_lasa_closed_loop(world, spec, stats, mapping, &trace);
         const std::string key = run_key(run, observer);
         write_trace(dir / (key + ".csv"), trace);
         r.runs[key] = m;
@@ -399,14 +400,14 @@ int run_lasa_config(const LasaConfigRun& o) {
     json summary;
     if (o.lcm_log.empty()) {
       std::cerr << "gpmpc-experiment lasa: " << shape << " " << key << " in process -> " << o.out_dir.string() << '\n';
-      m = run_lasa_closed_loop(spec, stats, mapping, &trace, config.run.hold_damping_nms);
+      m = run_lasa_closed_loop(config.world, spec, stats, mapping, &trace, config.run.hold_damping_nms);
       summary["source"] = "in-process";
     } else {
       // The channels the configuration gives the daemon and the simulator.
-      const LogRun run = read_lcm_log(o.lcm_log.string(), spec,
-                                      LcmChannels{config.run.state_channel, config.run.command_channel,
-                                                  config.run.status_channel});
-      m = lasa_metrics(spec, stats, mapping, run.table, &trace);
+      const LogRun run =
+          read_lcm_log(o.lcm_log.string(), config.world, spec,
+                       LcmChannels{config.run.state_channel, config.run.command_channel, config.run.status_channel});
+      m = lasa_metrics(config.world, spec, stats, mapping, run.table, &trace);
       summary["source"] = "lcm-log";
       summary["lcm_log"] = {{"file", o.lcm_log.string()},         {"controller_steps", run.table.rows.size()},
                             {"lost_states", run.lost_states},     {"lost_commands", run.lost_commands},

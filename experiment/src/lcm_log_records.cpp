@@ -34,7 +34,8 @@ bool decode_exactly(const lcm::LogEvent& event, Message& message) {
 
 }  // namespace
 
-LogRun read_lcm_log(const std::string& path, const core::SkillSpec& spec, const LcmChannels& channels) {
+LogRun read_lcm_log(const std::string& path, const core::World& world, const core::SkillSpec& spec,
+                    const LcmChannels& channels) {
   lcm::LogFile log(path, "r");
   if (!log.good()) throw std::runtime_error(path + ": cannot open as an LCM log (" + std::strerror(errno) + ")");
 
@@ -180,7 +181,7 @@ LogRun read_lcm_log(const std::string& path, const core::SkillSpec& spec, const 
     throw std::runtime_error(path + ": no controller step of the skill in the log (" + std::to_string(run.statuses) +
                              " statuses, " + std::to_string(run.commands) + " commands, " +
                              std::to_string(run.states) + " states)");
-  fill_true_outputs(spec, run.table);
+  fill_true_outputs(world, spec, run.table);
   fill_gp_statistics(spec, run.table);
   run.missing_fields = {"max_slack", "fallback kind (only its flag is sent)", "gp_read_us", "condense_us", "qp_us"};
   return run;

@@ -103,7 +103,7 @@ double training_rate_hz(const core::GpTrainingData& training) {
   return std::round(rate * 1e6) / 1e6;
 }
 
-json controller_description(const core::SkillSpec& s) {
+json controller_description(const core::World& w, const core::SkillSpec& s) {
   json c{{"horizon", s.horizon},
          {"period_s", s.period_s},
          {"duration_s", s.duration_s},
@@ -124,10 +124,10 @@ json controller_description(const core::SkillSpec& s) {
          {"gp_extrapolation",
           per_output(s, [](const core::OutputSpec& o) { return std::string(core::to_string(o.gp.extrapolation)); })},
          {"gp_training_rate_hz", per_output(s, [](const core::OutputSpec& o) { return training_rate_hz(o.training); })},
-         {"model_error", std::string(core::to_string(s.model_error.pattern)) + " " +
-                             std::to_string(static_cast<int>(std::lround(100 * s.model_error.relative_error))) +
+         {"model_error", std::string(core::to_string(w.model_error.pattern)) + " " +
+                             std::to_string(static_cast<int>(std::lround(100 * w.model_error.relative_error))) +
                              "% (controller's model vs the true arm)"},
-         {"model_relative_error", s.model_error.relative_error},
+         {"model_relative_error", w.model_error.relative_error},
          {"disturbance_observer", s.disturbance_observer},
          {"disturbance_gain", s.disturbance_gain},
          {"qp_max_iterations", s.qp.max_iterations},
@@ -138,13 +138,13 @@ json controller_description(const core::SkillSpec& s) {
   return c;
 }
 
-json simulator_description(const core::SkillSpec& s) {
+json simulator_description(const core::World& w, const core::SkillSpec& s) {
   json j{{"model", "true PlanarTwoLinkArm (shared/reference/planar2.md)"},
          {"integrator", "RK4 (gpmpc::sim::ArmIntegrator)"},
-         {"step_s", s.sim_step_s},
+         {"step_s", w.sim_step_s},
          {"torque_hold", "zero-order hold over each control period"},
          {"torque_saturation_nm", torque_saturation(s)}};
-  if (!s.viscous_friction_nms.empty()) j["viscous_friction_nms"] = s.viscous_friction_nms;
+  if (!w.viscous_friction_nms.empty()) j["viscous_friction_nms"] = w.viscous_friction_nms;
   return j;
 }
 
@@ -187,8 +187,9 @@ std::string start_note(const setup::SystemConfig& config, const core::SkillSpec&
 
 }  // namespace
 
-json planar_task_reachability(const core::SkillSpec& s, const core::PlanarTaskPlacement& placement) {
-  const double reach = s.planar.link1_length_m + s.planar.link2_length_m;
+json planar_task_reachability(const core::World& w, const core::SkillSpec& s,
+                              const core::PlanarTaskPlacement& placement) {
+  const double reach = w.planar.link1_length_m + w.planar.link2_length_m;
   const int steps = static_cast<int>(std::lround(s.duration_s / s.period_s));
   int reachable = 0, within = 0, both = 0, printed_reachable = 0;
   for (int k = 0; k <= steps; ++k) {
@@ -201,7 +202,7 @@ json planar_task_reachability(const core::SkillSpec& s, const core::PlanarTaskPl
       in_limits = in_limits && p[i] >= s.outputs[i].min && p[i] <= s.outputs[i].max;
     // The joint limits on the start's elbow branch (q2 >= 0): q2 <= 2 rad
     // excludes the points near the base.
-    const auto q = core::planar_inverse_kinematics(p[0], p[1], s.planar);
+    const auto q = core::planar_inverse_kinematics(p[0], p[1], w.planar);
     for (std::size_t j = 0; j < 2; ++j) {
       if (j < s.joint_min_rad.size()) in_limits = in_limits && q[j] >= s.joint_min_rad[j];
       if (j < s.joint_max_rad.size()) in_limits = in_limits && q[j] <= s.joint_max_rad[j];
@@ -228,6 +229,7 @@ Experiment experiment_from_config(const setup::SystemConfig& config) {
   const Family family = family_of(config.skill_base);
   const core::SkillSpec base = setup::builtin_config(config.skill_base).skill;
   Experiment e;
+  e.world = config.world;
   e.spec = config.skill;
   e.hold_damping_nms = config.run.hold_damping_nms;
   e.name = e.spec.name;
@@ -287,11 +289,11 @@ Experiment experiment_from_config(const setup::SystemConfig& config) {
         {"gp_noise_std_m", noise_std},
         {"gp_noise_note", "0.05 as printed, scaled with the path"},
         {"start", start_note(config, base, "at rest at the path's start clamped into the limits, elbow branch q2 > 0")},
-        {"reachability", planar_task_reachability(s, placement)},
+        {"reachability", planar_task_reachability(e.world, s, placement)},
     });
   }
-  e.description["controller"] = controller_description(s);
-  e.description["simulator"] = simulator_description(s);
+  e.description["controller"] = controller_description(e.world, s);
+  e.description["simulator"] = simulator_description(e.world, s);
   return e;
 }
 

@@ -66,7 +66,7 @@ void task_outputs(const core::PlanarTwoLinkArm& arm, const std::vector<int>& row
 
 RecordTable make_record_table(const core::SkillSpec& spec) {
   RecordTable table;
-  table.num_joints = core::joint_count(spec.arm);
+  table.num_joints = core::joint_count(spec.model.kind);
   for (const auto& o : spec.outputs) table.output_names.push_back(o.name);
   return table;
 }
@@ -78,7 +78,7 @@ StepRecord make_record(const RecordTable& table) {
   return r;
 }
 
-void fill_true_outputs(const core::SkillSpec& spec, RecordTable& table) {
+void fill_true_outputs(const core::World& world, const core::SkillSpec& spec, RecordTable& table) {
   if (spec.space == core::TrackingSpace::kJoint) {
     for (auto& r : table.rows) {
       r.y = r.q_rad;
@@ -86,11 +86,11 @@ void fill_true_outputs(const core::SkillSpec& spec, RecordTable& table) {
     }
     return;
   }
-  if (spec.arm == core::ArmKind::kPlanar2) {
-    const core::PlanarTwoLinkArm arm(spec.planar);
+  if (world.arm == core::ArmKind::kPlanar2) {
+    const core::PlanarTwoLinkArm arm(world.planar);
     for (auto& r : table.rows) task_outputs(arm, spec.task_rows, r);
   } else {
-    const core::SerialArm<core::kWam4Joints> arm(core::wam4_parameters(spec.wam4));
+    const core::SerialArm<core::kWam4Joints> arm(core::wam4_parameters(world.wam4));
     for (auto& r : table.rows) task_outputs(arm, spec.task_rows, r);
   }
 }

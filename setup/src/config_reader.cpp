@@ -305,7 +305,8 @@ void read_demonstrations(TableReader& t, SystemConfig& config) {
 
   const toml::node& anchor = shape ? *t.find("lasa_shape") : *t.find("file");
   try {
-    config.skill = skill_from_demonstrations(d);
+    config.world = core::lasa_wam_world();
+    config.skill = skill_from_demonstrations(d, config.world);
   } catch (const ConfigError& e) {
     t.fail_at(anchor, shape ? "lasa_shape" : "file", e.what());
   }
@@ -353,7 +354,7 @@ void read_outputs(TableReader& o, core::SkillSpec& s) {
 
 // [skill.weights]
 void read_weights(TableReader& w, core::SkillSpec& s) {
-  const int nq = core::joint_count(s.arm);
+  const int nq = core::joint_count(s.model.kind);
   if (auto v = w.number("position", "w_pos")) s.position_weight = Check{w, "position"}.non_negative_finite(*v, "w_pos");
   if (auto v = w.number("velocity", "w_vel")) s.velocity_weight = Check{w, "velocity"}.non_negative_finite(*v, "w_vel");
   if (auto v = w.number("velocity_outside_limits", "w_vel factor where the GP mean leaves a task limit"))
@@ -373,7 +374,7 @@ void read_weights(TableReader& w, core::SkillSpec& s) {
 
 // [skill.limits]
 void read_limits(TableReader& l, core::SkillSpec& s) {
-  const int nq = core::joint_count(s.arm);
+  const int nq = core::joint_count(s.model.kind);
   if (auto v = l.numbers("torque_min_nm", nq, "per joint, N m"))
     s.torque_min_nm = Check{l, "torque_min_nm"}.all_finite(*v, "N m");
   if (auto v = l.numbers("torque_max_nm", nq, "per joint, N m"))
@@ -397,7 +398,7 @@ void read_limits(TableReader& l, core::SkillSpec& s) {
 
 // [skill.start]
 void read_start(TableReader& st, core::SkillSpec& s) {
-  const int nq = core::joint_count(s.arm);
+  const int nq = core::joint_count(s.model.kind);
   if (auto v = st.numbers("q_rad", nq, "per joint, rad")) s.q0_rad = Check{st, "q_rad"}.all_finite(*v, "rad");
   if (auto v = st.numbers("qd_radps", nq, "per joint, rad/s"))
     s.qd0_radps = Check{st, "qd_radps"}.all_finite(*v, "rad/s");
@@ -405,14 +406,14 @@ void read_start(TableReader& st, core::SkillSpec& s) {
 }
 
 // [skill.model_error]
-void read_model_error(TableReader& m, core::SkillSpec& s) {
+void read_model_error(TableReader& m, core::World& w) {
   if (auto v = m.number("relative_error", "e, |e| < 1")) {
     if (!(std::fabs(*v) < 1.0))
       Check{m, "relative_error"}.fail("expected a number with |e| < 1, got " + Check::format(*v));
-    s.model_error.relative_error = *v;
+    w.model_error.relative_error = *v;
   }
   if (auto v = m.choice("pattern", kPatternNames))
-    s.model_error.pattern = *v == 0 ? core::ModelErrorPattern::kUniform : core::ModelErrorPattern::kAlternating;
+    w.model_error.pattern = *v == 0 ? core::ModelErrorPattern::kUniform : core::ModelErrorPattern::kAlternating;
   m.finish();
 }
 
@@ -446,15 +447,15 @@ void read_qp(TableReader& q, core::SkillSpec& s) {
 }
 
 // [skill.sim]
-void read_sim(TableReader& sim, core::SkillSpec& s) {
-  const int nq = core::joint_count(s.arm);
+void read_sim(TableReader& sim, const core::SkillSpec& s, core::World& w) {
+  const int nq = core::joint_count(w.arm);
   if (auto v = sim.number("step_s", "integrator step, s")) {
-    s.sim_step_s = Check{sim, "step_s"}.positive_finite(*v, "s");
-    if (s.sim_step_s > s.period_s)
+    w.sim_step_s = Check{sim, "step_s"}.positive_finite(*v, "s");
+    if (w.sim_step_s > s.period_s)
       Check{sim, "step_s"}.fail("expected at most the control period (" + Check::format(s.period_s) + " s)");
   }
   if (auto v = sim.numbers("viscous_friction_nms", nq, "per joint, N m s/rad"))
-    s.viscous_friction_nms = Check{sim, "viscous_friction_nms"}.all_non_negative(*v, "N m s/rad");
+    w.viscous_friction_nms = Check{sim, "viscous_friction_nms"}.all_non_negative(*v, "N m s/rad");
   sim.finish();
 }
 
@@ -475,11 +476,10 @@ void read_base(TableReader& t, SystemConfig& config, TableReader* demonstrations
     if (demonstrations != nullptr)
       t.fail_at(*t.find("base"), "base",
                 "[demonstrations] goes with base = \"" + std::string(kLasaWamBase) + "\", not \"" + *base + "\"");
-    try {
-      config.skill = builtin_config(*base).skill;
-    } catch (const ConfigError& e) {
-      t.fail_at(*t.find("base"), "base", e.what());
-    }
+    const BuiltinSkill* entry = find_builtin_skill(*base);
+    if (entry == nullptr) t.fail_at(*t.find("base"), "base", "\"" + *base + "\" is not " + expected);
+    config.world = entry->world();
+    config.skill = entry->build(config.world);
   }
   config.skill_base = *base;
   // The placement rebuilds the base's path, limits and start, so it comes
@@ -496,7 +496,7 @@ void read_base(TableReader& t, SystemConfig& config, TableReader* demonstrations
     if (auto v = p->number("base_z_m", "the base's z in the printed coordinates, m"))
       placement.base_z_m = Check{*p, "base_z_m"}.finite(*v, "m");
     p->finish();
-    config.skill = core::planar_task_skill(config.skill.velocity_weight, placement);
+    config.skill = core::planar_task_skill(config.skill.velocity_weight, placement, config.world);
   }
 }
 
@@ -511,8 +511,8 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
       Check{t, "horizon"}.fail("expected an integer in [1, " + std::to_string(core::kMaxHorizon) + "], got " +
                                std::to_string(*v) + " (built: " + core::supported_controller_shapes() + ")");
     // The arm and the outputs come with the base, so the shape is known here.
-    if (!core::controller_shape_built(s.arm, static_cast<int>(*v), ny))
-      Check{t, "horizon"}.fail("no controller is built for " + std::string(core::to_string(s.arm)) +
+    if (!core::controller_shape_built(s.model.kind, static_cast<int>(*v), ny))
+      Check{t, "horizon"}.fail("no controller is built for " + std::string(core::to_string(s.model.kind)) +
                                " with N = " + std::to_string(*v) + " and " + std::to_string(ny) +
                                " outputs; built: " + core::supported_controller_shapes());
     s.horizon = static_cast<int>(*v);
@@ -528,11 +528,13 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
   if (auto w = t.table("weights")) read_weights(*w, s);
   if (auto l = t.table("limits")) read_limits(*l, s);
   if (auto st = t.table("start")) read_start(*st, s);
-  if (auto m = t.table("model_error")) read_model_error(*m, s);
+  if (auto m = t.table("model_error")) read_model_error(*m, config.world);
   if (auto o = t.table("observer")) read_observer(*o, s);
   if (auto q = t.table("qp")) read_qp(*q, s);
-  if (auto sim = t.table("sim")) read_sim(*sim, s);
+  if (auto sim = t.table("sim")) read_sim(*sim, s, config.world);
   t.finish();
+  // The controller models the world as the file left it (its model error).
+  s.model = core::controller_arm_model(config.world);
 }
 
 void read_run(TableReader& t, RunConfig& run) {
@@ -590,7 +592,7 @@ SystemConfig read_document(const toml::table& root, const std::string& file) {
   } catch (const core::SetupError& e) {
     throw ConfigError(file + ": [skill] is not valid: " + e.what());
   }
-  config.warnings = start_state_warnings(config.skill);
+  config.warnings = start_state_warnings(config.world, config.skill);
   return config;
 }
 

@@ -11,7 +11,7 @@
 
 namespace gpmpc::setup {
 
-std::vector<std::string> start_state_warnings(const core::SkillSpec& s) {
+std::vector<std::string> start_state_warnings(const core::World& world, const core::SkillSpec& s) {
   // Rounding of an inverse-kinematics start onto a limit is not a warning.
   constexpr double kTolerance = 1e-9;
   std::vector<std::string> out;
@@ -30,12 +30,13 @@ std::vector<std::string> start_state_warnings(const core::SkillSpec& s) {
     for (std::size_t i = 0; i < y.size() && i < nq; ++i) y[i] = s.q0_rad[i];
   } else {
     core::Vector3 p = core::Vector3::Zero();
-    if (s.arm == core::ArmKind::kPlanar2 && nq == 2) {
-      p = core::PlanarTwoLinkArm(s.planar).tool_position(core::PlanarTwoLinkArm::JointVec(s.q0_rad[0], s.q0_rad[1]));
-    } else if (s.arm == core::ArmKind::kWam4 && nq == static_cast<std::size_t>(core::kWam4Joints)) {
+    if (world.arm == core::ArmKind::kPlanar2 && nq == 2) {
+      p = core::PlanarTwoLinkArm(world.planar)
+              .tool_position(core::PlanarTwoLinkArm::JointVec(s.q0_rad[0], s.q0_rad[1]));
+    } else if (world.arm == core::ArmKind::kWam4 && nq == static_cast<std::size_t>(core::kWam4Joints)) {
       core::SerialArm<core::kWam4Joints>::JointVec q;
       for (std::size_t j = 0; j < nq; ++j) q(static_cast<Eigen::Index>(j)) = s.q0_rad[j];
-      p = core::SerialArm<core::kWam4Joints>(core::wam4_parameters(s.wam4)).tool_position(q);
+      p = core::SerialArm<core::kWam4Joints>(core::wam4_parameters(world.wam4)).tool_position(q);
     } else {
       return out;  // sizes validate() refuses
     }

@@ -58,6 +58,7 @@ std::string format_array(const std::vector<double>& v) {
 
 std::string to_toml(const SystemConfig& config) {
   const core::SkillSpec& s = config.skill;
+  const core::World& w = config.world;
   std::ostringstream out;
   auto line = [&](const char* key, const std::string& value, const char* comment = nullptr) {
     out << key << " = " << value;
@@ -151,8 +152,8 @@ std::string to_toml(const SystemConfig& config) {
   if (!s.qd0_radps.empty()) line("qd_radps", format_array(s.qd0_radps));
 
   out << "\n[skill.model_error]\n";
-  number("relative_error", s.model_error.relative_error);
-  line("pattern", quote(core::to_string(s.model_error.pattern)));
+  number("relative_error", w.model_error.relative_error);
+  line("pattern", quote(core::to_string(w.model_error.pattern)));
 
   out << "\n[skill.observer]\n";
   line("enabled", boolean(s.disturbance_observer));
@@ -167,8 +168,8 @@ std::string to_toml(const SystemConfig& config) {
   line("compute_kkt_residuals", boolean(s.qp.compute_kkt_residuals));
 
   out << "\n[skill.sim]\n";
-  number("step_s", s.sim_step_s);
-  if (!s.viscous_friction_nms.empty()) line("viscous_friction_nms", format_array(s.viscous_friction_nms));
+  number("step_s", w.sim_step_s);
+  if (!w.viscous_friction_nms.empty()) line("viscous_friction_nms", format_array(w.viscous_friction_nms));
 
   if (config.from_demonstrations) {
     const DemonstrationsConfig& d = config.demonstrations;

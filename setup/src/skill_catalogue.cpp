@@ -7,12 +7,12 @@ namespace gpmpc::setup {
 const std::vector<BuiltinSkill>& builtin_skills() {
   static const std::vector<BuiltinSkill> skills = {
       {"planar-joint", PlanarFamily::kJoint, "IV.A.1: joint space, the two joints of eq. (26)",
-       [] { return core::planar_joint_skill(); }},
+       core::planar_paper_world, [](const core::World& w) { return core::planar_joint_skill(w); }},
       {"planar-task", PlanarFamily::kTask, "IV.A.2: task space, the tool point on eq. (26) in metres",
-       [] { return core::planar_task_skill(1.0); }},
+       core::planar_paper_world, [](const core::World& w) { return core::planar_task_skill(1.0, {}, w); }},
       {"planar-task-vel100", PlanarFamily::kTask,
-       "IV.A.2, Fig. 5: planar-task with the GP velocity cost x100 for the whole run",
-       [] { return core::planar_task_skill(100.0); }},
+       "IV.A.2, Fig. 5: planar-task with the GP velocity cost x100 for the whole run", core::planar_paper_world,
+       [](const core::World& w) { return core::planar_task_skill(100.0, {}, w); }},
   };
   return skills;
 }
@@ -41,10 +41,11 @@ SystemConfig builtin_config(const std::string& name) {
   if (entry == nullptr)
     throw ConfigError("no built-in configuration \"" + name + "\"; expected one of " + quoted_builtin_names());
   SystemConfig config;
-  config.skill = entry->build();
+  config.world = entry->world();
+  config.skill = entry->build(config.world);
   config.skill_base = name;
   config.source = "builtin:" + name;
-  config.warnings = start_state_warnings(config.skill);
+  config.warnings = start_state_warnings(config.world, config.skill);
   return config;
 }
 

@@ -23,13 +23,13 @@ core::DemonstrationStatistics demonstration_statistics(const DemonstrationsConfi
   }
 }
 
-core::SkillSpec skill_from_demonstrations(const DemonstrationsConfig& d) {
+core::SkillSpec skill_from_demonstrations(const DemonstrationsConfig& d, const core::World& world) {
   const core::DemonstrationStatistics stats = demonstration_statistics(d);
   core::LasaSetting setting;
   setting.run = d.lasa_run;
   setting.disturbance_observer = d.disturbance_observer;
   try {
-    return core::lasa_wam_skill(stats, setting);
+    return core::lasa_wam_skill(stats, setting, core::lasa_wam_mapping(), world);
   } catch (const core::SetupError& e) {
     throw ConfigError(std::string("the LASA skill cannot be built: ") + e.what());
   }

@@ -14,24 +14,25 @@
 
 namespace gpmpc::sim {
 
-TorqueLimits torque_limits(const core::SkillSpec& spec) {
-  const int nq = core::joint_count(spec.arm);
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  const auto values = [&](const std::vector<double>& v, double fill, const char* name) {
-    JointArray out{};
-    if (v.empty()) {
-      for (int i = 0; i < nq; ++i) out[i] = fill;
-      return out;
-    }
-    if (static_cast<int>(v.size()) != nq)
-      throw core::SetupError(std::string(name) + " has " + std::to_string(v.size()) + " entries, the arm has " +
-                             std::to_string(nq) + " joints");
-    for (int i = 0; i < nq; ++i) out[i] = v[static_cast<std::size_t>(i)];
+JointArray joint_array(const std::vector<double>& values, int num_joints, double fill_value, const char* name) {
+  JointArray out{};
+  if (values.empty()) {
+    for (int i = 0; i < num_joints; ++i) out[i] = fill_value;
     return out;
-  };
+  }
+  if (static_cast<int>(values.size()) != num_joints)
+    throw core::SetupError(std::string(name) + " has " + std::to_string(values.size()) + " entries, the arm has " +
+                           std::to_string(num_joints) + " joints");
+  for (int i = 0; i < num_joints; ++i) out[i] = values[static_cast<std::size_t>(i)];
+  return out;
+}
+
+TorqueLimits torque_limits(const core::SkillSpec& spec) {
+  const int nq = core::joint_count(spec.model.kind);
+  constexpr double kInf = std::numeric_limits<double>::infinity();
   TorqueLimits limits;
-  limits.min_nm = values(spec.torque_min_nm, -kInf, "torque_min_nm");
-  limits.max_nm = values(spec.torque_max_nm, kInf, "torque_max_nm");
+  limits.min_nm = joint_array(spec.torque_min_nm, nq, -kInf, "torque_min_nm");
+  limits.max_nm = joint_array(spec.torque_max_nm, nq, kInf, "torque_max_nm");
   for (int i = 0; i < nq; ++i)
     if (!(limits.min_nm[i] < limits.max_nm[i]))
       throw core::SetupError("torque limits of joint " + std::to_string(i) + " must satisfy min < max");
@@ -136,32 +137,26 @@ class IntegratedArm final : public SimulatedArm {
 };
 
 template <int Nq>
-IntegratorSettings<Nq> integrator_settings(const core::SkillSpec& spec, double control_period_s) {
+IntegratorSettings<Nq> integrator_settings(const core::World& world, double control_period_s) {
   IntegratorSettings<Nq> settings;
-  settings.step_s = spec.sim_step_s;
+  settings.step_s = world.sim_step_s;
   settings.control_period_s = control_period_s;
-  if (!spec.viscous_friction_nms.empty()) {
-    if (static_cast<int>(spec.viscous_friction_nms.size()) != Nq)
-      throw core::SetupError("viscous_friction_nms has " +
-                             std::to_string(spec.viscous_friction_nms.size()) +
-                             " entries, the arm has " + std::to_string(Nq) + " joints");
-    for (int i = 0; i < Nq; ++i) settings.viscous_friction_nms(i) = spec.viscous_friction_nms[i];
-  }
+  const JointArray friction = joint_array(world.viscous_friction_nms, Nq, 0.0, "viscous_friction_nms");
+  for (int i = 0; i < Nq; ++i) settings.viscous_friction_nms(i) = friction[static_cast<std::size_t>(i)];
   return settings;
 }
 
 }  // namespace
 
-std::unique_ptr<SimulatedArm> make_simulated_arm(const core::SkillSpec& spec,
-                                                 double control_period_s) {
-  switch (spec.arm) {
+std::unique_ptr<SimulatedArm> make_simulated_arm(const core::World& world, double control_period_s) {
+  switch (world.arm) {
     case core::ArmKind::kPlanar2:
-      return std::make_unique<IntegratedArm<core::PlanarTwoLinkArm>>(
-          core::PlanarTwoLinkArm(spec.planar), integrator_settings<2>(spec, control_period_s));
+      return std::make_unique<IntegratedArm<core::PlanarTwoLinkArm>>(core::PlanarTwoLinkArm(world.planar),
+                                                                     integrator_settings<2>(world, control_period_s));
     case core::ArmKind::kWam4:
       return std::make_unique<IntegratedArm<core::SerialArm<core::kWam4Joints>>>(
-          core::SerialArm<core::kWam4Joints>(core::wam4_parameters(spec.wam4)),
-          integrator_settings<core::kWam4Joints>(spec, control_period_s));
+          core::SerialArm<core::kWam4Joints>(core::wam4_parameters(world.wam4)),
+          integrator_settings<core::kWam4Joints>(world, control_period_s));
   }
   throw core::SetupError("unknown arm kind");
 }

@@ -53,23 +53,9 @@ namespace {
 [[noreturn]] void fail(const std::string& what) { throw core::SetupError("Simulator: " + what); }
 
 // Copies a per-joint vector of the spec; empty gives fill_value.
-JointArray joint_values(const std::vector<double>& values, int num_joints, double fill_value,
-                        const char* name) {
-  JointArray out{};
-  if (values.empty()) {
-    for (int i = 0; i < num_joints; ++i) out[i] = fill_value;
-    return out;
-  }
-  if (static_cast<int>(values.size()) != num_joints)
-    fail(std::string(name) + " has " + std::to_string(values.size()) + " entries, the arm has " +
-         std::to_string(num_joints) + " joints");
-  for (int i = 0; i < num_joints; ++i) out[i] = values[i];
-  return out;
-}
-
 }  // namespace
 
-Simulator::Simulator(const core::SkillSpec& spec, const SimulatorSettings& settings,
+Simulator::Simulator(const core::World& world, const core::SkillSpec& spec, const SimulatorSettings& settings,
                      StatePublisher& publisher)
     : settings_(settings), publisher_(publisher) {
   const double period_us = settings.control_period_s * 1e6;
@@ -90,17 +76,17 @@ Simulator::Simulator(const core::SkillSpec& spec, const SimulatorSettings& setti
     fail("recent_states must be in [1, " + std::to_string(kPublishTimeRing) + "], got " +
          std::to_string(settings.recent_states));
 
-  arm_ = make_simulated_arm(spec, settings.control_period_s);
-  num_joints_ = arm_->num_joints();
-
+  JointArray q0{}, qd0{};
   try {
+    core::validate(world, spec);
+    arm_ = make_simulated_arm(world, settings.control_period_s);
+    num_joints_ = arm_->num_joints();
     limits_ = sim::torque_limits(spec);
+    q0 = joint_array(spec.q0_rad, num_joints_, 0.0, "q0_rad");
+    qd0 = joint_array(spec.qd0_radps, num_joints_, 0.0, "qd0_radps");
   } catch (const core::SetupError& e) {
     fail(e.what());
   }
-
-  const JointArray q0 = joint_values(spec.q0_rad, num_joints_, 0.0, "q0_rad");
-  const JointArray qd0 = joint_values(spec.qd0_radps, num_joints_, 0.0, "qd0_radps");
   for (int i = 0; i < num_joints_; ++i)
     if (!(std::isfinite(q0[i]) && std::isfinite(qd0[i])))
       fail("q0_rad and qd0_radps must be finite");

@@ -9,6 +9,9 @@
 - daemon and sim never include each other; neither includes experiment;
 - experiment includes core, setup, sim, experiment and the LCM types;
 - nothing outside tools/ includes a header of tools/;
+- the daemon never sees the true arm: no source of daemon/ names the
+  world (core::World, world.hpp, a configuration's .world) or builds a
+  true arm's parameters (wam4_parameters, the built-in worlds);
 - the tests' and fuzz targets' CMake files link libraries: they compile no
   other component's source and add no other component's folder to their
   include paths.
@@ -107,6 +110,21 @@ def check_includes(root, problems):
                     problems.append(f"{os.path.relpath(path, root)}:{number}: includes \"{included}\", a header of tools/")
 
 
+# What would hand the daemon the true arm instead of the skill's model.
+TRUE_ARM = re.compile(r"\bWorld\b|\.world\b|skill/world\.hpp|\bwam4_parameters\b|\b[a-z_]+_world\s*\(")
+
+
+def check_daemon_blind_to_truth(root, problems):
+    for path in sources(root, "daemon"):
+        rel = os.path.relpath(path, root)
+        with open(path, encoding="utf-8", errors="replace") as f:
+            for number, line in enumerate(f, 1):
+                m = TRUE_ARM.search(line)
+                if m:
+                    problems.append(f"{rel}:{number}: the daemon names the true arm ({m.group(0).strip()}); "
+                                    "it controls with the skill's model only")
+
+
 CMAKE_SOURCE_OF_COMPONENT = re.compile(
     r"\$\{(?:PROJECT|CMAKE)_SOURCE_DIR\}/(core|setup|daemon|sim|experiment|tools|lcmtypes)/[^\s)]*\.(?:cpp|cc)\b")
 CMAKE_INCLUDE_DIRS = re.compile(r"target_include_directories\s*\(([^)]*)\)", re.S)
@@ -134,6 +152,7 @@ def check_cmake(root, problems):
 def check(root):
     problems = []
     check_includes(root, problems)
+    check_daemon_blind_to_truth(root, problems)
     check_cmake(root, problems)
     return problems
 
@@ -148,6 +167,8 @@ def self_test():
         "daemon/src/d.cpp": '#include "gpmpc/sim/simulator.hpp"\n',
         "daemon/src/e.cpp": '#include "gpmpc/experiment/metrics.hpp"\n',
         "setup/src/f.cpp": '#include "gpmpc/daemon/clock.hpp"\n',
+        "daemon/src/j.cpp": "const auto& w = config.world;\n",
+        "daemon/src/k.cpp": "auto truth = core::wam4_parameters();\n",
         "experiment/src/g.cpp": '#include "gpmpc/daemon/clock.hpp"\n',
         "tests/h.cpp": '#include "tool_only.hpp"\n',
         "tests/i.cpp": '#include "tools/x/tool_only.hpp"\n',
@@ -156,7 +177,8 @@ def self_test():
     }
     allowed = {
         "core/src/ok.cpp": '#include "gpmpc/core/qp/active_set_qp.hpp"\n#include <vector>\n',
-        "daemon/src/ok.cpp": '#include "gpmpc/setup/config.hpp"\n#include "gpmpc/arm_state_t.hpp"\n',
+        "daemon/src/ok.cpp": '#include "gpmpc/setup/config.hpp"\n#include "gpmpc/arm_state_t.hpp"\n'
+                             "const auto& model = config.skill.model;  // the world's arm, as modelled\n",
         "tools/x/tool_only.hpp": "#pragma once\n",
         "tools/x/main.cpp": '#include "tool_only.hpp"\n#include "gpmpc/experiment/metrics.hpp"\n',
     }

@@ -86,14 +86,14 @@ TEST_CASE("planar-task: limits hold within 1 mm and x100 trades position for sha
 // the limits when its outputs and the IK's joints are.
 TEST_CASE("planar-task: the reported reachable fractions are the path's, recounted by forward kinematics", "[mpc]") {
   const ex::Experiment e = ex::planar_task_experiment(1.0, false);
-  const auto reach = ex::planar_task_reachability(e.spec);
+  const auto reach = ex::planar_task_reachability(e.world, e.spec);
   const core::SkillSpec& s = e.spec;
-  const core::PlanarTwoLinkArm arm(s.planar);
+  const core::PlanarTwoLinkArm arm(e.world.planar);
   const int steps = static_cast<int>(std::lround(s.duration_s / s.period_s));
   int reachable = 0, within = 0, both = 0;
   for (int k = 0; k <= steps; ++k) {
     const auto p = core::placed_task_reference(k * s.period_s, core::PlanarTaskPlacement{});
-    const auto q = core::planar_inverse_kinematics(p[0], p[1], s.planar);
+    const auto q = core::planar_inverse_kinematics(p[0], p[1], e.world.planar);
     const Eigen::Vector3d tip = arm.tool_position(Eigen::Vector2d(q[0], q[1]));
     const bool in_reach = std::hypot(tip(1) - p[0], tip(2) - p[1]) < 1e-9;
     const bool in_limits = p[0] >= s.outputs[0].min && p[0] <= s.outputs[0].max && p[1] >= s.outputs[1].min &&

@@ -33,24 +33,42 @@ void check_same_gp(const core::GpSettings& a, const core::GpSettings& b) {
   CHECK(a.extrapolation == b.extrapolation);
 }
 
+void check_same_planar(const core::PlanarTwoLinkParameters& a, const core::PlanarTwoLinkParameters& b) {
+  CHECK(a.link1_length_m == b.link1_length_m);
+  CHECK(a.link2_length_m == b.link2_length_m);
+  CHECK(a.link1_mass_kg == b.link1_mass_kg);
+  CHECK(a.link2_mass_kg == b.link2_mass_kg);
+  CHECK(a.link1_com_m == b.link1_com_m);
+  CHECK(a.link2_com_m == b.link2_com_m);
+  CHECK(a.link1_inertia_kgm2 == b.link1_inertia_kgm2);
+  CHECK(a.link2_inertia_kgm2 == b.link2_inertia_kgm2);
+  CHECK(a.gravity_mps2 == b.gravity_mps2);
+}
+
+void check_same_model(const core::ArmModel& a, const core::ArmModel& b) {
+  CHECK(a.kind == b.kind);
+  check_same_planar(a.planar, b.planar);
+  for (std::size_t i = 0; i < a.wam4.links.size(); ++i) {
+    CAPTURE(i);
+    CHECK(a.wam4.dh[i].a_m == b.wam4.dh[i].a_m);
+    CHECK(a.wam4.dh[i].alpha_rad == b.wam4.dh[i].alpha_rad);
+    CHECK(a.wam4.dh[i].d_m == b.wam4.dh[i].d_m);
+    CHECK(a.wam4.dh[i].theta_offset_rad == b.wam4.dh[i].theta_offset_rad);
+    CHECK(a.wam4.links[i].mass_kg == b.wam4.links[i].mass_kg);
+    CHECK(a.wam4.links[i].com_m == b.wam4.links[i].com_m);
+    CHECK(a.wam4.links[i].inertia_com_kgm2 == b.wam4.links[i].inertia_com_kgm2);
+  }
+  CHECK(a.wam4.rotor_inertia_kgm2 == b.wam4.rotor_inertia_kgm2);
+  CHECK(a.wam4.tool_point_m == b.wam4.tool_point_m);
+  CHECK(a.wam4.base_rotation == b.wam4.base_rotation);
+  CHECK(a.wam4.base_position_m == b.wam4.base_position_m);
+  CHECK(a.wam4.gravity_mps2 == b.wam4.gravity_mps2);
+}
+
 // Every field of the skill, so that a field the printer leaves out fails here.
 void check_same_skill(const core::SkillSpec& a, const core::SkillSpec& b) {
   CHECK(a.name == b.name);
-  CHECK(a.arm == b.arm);
-  CHECK(a.wam4.products_of_inertia == b.wam4.products_of_inertia);
-  CHECK(a.wam4.tool == b.wam4.tool);
-  CHECK(a.wam4.rotor_inertia == b.wam4.rotor_inertia);
-  CHECK(a.planar.link1_length_m == b.planar.link1_length_m);
-  CHECK(a.planar.link2_length_m == b.planar.link2_length_m);
-  CHECK(a.planar.link1_mass_kg == b.planar.link1_mass_kg);
-  CHECK(a.planar.link2_mass_kg == b.planar.link2_mass_kg);
-  CHECK(a.planar.link1_com_m == b.planar.link1_com_m);
-  CHECK(a.planar.link2_com_m == b.planar.link2_com_m);
-  CHECK(a.planar.link1_inertia_kgm2 == b.planar.link1_inertia_kgm2);
-  CHECK(a.planar.link2_inertia_kgm2 == b.planar.link2_inertia_kgm2);
-  CHECK(a.planar.gravity_mps2 == b.planar.gravity_mps2);
-  CHECK(a.model_error.relative_error == b.model_error.relative_error);
-  CHECK(a.model_error.pattern == b.model_error.pattern);
+  check_same_model(a.model, b.model);
   CHECK(a.space == b.space);
   CHECK(a.task_rows == b.task_rows);
   REQUIRE(a.outputs.size() == b.outputs.size());
@@ -95,16 +113,28 @@ void check_same_skill(const core::SkillSpec& a, const core::SkillSpec& b) {
   CHECK(a.qp.stale_warm_start_min_drops == b.qp.stale_warm_start_min_drops);
   CHECK(a.q0_rad == b.q0_rad);
   CHECK(a.qd0_radps == b.qd0_radps);
+}
+
+// Every field of the world.
+void check_same_world(const core::World& a, const core::World& b) {
+  CHECK(a.arm == b.arm);
+  CHECK(a.wam4.products_of_inertia == b.wam4.products_of_inertia);
+  CHECK(a.wam4.tool == b.wam4.tool);
+  CHECK(a.wam4.rotor_inertia == b.wam4.rotor_inertia);
+  check_same_planar(a.planar, b.planar);
+  CHECK(a.model_error.relative_error == b.model_error.relative_error);
+  CHECK(a.model_error.pattern == b.model_error.pattern);
   CHECK(a.sim_step_s == b.sim_step_s);
   CHECK(a.viscous_friction_nms == b.viscous_friction_nms);
 }
 
 // A short closed loop of the skill (its first 0.3 s), against the true arm.
-ex::RecordTable short_run(core::SkillSpec spec) {
-  spec.duration_s = 0.3;
+ex::RecordTable short_run(const setup::SystemConfig& config) {
   ex::Experiment e;
-  e.name = spec.name;
-  e.spec = std::move(spec);
+  e.name = config.skill.name;
+  e.world = config.world;
+  e.spec = config.skill;
+  e.spec.duration_s = 0.3;
   return ex::run_closed_loop(e).table;
 }
 
@@ -127,11 +157,12 @@ void check_round_trip(const setup::SystemConfig& config) {
   const std::string text = setup::to_toml(config);
   CAPTURE(text);
   const setup::SystemConfig again = setup::parse_config(text, config.source + " (printed)");
+  check_same_world(config.world, again.world);
   check_same_skill(config.skill, again.skill);
   CHECK(again.skill_base == config.skill_base);
   CHECK(again.from_demonstrations == config.from_demonstrations);
   CHECK(again.warnings == config.warnings);
-  check_same_run(short_run(config.skill), short_run(again.skill));
+  check_same_run(short_run(config), short_run(again));
 }
 
 }  // namespace

@@ -132,7 +132,7 @@ TEST_CASE("an LCM log becomes one row per controller step, with the answered sta
     log.write("ARM_COMMAND", command(0, 0, 0));
     log.write_raw("SOMETHING_ELSE", {4});
   }
-  const ex::LogRun run = ex::read_lcm_log(path, e.spec);
+  const ex::LogRun run = ex::read_lcm_log(path, e.world, e.spec);
   std::remove(path.c_str());
 
   REQUIRE(run.table.rows.size() == 4);
@@ -177,7 +177,8 @@ TEST_CASE("an LCM log that cannot give a record table is refused by name", "[lcm
       LogWriter log(path);
       log.write("ARM_STATE", state(0));
     }
-    CHECK_THROWS_WITH(ex::read_lcm_log(path, e.spec), Catch::Contains(path) && Catch::Contains("CONTROLLER_STATUS"));
+    CHECK_THROWS_WITH(ex::read_lcm_log(path, e.world, e.spec),
+                      Catch::Contains(path) && Catch::Contains("CONTROLLER_STATUS"));
     std::remove(path.c_str());
   }
   SECTION("a command answering a state the log does not hold") {
@@ -188,7 +189,7 @@ TEST_CASE("an LCM log that cannot give a record table is refused by name", "[lcm
       log.write("CONTROLLER_STATUS", status(0, 100, 9, kRunning, 0.0));
     }
     // The step is left out (its state was lost), which leaves none.
-    CHECK_THROWS_WITH(ex::read_lcm_log(path, e.spec), Catch::Contains("no controller step"));
+    CHECK_THROWS_WITH(ex::read_lcm_log(path, e.world, e.spec), Catch::Contains("no controller step"));
     std::remove(path.c_str());
   }
   SECTION("the wrong joint count") {
@@ -201,7 +202,7 @@ TEST_CASE("an LCM log that cannot give a record table is refused by name", "[lcm
       log.write("ARM_COMMAND", c);
       log.write("CONTROLLER_STATUS", status(0, 100, 0, kRunning, 0.0));
     }
-    CHECK_THROWS_WITH(ex::read_lcm_log(path, e.spec), Catch::Contains("4 joints"));
+    CHECK_THROWS_WITH(ex::read_lcm_log(path, e.world, e.spec), Catch::Contains("4 joints"));
     std::remove(path.c_str());
   }
   SECTION("not a log") {
@@ -210,10 +211,11 @@ TEST_CASE("an LCM log that cannot give a record table is refused by name", "[lcm
     REQUIRE(f != nullptr);
     std::fputs("not an LCM log\n", f);
     std::fclose(f);
-    CHECK_THROWS(ex::read_lcm_log(path, e.spec));
+    CHECK_THROWS(ex::read_lcm_log(path, e.world, e.spec));
     std::remove(path.c_str());
   }
   SECTION("missing file") {
-    CHECK_THROWS_WITH(ex::read_lcm_log("/nonexistent/run.lcmlog", e.spec), Catch::Contains("/nonexistent/run.lcmlog"));
+    CHECK_THROWS_WITH(ex::read_lcm_log("/nonexistent/run.lcmlog", e.world, e.spec),
+                      Catch::Contains("/nonexistent/run.lcmlog"));
   }
 }

@@ -121,6 +121,6 @@ TEST_CASE("a placed planar task is measured against its placed path", "[mpc]") {
   CHECK(e.description["scale"].get<double>() == 0.4);
   CHECK(e.description["base_in_printed_coordinates_m"] == nlohmann::json({0.5, 0.0}));
   // Reachability of the placed path, not of the default one.
-  CHECK(e.description["reachability"] != ex::planar_task_reachability(config.skill));
-  CHECK(e.description["reachability"] == ex::planar_task_reachability(config.skill, config.placement));
+  CHECK(e.description["reachability"] != ex::planar_task_reachability(config.world, config.skill));
+  CHECK(e.description["reachability"] == ex::planar_task_reachability(config.world, config.skill, config.placement));
 }

@@ -10,6 +10,7 @@
 
 namespace core = gpmpc::core;
 namespace fs = std::filesystem;
+using gpmpc::experiment::lasa::run_lasa_closed_loop;
 
 namespace {
 
@@ -56,10 +57,14 @@ TEST_CASE("the LASA skill: GPs per world axis, floored noise, the plane normal, 
   setting.run = core::LasaRun::kZeroTorqueCost;
   const core::SkillSpec zero = core::lasa_wam_skill(stats, setting);
   core::validate(zero);
-  CHECK(zero.arm == core::ArmKind::kWam4);
+  CHECK(zero.model.kind == core::ArmKind::kWam4);
   CHECK(zero.horizon == 45);
   CHECK(zero.period_s == 0.01);
-  CHECK(zero.model_error.relative_error == Approx(0.10));
+  // The controller's model: the world's WAM with every link 10 % heavier.
+  CHECK(core::lasa_wam_world().model_error.relative_error == Approx(0.10));
+  for (int i = 0; i < 4; ++i)
+    CHECK(zero.model.wam4.links[static_cast<std::size_t>(i)].mass_kg ==
+          Approx(1.1 * core::wam4_parameters().links[static_cast<std::size_t>(i)].mass_kg));
   CHECK(zero.task_rows == std::vector<int>{0, 1, 2});
   CHECK(zero.duration_s == Approx(stats.duration_s + core::kLasaSettleS));
   CHECK(zero.torque_weight == std::vector<double>(4, 0.0));
@@ -159,11 +164,12 @@ TEST_CASE("GShape with torque cost and the observer ends at the goal on the true
   const auto gshape = gshape_statistics();
   if (!gshape) return;
   const core::DemonstrationStatistics& stats = *gshape;
+  const core::World world = core::lasa_wam_world();
   core::LasaSetting setting;
   setting.run = core::LasaRun::kTorqueCost;
   setting.disturbance_observer = true;
   const auto mapping = core::lasa_wam_mapping();
-  const auto m = gpmpc::experiment::lasa::run_lasa_closed_loop(core::lasa_wam_skill(stats, setting), stats, mapping);
+  const auto m = run_lasa_closed_loop(world, core::lasa_wam_skill(stats, setting), stats, mapping);
   INFO("goal error " << m.goal_error_m << " m, max err/std " << m.max_err_over_std << ", rmse " << m.rmse_m
                      << " m, mean |tau| " << m.mean_abs_tau_nm);
   // The paper's "goal within 1 mm" (measured 0.04 mm).
@@ -183,11 +189,11 @@ TEST_CASE("GShape without the observer: in the plane within 2 mm of the goal", "
   const auto gshape = gshape_statistics();
   if (!gshape) return;
   const core::DemonstrationStatistics& stats = *gshape;
+  const core::World world = core::lasa_wam_world();
   core::LasaSetting setting;
   setting.run = core::LasaRun::kTorqueCost;
   setting.disturbance_observer = false;
-  const auto m = gpmpc::experiment::lasa::run_lasa_closed_loop(core::lasa_wam_skill(stats, setting), stats,
-                                                               core::lasa_wam_mapping());
+  const auto m = run_lasa_closed_loop(world, core::lasa_wam_skill(stats, setting), stats, core::lasa_wam_mapping());
   INFO("goal error " << m.goal_error_m << " m, in the plane " << m.goal_error_plane_m << " m, normal "
                      << m.goal_normal_offset_m << " m");
   CHECK(m.goal_error_plane_m <= 2e-3);
@@ -203,13 +209,14 @@ TEST_CASE("GShape constrained: velocity x100 leaves the mean and the limit more 
   const auto gshape = gshape_statistics();
   if (!gshape) return;
   const core::DemonstrationStatistics& stats = *gshape;
+  const core::World world = core::lasa_wam_world();
   const auto mapping = core::lasa_wam_mapping();
   core::LasaSetting setting;
   setting.disturbance_observer = false;
   setting.run = core::LasaRun::kConstrainedDefault;
-  const auto red = gpmpc::experiment::lasa::run_lasa_closed_loop(core::lasa_wam_skill(stats, setting), stats, mapping);
+  const auto red = run_lasa_closed_loop(world, core::lasa_wam_skill(stats, setting), stats, mapping);
   setting.run = core::LasaRun::kConstrained;
-  const auto green = gpmpc::experiment::lasa::run_lasa_closed_loop(core::lasa_wam_skill(stats, setting), stats, mapping);
+  const auto green = run_lasa_closed_loop(world, core::lasa_wam_skill(stats, setting), stats, mapping);
   INFO("RMSE red " << red.rmse_m << " green " << green.rmse_m << "; on the limit " << red.limit_active_steps << " / "
                    << green.limit_active_steps);
   CHECK(red.velocity_raised_steps == 0);

@@ -109,7 +109,8 @@ TEST_CASE("to_toml reads back as the same configuration", "[daemon][config]") {
   config.skill.period_s = 0.1 + 0.2;  // not a short decimal
   config.skill.qp.time_budget_s = 0.004;
   config.skill.disturbance_observer = true;
-  config.skill.viscous_friction_nms = {0.1, 0.2};
+  config.world.viscous_friction_nms = {0.1, 0.2};
+  config.world.model_error = {0.2, gpmpc::core::ModelErrorPattern::kAlternating};
   config.run.lcm_url = "memq://";
   config.run.state_channel = "MY \"STATE\"";
   config.run.state_timeout_periods = 5;
@@ -119,7 +120,13 @@ TEST_CASE("to_toml reads back as the same configuration", "[daemon][config]") {
   CHECK(again.skill.period_s == config.skill.period_s);
   CHECK(again.skill.qp.time_budget_s == 0.004);
   CHECK(again.skill.disturbance_observer);
-  CHECK(again.skill.viscous_friction_nms == config.skill.viscous_friction_nms);
+  CHECK(again.world.viscous_friction_nms == config.world.viscous_friction_nms);
+  CHECK(again.world.model_error.relative_error == 0.2);
+  CHECK(again.world.model_error.pattern == gpmpc::core::ModelErrorPattern::kAlternating);
+  // The controller's model follows the world's model error: link 1 20 % heavier, link 2 20 % lighter.
+  const gpmpc::core::PlanarTwoLinkParameters truth = again.world.planar;
+  CHECK(again.skill.model.planar.link1_mass_kg == Approx(1.2 * truth.link1_mass_kg));
+  CHECK(again.skill.model.planar.link2_mass_kg == Approx(0.8 * truth.link2_mass_kg));
   CHECK(std::isinf(again.skill.outputs[0].min));
   CHECK(again.skill.outputs[0].max == config.skill.outputs[0].max);
   CHECK(again.skill.joint_max_rad == config.skill.joint_max_rad);
@@ -150,7 +157,8 @@ TEST_CASE("a skill learned from demonstrations: built from a CSV file beside the
   CHECK(config.demonstrations.resolved_file == (file.dir / "demos.csv").lexically_normal().string());
   CHECK(config.demonstrations.alignment == gpmpc::core::TimeAlignment::kDynamicTimeWarping);
   CHECK(config.demonstrations.lasa_run == gpmpc::core::LasaRun::kZeroTorqueCost);
-  CHECK(config.skill.arm == gpmpc::core::ArmKind::kWam4);
+  CHECK(config.world.arm == gpmpc::core::ArmKind::kWam4);
+  CHECK(config.skill.model.kind == gpmpc::core::ArmKind::kWam4);
   CHECK(config.skill.outputs.size() == 3);
   CHECK(config.skill.horizon == 45);
   for (double r : config.skill.torque_weight) CHECK(r == 0.0);  // zero torque cost

@@ -24,6 +24,8 @@ namespace {
 
 using gpmpc::arm_command_t;
 using gpmpc::arm_state_t;
+using gpmpc::core::planar_joint_skill;
+using gpmpc::core::planar_paper_world;
 using gpmpc::sim::CommandVerdict;
 using gpmpc::sim::SimMode;
 using gpmpc::sim::Simulator;
@@ -101,7 +103,7 @@ SimulatorSettings settings_for(SimMode mode) {
 
 gpmpc::core::SkillSpec wam4_spec() {
   gpmpc::core::SkillSpec spec;
-  spec.arm = gpmpc::core::ArmKind::kWam4;
+  spec.model.kind = gpmpc::core::ArmKind::kWam4;
   spec.q0_rad = {0.0, 0.6, 0.0, 1.2};
   spec.qd0_radps = {0.0, 0.0, 0.0, 0.0};
   spec.torque_min_nm = {-25.0, -20.0, -15.0, -15.0};
@@ -109,8 +111,16 @@ gpmpc::core::SkillSpec wam4_spec() {
   return spec;
 }
 
+// The world of a skill's arm kind with the true default parameters: the
+// paper's planar world, or the WAM's.
+gpmpc::core::World world_for(const gpmpc::core::SkillSpec& spec) {
+  gpmpc::core::World world;
+  world.arm = spec.model.kind;
+  return world;
+}
+
 double planar_kinetic_energy(const gpmpc::core::SkillSpec& spec, const arm_state_t& s) {
-  const gpmpc::core::PlanarTwoLinkArm arm(spec.planar);
+  const gpmpc::core::PlanarTwoLinkArm arm(world_for(spec).planar);
   return arm.kinetic_energy(gpmpc::core::JointVector<2>(s.q[0], s.q[1]),
                             gpmpc::core::JointVector<2>(s.qd[0], s.qd[1]));
 }
@@ -120,7 +130,7 @@ double planar_kinetic_energy(const gpmpc::core::SkillSpec& spec, const arm_state
 TEST_CASE("The initial state is published as seq 0 at simulated time 0", "[sim]") {
   RecordingPublisher out;
   const auto spec = gpmpc::core::planar_joint_skill();
-  Simulator sim(spec, settings_for(SimMode::kLockstep), out);
+  Simulator sim(world_for(spec), spec, settings_for(SimMode::kLockstep), out);
   CHECK(out.states.empty());
   sim.start(5.0);
   REQUIRE(out.states.size() == 1);
@@ -138,7 +148,7 @@ TEST_CASE("The initial state is published as seq 0 at simulated time 0", "[sim]"
 
 TEST_CASE("Commands are accepted or ignored by cause", "[sim]") {
   RecordingPublisher out;
-  Simulator sim(gpmpc::core::planar_joint_skill(), settings_for(SimMode::kLockstep), out);
+  Simulator sim(planar_paper_world(), planar_joint_skill(), settings_for(SimMode::kLockstep), out);
   sim.start(0.0);
   const auto& counters = sim.counters();
   double now = 0.001;
@@ -212,7 +222,7 @@ TEST_CASE("Commands are accepted or ignored by cause", "[sim]") {
 
 TEST_CASE("Torque beyond num_joints is not looked at", "[sim]") {
   RecordingPublisher out;
-  Simulator sim(gpmpc::core::planar_joint_skill(), settings_for(SimMode::kLockstep), out);
+  Simulator sim(planar_paper_world(), planar_joint_skill(), settings_for(SimMode::kLockstep), out);
   sim.start(0.0);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   CHECK(send(sim, encode_command(0, {0.5, 0.5, nan, nan}), 0.0) == CommandVerdict::kAccepted);
@@ -222,7 +232,7 @@ TEST_CASE("Replayed, duplicate and stale commands are ignored", "[sim]") {
   RecordingPublisher out;
   SimulatorSettings settings = settings_for(SimMode::kRealtime);
   settings.recent_states = 3;
-  Simulator sim(gpmpc::core::planar_joint_skill(), settings, out);
+  Simulator sim(planar_paper_world(), planar_joint_skill(), settings, out);
   double now = 0.0;
   sim.start(now);
 
@@ -267,7 +277,7 @@ TEST_CASE("K = 1 accepts only answers to the newest state", "[sim]") {
   RecordingPublisher out;
   SimulatorSettings settings = settings_for(SimMode::kRealtime);
   settings.recent_states = 1;
-  Simulator sim(gpmpc::core::planar_joint_skill(), settings, out);
+  Simulator sim(planar_paper_world(), planar_joint_skill(), settings, out);
   sim.start(0.0);
   sim.realtime_step(0.01);
   sim.realtime_step(0.02);
@@ -278,15 +288,15 @@ TEST_CASE("K = 1 accepts only answers to the newest state", "[sim]") {
 TEST_CASE("Lockstep advances exactly one control period per accepted command", "[sim]") {
   RecordingPublisher out;
   const auto spec = gpmpc::core::planar_joint_skill();
-  Simulator sim(spec, settings_for(SimMode::kLockstep), out);
+  Simulator sim(world_for(spec), spec, settings_for(SimMode::kLockstep), out);
   sim.start(0.0);
 
   // The reference: the same integrator stepped by hand with the same torques.
   gpmpc::sim::IntegratorSettings<2> reference_settings;
-  reference_settings.step_s = spec.sim_step_s;
+  reference_settings.step_s = world_for(spec).sim_step_s;
   reference_settings.control_period_s = spec.period_s;
   gpmpc::sim::ArmIntegrator<gpmpc::core::PlanarTwoLinkArm> reference(
-      gpmpc::core::PlanarTwoLinkArm(spec.planar), reference_settings);
+      gpmpc::core::PlanarTwoLinkArm(world_for(spec).planar), reference_settings);
   reference.reset(gpmpc::core::JointVector<2>(spec.q0_rad[0], spec.q0_rad[1]),
                   gpmpc::core::JointVector<2>::Zero());
 
@@ -336,7 +346,7 @@ TEST_CASE("Realtime holds after the command timeout and releases on fresh comman
   SimulatorSettings settings = settings_for(SimMode::kRealtime);
   settings.command_timeout_s = 0.05;
   settings.hold_damping_nms = 2.0;
-  Simulator sim(spec, settings, out);
+  Simulator sim(world_for(spec), spec, settings, out);
   const auto& c = sim.counters();
   double now = 100.0;
   sim.start(now);
@@ -405,7 +415,7 @@ TEST_CASE("Realtime holds after the command timeout and releases on fresh comman
 TEST_CASE("Realtime counts a command that misses its release point as late", "[sim]") {
   RecordingPublisher out;
   const auto spec = gpmpc::core::planar_joint_skill();
-  Simulator sim(spec, settings_for(SimMode::kRealtime), out);
+  Simulator sim(world_for(spec), spec, settings_for(SimMode::kRealtime), out);
   const auto& c = sim.counters();
   double now = 0.0;
   sim.start(now);
@@ -436,7 +446,7 @@ TEST_CASE("Realtime counts a command that misses its release point as late", "[s
 TEST_CASE("Realtime starts in the hold until a command arrives", "[sim]") {
   RecordingPublisher out;
   const auto spec = gpmpc::core::planar_joint_skill();
-  Simulator sim(spec, settings_for(SimMode::kRealtime), out);
+  Simulator sim(world_for(spec), spec, settings_for(SimMode::kRealtime), out);
   sim.start(0.0);
   for (int k = 1; k <= 30; ++k) sim.realtime_step(0.01 * k);
   CHECK(sim.counters().hold_engagements == 1);
@@ -447,7 +457,7 @@ TEST_CASE("Realtime starts in the hold until a command arrives", "[sim]") {
   CHECK(s.q[0] == Approx(spec.q0_rad[0]).margin(1e-12));
   CHECK(s.q[1] == Approx(spec.q0_rad[1]).margin(1e-12));
   CHECK(std::abs(s.qd[0]) < 1e-10);
-  const gpmpc::core::PlanarTwoLinkArm truth(spec.planar);
+  const gpmpc::core::PlanarTwoLinkArm truth(world_for(spec).planar);
   const auto g = truth.gravity_torques(gpmpc::core::JointVector<2>(s.q[0], s.q[1]));
   CHECK(s.tau_measured[0] == Approx(g(0)).margin(1e-9));
   CHECK(s.tau_measured[1] == Approx(g(1)).margin(1e-9));
@@ -458,7 +468,7 @@ TEST_CASE("Torque is saturated at the configured limits and flagged", "[sim]") {
   auto spec = gpmpc::core::planar_joint_skill();
   spec.torque_min_nm = {-10.0, -3.0};
   spec.torque_max_nm = {20.0, 3.0};
-  Simulator sim(spec, settings_for(SimMode::kLockstep), out);
+  Simulator sim(world_for(spec), spec, settings_for(SimMode::kLockstep), out);
   sim.start(0.0);
 
   REQUIRE(send(sim, encode_command(0, {35.0, -2.0}), 0.0) == CommandVerdict::kAccepted);
@@ -485,7 +495,7 @@ TEST_CASE("The hold torque is saturated too", "[sim]") {
   spec.q0_rad = {0.0, 0.0};  // arm horizontal: the largest gravity load
   spec.torque_min_nm = {-1.0, -1.0};
   spec.torque_max_nm = {1.0, 1.0};
-  Simulator sim(spec, settings_for(SimMode::kRealtime), out);
+  Simulator sim(world_for(spec), spec, settings_for(SimMode::kRealtime), out);
   sim.start(0.0);
   sim.realtime_step(0.01);
   const arm_state_t& s = out.last();
@@ -503,7 +513,7 @@ namespace {
 std::vector<std::array<std::uint8_t, 512>> lockstep_run(int steps, double clock_offset_s,
                                                         double clock_scale) {
   RecordingPublisher out;
-  Simulator sim(gpmpc::core::planar_joint_skill(), settings_for(SimMode::kLockstep), out);
+  Simulator sim(planar_paper_world(), planar_joint_skill(), settings_for(SimMode::kLockstep), out);
   const auto clock = [&](double t_s) { return clock_offset_s + clock_scale * t_s; };
   sim.start(clock(0.0));
   for (int k = 0; k < steps; ++k) {
@@ -541,7 +551,7 @@ TEST_CASE("The step path allocates nothing", "[sim][alloc]") {
   RecordingPublisher out;
 
   SECTION("lockstep: decode, check, integrate, encode, publish") {
-    Simulator sim(gpmpc::core::planar_joint_skill(), settings_for(SimMode::kLockstep), out);
+    Simulator sim(planar_paper_world(), planar_joint_skill(), settings_for(SimMode::kLockstep), out);
     sim.start(0.0);
     const Payload accepted = encode_command(0, {1.0, -1.0});
     const Payload duplicate = encode_command(0, {1.0, -1.0});
@@ -561,7 +571,7 @@ TEST_CASE("The step path allocates nothing", "[sim][alloc]") {
     CHECK(v3 == CommandVerdict::kDecodeFailure);
   }
   SECTION("realtime: held command, then the damped hold") {
-    Simulator sim(wam4_spec(), settings_for(SimMode::kRealtime), out);
+    Simulator sim(world_for(wam4_spec()), wam4_spec(), settings_for(SimMode::kRealtime), out);
     sim.start(0.0);
     const Payload command = encode_command(0, {1.0, 2.0, 0.5, 0.1}, 4);
     gpmpc::test::NoAllocationGuard guard;
@@ -579,14 +589,14 @@ TEST_CASE("The step path allocates nothing", "[sim][alloc]") {
 TEST_CASE("The WAM is simulated with four joints", "[sim]") {
   RecordingPublisher out;
   const auto spec = wam4_spec();
-  Simulator sim(spec, settings_for(SimMode::kLockstep), out);
+  Simulator sim(world_for(spec), spec, settings_for(SimMode::kLockstep), out);
   CHECK(sim.num_joints() == 4);
   sim.start(0.0);
   CHECK(out.last().num_joints == 4);
   CHECK(send(sim, encode_command(0, {}, 2), 0.0) == CommandVerdict::kWrongJointCount);
 
   // Commanding the true gravity torque keeps it at rest.
-  const gpmpc::core::SerialArm<4> truth(gpmpc::core::wam4_parameters(spec.wam4));
+  const gpmpc::core::SerialArm<4> truth(gpmpc::core::wam4_parameters(world_for(spec).wam4));
   gpmpc::core::JointVector<4> q0;
   for (int i = 0; i < 4; ++i) q0(i) = spec.q0_rad[i];
   const auto g = truth.gravity_torques(q0);
@@ -606,13 +616,14 @@ TEST_CASE("The WAM is simulated with four joints", "[sim]") {
 TEST_CASE("Unusable simulator settings are refused at construction", "[sim]") {
   RecordingPublisher out;
   auto spec = gpmpc::core::planar_joint_skill();
+  auto world = world_for(spec);
   SimulatorSettings settings;
   SECTION("a period that is not a whole number of integration steps") {
     settings.control_period_s = 0.0105;
   }
   SECTION("a period that is not a whole number of microseconds") {
     settings.control_period_s = 0.0100004;
-    spec.sim_step_s = 0.0100004;
+    world.sim_step_s = 0.0100004;
   }
   SECTION("K = 0") { settings.recent_states = 0; }
   SECTION("a non-positive timeout") { settings.command_timeout_s = 0.0; }
@@ -621,5 +632,9 @@ TEST_CASE("Unusable simulator settings are refused at construction", "[sim]") {
   SECTION("torque limits out of order") { spec.torque_min_nm = {0.0, 50.0}; }
   SECTION("a start state of the wrong size") { spec.q0_rad = {0.0}; }
   SECTION("a non-finite start state") { spec.qd0_radps = {0.0, std::nan("")}; }
-  CHECK_THROWS_AS(Simulator(spec, settings, out), gpmpc::core::SetupError);
+  SECTION("a non-positive integrator step") { world.sim_step_s = 0.0; }
+  SECTION("friction of the wrong size") { world.viscous_friction_nms = {0.1}; }
+  SECTION("negative friction") { world.viscous_friction_nms = {0.1, -0.1}; }
+  SECTION("a skill made for another arm") { world.arm = gpmpc::core::ArmKind::kWam4; }
+  CHECK_THROWS_AS(Simulator(world, spec, settings, out), gpmpc::core::SetupError);
 }

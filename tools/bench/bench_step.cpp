@@ -37,7 +37,8 @@ ex::Experiment wam_task_experiment() {
   ex::Experiment e;
   core::SkillSpec& s = e.spec;
   s.name = e.name = "wam-task";
-  s.arm = core::ArmKind::kWam4;
+  e.world.arm = core::ArmKind::kWam4;  // the default 10 % uniform model error, RK4 at 1 ms
+  s.model = core::controller_arm_model(e.world);
   s.space = core::TrackingSpace::kTask;
   s.task_rows = {0, 1, 2};
   s.horizon = 45;
@@ -53,7 +54,7 @@ ex::Experiment wam_task_experiment() {
   s.q0_rad = {0.0, 0.8, 0.0, 1.6};
   s.qd0_radps = {0.0, 0.0, 0.0, 0.0};
 
-  const core::SerialArm<4> truth(core::wam4_parameters(s.wam4));
+  const core::SerialArm<4> truth(core::wam4_parameters(e.world.wam4));
   const core::Vector3 start = truth.tool_position(Eigen::Vector4d(0.0, 0.8, 0.0, 1.6));
   const auto circle = [start](double t_s) {
     const double u = std::clamp(t_s / kCirclePeriodS, 0.0, 1.0);
@@ -110,7 +111,7 @@ json bench(const ex::Experiment& e, int repeats, int warmup) {
   }
   if (total.empty()) throw std::runtime_error("no steps left after the warm-up");
   return json{{"configuration", e.name},
-              {"joints", core::joint_count(e.spec.arm)},
+              {"joints", core::joint_count(e.spec.model.kind)},
               {"outputs", e.spec.outputs.size()},
               {"horizon", e.spec.horizon},
               {"runs", repeats},

@@ -252,10 +252,10 @@ int main(int argc, char** argv) {
       const bool from_lcm = !summarise_lcm_log.empty();
       ex::LogRun log_run;
       if (from_lcm) {
-        log_run = ex::read_lcm_log(summarise_lcm_log, e.spec, summarise_channels);
+        log_run = ex::read_lcm_log(summarise_lcm_log, e.world, e.spec, summarise_channels);
       } else {
         log_run.table = ex::read_csv_file(summarise_log);
-        if (log_run.table.num_joints != gpmpc::core::joint_count(e.spec.arm) ||
+        if (log_run.table.num_joints != gpmpc::core::joint_count(e.spec.model.kind) ||
             log_run.table.num_outputs() != static_cast<int>(e.spec.outputs.size()))
           throw std::runtime_error(summarise_log + " does not have the shape of " + e.name);
       }

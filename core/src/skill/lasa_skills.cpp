@@ -183,14 +183,22 @@ Reachability lasa_reachability(const DemonstrationStatistics& stats, const LasaW
   return r;
 }
 
+World lasa_wam_world() {
+  World world;
+  world.arm = ArmKind::kWam4;
+  world.wam4 = Wam4Options{};
+  world.model_error = {0.10, ModelErrorPattern::kUniform};
+  world.sim_step_s = 1e-3;
+  return world;
+}
+
 SkillSpec lasa_wam_skill(const DemonstrationStatistics& stats, const LasaSetting& setting,
-                         const LasaWorkspaceMapping& mapping) {
+                         const LasaWorkspaceMapping& mapping, const World& world) {
   require_planar(stats);
+  if (world.arm != ArmKind::kWam4) fail("the world's arm is ", to_string(world.arm), ", not wam4");
   SkillSpec s;
   s.name = "lasa-" + stats.name + "-" + to_string(setting.run) + (setting.disturbance_observer ? "" : "-no-observer");
-  s.arm = ArmKind::kWam4;
-  s.model_error.relative_error = 0.10;
-  s.model_error.pattern = ModelErrorPattern::kUniform;
+  s.model = controller_arm_model(world);
   s.space = TrackingSpace::kTask;
   s.task_rows = {0, 1, 2};
   s.horizon = 45;
@@ -241,12 +249,11 @@ SkillSpec lasa_wam_skill(const DemonstrationStatistics& stats, const LasaSetting
   s.disturbance_observer = setting.disturbance_observer;
 
   // At rest at the IK solution of the demos' mean start point.
-  const SerialArm<4> truth(wam4_parameters(s.wam4));
+  const SerialArm<4> truth(wam4_parameters(world.wam4));
   const InverseKinematics ik = wam_inverse_kinematics(truth, mean_point(stats, mapping, 0), lasa_wam_seed());
   if (!ik.converged) fail(stats.name, ": the mean start point is not reachable (IK error ", ik.error_m, " m)");
   s.q0_rad.assign(ik.q.data(), ik.q.data() + 4);
   s.qd0_radps.assign(4, 0.0);
-  s.sim_step_s = 1e-3;
   return s;
 }
 

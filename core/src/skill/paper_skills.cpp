@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "gpmpc/core/setup_error.hpp"
+
 namespace gpmpc::core {
 namespace {
 
@@ -15,9 +17,11 @@ std::vector<double> training_times(double duration_s) {
   return t;
 }
 
-SkillSpec planar_common() {
+SkillSpec planar_common(const World& world) {
+  if (world.arm != ArmKind::kPlanar2)
+    throw_setup_error("planar skill", "the world's arm is ", to_string(world.arm), ", not planar2");
   SkillSpec s;
-  s.arm = ArmKind::kPlanar2;
+  s.model = controller_arm_model(world);
   s.horizon = 20;
   s.period_s = 0.01;
   s.torque_weight = {1e-3, 1e-3};
@@ -54,8 +58,17 @@ std::array<double, 2> planar_joint_reference(double t_s) noexcept {
   return planar_reference(t_s - kStaticRegion);
 }
 
-SkillSpec planar_joint_skill() {
-  SkillSpec s = planar_common();
+World planar_paper_world() {
+  World world;
+  world.arm = ArmKind::kPlanar2;
+  world.planar = PlanarTwoLinkParameters{};
+  world.model_error = {0.10, ModelErrorPattern::kUniform};
+  world.sim_step_s = 1e-3;
+  return world;
+}
+
+SkillSpec planar_joint_skill(const World& world) {
+  SkillSpec s = planar_common(world);
   s.name = "planar-joint";
   s.space = TrackingSpace::kJoint;
   s.duration_s = kStaticRegion + kPlanarReferenceDuration;
@@ -83,8 +96,8 @@ std::array<double, 2> placed_task_reference(double t_s, const PlanarTaskPlacemen
 
 std::array<double, 2> planar_task_reference(double t_s) noexcept { return placed_task_reference(t_s, {}); }
 
-SkillSpec planar_task_skill(double velocity_weight, const PlanarTaskPlacement& placement) {
-  SkillSpec s = planar_common();
+SkillSpec planar_task_skill(double velocity_weight, const PlanarTaskPlacement& placement, const World& world) {
+  SkillSpec s = planar_common(world);
   s.name = velocity_weight > 1.0 ? "planar-task-vel100" : "planar-task";
   s.space = TrackingSpace::kTask;
   s.task_rows = {1, 2};
@@ -110,7 +123,7 @@ SkillSpec planar_task_skill(double velocity_weight, const PlanarTaskPlacement& p
   // Start at rest at the path's start, clamped into the limits.
   const auto start = placed_task_reference(0.0, placement);
   const auto q = planar_inverse_kinematics(std::min(start[0], s.outputs[0].max), std::max(start[1], s.outputs[1].min),
-                                           s.planar);
+                                           world.planar);
   s.q0_rad = {q[0], q[1]};
   return s;
 }

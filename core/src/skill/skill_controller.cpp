@@ -74,7 +74,7 @@ std::string supported_controller_shapes() {
 }
 
 void validate(const SkillSpec& s) {
-  const std::size_t nq = static_cast<std::size_t>(joint_count(s.arm));
+  const std::size_t nq = static_cast<std::size_t>(joint_count(s.model.kind));
   const std::size_t ny = s.outputs.size();
   if (ny == 0) fail("no tracked outputs");
   if (s.space == TrackingSpace::kJoint && ny != nq)
@@ -85,8 +85,8 @@ void validate(const SkillSpec& s) {
       if (s.task_rows[i] < 0 || s.task_rows[i] > 2) fail("task row ", i, " must be 0, 1 or 2 (x, y, z), got ", s.task_rows[i]);
   }
   // Before anything is trained: a shape that is not compiled cannot run.
-  if (!controller_shape_built(s.arm, s.horizon, static_cast<int>(ny)))
-    fail("no controller is built for ", to_string(s.arm), " with horizon N = ", s.horizon, " and ", ny,
+  if (!controller_shape_built(s.model.kind, s.horizon, static_cast<int>(ny)))
+    fail("no controller is built for ", to_string(s.model.kind), " with horizon N = ", s.horizon, " and ", ny,
          " outputs; supported: ", supported_controller_shapes());
   if (!(s.period_s > 0.0) || !std::isfinite(s.period_s)) fail("period_s must be positive, got ", s.period_s);
   if (!(s.duration_s > 0.0) || !std::isfinite(s.duration_s)) fail("duration_s must be positive, got ", s.duration_s);
@@ -97,7 +97,6 @@ void validate(const SkillSpec& s) {
   check_size(s.joint_max_rad, nq, "joint_max_rad", true);
   check_size(s.q0_rad, nq, "q0_rad", false);
   check_size(s.qd0_radps, nq, "qd0_radps", true);
-  check_size(s.viscous_friction_nms, nq, "viscous_friction_nms", true);
   for (std::size_t k = 0; k < nq; ++k) {
     if (!std::isfinite(s.q0_rad[k])) fail("q0_rad[", k, "] is not finite");
     if (!s.joint_min_rad.empty() && !(s.joint_min_rad[k] <= s.joint_max_rad[k]))
@@ -105,20 +104,19 @@ void validate(const SkillSpec& s) {
   }
   for (std::size_t i = 0; i < ny; ++i)
     if (!(s.outputs[i].min <= s.outputs[i].max)) fail("output ", i, " (", s.outputs[i].name, "): min > max");
-  if (!(s.sim_step_s > 0.0)) fail("sim_step_s must be positive");
 }
 
 std::unique_ptr<SkillController> make_skill_controller(const SkillSpec& spec, double hold_damping_nms) {
   validate(spec);
   const int ny = static_cast<int>(spec.outputs.size());
-  std::unique_ptr<SkillController> controller = spec.arm == ArmKind::kPlanar2
+  std::unique_ptr<SkillController> controller = spec.model.kind == ArmKind::kPlanar2
                                                     ? skill_detail::make_planar_controller(spec)
                                                     : skill_detail::make_wam4_controller(spec);
   if (controller) {
     controller->set_hold_damping(hold_damping_nms);
     return controller;
   }
-  fail("no controller is built for ", to_string(spec.arm), " with horizon N = ", spec.horizon, " and ", ny,
+  fail("no controller is built for ", to_string(spec.model.kind), " with horizon N = ", spec.horizon, " and ", ny,
        " outputs; supported: ", supported_controller_shapes());
 }
 

@@ -34,23 +34,19 @@ Eigen::Matrix<double, Nq, 1> joint_vector(const std::vector<double>& v, double f
   return out;
 }
 
-// The controller's model of an arm kind: the spec's arm with its model
-// error. The true arm is the simulator's (sim::make_simulated_arm).
+// The controller's model of an arm kind, from the skill's parameters. The
+// true arm is the world's (sim::make_simulated_arm).
 template <class Model>
 struct ArmModels;
 
 template <>
 struct ArmModels<PlanarTwoLinkArm> {
-  static PlanarTwoLinkArm controller(const SkillSpec& s) {
-    return PlanarTwoLinkArm(controller_model_parameters(s.planar, s.model_error));
-  }
+  static PlanarTwoLinkArm controller(const SkillSpec& s) { return PlanarTwoLinkArm(s.model.planar); }
 };
 
 template <>
 struct ArmModels<SerialArm<kWam4Joints>> {
-  static SerialArm<kWam4Joints> controller(const SkillSpec& s) {
-    return SerialArm<kWam4Joints>(controller_model_parameters(wam4_parameters(s.wam4), s.model_error));
-  }
+  static SerialArm<kWam4Joints> controller(const SkillSpec& s) { return SerialArm<kWam4Joints>(s.model.wam4); }
 };
 
 template <class Model, int N, int Ny>

@@ -56,7 +56,7 @@ TEST_CASE("planar-task places eq. (26) by its placement and starts on the elbow 
   REQUIRE(spec.q0_rad.size() == 2);
   CHECK(spec.q0_rad[1] > 0.0);
   // The start is the tip on the path's start point (0.5, 0.5) m.
-  const core::PlanarTwoLinkArm arm(spec.planar);
+  const core::PlanarTwoLinkArm arm(core::planar_paper_world().planar);
   const auto tip = arm.tool_position(Eigen::Vector2d(spec.q0_rad[0], spec.q0_rad[1]));
   CHECK(tip(1) == Approx(0.5).margin(1e-12));
   CHECK(tip(2) == Approx(0.5).margin(1e-12));

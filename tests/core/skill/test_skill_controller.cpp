@@ -38,8 +38,9 @@ TEST_CASE("a skill step through the run-time interface allocates nothing", "[mpc
 
 TEST_CASE("the planar task start lies within the limits and on the path's start", "[mpc]") {
   const core::SkillSpec spec = core::planar_task_skill(1.0);
-  const core::Vector3 tool = core::PlanarTwoLinkArm(spec.planar).tool_position(
-      core::PlanarTwoLinkArm::JointVec(spec.q0_rad[0], spec.q0_rad[1]));  // the true arm
+  const core::Vector3 tool =
+      core::PlanarTwoLinkArm(core::planar_paper_world().planar)
+          .tool_position(core::PlanarTwoLinkArm::JointVec(spec.q0_rad[0], spec.q0_rad[1]));  // the true arm
   const Eigen::Vector2d y(tool(spec.task_rows[0]), tool(spec.task_rows[1]));
   const auto start = core::planar_task_reference(0.0);
   CHECK(y(0) <= spec.outputs[0].max + 1e-12);

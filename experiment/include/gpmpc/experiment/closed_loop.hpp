@@ -1,10 +1,11 @@
 // A skill run in closed loop against the simulated true arm, in process
-// (no LCM): controller at 1/Δt (100 Hz), the true arm the simulator
-// process's (sim::SimulatedArm: RK4 at spec.sim_step_s, 1 kHz), the torque
-// saturated by the simulator's rule (sim::clip_torque, at the spec's
-// limits) and held over each period. The controller's model carries the
-// spec's model error (make_skill_controller applies it); the simulated arm
-// uses the true parameters. Every experiment, planar and LASA, runs here.
+// (no LCM): controller at 1/Δt (100 Hz), the world's true arm the
+// simulator process's (sim::SimulatedArm: RK4 at world.sim_step_s, 1 kHz),
+// the torque saturated by the simulator's rule (sim::clip_torque, at the
+// spec's limits) and held over each period. The controller predicts with
+// the skill's model (the world's arm with its model error); only the
+// simulated arm uses the true parameters. Every experiment, planar and
+// LASA, runs here.
 #pragma once
 
 #include <functional>
@@ -15,16 +16,18 @@
 
 #include "gpmpc/core/model/damped_hold.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/core/skill/world.hpp"
 #include "gpmpc/experiment/metrics.hpp"
 #include "gpmpc/experiment/records.hpp"
 
 namespace gpmpc::experiment {
 
-// An experiment: the skill, the reference it imitates, what to measure,
-// and a description that goes into summary.json as is.
+// An experiment: the world, the skill, the reference it imitates, what to
+// measure, and a description that goes into summary.json as is.
 struct Experiment {
   std::string name;
-  core::SkillSpec spec;
+  core::World world;                                       // the simulated arm (the true one)
+  core::SkillSpec spec;                                    // the controller
   double hold_damping_nms = core::kDefaultHoldDampingNms;  // the controller's fallback hold ([run])
   // The demonstrated reference of every output and its rate at skill time t (ny each).
   std::function<void(double t_s, Eigen::Ref<Eigen::VectorXd> y, Eigen::Ref<Eigen::VectorXd> yd)> reference;

@@ -94,15 +94,17 @@ struct LasaRunMetrics {
 // The metrics of a run's record table (the closed loop of closed_loop.hpp,
 // or read_lcm_log of a daemon + sim run): steps k = 0 … spec.duration_s/Δt − 1,
 // and the joint angles of the row after the last one (for the goal error);
-// fills trace when given. Throws std::runtime_error when the table ends
-// before that row.
-LasaRunMetrics lasa_metrics(const core::SkillSpec& spec, const core::DemonstrationStatistics& stats,
-                            const core::LasaWorkspaceMapping& mapping, const RecordTable& table,
-                            std::vector<LasaTraceRow>* trace = nullptr);
+// fills trace when given; the tool point is the world's true arm's. Throws
+// std::runtime_error when the table ends before that row.
+LasaRunMetrics lasa_metrics(const core::World& world, const core::SkillSpec& spec,
+                            const core::DemonstrationStatistics& stats, const core::LasaWorkspaceMapping& mapping,
+                            const RecordTable& table, std::vector<LasaTraceRow>* trace = nullptr);
 
-// Runs the skill once (duration spec.duration_s), the controller's fallback
-// holding with hold_damping_nms ([run]); fills trace when given.
-LasaRunMetrics run_lasa_closed_loop(const core::SkillSpec& spec, const core::DemonstrationStatistics& stats,
+// Runs the skill once in its world (duration spec.duration_s), the
+// controller's fallback holding with hold_damping_nms ([run]); fills trace
+// when given.
+LasaRunMetrics run_lasa_closed_loop(const core::World& world, const core::SkillSpec& spec,
+                                    const core::DemonstrationStatistics& stats,
                                     const core::LasaWorkspaceMapping& mapping,
                                     std::vector<LasaTraceRow>* trace = nullptr,
                                     double hold_damping_nms = core::kDefaultHoldDampingNms);

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/core/skill/world.hpp"
 #include "gpmpc/lcm/protocol.hpp"
 #include "gpmpc/experiment/records.hpp"
 
@@ -64,6 +65,8 @@ struct LogRun {
 // cannot be read, when it holds no usable controller step, or when its
 // messages do not fit the skill (joint or output count). Steps whose state
 // or command the recorder lost are left out and counted.
-LogRun read_lcm_log(const std::string& path, const core::SkillSpec& spec, const LcmChannels& channels = {});
+// The world's true arm gives the task-space outputs (fill_true_outputs).
+LogRun read_lcm_log(const std::string& path, const core::World& world, const core::SkillSpec& spec,
+                    const LcmChannels& channels = {});
 
 }  // namespace gpmpc::experiment

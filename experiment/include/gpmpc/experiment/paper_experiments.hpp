@@ -39,6 +39,7 @@ std::vector<std::string> paper_experiment_names();
 // (|p| ≤ l1 + l2), inside the skill's output limits and its joint limits on
 // the start's elbow branch (q2 ≥ 0), and both; also for the path as printed
 // (unscaled) with the base at the origin.
-nlohmann::json planar_task_reachability(const core::SkillSpec& spec, const core::PlanarTaskPlacement& placement = {});
+nlohmann::json planar_task_reachability(const core::World& world, const core::SkillSpec& spec,
+                                        const core::PlanarTaskPlacement& placement = {});
 
 }  // namespace gpmpc::experiment

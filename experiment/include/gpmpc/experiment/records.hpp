@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/core/skill/world.hpp"
 
 namespace gpmpc::experiment {
 
@@ -54,10 +55,10 @@ RecordTable make_record_table(const core::SkillSpec& spec);
 // A row with every vector sized for the table and zeroed.
 StepRecord make_record(const RecordTable& table);
 
-// Fills y and yd of every row from q and qd with the TRUE arm of the skill
+// Fills y and yd of every row from q and qd with the world's TRUE arm
 // (joint space: y = q, yd = qd; task space: the tool point's chosen rows
 // and their velocity J q̇).
-void fill_true_outputs(const core::SkillSpec& spec, RecordTable& table);
+void fill_true_outputs(const core::World& world, const core::SkillSpec& spec, RecordTable& table);
 // Fills gp_mean, gp_std and gp_velocity_mean of every row from GPs trained
 // on the skill's outputs, at each row's t_s.
 void fill_gp_statistics(const core::SkillSpec& spec, RecordTable& table);

@@ -20,6 +20,7 @@
 #include "gpmpc/core/skill/lasa_skills.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/core/skill/world.hpp"
 #include "gpmpc/lcm/protocol.hpp"
 
 namespace gpmpc::setup {
@@ -57,6 +58,10 @@ struct DemonstrationsConfig {
 inline constexpr const char* kLasaWamBase = "lasa-wam4";
 
 struct SystemConfig {
+  // The world the skill runs in (the true arm, the simulator's step and
+  // friction, the model error): the simulator's and the experiments'. The
+  // daemon uses only `skill`, whose model is derived from it.
+  core::World world;
   core::SkillSpec skill;
   RunConfig run;
   std::string source = "builtin:planar-joint";  // "builtin:<name>" or the file path
@@ -74,7 +79,7 @@ struct SystemConfig {
 // The start state's positions outside the joint limits, and its tool point
 // (true kinematics) or joint outputs outside the output limits, one
 // sentence each; empty when the start is within every limit.
-std::vector<std::string> start_state_warnings(const core::SkillSpec& skill);
+std::vector<std::string> start_state_warnings(const core::World& world, const core::SkillSpec& skill);
 
 // Every load or lookup failure. The message names the file (or the
 // built-in name), the key or line, and the expected form.

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/core/skill/world.hpp"
 #include "gpmpc/setup/config.hpp"
 
 namespace gpmpc::setup {
@@ -20,7 +21,8 @@ struct BuiltinSkill {
   const char* name;
   PlanarFamily family;
   const char* description;  // one line: the paper's section and what it tracks
-  core::SkillSpec (*build)();
+  core::World (*world)();   // the world the skill runs in
+  core::SkillSpec (*build)(const core::World& world);  // the skill, for that world
 };
 
 // Every built-in skill, the default (kDefaultBuiltinConfig) first.

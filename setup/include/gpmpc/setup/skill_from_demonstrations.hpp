@@ -5,7 +5,9 @@
 #pragma once
 
 #include "gpmpc/core/skill/demonstration_statistics.hpp"
+#include "gpmpc/core/skill/lasa_skills.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/core/skill/world.hpp"
 #include "gpmpc/setup/config.hpp"
 
 namespace gpmpc::setup {
@@ -17,6 +19,7 @@ core::DemonstrationStatistics demonstration_statistics(const DemonstrationsConfi
 // The LASA skill of those demonstrations, as the table sets it up (run and
 // observer); throws ConfigError naming the file, also when the skill
 // cannot be built from them.
-core::SkillSpec skill_from_demonstrations(const DemonstrationsConfig& demonstrations);
+core::SkillSpec skill_from_demonstrations(const DemonstrationsConfig& demonstrations,
+                                          const core::World& world = core::lasa_wam_world());
 
 }  // namespace gpmpc::setup

@@ -10,8 +10,10 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/core/skill/world.hpp"
 #include "gpmpc/lcm/protocol.hpp"
 
 namespace gpmpc::sim {
@@ -25,6 +27,11 @@ struct TorqueLimits {
   JointArray min_nm{};
   JointArray max_nm{};
 };
+
+// A per-joint vector of a configuration as an array: `values` (one per
+// joint), or fill_value on every joint when it is empty. Throws
+// core::SetupError naming `name` when its size is not num_joints.
+JointArray joint_array(const std::vector<double>& values, int num_joints, double fill_value, const char* name);
 
 // The spec's torque limits (±inf where it gives none); throws
 // core::SetupError for a vector of the wrong size or min >= max.
@@ -66,14 +73,13 @@ class SimulatedArm {
   virtual int substeps_per_period() const noexcept = 0;
 };
 
-// The spec's true arm (core::PlanarTwoLinkArm(spec.planar) or
-// core::SerialArm<4>(core::wam4_parameters(spec.wam4))), integrated with
-// RK4 at spec.sim_step_s and the spec's viscous friction, one control
+// The world's true arm (core::PlanarTwoLinkArm(world.planar) or
+// core::SerialArm<4>(core::wam4_parameters(world.wam4))), integrated with
+// RK4 at world.sim_step_s and the world's viscous friction, one control
 // period of control_period_s per step(), at rest at q = 0. Torque limits are
 // the caller's (clip_torque), the integrator itself does not saturate.
 // Throws core::SetupError (period not a whole number of steps, friction
 // vector of the wrong size, ...).
-std::unique_ptr<SimulatedArm> make_simulated_arm(const core::SkillSpec& spec,
-                                                 double control_period_s);
+std::unique_ptr<SimulatedArm> make_simulated_arm(const core::World& world, double control_period_s);
 
 }  // namespace gpmpc::sim

@@ -100,10 +100,11 @@ class StatePublisher {
 
 class Simulator {
  public:
-  // Uses spec.arm, .planar/.wam4, .q0_rad, .qd0_radps (empty: zero),
-  // .torque_min_nm/.torque_max_nm (empty: unlimited), .sim_step_s and
-  // .viscous_friction_nms. Throws core::SetupError naming the first problem.
-  Simulator(const core::SkillSpec& spec, const SimulatorSettings& settings,
+  // Simulates the world's true arm (make_simulated_arm), started at the
+  // skill's q0_rad, qd0_radps (empty: zero) and saturated at its
+  // torque_min_nm/torque_max_nm (empty: unlimited). Throws
+  // core::SetupError naming the first problem.
+  Simulator(const core::World& world, const core::SkillSpec& spec, const SimulatorSettings& settings,
             StatePublisher& publisher);
   ~Simulator();
   Simulator(const Simulator&) = delete;

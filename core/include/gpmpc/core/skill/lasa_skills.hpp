@@ -53,6 +53,7 @@
 #include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/core/skill/demonstration_statistics.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/core/skill/world.hpp"
 
 namespace gpmpc::core {
 
@@ -115,10 +116,17 @@ struct LasaTaskLimit {
 };
 LasaTaskLimit lasa_task_limit(const DemonstrationStatistics& stats, const LasaWorkspaceMapping& mapping);
 
-// Builds the skill. Throws SetupError when the statistics are not 2-D or
-// the start is not reachable.
+// The world of the LASA runs: the 4-dof WAM of shared/reference/wam4.md
+// (default Wam4Options), a controller model 10 % heavier (uniform), RK4 at
+// 1 ms, no friction.
+World lasa_wam_world();
+
+// Builds the skill for the world's WAM (its start by IK on the true arm).
+// Throws SetupError when the statistics are not 2-D, the world's arm is
+// not the WAM or the start is not reachable.
 SkillSpec lasa_wam_skill(const DemonstrationStatistics& stats, const LasaSetting& setting,
-                         const LasaWorkspaceMapping& mapping = lasa_wam_mapping());
+                         const LasaWorkspaceMapping& mapping = lasa_wam_mapping(),
+                         const World& world = lasa_wam_world());
 
 // The exemplar mean (3-D world, z = plane) at skill time t, m, held at the
 // ends; and the exemplar std per axis there (floored like the GP noise).

@@ -17,6 +17,7 @@
 #include <array>
 
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/core/skill/world.hpp"
 
 namespace gpmpc::core {
 
@@ -25,12 +26,19 @@ inline constexpr double kPlanarReferenceDuration = 6.0;  // s
 // Eq. (26): (q1, q2)(τ) for τ in [0, 6] s, held at its end values outside.
 std::array<double, 2> planar_reference(double tau_s) noexcept;
 
+// The world of both planar experiments: the planar arm of
+// shared/reference/planar2.md, a controller model 10 % heavier (uniform
+// model error), RK4 at 1 ms, no friction.
+World planar_paper_world();
+
 // planar-joint (IV.A.1): a 2 s static region holding eq. (26)'s start
 // value (1, 1) rad, then eq. (26) of (t − 2), 8 s in all. GP trained at 50 Hz, sigma_f = 30,
 // l = 0.2 s, noise std 1e3 on [0, 2) s, 0.75 on [2, 4) s, 0.05 after;
 // N = 20; R_τ = 1e-3; |τ| ≤ 40 N·m; both joints continuous (angle errors
-// wrapped to (−π, π]); start at rest on the reference's start value.
-SkillSpec planar_joint_skill();
+// wrapped to (−π, π]); start at rest on the reference's start value. The
+// controller models the world's arm (controller_arm_model); throws
+// SetupError unless the world's arm is the planar one.
+SkillSpec planar_joint_skill(const World& world = planar_paper_world());
 
 // The joint reference of planar-joint at skill time t (with the static
 // region), rad.
@@ -59,7 +67,8 @@ inline constexpr double kPlanarTaskScale = 0.5;  // the default placement's
 // paper's global ×100). The start is at rest on the path's start point,
 // on the elbow branch with q2 > 0 (the sign of the joint-space reference),
 // so that the q2 ≤ 2 rad limit can bind.
-SkillSpec planar_task_skill(double velocity_weight, const PlanarTaskPlacement& placement = {});
+SkillSpec planar_task_skill(double velocity_weight, const PlanarTaskPlacement& placement = {},
+                            const World& world = planar_paper_world());
 
 // The tip path (y, z) of planar-task at skill time t, m: placed by
 // `placement`, or by the default placement.

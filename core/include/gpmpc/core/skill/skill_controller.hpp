@@ -55,7 +55,7 @@ class SkillController {
   virtual ~SkillController() = default;
 
   const SkillSpec& spec() const noexcept { return spec_; }
-  int num_joints() const noexcept { return joint_count(spec_.arm); }
+  int num_joints() const noexcept { return joint_count(spec_.model.kind); }
   int num_outputs() const noexcept { return static_cast<int>(spec_.outputs.size()); }
   int horizon() const noexcept { return spec_.horizon; }
 

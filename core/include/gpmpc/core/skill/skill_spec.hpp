@@ -1,4 +1,7 @@
-// A skill: everything that decides what the controller does, as plain data.
+// A skill: everything that decides what the controller does, as plain data,
+// and nothing else. The world it runs in (the true arm, the simulator's
+// step and friction, the model error) is a World (world.hpp); the skill
+// carries only the model of the arm the controller predicts with.
 //
 // The daemon reads one from a TOML file, the experiment runner builds the
 // paper's from code (paper_skills.hpp); make_skill_controller() turns it
@@ -11,7 +14,8 @@
 #include <vector>
 
 #include "gpmpc/core/gp/horizon_schedule.hpp"
-#include "gpmpc/core/model/model_error.hpp"
+#include "gpmpc/core/model/planar_two_link_arm.hpp"
+#include "gpmpc/core/model/serial_arm_parameters.hpp"
 #include "gpmpc/core/model/wam4_parameters.hpp"
 #include "gpmpc/core/mpc/gp_mpc.hpp"
 #include "gpmpc/core/qp/qp_types.hpp"
@@ -34,12 +38,17 @@ struct OutputSpec {
   double max = MpcSettings<1, 1>::kInf;
 };
 
+// The arm as the controller models it: its kind and the parameters its
+// predictions use (controller_arm_model() derives them from a World).
+struct ArmModel {
+  ArmKind kind = ArmKind::kPlanar2;
+  PlanarTwoLinkParameters planar;                             // kind == kPlanar2
+  SerialArmParameters<kWam4Joints> wam4 = wam4_parameters();  // kind == kWam4
+};
+
 struct SkillSpec {
   std::string name = "skill";
-  ArmKind arm = ArmKind::kPlanar2;
-  Wam4Options wam4;                    // arm == kWam4
-  PlanarTwoLinkParameters planar;      // arm == kPlanar2
-  ModelErrorSettings model_error;      // the controller's model vs the truth
+  ArmModel model;
   TrackingSpace space = TrackingSpace::kJoint;
   std::vector<int> task_rows;          // task space: tool-point world rows (0 x, 1 y, 2 z)
   std::vector<OutputSpec> outputs;     // one per tracked output
@@ -63,11 +72,9 @@ struct SkillSpec {
   double disturbance_gain = 0.5;
   QpSettings qp;
 
-  // The start state (the simulator's initial state and the run's start).
+  // The start state: where the skill begins (the simulator starts the arm
+  // there; the daemon warms its controller up on it).
   std::vector<double> q0_rad, qd0_radps;
-  // Simulator
-  double sim_step_s = 1e-3;
-  std::vector<double> viscous_friction_nms;  // empty: none
 };
 
 // Throws SetupError naming the first problem: sizes that disagree with the

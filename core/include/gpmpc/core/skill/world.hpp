@@ -1,0 +1,42 @@
+// The world a skill runs in, apart from the controller: the arm as it
+// really is, how the simulator integrates it, and how the controller's
+// model differs from it.
+//
+// The simulator (sim::make_simulated_arm) and the experiment runner use
+// it. The controller never sees it: a SkillSpec carries only the model
+// derived from it (controller_arm_model), so the daemon, which builds its
+// controller from a SkillSpec, has no way to read the true arm.
+#pragma once
+
+#include <vector>
+
+#include "gpmpc/core/model/model_error.hpp"
+#include "gpmpc/core/model/planar_two_link_arm.hpp"
+#include "gpmpc/core/model/wam4_parameters.hpp"
+#include "gpmpc/core/skill/skill_spec.hpp"
+
+namespace gpmpc::core {
+
+struct World {
+  ArmKind arm = ArmKind::kPlanar2;
+  PlanarTwoLinkParameters planar;            // the true arm when arm == kPlanar2
+  Wam4Options wam4;                          // the true arm when arm == kWam4
+  ModelErrorSettings model_error;            // the controller's model against the true arm
+  double sim_step_s = 1e-3;                  // the integrator's (RK4) step
+  std::vector<double> viscous_friction_nms;  // per joint, N·m·s/rad; empty: none
+};
+
+// Throws SetupError naming the first problem: a non-positive or non-finite
+// step, a friction vector of the wrong size or with a negative or
+// non-finite entry, a model error with |e| >= 1.
+void validate(const World& world);
+
+// Throws SetupError when the skill was not made for this world's arm.
+void validate(const World& world, const SkillSpec& skill);
+
+// The controller's model of the world's arm: its parameters with the
+// model error applied (controller_model_parameters). Throws SetupError for
+// an invalid model error.
+ArmModel controller_arm_model(const World& world);
+
+}  // namespace gpmpc::core
