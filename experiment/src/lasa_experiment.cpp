@@ -16,7 +16,6 @@
 #include "gpmpc/core/skill/lasa_skills.hpp"
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/skill_from_demonstrations.hpp"
-#include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/setup/demonstration_readers.hpp"
 #include "gpmpc/experiment/lasa_closed_loop.hpp"
 #include "gpmpc/experiment/lcm_log_records.hpp"
