@@ -59,8 +59,8 @@ bool enter_realtime(int priority) {
   sched_param param{};
   param.sched_priority = priority;
   if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
-    spdlog::warn("--realtime: SCHED_FIFO priority {} not permitted ({}); running with the normal scheduler",
-                 priority, std::strerror(errno));
+    spdlog::warn("--realtime: SCHED_FIFO priority {} not permitted ({}); running with the normal scheduler", priority,
+                 std::strerror(errno));
     ok = false;
   } else {
     spdlog::info("--realtime: SCHED_FIFO priority {}", priority);
@@ -94,20 +94,21 @@ SystemConfig effective_config(const Options& o) {
 void log_summary(const ControlLoop& loop, std::int64_t missed_release_points, const LogRing& ring) {
   const LoopCounters& c = loop.counters();
   const ComputeStatistics& s = loop.compute_statistics();
-  spdlog::info("loop: {} steps ({} controller, {} safe hold), {} commands, {} statuses, final mode: {}, skill time {:.3f} s",
-               c.steps, c.controller_steps, c.hold_steps, c.commands, c.statuses, to_string(loop.mode()),
-               loop.skill_time_s());
-  spdlog::info("compute (state in to command out) over {} steps: min {:.1f} us, mean {:.1f} us, max {:.1f} us, stdev {:.1f} us",
-               s.count(), s.min_us(), s.mean_us(), s.max_us(), s.stdev_us());
+  spdlog::info(
+      "loop: {} steps ({} controller, {} safe hold), {} commands, {} statuses, final mode: {}, skill time {:.3f} s",
+      c.steps, c.controller_steps, c.hold_steps, c.commands, c.statuses, to_string(loop.mode()), loop.skill_time_s());
+  spdlog::info(
+      "compute (state in to command out) over {} steps: min {:.1f} us, mean {:.1f} us, max {:.1f} us, stdev {:.1f} us",
+      s.count(), s.min_us(), s.mean_us(), s.max_us(), s.stdev_us());
   spdlog::info("overruns: {}, missed release points: {}, QP not optimal: {}", c.overruns, missed_release_points,
                c.qp_not_optimal);
   std::string rejected;
   for (RejectCause cause : kAllRejectCauses)
     rejected += (rejected.empty() ? "" : ", ") + std::string(to_string(cause)) + " " +
                 std::to_string(loop.validator().rejected(cause));
-  spdlog::info("states rejected: {}; re-published {} (answered {}); sessions {}, watchdog trips {}; log records dropped {}",
-               rejected, loop.validator().republished(), c.republished_answers, c.sessions, c.watchdog_trips,
-               ring.dropped());
+  spdlog::info(
+      "states rejected: {}; re-published {} (answered {}); sessions {}, watchdog trips {}; log records dropped {}",
+      rejected, loop.validator().republished(), c.republished_answers, c.sessions, c.watchdog_trips, ring.dropped());
 }
 
 // The loop's whole-run timing and counters as JSON (benchmarks, scripts).
@@ -269,8 +270,8 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   CLI::App app{"gpmpc-daemon: the GP-MPC control loop (arm state in, torque command and status out over LCM)"};
   Options o;
-  auto* config_option = app.add_option("--config", o.config_file, "TOML configuration file (config/README.md)")
-                            ->check(CLI::ExistingFile);
+  auto* config_option =
+      app.add_option("--config", o.config_file, "TOML configuration file (config/README.md)")->check(CLI::ExistingFile);
   std::string names;
   for (const auto& n : builtin_config_names()) names += (names.empty() ? "" : ", ") + n;
   app.add_option("--builtin", o.builtin, "built-in configuration: " + names)
@@ -283,8 +284,9 @@ int main(int argc, char** argv) {
   app.add_flag("--realtime", o.realtime, "mlockall and SCHED_FIFO (warns and goes on when not permitted)");
   app.add_option("--priority", o.priority, "SCHED_FIFO priority under --realtime, clamped to [1, 90]")
       ->capture_default_str();
-  app.add_flag("--lockstep", o.lockstep,
-               "step once per new state, skill time from the state's utime (deterministic with gpmpc-sim --mode lockstep)");
+  app.add_flag(
+      "--lockstep", o.lockstep,
+      "step once per new state, skill time from the state's utime (deterministic with gpmpc-sim --mode lockstep)");
   app.add_option("--exit-after", o.exit_after_s, "stop this many seconds (skill time) after the skill ends")
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--print-config", o.print_config, "print the effective configuration as TOML and exit");

@@ -74,8 +74,8 @@ void arm_state_seeds(const fs::path& dir) {
     add(f, state_after(first, 1));
     gpmpc::arm_state_t changed = state_after(first, 1);
     changed.q[0] += 0.01;
-    add(f, changed);  // duplicate seq
-    add(f, first);    // stale
+    add(f, changed);                   // duplicate seq
+    add(f, first);                     // stale
     add(f, state_after(first, -500));  // replayed
     gpmpc::arm_state_t jumped = state_after(first, 2);
     jumped.utime += 5'000'000;
@@ -185,8 +185,7 @@ void write_mat(const fs::path& path, mat_ft version, matio_compression compressi
     // MAT_F_DONT_COPY_DATA is not used: the variables own copies, freed with the struct.
     Mat_VarSetStructFieldByName(demo, "pos", 0,
                                 Mat_VarCreate("pos", MAT_C_DOUBLE, MAT_T_DOUBLE, 2, pos_dims, pos.data(), 0));
-    Mat_VarSetStructFieldByName(demo, "t", 0,
-                                Mat_VarCreate("t", MAT_C_DOUBLE, MAT_T_DOUBLE, 2, t_dims, t.data(), 0));
+    Mat_VarSetStructFieldByName(demo, "t", 0, Mat_VarCreate("t", MAT_C_DOUBLE, MAT_T_DOUBLE, 2, t_dims, t.data(), 0));
     Mat_VarSetCell(cell, d, demo);
   }
   const int status = Mat_VarWrite(mat, cell, compression);

@@ -15,8 +15,7 @@ inline std::string synthetic_demonstrations_csv() {
     for (int demo = 0; demo < 2; ++demo) {
       char row[96];
       const double t = 0.1 * k;
-      std::snprintf(row, sizeof row, "%d,%.2f,%.3f,%.3f\n", demo, t, -40.0 + 8.0 * k + demo,
-                    10.0 * std::sin(t) - demo);
+      std::snprintf(row, sizeof row, "%d,%.2f,%.3f,%.3f\n", demo, t, -40.0 + 8.0 * k + demo, 10.0 * std::sin(t) - demo);
       text += row;
     }
   return text;

@@ -56,8 +56,7 @@ double to_s(const timespec& t) noexcept {
 
 class LcmStatePublisher final : public sim::StatePublisher {
  public:
-  LcmStatePublisher(lcm::LCM& lcm, std::string channel)
-      : lcm_(lcm), channel_(std::move(channel)) {}
+  LcmStatePublisher(lcm::LCM& lcm, std::string channel) : lcm_(lcm), channel_(std::move(channel)) {}
 
   void publish_state(const std::uint8_t* data, int size) noexcept override {
     if (lcm_.publish(channel_, data, static_cast<unsigned int>(size)) != 0) ++failures_;
@@ -70,8 +69,7 @@ class LcmStatePublisher final : public sim::StatePublisher {
   std::int64_t failures_ = 0;
 };
 
-void on_command_message(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/,
-                        sim::Simulator* simulator) {
+void on_command_message(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/, sim::Simulator* simulator) {
   simulator->on_command(buffer->data, static_cast<int>(buffer->data_size), monotonic_s());
 }
 
@@ -106,8 +104,8 @@ class CsvLog {
 
   void write(const gpmpc::arm_state_t& s) noexcept {
     if (file_ == nullptr) return;
-    std::fprintf(file_, "%.17g,%lld,%d", static_cast<double>(s.utime) * 1e-6,
-                 static_cast<long long>(s.seq), static_cast<int>(s.flags));
+    std::fprintf(file_, "%.17g,%lld,%d", static_cast<double>(s.utime) * 1e-6, static_cast<long long>(s.seq),
+                 static_cast<int>(s.flags));
     for (const double* values : {s.q, s.qd, s.tau_measured})
       for (int i = 0; i < num_joints_; ++i) std::fprintf(file_, ",%.17g", values[i]);
     std::fprintf(file_, "\n");
@@ -123,10 +121,10 @@ struct Options {
   std::string builtin = gpmpc::setup::kDefaultBuiltinConfig;
   sim::SimMode mode = sim::SimMode::kRealtime;
   std::string lcm_url, state_channel, command_channel;
-  double rate_hz = 0.0;         // 0: 1 / period_s of the skill
-  double duration_s = 0.0;      // simulated; 0: until a signal
-  double max_wait_s = 10.0;     // lockstep: wall seconds without a command
-  double max_rate_hz = 0.0;     // lockstep: at most this many states per wall second; 0: no limit
+  double rate_hz = 0.0;            // 0: 1 / period_s of the skill
+  double duration_s = 0.0;         // simulated; 0: until a signal
+  double max_wait_s = 10.0;        // lockstep: wall seconds without a command
+  double max_rate_hz = 0.0;        // lockstep: at most this many states per wall second; 0: no limit
   double command_timeout_s = 0.0;  // 0: the configuration's
   double hold_damping_nms = -1.0;  // < 0: the configuration's
   int recent_states = 3;
@@ -143,11 +141,9 @@ bool duration_reached(const sim::Simulator& simulator, std::int64_t duration_us)
   return duration_us > 0 && simulator.state().utime >= duration_us;
 }
 
-LoopResult run_realtime(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv,
-                        std::int64_t duration_us, bool verbose) {
+LoopResult run_realtime(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv, std::int64_t duration_us, bool verbose) {
   LoopResult result;
-  const auto period_ns =
-      static_cast<std::int64_t>(std::llround(simulator.settings().control_period_s * 1e9));
+  const auto period_ns = static_cast<std::int64_t>(std::llround(simulator.settings().control_period_s * 1e9));
   const double period_s = simulator.settings().control_period_s;
   timespec next{};
   clock_gettime(CLOCK_MONOTONIC, &next);
@@ -172,8 +168,7 @@ LoopResult run_realtime(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv,
     simulator.realtime_step(now);
     csv.write(simulator.state());
     if (verbose && simulator.holding() != was_holding)
-      spdlog::info("{} at seq {}", simulator.holding() ? "damped hold engaged" : "hold released",
-                   simulator.seq());
+      spdlog::info("{} at seq {}", simulator.holding() ? "damped hold engaged" : "hold released", simulator.seq());
     was_holding = simulator.holding();
   }
   return result;
@@ -183,8 +178,8 @@ LoopResult run_realtime(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv,
 // the previous state before the next is integrated and published: the same
 // states, only spread out in wall time (so that a recorder such as
 // lcm-logger on a loaded machine does not lose a burst).
-LoopResult run_lockstep(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv,
-                        std::int64_t duration_us, double max_wait_s, double max_rate_hz) {
+LoopResult run_lockstep(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv, std::int64_t duration_us,
+                        double max_wait_s, double max_rate_hz) {
   LoopResult result;
   const double min_interval_s = max_rate_hz > 0.0 ? 1.0 / max_rate_hz : 0.0;
   double now = monotonic_s();
@@ -219,8 +214,8 @@ LoopResult run_lockstep(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv,
   return result;
 }
 
-void print_summary(const sim::Simulator& simulator, const LoopResult& loop,
-                   const LcmStatePublisher& publisher, const char* stop_reason) {
+void print_summary(const sim::Simulator& simulator, const LoopResult& loop, const LcmStatePublisher& publisher,
+                   const char* stop_reason) {
   const auto& c = simulator.counters();
   std::printf("gpmpc-sim summary\n");
   std::printf("  mode: %s\n", sim::to_string(simulator.settings().mode));
@@ -230,25 +225,21 @@ void print_summary(const sim::Simulator& simulator, const LoopResult& loop,
   std::printf("  states_republished: %lld\n", static_cast<long long>(c.states_republished));
   std::printf("  publish_failures: %lld\n", static_cast<long long>(publisher.failures()));
   std::printf("  commands_accepted: %lld\n", static_cast<long long>(c.commands_accepted));
-  std::printf("  last_accepted_state_seq: %lld\n",
-              static_cast<long long>(simulator.last_accepted_state_seq()));
+  std::printf("  last_accepted_state_seq: %lld\n", static_cast<long long>(simulator.last_accepted_state_seq()));
   std::printf("  commands_ignored: %lld\n", static_cast<long long>(c.ignored_total()));
   for (int i = 1; i <= sim::kIgnoreCauseCount; ++i) {
     const auto cause = static_cast<sim::CommandVerdict>(i);
-    std::printf("  ignored_%s: %lld\n", sim::to_string(cause),
-                static_cast<long long>(c.ignored(cause)));
+    std::printf("  ignored_%s: %lld\n", sim::to_string(cause), static_cast<long long>(c.ignored(cause)));
   }
   std::printf("  saturated_periods: %lld\n", static_cast<long long>(c.saturated_periods));
   std::printf("  late_commands: %lld\n", static_cast<long long>(c.late_commands));
   std::printf("  hold_engagements: %lld\n", static_cast<long long>(c.hold_engagements));
   std::printf("  hold_time_s: %.6f\n", simulator.hold_time_s());
   std::printf("  max_hold_delay_s: %.6f\n", c.max_hold_delay_s);
-  const double mean_latency_ms =
-      c.commands_accepted > 0 ? 1e3 * c.command_latency_sum_s / c.commands_accepted : 0.0;
+  const double mean_latency_ms = c.commands_accepted > 0 ? 1e3 * c.command_latency_sum_s / c.commands_accepted : 0.0;
   std::printf("  command_latency_mean_ms: %.3f\n", mean_latency_ms);
   std::printf("  command_latency_max_ms: %.3f\n", 1e3 * c.command_latency_max_s);
-  std::printf("  missed_release_points: %lld\n",
-              static_cast<long long>(loop.missed_release_points));
+  std::printf("  missed_release_points: %lld\n", static_cast<long long>(loop.missed_release_points));
   std::fflush(stdout);
 }
 
@@ -259,24 +250,24 @@ int main(int argc, char** argv) {
 
   Options o;
   CLI::App app{"gpmpc-sim: the simulated arm. Publishes ARM_STATE, applies ARM_COMMAND."};
-  auto* config_option = app.add_option("--config", o.config_file, "configuration file (TOML)")
-                            ->check(CLI::ExistingFile);
+  auto* config_option =
+      app.add_option("--config", o.config_file, "configuration file (TOML)")->check(CLI::ExistingFile);
   std::string builtin_help = "built-in configuration:";
   for (const auto& name : gpmpc::setup::builtin_config_names()) builtin_help += " " + name;
   app.add_option("--builtin", o.builtin, builtin_help)->excludes(config_option)->capture_default_str();
   std::string mode_name = "realtime";
   app.add_option("--mode", mode_name, "realtime (wall-clock paced) or lockstep (one period per command)")
-      ->check(CLI::IsMember({"realtime", "lockstep"}))->capture_default_str();
+      ->check(CLI::IsMember({"realtime", "lockstep"}))
+      ->capture_default_str();
   app.add_option("--lcm-url", o.lcm_url, "LCM URL (default: the configuration's)");
   app.add_option("--state-channel", o.state_channel, "ARM_STATE channel (default: the configuration's)");
-  app.add_option("--command-channel", o.command_channel,
-                 "ARM_COMMAND channel (default: the configuration's)");
-  app.add_option("--rate", o.rate_hz, "state rate, Hz (default: 1 / the skill's period_s)")
-      ->check(CLI::PositiveNumber);
+  app.add_option("--command-channel", o.command_channel, "ARM_COMMAND channel (default: the configuration's)");
+  app.add_option("--rate", o.rate_hz, "state rate, Hz (default: 1 / the skill's period_s)")->check(CLI::PositiveNumber);
   app.add_option("--duration", o.duration_s, "stop after this many simulated seconds (default: run until a signal)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--max-wait", o.max_wait_s, "lockstep: give up after this many wall seconds without a command")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_option("--max-rate", o.max_rate_hz,
                  "lockstep: at most this many states per wall second (default 0: as fast as commands come)")
       ->check(CLI::NonNegativeNumber);
@@ -286,31 +277,26 @@ int main(int argc, char** argv) {
   app.add_option("--hold-damping", o.hold_damping_nms,
                  "K_d of the damped hold, N·m·s/rad (default: the configuration's)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--recent-states", o.recent_states,
-                 "K: a command must answer one of the last K published states")
-      ->check(CLI::Range(1, 64))->capture_default_str();
+  app.add_option("--recent-states", o.recent_states, "K: a command must answer one of the last K published states")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
   app.add_option("--log-csv", o.log_csv, "write one row per published state to this file");
   app.add_flag("--verbose", o.verbose, "log the configuration and hold changes");
   CLI11_PARSE(app, argc, argv);
   o.mode = mode_name == "lockstep" ? sim::SimMode::kLockstep : sim::SimMode::kRealtime;
 
   try {
-    const gpmpc::setup::SystemConfig config = o.config_file.empty()
-                                                   ? gpmpc::setup::builtin_config(o.builtin)
-                                                   : gpmpc::setup::load_config(o.config_file);
+    const gpmpc::setup::SystemConfig config =
+        o.config_file.empty() ? gpmpc::setup::builtin_config(o.builtin) : gpmpc::setup::load_config(o.config_file);
     const std::string lcm_url = o.lcm_url.empty() ? config.run.lcm_url : o.lcm_url;
-    const std::string state_channel =
-        o.state_channel.empty() ? config.run.state_channel : o.state_channel;
-    const std::string command_channel =
-        o.command_channel.empty() ? config.run.command_channel : o.command_channel;
+    const std::string state_channel = o.state_channel.empty() ? config.run.state_channel : o.state_channel;
+    const std::string command_channel = o.command_channel.empty() ? config.run.command_channel : o.command_channel;
 
     sim::SimulatorSettings settings;
     settings.mode = o.mode;
     settings.control_period_s = o.rate_hz > 0.0 ? 1.0 / o.rate_hz : config.skill.period_s;
-    settings.command_timeout_s =
-        o.command_timeout_s > 0.0 ? o.command_timeout_s : config.run.command_timeout_s;
-    settings.hold_damping_nms =
-        o.hold_damping_nms >= 0.0 ? o.hold_damping_nms : config.run.hold_damping_nms;
+    settings.command_timeout_s = o.command_timeout_s > 0.0 ? o.command_timeout_s : config.run.command_timeout_s;
+    settings.hold_damping_nms = o.hold_damping_nms >= 0.0 ? o.hold_damping_nms : config.run.hold_damping_nms;
     settings.recent_states = o.recent_states;
 
     lcm::LCM lcm(lcm_url);
@@ -325,23 +311,22 @@ int main(int argc, char** argv) {
                  config.source);
     if (o.verbose) {
       spdlog::info("lcm {}; states on {}, commands on {}", lcm_url, state_channel, command_channel);
-      spdlog::info("command timeout {} s, hold damping {} N·m·s/rad, K = {}",
-                   settings.command_timeout_s, settings.hold_damping_nms, settings.recent_states);
+      spdlog::info("command timeout {} s, hold damping {} N·m·s/rad, K = {}", settings.command_timeout_s,
+                   settings.hold_damping_nms, settings.recent_states);
       for (int i = 0; i < simulator.num_joints(); ++i)
-        spdlog::info("joint {} torque limits [{}, {}] N·m", i + 1,
-                     simulator.torque_limits().min_nm[i], simulator.torque_limits().max_nm[i]);
+        spdlog::info("joint {} torque limits [{}, {}] N·m", i + 1, simulator.torque_limits().min_nm[i],
+                     simulator.torque_limits().max_nm[i]);
     }
 
     gpmpc::setup::install_stop_signal_handlers();
     const std::int64_t duration_us = std::llround(o.duration_s * 1e6);
-    const LoopResult loop =
-        settings.mode == sim::SimMode::kRealtime
-            ? run_realtime(simulator, lcm, csv, duration_us, o.verbose)
-            : run_lockstep(simulator, lcm, csv, duration_us, o.max_wait_s, o.max_rate_hz);
+    const LoopResult loop = settings.mode == sim::SimMode::kRealtime
+                                ? run_realtime(simulator, lcm, csv, duration_us, o.verbose)
+                                : run_lockstep(simulator, lcm, csv, duration_us, o.max_wait_s, o.max_rate_hz);
 
     const char* reason = gpmpc::setup::stop_signal() != 0 ? gpmpc::setup::stop_signal_name()
-                         : loop.gave_up                    ? "max_wait"
-                                                           : "duration";
+                         : loop.gave_up                   ? "max_wait"
+                                                          : "duration";
     print_summary(simulator, loop, publisher, reason);
     if (loop.gave_up) {
       spdlog::error("no command for {} s in lockstep: giving up", o.max_wait_s);

@@ -23,8 +23,8 @@ void write_log_record(const LogRecord& r) {
   const double t_s = static_cast<double>(r.time_ns) * 1e-9;
   switch (r.event) {
     case LogEvent::kModeChange:
-      spdlog::info("[{:.3f}] mode: {} -> {} at skill time {:.3f} s", t_s,
-                   to_string(static_cast<DaemonMode>(r.a)), to_string(static_cast<DaemonMode>(r.b)), r.x);
+      spdlog::info("[{:.3f}] mode: {} -> {} at skill time {:.3f} s", t_s, to_string(static_cast<DaemonMode>(r.a)),
+                   to_string(static_cast<DaemonMode>(r.b)), r.x);
       break;
     case LogEvent::kWatchdogTrip:
       spdlog::warn("[{:.3f}] watchdog: {} (last accepted seq {}, {:.3f} s old): safe hold", t_s,
@@ -33,15 +33,9 @@ void write_log_record(const LogRecord& r) {
     case LogEvent::kStateRejected:
       spdlog::warn("[{:.3f}] state rejected: {} (seq {})", t_s, to_string(static_cast<RejectCause>(r.a)), r.b);
       break;
-    case LogEvent::kSenderRestart:
-      spdlog::info("[{:.3f}] new state session: seq {} after {}", t_s, r.b, r.a);
-      break;
-    case LogEvent::kMissedRelease:
-      spdlog::warn("[{:.3f}] missed {} release point(s), {} in all", t_s, r.a, r.b);
-      break;
-    case LogEvent::kOverrun:
-      spdlog::warn("[{:.3f}] step {} overran the period: {:.0f} us", t_s, r.a, r.x);
-      break;
+    case LogEvent::kSenderRestart: spdlog::info("[{:.3f}] new state session: seq {} after {}", t_s, r.b, r.a); break;
+    case LogEvent::kMissedRelease: spdlog::warn("[{:.3f}] missed {} release point(s), {} in all", t_s, r.a, r.b); break;
+    case LogEvent::kOverrun: spdlog::warn("[{:.3f}] step {} overran the period: {:.0f} us", t_s, r.a, r.x); break;
     case LogEvent::kQpNotOptimal:
       spdlog::warn("[{:.3f}] QP status {} (fallback {}) at skill time {:.3f} s", t_s, r.a, r.b, r.x);
       break;

@@ -42,30 +42,31 @@ std::string run_key(core::LasaRun run, bool observer) {
 }
 
 json metrics_json(const LasaRunMetrics& m) {
-  return json{{"goal_error_m", m.goal_error_m},
-              {"goal_error_plane_m", m.goal_error_plane_m},
-              {"goal_normal_offset_m", m.goal_normal_offset_m},
-              {"goal_normal_offset_skill_end_m", m.goal_normal_offset_skill_end_m},
-              {"max_err_over_std", m.max_err_over_std},
-              {"max_err_over_std_time_s", m.max_err_over_std_time_s},
-              {"max_err_over_std_axis", m.max_err_over_std_axis},
-              {"rmse_m", m.rmse_m},
-              {"rmse_velocity_mps", m.rmse_velocity_mps},
-              {"velocity_correlation", m.velocity_correlation},
-              {"limit_active_steps", m.limit_active_steps},
-              {"velocity_raised_steps", m.velocity_raised_steps},
-              {"mean_abs_tau", m.mean_abs_tau_nm},
-              {"mean_abs_tau_joint", m.mean_abs_tau_joint_nm},
-              {"max_violation", m.max_violation},
-              {"max_joint_violation_rad", m.max_joint_violation_rad},
-              {"max_task_violation_m", m.max_task_violation_m},
-              {"steps", m.steps},
-              {"relaxed_steps", m.relaxed_steps},
-              {"fallback_steps", m.fallback_steps},
-              {"non_optimal_steps", m.non_optimal_steps},
-              {"torque_clipped_steps", m.torque_clipped_steps},
-              {"step_us", {{"p50", m.step_us_p50}, {"p90", m.step_us_p90}, {"p99", m.step_us_p99}, {"max", m.step_us_max}}},
-              {"step_cpu_us", {{"p50", m.step_cpu_us_p50}, {"p99", m.step_cpu_us_p99}, {"max", m.step_cpu_us_max}}}};
+  return json{
+      {"goal_error_m", m.goal_error_m},
+      {"goal_error_plane_m", m.goal_error_plane_m},
+      {"goal_normal_offset_m", m.goal_normal_offset_m},
+      {"goal_normal_offset_skill_end_m", m.goal_normal_offset_skill_end_m},
+      {"max_err_over_std", m.max_err_over_std},
+      {"max_err_over_std_time_s", m.max_err_over_std_time_s},
+      {"max_err_over_std_axis", m.max_err_over_std_axis},
+      {"rmse_m", m.rmse_m},
+      {"rmse_velocity_mps", m.rmse_velocity_mps},
+      {"velocity_correlation", m.velocity_correlation},
+      {"limit_active_steps", m.limit_active_steps},
+      {"velocity_raised_steps", m.velocity_raised_steps},
+      {"mean_abs_tau", m.mean_abs_tau_nm},
+      {"mean_abs_tau_joint", m.mean_abs_tau_joint_nm},
+      {"max_violation", m.max_violation},
+      {"max_joint_violation_rad", m.max_joint_violation_rad},
+      {"max_task_violation_m", m.max_task_violation_m},
+      {"steps", m.steps},
+      {"relaxed_steps", m.relaxed_steps},
+      {"fallback_steps", m.fallback_steps},
+      {"non_optimal_steps", m.non_optimal_steps},
+      {"torque_clipped_steps", m.torque_clipped_steps},
+      {"step_us", {{"p50", m.step_us_p50}, {"p90", m.step_us_p90}, {"p99", m.step_us_p99}, {"max", m.step_us_max}}},
+      {"step_cpu_us", {{"p50", m.step_cpu_us_p50}, {"p99", m.step_cpu_us_p99}, {"max", m.step_cpu_us_max}}}};
 }
 
 void write_trace(const fs::path& file, const std::vector<LasaTraceRow>& trace) {
@@ -181,14 +182,13 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
         r.runs[key] = m;
         s["runs"][key] = metrics_json(m);
         std::cerr << "  " << std::left << std::setw(34) << (shape + " " + key) << " goal " << std::fixed
-                  << std::setprecision(2) << 1e3 * m.goal_error_m << " mm, err/std " << m.max_err_over_std
-                  << ", |tau| " << m.mean_abs_tau_nm << " N.m, p99 " << std::setprecision(0) << m.step_us_p99
-                  << " us (cpu " << m.step_cpu_us_p99 << ")" << std::defaultfloat << '\n';
+                  << std::setprecision(2) << 1e3 * m.goal_error_m << " mm, err/std " << m.max_err_over_std << ", |tau| "
+                  << m.mean_abs_tau_nm << " N.m, p99 " << std::setprecision(0) << m.step_us_p99 << " us (cpu "
+                  << m.step_cpu_us_p99 << ")" << std::defaultfloat << '\n';
       }
     std::ofstream(dir / "summary.json") << s.dump(2) << '\n';
     if (o.plot && !o.plot_script.empty()) {
-      const std::string command = find_python() + " \"" + o.plot_script.string() + "\" \"" +
-                                  dir.string() + "\"";
+      const std::string command = find_python() + " \"" + o.plot_script.string() + "\" \"" + dir.string() + "\"";
       if (std::system(command.c_str()) != 0) std::cerr << "  " << shape << ": plotting failed (" << command << ")\n";
     }
     r.ok = true;
@@ -197,8 +197,8 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
     std::cerr << "  " << shape << ": " << e.what() << '\n';
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-  std::cerr << "  " << shape << " done in " << std::fixed << std::setprecision(1) << seconds << " s" << std::defaultfloat
-            << '\n';
+  std::cerr << "  " << shape << " done in " << std::fixed << std::setprecision(1) << seconds << " s"
+            << std::defaultfloat << '\n';
   return r;
 }
 
@@ -220,7 +220,8 @@ std::vector<std::string> failed_claims(const ShapeResult& r) {
         << " mm, " << 1e3 * x.goal_normal_offset_skill_end_m << " mm at the skill's end)";
       why.push_back(w.str());
     }
-    if ((run == core::LasaRun::kTorqueCost || run == core::LasaRun::kTorqueCostVelocity10) && x.max_err_over_std > 1.0) {
+    if ((run == core::LasaRun::kTorqueCost || run == core::LasaRun::kTorqueCostVelocity10) &&
+        x.max_err_over_std > 1.0) {
       std::ostringstream w;
       w << std::setprecision(3) << core::to_string(run) << ": tracking error " << x.max_err_over_std
         << " exemplar std at t = " << x.max_err_over_std_time_s << " s";
@@ -245,7 +246,8 @@ void write_table(const fs::path& file, const std::vector<ShapeResult>& results) 
   md << "# LASA on the 4-dof WAM\n\n";
   md << "Task-space GP-MPC, N = 45, 100 Hz, 10 % model error, disturbance observer on unless said.\n\n";
   md << "## Table I: mean joint torque [N·m], paper vs measured\n\n";
-  md << "| shape | paper R=0 | paper R=0.005 | paper R=0.005, vel ×10 | R=0 | R=0.005 | R=0.005, vel ×10 | constrained | "
+  md << "| shape | paper R=0 | paper R=0.005 | paper R=0.005, vel ×10 | R=0 | R=0.005 | R=0.005, vel ×10 | constrained "
+        "| "
         "trend (cost lowers, vel ×10 raises) |\n|---|---:|---:|---:|---:|---:|---:|---:|---|\n";
   for (const auto& r : results) {
     if (!r.ok) continue;
@@ -304,7 +306,8 @@ void write_table(const fs::path& file, const std::vector<ShapeResult>& results) 
     }
     md << " |\n";
   }
-  md << "\n## Tracking: max over time of |error| / exemplar std (plane axes), RMSE [mm], step p99 [µs] wall (thread CPU)\n\n"
+  md << "\n## Tracking: max over time of |error| / exemplar std (plane axes), RMSE [mm], step p99 [µs] wall (thread "
+        "CPU)\n\n"
         "| shape | R=0 | R=0.005 | vel ×10 | constrained | constrained, vel ×100 | RMSE R=0.005 | p99 R=0.005 | "
         "relaxed / fallback steps (all runs) |\n|---|---:|---:|---:|---:|---:|---:|---:|---|\n";
   for (const auto& r : results) {
@@ -318,7 +321,8 @@ void write_table(const fs::path& file, const std::vector<ShapeResult>& results) 
     }
     const auto c = r.runs.find(run_key(core::LasaRun::kTorqueCost, true));
     md << " | " << (c != r.runs.end() ? fmt(1e3 * c->second.rmse_m) : "-") << " | "
-       << (c != r.runs.end() ? fmt(c->second.step_us_p99, 0) + " (CPU " + fmt(c->second.step_cpu_us_p99, 0) + ")" : "-") << " | " << relaxed << " / " << fallback << " |\n";
+       << (c != r.runs.end() ? fmt(c->second.step_us_p99, 0) + " (CPU " + fmt(c->second.step_cpu_us_p99, 0) + ")" : "-")
+       << " | " << relaxed << " / " << fallback << " |\n";
   }
   md << "\n## Fig. 5: the constrained shape, default weights (red) against the velocity cost ×100 near the limit "
         "(green), observer off / on\n\n"
@@ -342,7 +346,8 @@ void write_table(const fs::path& file, const std::vector<ShapeResult>& results) 
     }
   }
   md << "\n## Variance removed by the time axis (relative to the demos as recorded)\n\n"
-        "| shape | as recorded [mm²] | normalised [mm²] | removed | DTW [mm²] | removed |\n|---|---:|---:|---:|---:|---:|\n";
+        "| shape | as recorded [mm²] | normalised [mm²] | removed | DTW [mm²] | removed "
+        "|\n|---|---:|---:|---:|---:|---:|\n";
   for (const auto& r : results) {
     if (!r.ok) continue;
     md << "| " << r.shape << " | " << fmt(r.variance.as_recorded, 1) << " | " << fmt(r.variance.normalised, 1) << " | "
@@ -371,7 +376,8 @@ void write_table(const fs::path& file, const std::vector<ShapeResult>& results) 
   if (failing == 0) md << "Every shape meets both claims.\n";
   if (missed_along_normal_only)
     md << "\nWhere a goal is missed along the plane's normal alone: the torque cost lets the tool sag along "
-          "the normal, whose target is prescribed (std " << 1e3 * core::lasa_wam_mapping().normal_std_m
+          "the normal, whose target is prescribed (std "
+       << 1e3 * core::lasa_wam_mapping().normal_std_m
        << " mm) rather than demonstrated, and a raised velocity weight slows its return within the settle.\n";
 }
 
@@ -391,8 +397,8 @@ int run_lasa_config(const LasaConfigRun& o) {
     const core::LasaWorkspaceMapping mapping = core::lasa_wam_mapping();
     const core::SkillSpec& spec = config.skill;
     const std::string key = run_key(config.demonstrations.lasa_run, spec.disturbance_observer);
-    const std::string shape = stats.name.empty() ? fs::path(config.demonstrations.resolved_file).stem().string()
-                                                 : stats.name;
+    const std::string shape =
+        stats.name.empty() ? fs::path(config.demonstrations.resolved_file).stem().string() : stats.name;
     fs::create_directories(o.out_dir);
     std::vector<LasaTraceRow> trace;
     LasaRunMetrics m;
@@ -408,9 +414,12 @@ int run_lasa_config(const LasaConfigRun& o) {
                        LcmChannels{config.run.state_channel, config.run.command_channel, config.run.status_channel});
       m = lasa_metrics(config.world, spec, stats, mapping, run.table, &trace);
       summary["source"] = "lcm-log";
-      summary["lcm_log"] = {{"file", o.lcm_log.string()},         {"controller_steps", run.table.rows.size()},
-                            {"lost_states", run.lost_states},     {"lost_commands", run.lost_commands},
-                            {"lost_statuses", run.lost_statuses}, {"steps_without_state", run.steps_without_state},
+      summary["lcm_log"] = {{"file", o.lcm_log.string()},
+                            {"controller_steps", run.table.rows.size()},
+                            {"lost_states", run.lost_states},
+                            {"lost_commands", run.lost_commands},
+                            {"lost_statuses", run.lost_statuses},
+                            {"steps_without_state", run.steps_without_state},
                             {"safe_hold_steps", run.safe_hold_steps},
                             {"daemon_deadline_misses", run.deadline_misses},
                             {"not_in_protocol", {"step_cpu_us (thread CPU time)", "velocity_raised_steps"}}};
@@ -431,8 +440,7 @@ int run_lasa_config(const LasaConfigRun& o) {
               << " mm, err/std " << m.max_err_over_std << ", |tau| " << m.mean_abs_tau_nm << " N.m" << std::defaultfloat
               << '\n';
     if (o.plot && !o.plot_script.empty()) {
-      const std::string command = find_python() + " \"" + o.plot_script.string() + "\" \"" +
-                                  o.out_dir.string() + "\"";
+      const std::string command = find_python() + " \"" + o.plot_script.string() + "\" \"" + o.out_dir.string() + "\"";
       if (std::system(command.c_str()) != 0) {
         std::cerr << "  plotting failed (" << command << ")\n";
         return 1;
@@ -469,7 +477,8 @@ int run_lasa_experiment(const LasaExperimentOptions& options) {
     std::cerr << "[" << i + 1 << "/" << shapes.size() << "] " << shapes[i] << '\n';
     results.push_back(run_shape(shapes[i], options, lasa_dir));
     if (!results.back().ok) ++failed;
-    json entry = results.back().ok ? results.back().summary : json{{"shape", shapes[i]}, {"error", results.back().error}};
+    json entry =
+        results.back().ok ? results.back().summary : json{{"shape", shapes[i]}, {"error", results.back().error}};
     entry["failed_claims"] = failed_claims(results.back());
     all["shapes"][shapes[i]] = entry;
   }

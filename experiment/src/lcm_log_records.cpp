@@ -12,7 +12,6 @@
 #include <gpmpc/arm_state_t.hpp>
 #include <gpmpc/controller_status_t.hpp>
 
-
 namespace gpmpc::experiment {
 namespace {
 
@@ -179,8 +178,8 @@ LogRun read_lcm_log(const std::string& path, const core::World& world, const cor
   }
   if (run.table.rows.empty())
     throw std::runtime_error(path + ": no controller step of the skill in the log (" + std::to_string(run.statuses) +
-                             " statuses, " + std::to_string(run.commands) + " commands, " +
-                             std::to_string(run.states) + " states)");
+                             " statuses, " + std::to_string(run.commands) + " commands, " + std::to_string(run.states) +
+                             " states)");
   fill_true_outputs(world, spec, run.table);
   fill_gp_statistics(spec, run.table);
   run.missing_fields = {"max_slack", "fallback kind (only its flag is sent)", "gp_read_us", "condense_us", "qp_us"};

@@ -20,7 +20,8 @@ double step_time(const MetricsSpec& spec, double t_s) noexcept {
 
 // Running sums of squared and absolute errors per output.
 struct ErrorAccumulator {
-  explicit ErrorAccumulator(int ny) : sum_sq(static_cast<std::size_t>(ny), 0.0), max_abs(static_cast<std::size_t>(ny), 0.0) {}
+  explicit ErrorAccumulator(int ny)
+      : sum_sq(static_cast<std::size_t>(ny), 0.0), max_abs(static_cast<std::size_t>(ny), 0.0) {}
   void add(const Eigen::VectorXd& e) {
     for (std::size_t i = 0; i < sum_sq.size(); ++i) {
       const double v = e(static_cast<Eigen::Index>(i));
@@ -64,14 +65,17 @@ json region_entry(const MetricsSpec& spec, const RecordTable& table, const std::
     if (step_time(spec, r.t_s) < entry - spec.tolerance_s) continue;
     if (first_max_torque.is_null())
       for (int j = 0; j < r.tau_nm.size(); ++j)
-        if (std::abs(r.tau_nm(j)) >= at_limit * spec.torque_limit_nm[static_cast<std::size_t>(j)]) first_max_torque = r.t_s;
+        if (std::abs(r.tau_nm(j)) >= at_limit * spec.torque_limit_nm[static_cast<std::size_t>(j)])
+          first_max_torque = r.t_s;
     const bool below = errors[k].cwiseAbs().maxCoeff() < spec.convergence_threshold;
     if (below && first_converged.is_null()) first_converged = r.t_s;
     if (below && !converged_to_end) stays_converged = r.t_s;
     converged_to_end = below;
   }
   if (!converged_to_end) stays_converged = nullptr;
-  const auto after = [](const json& t, double origin) { return t.is_null() ? json(nullptr) : json(t.get<double>() - origin); };
+  const auto after = [](const json& t, double origin) {
+    return t.is_null() ? json(nullptr) : json(t.get<double>() - origin);
+  };
   return json{{"entry_s", entry},
               {"low_variance_start_s", start},
               {"first_max_torque_s", first_max_torque},
@@ -174,7 +178,8 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
       if (beyond >= -spec.limit_active_tolerance) ++limit_active[k];
     }
     for (int j = 0; j < nq; ++j)
-      max_abs_tau[static_cast<std::size_t>(j)] = std::max(max_abs_tau[static_cast<std::size_t>(j)], std::abs(r.tau_nm(j)));
+      max_abs_tau[static_cast<std::size_t>(j)] =
+          std::max(max_abs_tau[static_cast<std::size_t>(j)], std::abs(r.tau_nm(j)));
     if (std::isfinite(spec.free_swing_end_s) &&
         t_step + spec.horizon * spec.period_s < spec.free_swing_end_s - spec.tolerance_s) {
       free_swing_tau = std::max(free_swing_tau, r.tau_nm.cwiseAbs().maxCoeff());
@@ -194,8 +199,8 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
   }
 
   const auto timing = [](const std::vector<double>& v) {
-    return json{{"median", percentile(v, 50.0)}, {"p99", percentile(v, 99.0)},
-                {"max", *std::max_element(v.begin(), v.end())}};
+    return json{
+        {"median", percentile(v, 50.0)}, {"p99", percentile(v, 99.0)}, {"max", *std::max_element(v.begin(), v.end())}};
   };
   const std::vector<std::string>& names = table.output_names;
   json m = json::object();
@@ -243,7 +248,8 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
       throw std::invalid_argument("metrics: torque_limit_nm has the wrong size");
     double tau_violation = 0.0;
     for (int j = 0; j < nq; ++j)
-      tau_violation = std::max(tau_violation, max_abs_tau[static_cast<std::size_t>(j)] - spec.torque_limit_nm[static_cast<std::size_t>(j)]);
+      tau_violation = std::max(
+          tau_violation, max_abs_tau[static_cast<std::size_t>(j)] - spec.torque_limit_nm[static_cast<std::size_t>(j)]);
     v["tau_nm"] = tau_violation;
   }
   m["max_violation"] = v;

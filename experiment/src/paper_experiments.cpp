@@ -21,8 +21,8 @@ using Family = setup::PlanarFamily;
 Family family_of(const std::string& base) {
   const setup::BuiltinSkill* entry = setup::find_builtin_skill(base);
   if (entry == nullptr)
-    throw std::invalid_argument("no planar experiment starts from base '" + base + "' (known: " +
-                                setup::quoted_builtin_names() + ")");
+    throw std::invalid_argument("no planar experiment starts from base '" + base +
+                                "' (known: " + setup::quoted_builtin_names() + ")");
   return entry->family;
 }
 
@@ -41,7 +41,7 @@ std::array<double, 2> rate(const Reference& reference, double t_s, double begin_
 // reference stops (it is held after), whatever duration the run has.
 template <class Reference>
 std::function<void(double, Eigen::Ref<Eigen::VectorXd>, Eigen::Ref<Eigen::VectorXd>)> sampled(Reference reference,
-                                                                                            double end_s) {
+                                                                                              double end_s) {
   return [reference, end_s](double t, Eigen::Ref<Eigen::VectorXd> y, Eigen::Ref<Eigen::VectorXd> yd) {
     const auto p = reference(t);
     const auto v = rate(reference, t, 0.0, end_s);
@@ -71,7 +71,8 @@ json per_output(const core::SkillSpec& s, Get get) {
 // The symmetric saturation of each joint: what the simulator clips to.
 std::vector<double> torque_saturation(const core::SkillSpec& s) {
   std::vector<double> out;
-  for (std::size_t j = 0; j < s.torque_max_nm.size(); ++j) out.push_back(std::min(-s.torque_min_nm[j], s.torque_max_nm[j]));
+  for (std::size_t j = 0; j < s.torque_max_nm.size(); ++j)
+    out.push_back(std::min(-s.torque_min_nm[j], s.torque_max_nm[j]));
   return out;
 }
 
@@ -213,16 +214,17 @@ json planar_task_reachability(const core::World& w, const core::SkillSpec& s,
     printed_reachable += std::hypot(printed[0], printed[1]) <= reach ? 1 : 0;
   }
   const double n = steps + 1;
-  return json{{"samples", steps + 1},
-              {"grid", "the control grid t_k = k * " + format(s.period_s) + " s over [0, " + format(s.duration_s) + "] s"},
-              {"reach_m", reach},
-              {"reachable", reachable / n},
-              {"within_task_limits", within / n},
-              {"reachable_and_within_limits", both / n},
-              {"joint_limit_note",
-               "within_task_limits also asks the joint limits (q2 <= 2 rad) on the elbow branch q2 >= 0 that the "
-               "start takes"},
-              {"as_printed_base_at_origin_reachable", printed_reachable / n}};
+  return json{
+      {"samples", steps + 1},
+      {"grid", "the control grid t_k = k * " + format(s.period_s) + " s over [0, " + format(s.duration_s) + "] s"},
+      {"reach_m", reach},
+      {"reachable", reachable / n},
+      {"within_task_limits", within / n},
+      {"reachable_and_within_limits", both / n},
+      {"joint_limit_note",
+       "within_task_limits also asks the joint limits (q2 <= 2 rad) on the elbow branch q2 >= 0 that the "
+       "start takes"},
+      {"as_printed_base_at_origin_reachable", printed_reachable / n}};
 }
 
 Experiment experiment_from_config(const setup::SystemConfig& config) {
@@ -269,8 +271,7 @@ Experiment experiment_from_config(const setup::SystemConfig& config) {
     if (!m.limits.empty()) e.description["limits"] = limits_json(m.limits);
   } else {
     const core::PlanarTaskPlacement placement = config.placement;
-    e.reference = sampled([placement](double t) { return core::placed_task_reference(t, placement); },
-                          base.duration_s);
+    e.reference = sampled([placement](double t) { return core::placed_task_reference(t, placement); }, base.duration_s);
     const double noise_std = std::sqrt(s.outputs[0].training.noise_variances.front());
     e.description.update(json{
         {"paper_section", "IV.A.2"},
@@ -297,7 +298,9 @@ Experiment experiment_from_config(const setup::SystemConfig& config) {
   return e;
 }
 
-Experiment planar_joint_experiment(bool disturbance_observer) { return paper_experiment("planar-joint", disturbance_observer); }
+Experiment planar_joint_experiment(bool disturbance_observer) {
+  return paper_experiment("planar-joint", disturbance_observer);
+}
 
 Experiment planar_task_experiment(double velocity_weight, bool disturbance_observer) {
   setup::SystemConfig config = setup::builtin_config(velocity_weight > 1.0 ? "planar-task-vel100" : "planar-task");

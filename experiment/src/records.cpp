@@ -21,8 +21,12 @@ struct OutputColumn {
   Eigen::VectorXd StepRecord::*field;
 };
 const OutputColumn kOutputColumns[] = {
-    {"y_", &StepRecord::y},           {"yd_", &StepRecord::yd},           {"ref_", &StepRecord::y_ref},
-    {"ref_rate_", &StepRecord::yd_ref}, {"gp_mean_", &StepRecord::gp_mean}, {"gp_std_", &StepRecord::gp_std},
+    {"y_", &StepRecord::y},
+    {"yd_", &StepRecord::yd},
+    {"ref_", &StepRecord::y_ref},
+    {"ref_rate_", &StepRecord::yd_ref},
+    {"gp_mean_", &StepRecord::gp_mean},
+    {"gp_std_", &StepRecord::gp_std},
     {"gp_vel_mean_", &StepRecord::gp_velocity_mean},
 };
 struct JointColumn {
@@ -32,9 +36,9 @@ struct JointColumn {
 };
 const JointColumn kJointColumns[] = {
     {"q", "_rad", &StepRecord::q_rad}, {"qd", "_radps", &StepRecord::qd_radps}, {"tau", "_nm", &StepRecord::tau_nm}};
-const char* const kTrailingColumns[] = {"qp_status", "qp_iterations", "active_set_size", "relaxed",
-                                        "max_slack", "fallback",      "torque_clipped",  "gp_read_us",
-                                        "condense_us", "qp_us",       "total_us"};
+const char* const kTrailingColumns[] = {"qp_status",   "qp_iterations", "active_set_size", "relaxed",
+                                        "max_slack",   "fallback",      "torque_clipped",  "gp_read_us",
+                                        "condense_us", "qp_us",         "total_us"};
 
 template <class Enum>
 Enum parse_enum(const std::string& text, std::initializer_list<Enum> values, const char* what) {
@@ -200,11 +204,11 @@ RecordTable read_csv(std::istream& in) {
       for (int j = 0; j < nq; ++j) (r.*col.field)(j) = number();
     for (const auto& col : kOutputColumns)
       for (int i = 0; i < ny; ++i) (r.*col.field)(i) = number();
-    r.qp_status = parse_enum(cells[c++],
-                             {core::QpStatus::kOptimal, core::QpStatus::kIterationLimit, core::QpStatus::kTimeLimit,
-                              core::QpStatus::kInfeasible, core::QpStatus::kNumericalFailure,
-                              core::QpStatus::kNotSetUp},
-                             "QP status");
+    r.qp_status =
+        parse_enum(cells[c++],
+                   {core::QpStatus::kOptimal, core::QpStatus::kIterationLimit, core::QpStatus::kTimeLimit,
+                    core::QpStatus::kInfeasible, core::QpStatus::kNumericalFailure, core::QpStatus::kNotSetUp},
+                   "QP status");
     r.qp_iterations = static_cast<int>(number());
     r.active_set_size = static_cast<int>(number());
     r.relaxed = number() != 0.0;

@@ -108,7 +108,8 @@ core::DemonstrationSet read_demonstrations_csv(const std::filesystem::path& file
   if (demos.empty()) ctx.fail("has no data rows");
   long expected = 0;
   for (auto& [index, demo] : demos) {
-    if (index != expected) ctx.fail("demo " + std::to_string(expected) + " has no rows (indices must run 0, 1, 2, ...)");
+    if (index != expected)
+      ctx.fail("demo " + std::to_string(expected) + " has no rows (indices must run 0, 1, 2, ...)");
     if (demo.times_s.size() < 2) ctx.fail("demo " + std::to_string(index) + " has fewer than two rows");
     set.demos.push_back(std::move(demo));
     ++expected;

@@ -42,8 +42,7 @@ class QpseqReader::Tokenizer {
     }
     if (c == kEnd) return token_;
     token_line_ = line_;
-    while (c != kEnd && c != ' ' && c != '\t' && c != '\r' && c != '\n' && c != '\f' && c != '\v' &&
-           c != '#') {
+    while (c != kEnd && c != ' ' && c != '\t' && c != '\r' && c != '\n' && c != '\f' && c != '\v' && c != '#') {
       token_.push_back(static_cast<char>(c));
       c = get();
     }
@@ -58,8 +57,8 @@ class QpseqReader::Tokenizer {
 
   [[noreturn]] void fail(const std::string& expected, const std::string& found) const {
     std::ostringstream out;
-    out << path_ << ":" << token_line_ << ": token " << token_number_ << ": expected " << expected
-        << ", found " << (found.empty() ? std::string("end of file") : "'" + found + "'");
+    out << path_ << ":" << token_line_ << ": token " << token_number_ << ": expected " << expected << ", found "
+        << (found.empty() ? std::string("end of file") : "'" + found + "'");
     throw FormatError(out.str());
   }
 
@@ -130,8 +129,7 @@ class QpseqReader::Tokenizer {
   long token_number_ = 0;
 };
 
-QpseqReader::QpseqReader(const std::string& path)
-    : path_(path), tokens_(std::make_unique<Tokenizer>(path)) {
+QpseqReader::QpseqReader(const std::string& path) : path_(path), tokens_(std::make_unique<Tokenizer>(path)) {
   tokens_->expect_keyword("qpseq");
   const int version = tokens_->count("a format version");
   if (version != 1) tokens_->fail("format version 1", std::to_string(version));

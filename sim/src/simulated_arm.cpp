@@ -63,8 +63,7 @@ class IntegratedArm final : public SimulatedArm {
   static_assert(kNq <= kMaxJoints, "arm_state_t carries at most 8 joints");
   using JointVec = typename Model::JointVec;
 
-  IntegratedArm(const Model& model, const IntegratorSettings<kNq>& settings)
-      : integrator_(model, settings) {
+  IntegratedArm(const Model& model, const IntegratorSettings<kNq>& settings) : integrator_(model, settings) {
     q_.fill(0.0);
     qd_.fill(0.0);
   }
@@ -89,8 +88,7 @@ class IntegratedArm final : public SimulatedArm {
     copy_state();
   }
 
-  bool hold_step(double damping_nms, const TorqueLimits& limits,
-                 JointArray& last_tau_nm) noexcept override {
+  bool hold_step(double damping_nms, const TorqueLimits& limits, JointArray& last_tau_nm) noexcept override {
     bool clipped = false;
     JointArray tau{};
     for (int n = 0; n < integrator_.substeps_per_period(); ++n) {
@@ -110,9 +108,7 @@ class IntegratedArm final : public SimulatedArm {
   const JointArray& qd_radps() const noexcept override { return qd_; }
   core::Vector3 tool_position() const noexcept override { return integrator_.model().tool_position(integrator_.q()); }
   std::int64_t substeps() const noexcept override { return substeps_; }
-  int substeps_per_period() const noexcept override {
-    return integrator_.substeps_per_period();
-  }
+  int substeps_per_period() const noexcept override { return integrator_.substeps_per_period(); }
 
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 

@@ -11,28 +11,20 @@ namespace gpmpc::sim {
 
 const char* to_string(SimMode mode) noexcept {
   switch (mode) {
-    case SimMode::kRealtime:
-      return "realtime";
-    case SimMode::kLockstep:
-      return "lockstep";
+    case SimMode::kRealtime: return "realtime";
+    case SimMode::kLockstep: return "lockstep";
   }
   return "unknown";
 }
 
 const char* to_string(CommandVerdict verdict) noexcept {
   switch (verdict) {
-    case CommandVerdict::kAccepted:
-      return "accepted";
-    case CommandVerdict::kDecodeFailure:
-      return "decode_failure";
-    case CommandVerdict::kWrongJointCount:
-      return "wrong_joint_count";
-    case CommandVerdict::kNonFiniteTorque:
-      return "non_finite_torque";
-    case CommandVerdict::kDuplicate:
-      return "duplicate";
-    case CommandVerdict::kStale:
-      return "stale";
+    case CommandVerdict::kAccepted: return "accepted";
+    case CommandVerdict::kDecodeFailure: return "decode_failure";
+    case CommandVerdict::kWrongJointCount: return "wrong_joint_count";
+    case CommandVerdict::kNonFiniteTorque: return "non_finite_torque";
+    case CommandVerdict::kDuplicate: return "duplicate";
+    case CommandVerdict::kStale: return "stale";
   }
   return "unknown";
 }
@@ -60,18 +52,14 @@ Simulator::Simulator(const core::World& world, const core::SkillSpec& spec, cons
     : settings_(settings), publisher_(publisher) {
   const double period_us = settings.control_period_s * 1e6;
   if (!(std::isfinite(period_us) && period_us >= 1.0))
-    fail("control_period_s must be finite and >= 1 us, got " +
-         std::to_string(settings.control_period_s));
+    fail("control_period_s must be finite and >= 1 us, got " + std::to_string(settings.control_period_s));
   period_us_ = std::llround(period_us);
   if (std::abs(period_us - static_cast<double>(period_us_)) > 1e-6)
-    fail("control_period_s must be a whole number of microseconds, got " +
-         std::to_string(settings.control_period_s));
+    fail("control_period_s must be a whole number of microseconds, got " + std::to_string(settings.control_period_s));
   if (!(std::isfinite(settings.command_timeout_s) && settings.command_timeout_s > 0.0))
-    fail("command_timeout_s must be finite and > 0, got " +
-         std::to_string(settings.command_timeout_s));
+    fail("command_timeout_s must be finite and > 0, got " + std::to_string(settings.command_timeout_s));
   if (!(std::isfinite(settings.hold_damping_nms) && settings.hold_damping_nms >= 0.0))
-    fail("hold_damping_nms must be finite and >= 0, got " +
-         std::to_string(settings.hold_damping_nms));
+    fail("hold_damping_nms must be finite and >= 0, got " + std::to_string(settings.hold_damping_nms));
   if (settings.recent_states < 1 || settings.recent_states > kPublishTimeRing)
     fail("recent_states must be in [1, " + std::to_string(kPublishTimeRing) + "], got " +
          std::to_string(settings.recent_states));
@@ -88,8 +76,7 @@ Simulator::Simulator(const core::World& world, const core::SkillSpec& spec, cons
     fail(e.what());
   }
   for (int i = 0; i < num_joints_; ++i)
-    if (!(std::isfinite(q0[i]) && std::isfinite(qd0[i])))
-      fail("q0_rad and qd0_radps must be finite");
+    if (!(std::isfinite(q0[i]) && std::isfinite(qd0[i]))) fail("q0_rad and qd0_radps must be finite");
   arm_->reset(q0, qd0);
 
   state_.num_joints = static_cast<std::int8_t>(num_joints_);
@@ -99,9 +86,7 @@ Simulator::Simulator(const core::World& world, const core::SkillSpec& spec, cons
 
 Simulator::~Simulator() = default;
 
-double Simulator::time_s() const noexcept {
-  return static_cast<double>(state_.utime) * 1e-6;
-}
+double Simulator::time_s() const noexcept { return static_cast<double>(state_.utime) * 1e-6; }
 
 double Simulator::hold_time_s() const noexcept {
   return static_cast<double>(counters_.hold_periods) * static_cast<double>(period_us_) * 1e-6;
@@ -127,8 +112,7 @@ CommandVerdict Simulator::on_command(const void* data, int size, double now_s) n
     if (!std::isfinite(command_.tau[i])) return ignore(CommandVerdict::kNonFiniteTorque);
 
   const std::int64_t answered = command_.state_seq;
-  if (answered >= 0 && answered <= last_accepted_state_seq_)
-    return ignore(CommandVerdict::kDuplicate);
+  if (answered >= 0 && answered <= last_accepted_state_seq_) return ignore(CommandVerdict::kDuplicate);
   const std::int64_t latest = state_.seq;
   const std::int64_t oldest_recent = latest - settings_.recent_states + 1;
   const bool recent = started_ && answered >= 0 && answered <= latest && answered >= oldest_recent &&
@@ -189,8 +173,7 @@ void Simulator::republish() noexcept {
   ++counters_.states_republished;
 }
 
-void Simulator::publish_new_state(const JointArray& applied_nm, bool saturated,
-                                  double now_s) noexcept {
+void Simulator::publish_new_state(const JointArray& applied_nm, bool saturated, double now_s) noexcept {
   if (saturated) ++counters_.saturated_periods;
   ++state_.seq;
   // Simulated time from the substep count: exact, and the same in both modes.

@@ -23,8 +23,7 @@ class Reader {
     throw core::SetupError("wam4 parameters " + path_ + ": key '" + key + "': " + problem);
   }
 
-  const json& member(const json& object, const std::string& parent,
-                     const std::string& name) const {
+  const json& member(const json& object, const std::string& parent, const std::string& name) const {
     const std::string key = parent.empty() ? name : parent + "." + name;
     if (!object.is_object()) fail(parent, "expected an object");
     const auto it = object.find(name);
@@ -32,8 +31,7 @@ class Reader {
     return *it;
   }
 
-  const json& element(const json& array, const std::string& key, std::size_t index,
-                      std::size_t expected_size) const {
+  const json& element(const json& array, const std::string& key, std::size_t index, std::size_t expected_size) const {
     if (!array.is_array() || array.size() != expected_size)
       fail(key, "expected an array of " + std::to_string(expected_size));
     return array[index];
@@ -53,8 +51,7 @@ class Reader {
   core::Vector3 vector3(const json& value, const std::string& key) const {
     core::Vector3 v;
     for (std::size_t i = 0; i < 3; ++i)
-      v(static_cast<Eigen::Index>(i)) =
-          number(element(value, key, i, 3), key + "[" + std::to_string(i) + "]");
+      v(static_cast<Eigen::Index>(i)) = number(element(value, key, i, 3), key + "[" + std::to_string(i) + "]");
     return v;
   }
 
@@ -76,8 +73,8 @@ class Reader {
 
 }  // namespace
 
-core::SerialArmParameters<core::kWam4Joints> load_wam4_parameters(
-    const std::string& path, const core::Wam4Options& options) {
+core::SerialArmParameters<core::kWam4Joints> load_wam4_parameters(const std::string& path,
+                                                                  const core::Wam4Options& options) {
   const Reader reader(path);
   std::ifstream file(path);
   if (!file) throw core::SetupError("wam4 parameters " + path + ": cannot open the file");
@@ -105,8 +102,7 @@ core::SerialArmParameters<core::kWam4Joints> load_wam4_parameters(
     p.dh[i].theta_offset_rad = reader.number(row, key, "theta_offset");
   }
 
-  const bool physical =
-      options.products_of_inertia == core::Wam4ProductsOfInertia::kPhysicalTensor;
+  const bool physical = options.products_of_inertia == core::Wam4ProductsOfInertia::kPhysicalTensor;
   const char* tensor_name = physical ? "inertia_tensor_com" : "inertia_tensor_com_as_in_libbarrett";
   const json& links = reader.member(document, "", "links");
   for (std::size_t i = 0; i < kJoints; ++i) {
@@ -114,8 +110,7 @@ core::SerialArmParameters<core::kWam4Joints> load_wam4_parameters(
     const json& link = reader.element(links, "links", i, kJoints);
     p.links[i].mass_kg = reader.number(link, key, "mass");
     p.links[i].com_m = reader.vector3(reader.member(link, key, "com"), key + ".com");
-    p.links[i].inertia_com_kgm2 =
-        reader.matrix3(reader.member(link, key, tensor_name), key + "." + tensor_name);
+    p.links[i].inertia_com_kgm2 = reader.matrix3(reader.member(link, key, tensor_name), key + "." + tensor_name);
   }
 
   // The tool point is the origin of the fixed tool transform
@@ -128,27 +123,23 @@ core::SerialArmParameters<core::kWam4Joints> load_wam4_parameters(
     const json& alternatives = reader.member(tool, "tool", "alternatives");
     tool_d = reader.number(alternatives, "tool.alternatives", "libbarrett_toolplate_d");
   }
-  p.tool_point_m =
-      core::Vector3(tool_a * std::cos(tool_theta), tool_a * std::sin(tool_theta), tool_d);
+  p.tool_point_m = core::Vector3(tool_a * std::cos(tool_theta), tool_a * std::sin(tool_theta), tool_d);
 
   if (options.rotor_inertia == core::Wam4RotorInertia::kReflectedDiagonal) {
     const std::string key = "transmission.rotor_inertia_joint_space_diagonal";
     const json& transmission = reader.member(document, "", "transmission");
-    const json& rotor =
-        reader.member(transmission, "transmission", "rotor_inertia_joint_space_diagonal");
+    const json& rotor = reader.member(transmission, "transmission", "rotor_inertia_joint_space_diagonal");
     for (std::size_t i = 0; i < kJoints; ++i)
       p.rotor_inertia_kgm2(static_cast<Eigen::Index>(i)) =
           reader.number(reader.element(rotor, key, i, kJoints), key + "[" + std::to_string(i) + "]");
   }
 
   const json& conventions = reader.member(document, "", "conventions");
-  p.gravity_mps2 = reader.vector3(
-      reader.member(conventions, "conventions", "gravity_vector_in_frame0"),
-      "conventions.gravity_vector_in_frame0");
+  p.gravity_mps2 = reader.vector3(reader.member(conventions, "conventions", "gravity_vector_in_frame0"),
+                                  "conventions.gravity_vector_in_frame0");
 
   const core::ParameterCheck check = core::check_parameters(p);
-  if (!check.ok())
-    throw core::SetupError("wam4 parameters " + path + ": " + core::describe(check));
+  if (!check.ok()) throw core::SetupError("wam4 parameters " + path + ": " + core::describe(check));
   return p;
 }
 

@@ -20,11 +20,11 @@
 #include "support/allocation_counter.hpp"
 
 using namespace gpmpc::daemon;
-using gpmpc::setup::builtin_config;
-using gpmpc::setup::SystemConfig;
 using gpmpc::arm_command_t;
 using gpmpc::arm_state_t;
 using gpmpc::controller_status_t;
+using gpmpc::setup::builtin_config;
+using gpmpc::setup::SystemConfig;
 
 namespace {
 
@@ -123,7 +123,8 @@ class SpyController final : public gpmpc::core::SkillController {
     inner_->reset();
   }
   void set_hold_damping(double damping_nms) noexcept override { inner_->set_hold_damping(damping_nms); }
-  void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> tau) const noexcept override {
+  void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q,
+                     Eigen::Ref<Eigen::VectorXd> tau) const noexcept override {
     inner_->model_gravity(q, tau);
   }
   const gpmpc::core::TimeGp& gp(int output) const override { return inner_->gp(output); }
@@ -331,18 +332,18 @@ TEST_CASE("each rejection cause is counted under its index", "[daemon]") {
   }
   SECTION("stale, duplicate, re-published, replayed") {
     f.period_with_state(11);
-    f.feed(planar_state(10, 100'000));  // one behind: late
+    f.feed(planar_state(10, 100'000));       // one behind: late
     f.feed(planar_state(11, 110'000, 0.3));  // same seq, other contents
-    f.feed(planar_state(11, 110'000));  // byte-identical: a re-publish
-    f.period_with_state(500);  // seq may skip ahead (lost messages)
-    f.feed(planar_state(0, 0));  // far behind: an old sender or a log
+    f.feed(planar_state(11, 110'000));       // byte-identical: a re-publish
+    f.period_with_state(500);                // seq may skip ahead (lost messages)
+    f.feed(planar_state(0, 0));              // far behind: an old sender or a log
     CHECK(rejected()[C::REJECT_SEQ_STALE] == 1);
     CHECK(rejected()[C::REJECT_SEQ_DUPLICATE] == 1);
     CHECK(rejected()[C::REJECT_SEQ_REPLAYED] == 1);
     CHECK(f.loop->validator().republished() == 1);
   }
   SECTION("time jumps") {
-    f.feed(planar_state(11, 99'000));  // backwards
+    f.feed(planar_state(11, 99'000));               // backwards
     f.feed(planar_state(11, 110'000 + 1'000'001));  // 1 s beyond one period
     f.feed(planar_state(12, 120'000 + 1'000'000));  // within the allowance
     CHECK(rejected()[C::REJECT_TIME_JUMP] == 2);
@@ -602,8 +603,7 @@ TEST_CASE("repeat: the controller is reset when the skill starts again, its firs
   SpyState spy;
   LoopFixture f(observer_config(), loop_options(true, 0.5), &spy);
   const int resets = spy.resets;
-  const auto cycle_steps =
-      static_cast<std::int64_t>(std::llround((observer_config().skill.duration_s + 0.5) / 0.01));
+  const auto cycle_steps = static_cast<std::int64_t>(std::llround((observer_config().skill.duration_s + 0.5) / 0.01));
   std::int64_t k = 0;
   bool estimate_before = false;  // the step before the repetition had a disturbance estimate
   for (; k <= cycle_steps + 10 && f.loop->counters().repetitions == 0; ++k) {
@@ -623,8 +623,8 @@ TEST_CASE("status decimation", "[daemon]") {
   options.status_every = 5;
   RecordingSink sink;
   ManualClock clock;
-  ControlLoop loop(LoopFixture::config(), gpmpc::core::make_skill_controller(LoopFixture::config().skill), sink,
-                   clock, options);
+  ControlLoop loop(LoopFixture::config(), gpmpc::core::make_skill_controller(LoopFixture::config().skill), sink, clock,
+                   options);
   for (int k = 0; k < 23; ++k) loop.step();
   CHECK(sink.statuses() == 5);
 }
@@ -675,8 +675,7 @@ TEST_CASE("status: each QP status is published under its QP_* code and logged wh
   CHECK(f.loop->counters().qp_not_optimal == 5);
 }
 
-TEST_CASE("flags: FLAG_QP_RELAXED, FLAG_TORQUE_CLIPPED and FLAG_FALLBACK follow the controller's output",
-          "[daemon]") {
+TEST_CASE("flags: FLAG_QP_RELAXED, FLAG_TORQUE_CLIPPED and FLAG_FALLBACK follow the controller's output", "[daemon]") {
   using gpmpc::core::MpcFallback;
   using C = controller_status_t;
   struct Case {

@@ -46,7 +46,7 @@ TEST_CASE("latency histogram: whole-run percentiles in 1 us bins, overflow kept,
   CHECK(h.count() == 102);
   // Rank ceil(0.5 · 102) = 51: the sample 49.5 (after the -3 clamped to 0), in bin [49, 50).
   CHECK(h.percentile_us(50) == 50.0);
-  CHECK(h.percentile_us(99) == 100.0);   // rank 101: the sample 99.5
+  CHECK(h.percentile_us(99) == 100.0);     // rank 101: the sample 99.5
   CHECK(h.percentile_us(100) == 5000.25);  // the overflow sample: its exact value
   CHECK(h.max_us() == 5000.25);
   CHECK(h.percentile_us(0) == 1.0);  // rank 1: the clamped 0

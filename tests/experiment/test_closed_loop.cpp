@@ -32,7 +32,8 @@ TEST_CASE("planar-joint: free swing, maximum torque as the low-variance region e
   CHECK(s["rmse_rad"]["low_steady"]["q1"].get<double>() <= 0.018);
   CHECK(s["rmse_rad"]["low_steady"]["q2"].get<double>() <= 0.0063);
   // The middle region trades tracking for torque: looser than the low region.
-  for (const char* q : {"q1", "q2"}) CHECK(s["rmse_rad"]["middle"][q].get<double>() > s["rmse_rad"]["low_steady"][q].get<double>());
+  for (const char* q : {"q1", "q2"})
+    CHECK(s["rmse_rad"]["middle"][q].get<double>() > s["rmse_rad"]["low_steady"][q].get<double>());
   // Maximum torque on the step the low-variance region (t >= 4 s) enters the horizon, convergence within 1 s.
   const auto& entry = s["region_entry"];
   CHECK(entry["entry_s"].get<double>() == Approx(3.8));

@@ -201,5 +201,6 @@ TEST_CASE("a WAM skill learned from LASA keeps its per-axis GP prior means throu
   // The axes' prior means differ (each the mean of its demonstrations).
   CHECK(config.skill.outputs[0].gp.prior_mean != config.skill.outputs[1].gp.prior_mean);
   const auto again = setup::parse_config(setup::to_toml(config), "printed.toml");
-  for (std::size_t i = 0; i < 3; ++i) CHECK(again.skill.outputs[i].gp.prior_mean == config.skill.outputs[i].gp.prior_mean);
+  for (std::size_t i = 0; i < 3; ++i)
+    CHECK(again.skill.outputs[i].gp.prior_mean == config.skill.outputs[i].gp.prior_mean);
 }

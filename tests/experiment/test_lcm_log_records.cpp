@@ -110,11 +110,12 @@ TEST_CASE("an LCM log becomes one row per controller step, with the answered sta
     std::int64_t daemon_step = 1;
     for (std::int64_t k = 0; k < 4; ++k, ++daemon_step) {
       const std::int64_t utime = 100 + daemon_step;
-      const std::int32_t flags = k == 2 ? gpmpc::arm_command_t::FLAG_QP_RELAXED | gpmpc::arm_command_t::FLAG_FALLBACK : 0;
+      const std::int32_t flags =
+          k == 2 ? gpmpc::arm_command_t::FLAG_QP_RELAXED | gpmpc::arm_command_t::FLAG_FALLBACK : 0;
       log.write("ARM_COMMAND", command(k, utime, k, flags));
       if (k == 1) log.write("ARM_COMMAND", command(k, utime, k));  // re-sent command: same seq
-      log.write("CONTROLLER_STATUS",
-                status(daemon_step, utime, k, kRunning, 0.01 * static_cast<double>(k), 3 + static_cast<std::int32_t>(k)));
+      log.write("CONTROLLER_STATUS", status(daemon_step, utime, k, kRunning, 0.01 * static_cast<double>(k),
+                                            3 + static_cast<std::int32_t>(k)));
       log.write("ARM_STATE", state(k + 1));
     }
     // A safe-hold step, a step past the skill's end, garbage and a foreign channel.

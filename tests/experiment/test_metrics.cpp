@@ -30,7 +30,9 @@ ex::RecordTable table_of(int steps, std::vector<std::string> names) {
 ex::MetricsSpec joint_spec() {
   ex::MetricsSpec s;
   s.wrap_angle = {true, true};
-  s.regions = {{"static", 0.0, 2.0, false}, {"middle", 2.0, 4.0, false}, {"low", 4.0, 8.0, true},
+  s.regions = {{"static", 0.0, 2.0, false},
+               {"middle", 2.0, 4.0, false},
+               {"low", 4.0, 8.0, true},
                {"low_steady", 5.0, 8.0, true}};
   s.horizon = 20;
   s.period_s = 0.01;
@@ -80,8 +82,7 @@ TEST_CASE("joint metrics per region on a table with known errors", "[mpc]") {
   CHECK(m["step_us"]["max"].get<double>() == 800.0);
 }
 
-TEST_CASE("a row's region is its step's: clock jitter of a real-time run moves no row across a boundary",
-          "[mpc]") {
+TEST_CASE("a row's region is its step's: clock jitter of a real-time run moves no row across a boundary", "[mpc]") {
   ex::RecordTable grid = table_of(801, {"q1", "q2"});
   for (auto& r : grid.rows) {
     r.y << 0.01 * r.step, 0.0;  // each step's error is its own: a moved row changes the RMSE
@@ -173,8 +174,7 @@ TEST_CASE("the record CSV reads back what was written", "[mpc]") {
   CHECK_THROWS_WITH(ex::read_csv(bad), Contains("record CSV"));
 }
 
-TEST_CASE("region entry: the first step at the torque limit and the convergence after the low region enters",
-          "[mpc]") {
+TEST_CASE("region entry: the first step at the torque limit and the convergence after the low region enters", "[mpc]") {
   ex::RecordTable t = table_of(801, {"q1", "q2"});
   for (auto& r : t.rows) {
     r.y_ref << 1.0, 1.0;
@@ -184,9 +184,9 @@ TEST_CASE("region entry: the first step at the torque limit and the convergence 
     r.gp_mean = r.y_ref;
     r.tau_nm << 10.0, 0.0;
   }
-  t.rows[500].y(0) = 1.2;                 // t = 5 s: above the threshold once
-  t.rows[300].tau_nm << 40.0, 0.0;        // before the entry at 3.8 s: not counted
-  t.rows[382].tau_nm << 0.0, -39.98;      // 3.82 s: at the limit within 0.1 %
+  t.rows[500].y(0) = 1.2;             // t = 5 s: above the threshold once
+  t.rows[300].tau_nm << 40.0, 0.0;    // before the entry at 3.8 s: not counted
+  t.rows[382].tau_nm << 0.0, -39.98;  // 3.82 s: at the limit within 0.1 %
   ex::MetricsSpec s = joint_spec();
   s.low_variance_start_s = 4.0;
   const auto m = ex::compute_metrics(s, t);
@@ -217,13 +217,13 @@ TEST_CASE("steps on a limit and the velocity correlation of a task run", "[mpc]"
   for (auto& r : t.rows) {
     const double s = std::sin(0.1 * r.step);
     r.y_ref << 0.5, 0.5;
-    r.y << 0.79, 0.5;          // 10 mm inside y <= 0.8: not on it
+    r.y << 0.79, 0.5;  // 10 mm inside y <= 0.8: not on it
     r.yd_ref << s, 2.0 * s;
     r.yd << 3.0 * s + 1.0, -s;  // y: a scaled, shifted copy (correlation 1); z: mirrored (−1)
     r.q_rad << 0.0, 1.0;
   }
   for (int k : {5, 6, 7}) t.rows[static_cast<std::size_t>(k)].y(0) = 0.7995;  // within 1 mm
-  t.rows[8].y(0) = 0.81;                                                     // beyond
+  t.rows[8].y(0) = 0.81;                                                      // beyond
   ex::MetricsSpec s;
   s.task_space = true;
   s.wrap_angle = {false, false};

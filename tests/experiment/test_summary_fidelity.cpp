@@ -12,9 +12,9 @@
 #include "gpmpc/experiment/paper_experiments.hpp"
 
 namespace ex = gpmpc::experiment;
+using Catch::Matchers::Contains;
 using gpmpc::setup::load_config;
 using gpmpc::setup::parse_config;
-using Catch::Matchers::Contains;
 
 namespace {
 
@@ -107,9 +107,10 @@ TEST_CASE("a configuration that is not a planar experiment is refused by its bas
 }
 
 TEST_CASE("a placed planar task is measured against its placed path", "[mpc]") {
-  const auto config = parse_config("config_version = 1\n[skill]\nbase = \"planar-task\"\n"
-                                   "[skill.placement]\nscale = 0.4\nbase_y_m = 0.5\n",
-                                   "placed.toml");
+  const auto config = parse_config(
+      "config_version = 1\n[skill]\nbase = \"planar-task\"\n"
+      "[skill.placement]\nscale = 0.4\nbase_y_m = 0.5\n",
+      "placed.toml");
   const ex::Experiment e = ex::experiment_from_config(config);
   Eigen::VectorXd y(2), yd(2);
   for (double t : {0.0, 1.7, 4.2}) {

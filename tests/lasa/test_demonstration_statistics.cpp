@@ -105,7 +105,8 @@ TEST_CASE("DTW path: known answer, ends, monotone steps", "[lasa][statistics]") 
   CHECK(q.pairs.back() == std::make_pair(4, 5));
   double cost = 0.0;
   for (std::size_t k = 0; k < q.pairs.size(); ++k) {
-    cost += std::abs(c[0][static_cast<std::size_t>(q.pairs[k].first)] - d[0][static_cast<std::size_t>(q.pairs[k].second)]);
+    cost +=
+        std::abs(c[0][static_cast<std::size_t>(q.pairs[k].first)] - d[0][static_cast<std::size_t>(q.pairs[k].second)]);
     if (k == 0) continue;
     const int di = q.pairs[k].first - q.pairs[k - 1].first, dj = q.pairs[k].second - q.pairs[k - 1].second;
     CHECK((di == 0 || di == 1));

@@ -40,13 +40,15 @@ core::DemonstrationStatistics synthetic_stats() {
 TEST_CASE("IK of the WAM reaches the writing plane's points and the seed is near the goal", "[lasa][skill]") {
   const core::SerialArm<4> arm(core::wam4_parameters());
   const auto mapping = core::lasa_wam_mapping();
-  for (const auto& [x, y] : std::vector<std::pair<double, double>>{{0, 0}, {-50, -45}, {48, 50}, {-50, 50}, {48, -45}}) {
+  for (const auto& [x, y] :
+       std::vector<std::pair<double, double>>{{0, 0}, {-50, -45}, {48, 50}, {-50, 50}, {48, -45}}) {
     const core::Vector3 target = mapping.to_world(x, y);
     const auto ik = core::wam_inverse_kinematics(arm, target, core::lasa_wam_seed());
     INFO("dataset point (" << x << ", " << y << "), IK error " << ik.error_m << " m");
     REQUIRE(ik.converged);
     CHECK((arm.tool_position(ik.q) - target).norm() < 1e-7);
-    CHECK(((ik.q - core::wam4_joint_min_rad()).minCoeff() > 0.0 && (core::wam4_joint_max_rad() - ik.q).minCoeff() > 0.0));
+    CHECK(
+        ((ik.q - core::wam4_joint_min_rad()).minCoeff() > 0.0 && (core::wam4_joint_max_rad() - ik.q).minCoeff() > 0.0));
   }
   CHECK((arm.tool_position(core::lasa_wam_seed()) - mapping.origin_m).norm() < 0.15);
 }
@@ -140,8 +142,9 @@ TEST_CASE("every LASA shape is reachable with margin in the mapped workspace", "
   for (const auto& shape : shapes) {
     const auto stats = core::demonstration_statistics(gpmpc::setup::read_lasa_mat(dir / (shape + ".mat")));
     const auto reach = core::lasa_reachability(stats, mapping);
-    INFO(shape << ": " << reach.reason << "; joint margin " << reach.min_joint_margin_rad << " rad, smallest singular value "
-               << reach.min_singular_value << " m/rad, farthest " << reach.max_distance_from_shoulder_m << " m");
+    INFO(shape << ": " << reach.reason << "; joint margin " << reach.min_joint_margin_rad
+               << " rad, smallest singular value " << reach.min_singular_value << " m/rad, farthest "
+               << reach.max_distance_from_shoulder_m << " m");
     CHECK(reach.reachable);
     CHECK(reach.min_joint_margin_rad >= core::kLasaJointMarginRad);
     CHECK(reach.max_distance_from_shoulder_m < 0.85);

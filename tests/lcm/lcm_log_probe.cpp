@@ -73,16 +73,14 @@ bool matches_a_sent_message(const lcm::LogEvent& event, const Message& sample, i
   Message decoded{};
   const int len = decoded.decode(event.data, 0, event.datalen);
   if (len != event.datalen) {
-    std::fprintf(stderr, "event %lld on %s: decode returned %d of %d bytes\n",
-                 static_cast<long long>(event.eventnum), event.channel.c_str(), len,
-                 event.datalen);
+    std::fprintf(stderr, "event %lld on %s: decode returned %d of %d bytes\n", static_cast<long long>(event.eventnum),
+                 event.channel.c_str(), len, event.datalen);
     return false;
   }
   const std::int64_t round = decoded.seq - sample.seq;
   if (round < 0 || round >= rounds) {
-    std::fprintf(stderr, "event %lld on %s: seq %lld was never sent\n",
-                 static_cast<long long>(event.eventnum), event.channel.c_str(),
-                 static_cast<long long>(decoded.seq));
+    std::fprintf(stderr, "event %lld on %s: seq %lld was never sent\n", static_cast<long long>(event.eventnum),
+                 event.channel.c_str(), static_cast<long long>(decoded.seq));
     return false;
   }
   const auto sent = gpmpc::test::encode_to_bytes(in_round(sample, static_cast<int>(round)));
@@ -117,8 +115,8 @@ int check(const char* path, int rounds) {
     } else if (event->channel == gpmpc::test::kControllerStatusChannel) {
       ok = matches_a_sent_message(*event, gpmpc::test::sample_controller_status(), rounds);
     } else {
-      std::fprintf(stderr, "event %lld: unexpected channel %s\n",
-                   static_cast<long long>(event->eventnum), event->channel.c_str());
+      std::fprintf(stderr, "event %lld: unexpected channel %s\n", static_cast<long long>(event->eventnum),
+                   event->channel.c_str());
     }
     if (ok) {
       ++decoded_per_channel[event->channel];

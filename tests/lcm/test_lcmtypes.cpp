@@ -45,8 +45,7 @@ std::map<std::string, std::int64_t> read_pinned_fingerprints() {
 
 std::string hex(std::int64_t value) {
   std::ostringstream out;
-  out << "0x" << std::hex << std::setw(16) << std::setfill('0')
-      << static_cast<std::uint64_t>(value);
+  out << "0x" << std::hex << std::setw(16) << std::setfill('0') << static_cast<std::uint64_t>(value);
   return out.str();
 }
 
@@ -85,8 +84,7 @@ TEST_CASE("Encoded sizes are fixed, whatever the live joint or variable count", 
   // The wire layout, byte for byte: 8 bytes of fingerprint, then the fields.
   constexpr int kArmStateBytes = 8 + 8 + 8 + 1 + 3 * 8 * 8 + 4;
   constexpr int kArmCommandBytes = 8 + 4 * 8 + 1 + 8 * 8 + 4 + 4;
-  constexpr int kControllerStatusBytes =
-      8 + 4 * 8 + 5 * 4 + 8 + 8 + 4 + 3 * 8 + 8 + 8 * 8 + 1 + 3 * 8 * 8 + 8;
+  constexpr int kControllerStatusBytes = 8 + 4 * 8 + 5 * 4 + 8 + 8 + 4 + 3 * 8 + 8 + 8 * 8 + 1 + 3 * 8 * 8 + 8;
 
   arm_state_t state = gpmpc::test::sample_arm_state();
   arm_command_t command = gpmpc::test::sample_arm_command();
@@ -108,8 +106,7 @@ TEST_CASE("arm_state_t survives an encode/decode round trip", "[lcm]") {
   REQUIRE(!bytes.empty());
 
   arm_state_t received{};
-  REQUIRE(received.decode(bytes.data(), 0, static_cast<int>(bytes.size())) ==
-          static_cast<int>(bytes.size()));
+  REQUIRE(received.decode(bytes.data(), 0, static_cast<int>(bytes.size())) == static_cast<int>(bytes.size()));
   CHECK(received.utime == sent.utime);
   CHECK(received.seq == sent.seq);
   CHECK(received.num_joints == sent.num_joints);
@@ -130,8 +127,7 @@ TEST_CASE("arm_command_t survives an encode/decode round trip", "[lcm]") {
   REQUIRE(!bytes.empty());
 
   arm_command_t received{};
-  REQUIRE(received.decode(bytes.data(), 0, static_cast<int>(bytes.size())) ==
-          static_cast<int>(bytes.size()));
+  REQUIRE(received.decode(bytes.data(), 0, static_cast<int>(bytes.size())) == static_cast<int>(bytes.size()));
   CHECK(received.utime == sent.utime);
   CHECK(received.seq == sent.seq);
   CHECK(received.state_seq == sent.state_seq);
@@ -152,8 +148,7 @@ TEST_CASE("controller_status_t survives an encode/decode round trip", "[lcm]") {
   REQUIRE(!bytes.empty());
 
   controller_status_t received{};
-  REQUIRE(received.decode(bytes.data(), 0, static_cast<int>(bytes.size())) ==
-          static_cast<int>(bytes.size()));
+  REQUIRE(received.decode(bytes.data(), 0, static_cast<int>(bytes.size())) == static_cast<int>(bytes.size()));
   CHECK(received.utime == sent.utime);
   CHECK(received.seq == sent.seq);
   CHECK(received.state_seq == sent.state_seq);
@@ -271,12 +266,8 @@ struct Receiver {
   std::vector<arm_command_t> commands;
   std::vector<controller_status_t> statuses;
 
-  void on_state(const lcm::ReceiveBuffer*, const std::string&, const arm_state_t* m) {
-    states.push_back(*m);
-  }
-  void on_command(const lcm::ReceiveBuffer*, const std::string&, const arm_command_t* m) {
-    commands.push_back(*m);
-  }
+  void on_state(const lcm::ReceiveBuffer*, const std::string&, const arm_state_t* m) { states.push_back(*m); }
+  void on_command(const lcm::ReceiveBuffer*, const std::string&, const arm_command_t* m) { commands.push_back(*m); }
   void on_status(const lcm::ReceiveBuffer*, const std::string&, const controller_status_t* m) {
     statuses.push_back(*m);
   }

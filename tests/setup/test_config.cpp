@@ -18,10 +18,10 @@
 #include "support/config_files.hpp"
 
 namespace fs = std::filesystem;
+using Catch::Matchers::Contains;
 using gpmpc::setup::ConfigError;
 using gpmpc::setup::load_config;
 using gpmpc::setup::parse_config;
-using Catch::Matchers::Contains;
 using gpmpc::test::config_files;
 using gpmpc::test::learned_from_lasa;
 
@@ -140,8 +140,9 @@ TEST_CASE("to_toml reads back as the same configuration", "[daemon][config]") {
 TEST_CASE("a skill learned from demonstrations: built from a CSV file beside the configuration", "[daemon][config]") {
   // Three demos of a small arc in the dataset's units (0.004 m each after
   // the mapping), ending at the goal (0, 0) like every LASA shape.
-  TempFile file("config_version = 1\n[skill]\nbase = \"lasa-wam4\"\n[skill.observer]\nenabled = false\n"
-                "[demonstrations]\nfile = \"demos.csv\"\nalignment = \"dtw\"\nlasa_run = \"zero-torque-cost\"\n");
+  TempFile file(
+      "config_version = 1\n[skill]\nbase = \"lasa-wam4\"\n[skill.observer]\nenabled = false\n"
+      "[demonstrations]\nfile = \"demos.csv\"\nalignment = \"dtw\"\nlasa_run = \"zero-torque-cost\"\n");
   {
     std::ofstream csv(file.dir / "demos.csv");
     csv << "demo,time_s,x,y\n";
@@ -162,7 +163,7 @@ TEST_CASE("a skill learned from demonstrations: built from a CSV file beside the
   CHECK(config.skill.outputs.size() == 3);
   CHECK(config.skill.horizon == 45);
   for (double r : config.skill.torque_weight) CHECK(r == 0.0);  // zero torque cost
-  CHECK_FALSE(config.skill.disturbance_observer);       // [skill.observer] overrides the setting's
+  CHECK_FALSE(config.skill.disturbance_observer);               // [skill.observer] overrides the setting's
   // The printed configuration loads again as the same one.
   const std::string text = to_toml(config);
   CHECK_THAT(text, Contains("[demonstrations]") && Contains("demos.csv") && Contains("zero-torque-cost"));
@@ -267,18 +268,21 @@ TEST_CASE("each kind of error names the file, the key and the expected form", "[
     CHECK_THAT(m, Contains("broken.toml:3") && Contains("[demonstrations]"));
   }
   SECTION("a demonstration file that is not there") {
-    const auto m = error_of("config_version = 1\n[skill]\nbase = \"lasa-wam4\"\n[demonstrations]\n"
-                            "file = \"no-such-demos.csv\"\n");
+    const auto m = error_of(
+        "config_version = 1\n[skill]\nbase = \"lasa-wam4\"\n[demonstrations]\n"
+        "file = \"no-such-demos.csv\"\n");
     CHECK_THAT(m, Contains("broken.toml:5") && Contains("demonstrations.file") && Contains("no-such-demos.csv"));
   }
   SECTION("lasa_shape and file together") {
-    const auto m = error_of("config_version = 1\n[skill]\nbase = \"lasa-wam4\"\n[demonstrations]\n"
-                            "lasa_shape = \"GShape\"\nfile = \"a.csv\"\n");
+    const auto m = error_of(
+        "config_version = 1\n[skill]\nbase = \"lasa-wam4\"\n[demonstrations]\n"
+        "lasa_shape = \"GShape\"\nfile = \"a.csv\"\n");
     CHECK_THAT(m, Contains("demonstrations.file") && Contains("not both"));
   }
   SECTION("an unknown LASA setting") {
-    const auto m = error_of("config_version = 1\n[skill]\nbase = \"lasa-wam4\"\n[demonstrations]\n"
-                            "file = \"a.csv\"\nlasa_run = \"fast\"\n");
+    const auto m = error_of(
+        "config_version = 1\n[skill]\nbase = \"lasa-wam4\"\n[demonstrations]\n"
+        "file = \"a.csv\"\nlasa_run = \"fast\"\n");
     CHECK_THAT(m, Contains("demonstrations.lasa_run") && Contains("\"fast\"") && Contains("torque-cost"));
   }
 }
@@ -344,9 +348,10 @@ TEST_CASE("a start state outside the limits loads with a warning", "[daemon][con
     CHECK_THAT(to_toml(config), Contains("# warning: [skill.start] q_rad[1]"));
   }
   SECTION("its tool point outside a task-space limit") {
-    const auto config = parse_config("config_version = 1\n[skill]\nbase = \"planar-task\"\n"
-                                     "[skill.outputs]\nmax = [0.3, inf]\n",
-                                     "task.toml");
+    const auto config = parse_config(
+        "config_version = 1\n[skill]\nbase = \"planar-task\"\n"
+        "[skill.outputs]\nmax = [0.3, inf]\n",
+        "task.toml");
     REQUIRE(config.warnings.size() == 1);
     CHECK_THAT(config.warnings[0], Contains("output y") && Contains("above [skill.outputs] max[0] = 0.3 m"));
   }
@@ -364,9 +369,10 @@ TEST_CASE("a start state outside the limits loads with a warning", "[daemon][con
 }
 
 TEST_CASE("[skill.placement] moves planar-task's path, limits and start, and prints back", "[daemon][config]") {
-  const auto config = parse_config("config_version = 1\n[skill]\nbase = \"planar-task\"\n"
-                                   "[skill.placement]\nscale = 0.4\nbase_y_m = 0.5\n",
-                                   "placed.toml");
+  const auto config = parse_config(
+      "config_version = 1\n[skill]\nbase = \"planar-task\"\n"
+      "[skill.placement]\nscale = 0.4\nbase_y_m = 0.5\n",
+      "placed.toml");
   CHECK(config.placement.scale == 0.4);
   CHECK(config.placement.base_y_m == 0.5);
   CHECK(config.placement.base_z_m == 0.0);

@@ -51,8 +51,7 @@ void on_state(const lcm::ReceiveBuffer* rbuf, const std::string& /*channel*/, Re
   command.state_utime = state.utime;
   command.num_joints = state.num_joints;
   // A stiff PD toward 0.5 rad on every joint: deterministic in the state.
-  for (int i = 0; i < state.num_joints && i < 8; ++i)
-    command.tau[i] = 20.0 * (0.5 - state.q[i]) - 3.0 * state.qd[i];
+  for (int i = 0; i < state.num_joints && i < 8; ++i) command.tau[i] = 20.0 * (0.5 - state.q[i]) - 3.0 * state.qd[i];
   command.mode = 2;
   const int size = command.encode(r->buffer.data(), 0, static_cast<int>(r->buffer.size()));
   r->lcm->publish("ARM_COMMAND", r->buffer.data(), static_cast<unsigned int>(size));

@@ -30,7 +30,7 @@ struct EnergyDrift {
 
 template <class Model>
 EnergyDrift relative_energy_drift(const Model& model, const typename Model::JointVec& q0,
-                             const typename Model::JointVec& qd0, double duration_s) {
+                                  const typename Model::JointVec& qd0, double duration_s) {
   IntegratorSettings<Model::kNq> settings;  // 1 kHz, 10 ms hold
   ArmIntegrator<Model> integrator(model, settings);
   integrator.reset(q0, qd0);
@@ -42,8 +42,7 @@ EnergyDrift relative_energy_drift(const Model& model, const typename Model::Join
   for (int k = 0; k < steps; ++k) {
     integrator.step(no_torque);
     largest_drift = std::max(largest_drift, std::abs(integrator.energy() - initial));
-    largest_kinetic =
-        std::max(largest_kinetic, model.kinetic_energy(integrator.q(), integrator.qd()));
+    largest_kinetic = std::max(largest_kinetic, model.kinetic_energy(integrator.q(), integrator.qd()));
   }
   CHECK(integrator.time_s() == Approx(duration_s).epsilon(1e-12));
   return {largest_drift / std::abs(initial), largest_drift / largest_kinetic};
@@ -54,8 +53,8 @@ EnergyDrift relative_energy_drift(const Model& model, const typename Model::Join
 TEST_CASE("unactuated arms conserve energy to 1e-6 over 10 s at 1 kHz", "[sim]") {
   SECTION("planar arm") {
     const PlanarTwoLinkArm arm;
-    const EnergyDrift drift = relative_energy_drift(arm, PlanarTwoLinkArm::JointVec(0.3, 1.2),
-                                                    PlanarTwoLinkArm::JointVec(1.5, -2.0), 10.0);
+    const EnergyDrift drift =
+        relative_energy_drift(arm, PlanarTwoLinkArm::JointVec(0.3, 1.2), PlanarTwoLinkArm::JointVec(1.5, -2.0), 10.0);
     CHECK(drift.relative_to_initial < 1e-6);
     CHECK(drift.relative_to_kinetic < 1e-6);
   }
@@ -63,9 +62,8 @@ TEST_CASE("unactuated arms conserve energy to 1e-6 over 10 s at 1 kHz", "[sim]")
     gpmpc::core::Wam4Options options;
     options.rotor_inertia = gpmpc::core::Wam4RotorInertia::kReflectedDiagonal;
     const SerialArm<4> arm(gpmpc::core::wam4_parameters(options));
-    const EnergyDrift drift =
-        relative_energy_drift(arm, SerialArm<4>::JointVec(0.3, 0.8, -0.4, 1.2),
-                              SerialArm<4>::JointVec(0.5, -0.7, 0.9, 1.1), 10.0);
+    const EnergyDrift drift = relative_energy_drift(arm, SerialArm<4>::JointVec(0.3, 0.8, -0.4, 1.2),
+                                                    SerialArm<4>::JointVec(0.5, -0.7, 0.9, 1.1), 10.0);
     CHECK(drift.relative_to_initial < 1e-6);
     CHECK(drift.relative_to_kinetic < 1e-6);
   }
@@ -75,9 +73,8 @@ TEST_CASE("unactuated arms conserve energy to 1e-6 over 10 s at 1 kHz", "[sim]")
     // 5e-7 of the exchanged energy but 2.5e-6 of |E(0)| = 4.5 J (potential
     // zero at the shoulder), so only the offset-free measure is held to 1e-6.
     const SerialArm<4> arm(gpmpc::core::wam4_parameters());
-    const EnergyDrift drift =
-        relative_energy_drift(arm, SerialArm<4>::JointVec(0.3, 0.8, -0.4, 1.2),
-                              SerialArm<4>::JointVec(0.5, -0.7, 0.9, 1.1), 10.0);
+    const EnergyDrift drift = relative_energy_drift(arm, SerialArm<4>::JointVec(0.3, 0.8, -0.4, 1.2),
+                                                    SerialArm<4>::JointVec(0.5, -0.7, 0.9, 1.1), 10.0);
     CHECK(drift.relative_to_kinetic < 1e-6);
     CHECK(drift.relative_to_initial < 5e-6);
   }

@@ -75,8 +75,7 @@ struct Payload {
   int size = 0;
 };
 
-Payload encode_command(std::int64_t state_seq, std::array<double, 8> tau_nm = {},
-                       int num_joints = 2) {
+Payload encode_command(std::int64_t state_seq, std::array<double, 8> tau_nm = {}, int num_joints = 2) {
   arm_command_t command{};
   command.utime = 1000;
   command.seq = state_seq + 7;
@@ -121,8 +120,7 @@ gpmpc::core::World world_for(const gpmpc::core::SkillSpec& spec) {
 
 double planar_kinetic_energy(const gpmpc::core::SkillSpec& spec, const arm_state_t& s) {
   const gpmpc::core::PlanarTwoLinkArm arm(world_for(spec).planar);
-  return arm.kinetic_energy(gpmpc::core::JointVector<2>(s.q[0], s.q[1]),
-                            gpmpc::core::JointVector<2>(s.qd[0], s.qd[1]));
+  return arm.kinetic_energy(gpmpc::core::JointVector<2>(s.q[0], s.q[1]), gpmpc::core::JointVector<2>(s.qd[0], s.qd[1]));
 }
 
 }  // namespace
@@ -297,8 +295,7 @@ TEST_CASE("Lockstep advances exactly one control period per accepted command", "
   reference_settings.control_period_s = spec.period_s;
   gpmpc::sim::ArmIntegrator<gpmpc::core::PlanarTwoLinkArm> reference(
       gpmpc::core::PlanarTwoLinkArm(world_for(spec).planar), reference_settings);
-  reference.reset(gpmpc::core::JointVector<2>(spec.q0_rad[0], spec.q0_rad[1]),
-                  gpmpc::core::JointVector<2>::Zero());
+  reference.reset(gpmpc::core::JointVector<2>(spec.q0_rad[0], spec.q0_rad[1]), gpmpc::core::JointVector<2>::Zero());
 
   CHECK_FALSE(sim.lockstep_step(0.0));  // no command: nothing
   sim.republish();
@@ -354,8 +351,7 @@ TEST_CASE("Realtime holds after the command timeout and releases on fresh comman
 
   // Commands answering every state: no hold.
   for (int k = 0; k < 5; ++k) {
-    REQUIRE(send(sim, encode_command(sim.seq(), {1.0, 1.0}), now + 0.002) ==
-            CommandVerdict::kAccepted);
+    REQUIRE(send(sim, encode_command(sim.seq(), {1.0, 1.0}), now + 0.002) == CommandVerdict::kAccepted);
     now += 0.01;
     sim.realtime_step(now);
     CHECK((out.last().flags & kHoldFlag) == 0);
@@ -369,8 +365,10 @@ TEST_CASE("Realtime holds after the command timeout and releases on fresh comman
   for (int k = 0; k < 10 && held_at < 0; ++k) {
     now += 0.01;
     sim.realtime_step(now);
-    if (out.last().flags & kHoldFlag) held_at = k;
-    else CHECK(out.last().tau_measured[0] == 1.0);  // the command still held (ZOH)
+    if (out.last().flags & kHoldFlag)
+      held_at = k;
+    else
+      CHECK(out.last().tau_measured[0] == 1.0);  // the command still held (ZOH)
   }
   REQUIRE(held_at >= 0);
   CHECK(now - last_accept > 0.05);
@@ -401,8 +399,7 @@ TEST_CASE("Realtime holds after the command timeout and releases on fresh comman
   now += 0.01;
   sim.realtime_step(now);
   CHECK((out.last().flags & kHoldFlag) != 0);
-  REQUIRE(send(sim, encode_command(sim.seq(), {0.25, -0.5}), now + 0.001) ==
-          CommandVerdict::kAccepted);
+  REQUIRE(send(sim, encode_command(sim.seq(), {0.25, -0.5}), now + 0.001) == CommandVerdict::kAccepted);
   now += 0.01;
   sim.realtime_step(now);
   CHECK((out.last().flags & kHoldFlag) == 0);
@@ -510,8 +507,7 @@ namespace {
 // One lock-step run answered by a deterministic PD responder, with the
 // injected clock at clock_offset_s + clock_scale * (0.001 s per step);
 // returns the encoded states.
-std::vector<std::array<std::uint8_t, 512>> lockstep_run(int steps, double clock_offset_s,
-                                                        double clock_scale) {
+std::vector<std::array<std::uint8_t, 512>> lockstep_run(int steps, double clock_offset_s, double clock_scale) {
   RecordingPublisher out;
   Simulator sim(planar_paper_world(), planar_joint_skill(), settings_for(SimMode::kLockstep), out);
   const auto clock = [&](double t_s) { return clock_offset_s + clock_scale * t_s; };
@@ -521,8 +517,7 @@ std::vector<std::array<std::uint8_t, 512>> lockstep_run(int steps, double clock_
     std::array<double, 8> tau{};
     for (int i = 0; i < 2; ++i) tau[i] = 30.0 * (0.4 * (i + 1) - s.q[i]) - 4.0 * s.qd[i];
     if (k % 7 == 3) sim.republish();  // re-sends change nothing
-    REQUIRE(send(sim, encode_command(s.seq, tau), clock(0.001 * k)) ==
-            CommandVerdict::kAccepted);
+    REQUIRE(send(sim, encode_command(s.seq, tau), clock(0.001 * k)) == CommandVerdict::kAccepted);
     REQUIRE(sim.lockstep_step(clock(0.001 * k + 0.0005)));
   }
   REQUIRE(out.failures == 0);
@@ -600,8 +595,7 @@ TEST_CASE("The WAM is simulated with four joints", "[sim]") {
   gpmpc::core::JointVector<4> q0;
   for (int i = 0; i < 4; ++i) q0(i) = spec.q0_rad[i];
   const auto g = truth.gravity_torques(q0);
-  REQUIRE(send(sim, encode_command(0, {g(0), g(1), g(2), g(3)}, 4), 0.0) ==
-          CommandVerdict::kAccepted);
+  REQUIRE(send(sim, encode_command(0, {g(0), g(1), g(2), g(3)}, 4), 0.0) == CommandVerdict::kAccepted);
   REQUIRE(sim.lockstep_step(0.0));
   for (int i = 0; i < 4; ++i) {
     CHECK(out.last().q[i] == Approx(spec.q0_rad[i]).margin(1e-9));
@@ -618,9 +612,7 @@ TEST_CASE("Unusable simulator settings are refused at construction", "[sim]") {
   auto spec = gpmpc::core::planar_joint_skill();
   auto world = world_for(spec);
   SimulatorSettings settings;
-  SECTION("a period that is not a whole number of integration steps") {
-    settings.control_period_s = 0.0105;
-  }
+  SECTION("a period that is not a whole number of integration steps") { settings.control_period_s = 0.0105; }
   SECTION("a period that is not a whole number of microseconds") {
     settings.control_period_s = 0.0100004;
     world.sim_step_s = 0.0100004;

@@ -23,8 +23,7 @@ using gpmpc::core::Wam4Tool;
 
 const std::string kWam4Json = std::string(GPMPC_SHARED_DIR) + "/reference/wam4.json";
 
-void require_equal(const gpmpc::core::SerialArmParameters<4>& a,
-                   const gpmpc::core::SerialArmParameters<4>& b) {
+void require_equal(const gpmpc::core::SerialArmParameters<4>& a, const gpmpc::core::SerialArmParameters<4>& b) {
   for (std::size_t i = 0; i < 4; ++i) {
     CAPTURE(i);
     CHECK(a.dh[i].a_m == b.dh[i].a_m);
@@ -68,8 +67,7 @@ std::string load_error(const std::string& path) {
 }  // namespace
 
 TEST_CASE("wam4.json loads to the built-in WAM parameters for every choice", "[sim][wam]") {
-  const auto products = GENERATE(Wam4ProductsOfInertia::kPhysicalTensor,
-                                 Wam4ProductsOfInertia::kAsPrintedLibbarrett);
+  const auto products = GENERATE(Wam4ProductsOfInertia::kPhysicalTensor, Wam4ProductsOfInertia::kAsPrintedLibbarrett);
   const auto tool = GENERATE(Wam4Tool::kBarrettManual, Wam4Tool::kLibbarrettToolplate);
   const auto rotor = GENERATE(Wam4RotorInertia::kNone, Wam4RotorInertia::kReflectedDiagonal);
   Wam4Options options;
@@ -77,8 +75,7 @@ TEST_CASE("wam4.json loads to the built-in WAM parameters for every choice", "[s
   options.tool = tool;
   options.rotor_inertia = rotor;
   CAPTURE(to_string(products), to_string(tool), to_string(rotor));
-  require_equal(gpmpc::sim::load_wam4_parameters(kWam4Json, options),
-                gpmpc::core::wam4_parameters(options));
+  require_equal(gpmpc::sim::load_wam4_parameters(kWam4Json, options), gpmpc::core::wam4_parameters(options));
 }
 
 TEST_CASE("wam4.json loader errors name the file and the key", "[sim][wam]") {
@@ -87,31 +84,29 @@ TEST_CASE("wam4.json loader errors name the file and the key", "[sim][wam]") {
     CHECK_THAT(message, Catch::Contains("/nonexistent/wam4.json"));
   }
   SECTION("missing key") {
-    const std::string path = write_modified_copy(
-        "missing_mass", [](nlohmann::json& d) { d["links"][2].erase("mass"); });
+    const std::string path =
+        write_modified_copy("missing_mass", [](nlohmann::json& d) { d["links"][2].erase("mass"); });
     const std::string message = load_error(path);
-    CHECK_THAT(message, Catch::Contains(path) && Catch::Contains("links[2].mass") &&
-                            Catch::Contains("missing"));
+    CHECK_THAT(message, Catch::Contains(path) && Catch::Contains("links[2].mass") && Catch::Contains("missing"));
     std::remove(path.c_str());
   }
   SECTION("wrong type") {
-    const std::string path = write_modified_copy(
-        "string_alpha", [](nlohmann::json& d) { d["dh"][1]["alpha"] = "pi/2"; });
+    const std::string path =
+        write_modified_copy("string_alpha", [](nlohmann::json& d) { d["dh"][1]["alpha"] = "pi/2"; });
     const std::string message = load_error(path);
     CHECK_THAT(message, Catch::Contains("dh[1].alpha") && Catch::Contains("expected a number"));
     std::remove(path.c_str());
   }
   SECTION("short tensor") {
-    const std::string path = write_modified_copy("short_tensor", [](nlohmann::json& d) {
-      d["links"][0]["inertia_tensor_com"][1].erase(2);
-    });
+    const std::string path =
+        write_modified_copy("short_tensor", [](nlohmann::json& d) { d["links"][0]["inertia_tensor_com"][1].erase(2); });
     const std::string message = load_error(path);
     CHECK_THAT(message, Catch::Contains("links[0].inertia_tensor_com[1]"));
     std::remove(path.c_str());
   }
   SECTION("unphysical values") {
-    const std::string path = write_modified_copy(
-        "negative_mass", [](nlohmann::json& d) { d["links"][3]["mass"] = -1.0; });
+    const std::string path =
+        write_modified_copy("negative_mass", [](nlohmann::json& d) { d["links"][3]["mass"] = -1.0; });
     const std::string message = load_error(path);
     CHECK_THAT(message, Catch::Contains("link 4") && Catch::Contains("mass"));
     std::remove(path.c_str());

@@ -24,9 +24,7 @@ using gpmpc::core::HorizonSchedule;
 using gpmpc::core::HorizonScheduleOptions;
 using gpmpc::core::TimeGp;
 
-double seconds_since(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
 double percentile(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
@@ -63,8 +61,11 @@ nlohmann::json bench_training(int samples, int repetitions) {
     const TimeGp gp(paper_settings(), std::move(d));
     ms.push_back(1e3 * seconds_since(start));
   }
-  return {{"samples", samples}, {"repetitions", repetitions}, {"median_ms", percentile(ms, 0.5)},
-          {"min_ms", *std::min_element(ms.begin(), ms.end())}, {"max_ms", *std::max_element(ms.begin(), ms.end())}};
+  return {{"samples", samples},
+          {"repetitions", repetitions},
+          {"median_ms", percentile(ms, 0.5)},
+          {"min_ms", *std::min_element(ms.begin(), ms.end())},
+          {"max_ms", *std::max_element(ms.begin(), ms.end())}};
 }
 
 nlohmann::json conditioning_json(const gpmpc::core::ScheduleConditioning& c) {
@@ -131,8 +132,11 @@ nlohmann::json bench_schedule(HorizonCovariance form, int read_passes) {
           {"control_steps", schedule.num_steps()},
           {"precompute_ms", precompute_ms},
           {"memory_mib", static_cast<double>(schedule.data().memory_bytes()) / (1 << 20)},
-          {"read_us", {{"median", percentile(read_us, 0.5)}, {"p99", percentile(read_us, 0.99)},
-                       {"max", *std::max_element(read_us.begin(), read_us.end())}, {"reads", read_us.size()}}},
+          {"read_us",
+           {{"median", percentile(read_us, 0.5)},
+            {"p99", percentile(read_us, 0.99)},
+            {"max", *std::max_element(read_us.begin(), read_us.end())},
+            {"reads", read_us.size()}}},
           {"condition_number", conditioning_json(diagnosed.conditioning())},
           {"checksum", checksum}};
 }
@@ -142,8 +146,9 @@ nlohmann::json bench_schedule(HorizonCovariance form, int read_passes) {
 int main() {
   nlohmann::json out;
   out["benchmark"] = "gpmpc-bench-gp";
-  out["setup"] = "sigma_f = 30, l = 0.2 s, noise std 1e3 / 0.75 / 0.05 on [0,2) / [2,4) / [4,inf) s, "
-                 "50 Hz training, 100 Hz control";
+  out["setup"] =
+      "sigma_f = 30, l = 0.2 s, noise std 1e3 / 0.75 / 0.05 on [0,2) / [2,4) / [4,inf) s, "
+      "50 Hz training, 100 Hz control";
   out["training"] = {bench_training(300, 7), bench_training(2000, 3)};
   out["schedule"] = {bench_schedule<20>(HorizonCovariance::kFull, 20), bench_schedule<45>(HorizonCovariance::kFull, 20),
                      bench_schedule<20>(HorizonCovariance::kDiagonal, 20),

@@ -48,7 +48,9 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-double seconds_between(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+double seconds_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
 
 nlohmann::json distribution(std::vector<double> samples) {
   nlohmann::json d = {{"count", samples.size()}};
@@ -161,8 +163,9 @@ struct Observer {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"gpmpc-bench-loop: gpmpc-sim and gpmpc-daemon in real time inside a private network namespace; "
-               "wake-up lateness, compute time and state-to-command latency as JSON"};
+  CLI::App app{
+      "gpmpc-bench-loop: gpmpc-sim and gpmpc-daemon in real time inside a private network namespace; "
+      "wake-up lateness, compute time and state-to-command latency as JSON"};
   double seconds = 60.0;
   std::string builtin = "planar-joint";
   std::string out_file;
@@ -224,8 +227,8 @@ int main(int argc, char** argv) {
   const fs::path stats = work / "daemon-stats.json";
   const pid_t sim_pid = spawn({sim.string(), "--builtin", builtin, "--mode", "realtime", "--lcm-url", url},
                               work / "sim-summary.txt", work / "sim.log");
-  std::vector<std::string> daemon_args = {daemon.string(), "--builtin", builtin, "--lcm-url", url, "--stats-json",
-                                          stats.string()};
+  std::vector<std::string> daemon_args = {daemon.string(), "--builtin",   builtin, "--lcm-url", url,
+                                          "--stats-json",  stats.string()};
   if (realtime) daemon_args.emplace_back("--realtime");
   const pid_t daemon_pid = spawn(daemon_args, work / "daemon.out", work / "daemon.log");
   std::fprintf(stderr, "gpmpc-bench-loop: %s, %.0f s in real time (daemon %s); logs in %s\n", builtin.c_str(), seconds,
@@ -287,8 +290,8 @@ int main(int argc, char** argv) {
   result["statuses_observed"] = observer.statuses;
   const nlohmann::json sim_summary = read_key_values(work / "sim-summary.txt");
   nlohmann::json sim_part = nlohmann::json::object();
-  for (const char* key : {"missed_release_points", "commands_accepted", "commands_ignored", "hold_engagements",
-                          "saturated_periods"})
+  for (const char* key :
+       {"missed_release_points", "commands_accepted", "commands_ignored", "hold_engagements", "saturated_periods"})
     if (sim_summary.contains(key)) sim_part[key] = sim_summary[key];
   result["sim"] = sim_part;
 

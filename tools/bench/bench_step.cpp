@@ -86,7 +86,8 @@ ex::Experiment wam_task_experiment() {
 }
 
 json timing(const std::vector<double>& v) {
-  return json{{"median", ex::percentile(v, 50.0)}, {"p99", ex::percentile(v, 99.0)},
+  return json{{"median", ex::percentile(v, 50.0)},
+              {"p99", ex::percentile(v, 99.0)},
               {"max", *std::max_element(v.begin(), v.end())}};
 }
 
@@ -131,7 +132,9 @@ json bench(const ex::Experiment& e, int repeats, int warmup) {
 int main(int argc, char** argv) {
   CLI::App app{"gpmpc-bench-step: closed-loop timing of the control step and its parts, as JSON"};
   int repeats = 3, warmup = 10;
-  app.add_option("--runs", repeats, "closed-loop runs per configuration")->capture_default_str()->check(CLI::Range(1, 100));
+  app.add_option("--runs", repeats, "closed-loop runs per configuration")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
   app.add_option("--warmup", warmup, "steps left out at the start of each run")
       ->capture_default_str()
       ->check(CLI::Range(0, 300));
@@ -141,13 +144,14 @@ int main(int argc, char** argv) {
     results.push_back(bench(ex::planar_joint_experiment(false), repeats, warmup));
     results.push_back(bench(ex::planar_task_experiment(1.0, false), repeats, warmup));
     results.push_back(bench(wam_task_experiment(), repeats, warmup));
-    json out{{"benchmark", "gpmpc-bench-step"},
-             {"timer", "the controller's own step timing (steady_clock), microseconds"},
-             {"wam_task",
-              "circle r = 0.1 m in the y-z plane starting at the tool point of q = (0, 0.8, 0, 1.6) rad, 4 s; noise std "
-              "0.005 m; torque limits = URDF effort (60, 60, 45, 30) N m; joint limits = Barrett's stops; R_tau = "
-              "0.005; joint velocity damping 1e-3"},
-             {"configurations", results}};
+    json out{
+        {"benchmark", "gpmpc-bench-step"},
+        {"timer", "the controller's own step timing (steady_clock), microseconds"},
+        {"wam_task",
+         "circle r = 0.1 m in the y-z plane starting at the tool point of q = (0, 0.8, 0, 1.6) rad, 4 s; noise std "
+         "0.005 m; torque limits = URDF effort (60, 60, 45, 30) N m; joint limits = Barrett's stops; R_tau = "
+         "0.005; joint velocity damping 1e-3"},
+        {"configurations", results}};
     std::cout << out.dump(2) << std::endl;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "gpmpc-bench-step: %s\n", e.what());

@@ -29,9 +29,7 @@ constexpr int kJoints = 2;
 
 // The demonstrated reference, rad: the built-in planar-joint skill's, the
 // paper's eq. (26) after its start value held for 2 s.
-double reference(int joint, double t_s) {
-  return core::planar_joint_reference(t_s)[static_cast<std::size_t>(joint)];
-}
+double reference(int joint, double t_s) { return core::planar_joint_reference(t_s)[static_cast<std::size_t>(joint)]; }
 
 std::string find_python() {
   if (const char* p = std::getenv("GPMPC_PYTHON")) return p;
@@ -87,9 +85,10 @@ int main(int argc, char** argv) {
     std::printf("  joint %d: %d samples trained, %d-step schedule precomputed in %.0f ms (%.1f MiB)\n", j + 1,
                 gps.back().num_samples(), schedules.back().num_steps(), ms,
                 static_cast<double>(schedules.back().data().memory_bytes()) / (1 << 20));
-    std::printf("           condition number of the inverted windows: position %.3g .. %.3g (median %.3g), "
-                "velocity %.3g .. %.3g\n",
-                c.position.min, c.position.max, c.position.median, c.velocity.min, c.velocity.max);
+    std::printf(
+        "           condition number of the inverted windows: position %.3g .. %.3g (median %.3g), "
+        "velocity %.3g .. %.3g\n",
+        c.position.min, c.position.max, c.position.median, c.velocity.min, c.velocity.max);
   }
 
   std::printf("\n  what the controller reads at the first horizon step of each control step:\n");
@@ -120,8 +119,8 @@ int main(int argc, char** argv) {
     f << t;
     for (int j = 0; j < kJoints; ++j) {
       const auto& gp = gps[j];
-      f << "," << reference(j, t) << "," << gp.mean(t) << "," << std::sqrt(gp.variance(t) + gp.noise_variance(t))
-        << "," << std::sqrt(std::max(0.0, gp.variance(t))) << "," << gp.velocity_mean(t) << ","
+      f << "," << reference(j, t) << "," << gp.mean(t) << "," << std::sqrt(gp.variance(t) + gp.noise_variance(t)) << ","
+        << std::sqrt(std::max(0.0, gp.variance(t))) << "," << gp.velocity_mean(t) << ","
         << std::sqrt(std::max(0.0, gp.velocity_variance(t)) + gp.velocity_noise_variance(t));
     }
     f << "\n";

@@ -67,12 +67,11 @@ void print_headline(const nlohmann::json& s) {
                s["observer"].get<bool>() ? " (observer)" : "");
   if (s.contains("rmse_rad")) {
     const auto& steady = s["rmse_rad"]["low_steady"];
-    std::fprintf(stderr, "low_steady RMSE q1 %.4f q2 %.4f rad, free-swing max |tau| %.3g N m", steady["q1"].get<double>(),
-                 steady["q2"].get<double>(), s["free_swing_max_abs_tau"].get<double>());
+    std::fprintf(stderr, "low_steady RMSE q1 %.4f q2 %.4f rad, free-swing max |tau| %.3g N m",
+                 steady["q1"].get<double>(), steady["q2"].get<double>(), s["free_swing_max_abs_tau"].get<double>());
   } else {
-    std::fprintf(stderr, "RMSE pos %.4f m, vel %.4f m/s, max |tau| %.2f N m",
-                 s["rmse_pos_m"]["norm"].get<double>(), s["rmse_vel_mps"]["norm"].get<double>(),
-                 s["max_abs_tau"].get<double>());
+    std::fprintf(stderr, "RMSE pos %.4f m, vel %.4f m/s, max |tau| %.2f N m", s["rmse_pos_m"]["norm"].get<double>(),
+                 s["rmse_vel_mps"]["norm"].get<double>(), s["max_abs_tau"].get<double>());
   }
   std::fprintf(stderr, ", step median %.0f us\n", s["step_us"]["median"].get<double>());
 }
@@ -116,12 +115,13 @@ gpmpc::setup::SystemConfig load_experiment_config(const std::string& file, const
   if (std::find(names.begin(), names.end(), config.skill_base) == names.end()) {
     const std::string hint = config.from_demonstrations ? "; run it with gpmpc-experiment lasa --config" : "";
     throw gpmpc::setup::ConfigError(file + ": [skill] base = \"" + config.skill_base +
-                                     "\" is not a planar experiment (planar-joint, planar-task, "
-                                     "planar-task-vel100)" + hint);
+                                    "\" is not a planar experiment (planar-joint, planar-task, "
+                                    "planar-task-vel100)" +
+                                    hint);
   }
   if (!base.empty() && config.skill_base != base)
     throw gpmpc::setup::ConfigError(file + ": [skill] base = \"" + config.skill_base + "\", not \"" + base +
-                                     "\"; run it with gpmpc-experiment " + config.skill_base + " --config");
+                                    "\"; run it with gpmpc-experiment " + config.skill_base + " --config");
   return config;
 }
 
@@ -178,12 +178,14 @@ int main(int argc, char** argv) {
     single.emplace_back(sub, name);
     single_options.push_back(add_common(sub, true));
   }
-  CLI::App* all = app.add_subcommand("all", "every experiment, without and with the disturbance observer, "
-                                            "into OUT/NAME and OUT/NAME-observer, plus comparison plots");
+  CLI::App* all = app.add_subcommand("all",
+                                     "every experiment, without and with the disturbance observer, "
+                                     "into OUT/NAME and OUT/NAME-observer, plus comparison plots");
   Common* all_options = add_common(all, false);
 
-  CLI::App* summarise = app.add_subcommand("summarise", "summary.json, log.csv and plots from a record CSV (README.md) "
-                                                        "or from an lcm-logger log of a daemon + sim run");
+  CLI::App* summarise = app.add_subcommand("summarise",
+                                           "summary.json, log.csv and plots from a record CSV (README.md) "
+                                           "or from an lcm-logger log of a daemon + sim run");
   Common* summarise_options = add_common(summarise, true);
   std::string summarise_name, summarise_log, summarise_lcm_log;
   ex::LcmChannels summarise_channels;
@@ -227,12 +229,15 @@ int main(int argc, char** argv) {
       for (bool observer : {false, true})
         for (const std::string& name : ex::paper_experiment_names())
           ok = run_one(ex::paper_experiment(name, observer), root / (observer ? name + "-observer" : name),
-                       all_options->plot) && ok;
+                       all_options->plot) &&
+               ok;
       if (all_options->plot) {
         ok = run_plotter({"--compare", (root / "planar-task").string(), (root / "planar-task-vel100").string(), "--out",
-                          (root / "planar-task-comparison.png").string()}) && ok;
+                          (root / "planar-task-comparison.png").string()}) &&
+             ok;
         ok = run_plotter({"--compare", (root / "planar-joint").string(), (root / "planar-joint-observer").string(),
-                          "--out", (root / "planar-joint-observer-comparison.png").string()}) && ok;
+                          "--out", (root / "planar-joint-observer-comparison.png").string()}) &&
+             ok;
       }
       return ok ? 0 : 1;
     }

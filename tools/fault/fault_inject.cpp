@@ -64,8 +64,8 @@ struct Relay {
     }
     const double delay_ms = std::uniform_real_distribution<double>(delay_min_ms, delay_max_ms)(random);
     const auto* data = static_cast<const std::uint8_t*>(buffer->data);
-    pending.push({Clock::now() + std::chrono::microseconds(static_cast<std::int64_t>(delay_ms * 1e3)),
-                  map.at(channel), std::vector<std::uint8_t>(data, data + buffer->data_size)});
+    pending.push({Clock::now() + std::chrono::microseconds(static_cast<std::int64_t>(delay_ms * 1e3)), map.at(channel),
+                  std::vector<std::uint8_t>(data, data + buffer->data_size)});
   }
 
   void release_due() {
@@ -129,7 +129,8 @@ std::vector<std::uint8_t> encode(const Message& m) {
 }
 
 // One bad message for a channel carrying states (is_state) or commands.
-std::vector<std::uint8_t> bad_message(bool is_state, std::mt19937_64& random, std::map<std::string, std::int64_t>& kinds) {
+std::vector<std::uint8_t> bad_message(bool is_state, std::mt19937_64& random,
+                                      std::map<std::string, std::int64_t>& kinds) {
   const int kind = std::uniform_int_distribution<int>(0, 7)(random);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   gpmpc::arm_state_t state{};

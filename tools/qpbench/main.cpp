@@ -45,7 +45,7 @@ struct ModeStats {
   double mean_iterations = 0.0;
   int max_iterations = 0;
   double mean_rows_scanned = 0.0;  // rows of A evaluated per solve
-  int failures = 0;  // status other than optimal
+  int failures = 0;                // status other than optimal
   double max_objective_error = 0.0;
   double max_violation = 0.0;
   int checked = 0;  // problems with a reference optimum
@@ -105,15 +105,13 @@ ModeStats run_mode(const std::string& name, bool warm, int shift, int repeat,
     const auto& result = solver->result();
     times_us.push_back(fastest_us);
 
-    const bool optimal = matrix_error == gpmpc::core::QpError::kNone &&
-                         vector_error == gpmpc::core::QpError::kNone &&
+    const bool optimal = matrix_error == gpmpc::core::QpError::kNone && vector_error == gpmpc::core::QpError::kNone &&
                          result.status == gpmpc::core::QpStatus::kOptimal;
     if (!optimal) {
       ++stats.failures;
       if (verbose) {
         std::cerr << name << ": problem " << p.index << ": "
-                  << (matrix_error != gpmpc::core::QpError::kNone ? to_string(matrix_error)
-                                                                   : to_string(result.status))
+                  << (matrix_error != gpmpc::core::QpError::kNone ? to_string(matrix_error) : to_string(result.status))
                   << "\n";
       }
     }
@@ -246,12 +244,10 @@ int main(int argc, char** argv) {
     std::fclose(csv);
   }
 
-  const int n_max = std::max_element(problems.begin(), problems.end(), [](const auto& a, const auto& b) {
-                      return a.n < b.n;
-                    })->n;
-  const int m_max = std::max_element(problems.begin(), problems.end(), [](const auto& a, const auto& b) {
-                      return a.m < b.m;
-                    })->m;
+  const int n_max =
+      std::max_element(problems.begin(), problems.end(), [](const auto& a, const auto& b) { return a.n < b.n; })->n;
+  const int m_max =
+      std::max_element(problems.begin(), problems.end(), [](const auto& a, const auto& b) { return a.m < b.m; })->m;
   if (json) {
     nlohmann::json out;
     out["file"] = path;
@@ -273,15 +269,15 @@ int main(int argc, char** argv) {
     std::cout << out.dump(2) << "\n";
   } else {
     std::printf("%s: %zu problems, n <= %d, m <= %d\n", path.c_str(), problems.size(), n_max, m_max);
-    std::printf("%-5s %10s %10s %10s %9s %8s %8s %11s %11s\n", "mode", "median_us", "p99_us", "max_us",
-                "mean_it", "max_it", "failures", "max_obj_err", "max_viol");
+    std::printf("%-5s %10s %10s %10s %9s %8s %8s %11s %11s\n", "mode", "median_us", "p99_us", "max_us", "mean_it",
+                "max_it", "failures", "max_obj_err", "max_viol");
     for (const auto& s : results) {
-      std::printf("%-5s %10.1f %10.1f %10.1f %9.2f %8d %8d %11.2e %11.2e\n", s.name.c_str(), s.median_us,
-                  s.p99_us, s.max_us, s.mean_iterations, s.max_iterations, s.failures, s.max_objective_error,
-                  s.max_violation);
+      std::printf("%-5s %10.1f %10.1f %10.1f %9.2f %8d %8d %11.2e %11.2e\n", s.name.c_str(), s.median_us, s.p99_us,
+                  s.max_us, s.mean_iterations, s.max_iterations, s.failures, s.max_objective_error, s.max_violation);
     }
-    std::printf("objective error: |f - f_ref| / max(1, |f_ref|) against the file's x; violation: per\n"
-                "normalised row, / max(1, |normalised bound|)\n");
+    std::printf(
+        "objective error: |f - f_ref| / max(1, |f_ref|) against the file's x; violation: per\n"
+        "normalised row, / max(1, |normalised bound|)\n");
   }
   int failures = 0;
   for (const auto& s : results) failures += s.failures;

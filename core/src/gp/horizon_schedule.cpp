@@ -87,10 +87,8 @@ void window_from_band(const Eigen::MatrixXd& band, Eigen::Index first, Eigen::In
 
 const char* to_string(HorizonCovariance c) noexcept {
   switch (c) {
-    case HorizonCovariance::kFull:
-      return "full";
-    case HorizonCovariance::kDiagonal:
-      return "diagonal";
+    case HorizonCovariance::kFull: return "full";
+    case HorizonCovariance::kDiagonal: return "diagonal";
   }
   return "unknown";
 }
@@ -162,8 +160,8 @@ HorizonScheduleData::HorizonScheduleData(const TimeGp& gp, const HorizonGrid& gr
     const char* name;
   };
   Kind kinds[] = {
-      {bands.position, grid_mean, position_noise, position_mean_, position_std_, position_precision_,
-       position_range, latent_position_range, conditioning_.latent_position_nonpositive, "position"},
+      {bands.position, grid_mean, position_noise, position_mean_, position_std_, position_precision_, position_range,
+       latent_position_range, conditioning_.latent_position_nonpositive, "position"},
       {bands.velocity, grid_velocity_mean, velocity_noise, velocity_mean_, velocity_std_, velocity_precision_,
        velocity_range, latent_velocity_range, conditioning_.latent_velocity_nonpositive, "velocity"},
   };

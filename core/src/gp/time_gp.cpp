@@ -21,10 +21,8 @@ void check_positive_finite(double value, const char* name) {
 
 const char* to_string(GpExtrapolation e) noexcept {
   switch (e) {
-    case GpExtrapolation::kHoldLast:
-      return "hold_last";
-    case GpExtrapolation::kRevertToPrior:
-      return "revert_to_prior";
+    case GpExtrapolation::kHoldLast: return "hold_last";
+    case GpExtrapolation::kRevertToPrior: return "revert_to_prior";
   }
   return "unknown";
 }
@@ -57,8 +55,8 @@ TimeGp::TimeGp(const GpSettings& settings, GpTrainingData data)
   const std::size_t n = data.times_s.size();
   if (n == 0) fail("the training data is empty");
   if (data.targets.size() != n || data.noise_variances.size() != n)
-    fail("the training data has ", n, " times but ", data.targets.size(), " targets and ",
-         data.noise_variances.size(), " noise variances");
+    fail("the training data has ", n, " times but ", data.targets.size(), " targets and ", data.noise_variances.size(),
+         " noise variances");
   for (std::size_t i = 0; i < n; ++i) {
     if (!std::isfinite(data.times_s[i])) fail("training time ", i, " is not finite (", data.times_s[i], ")");
     if (!std::isfinite(data.targets[i])) fail("training target ", i, " is not finite (", data.targets[i], ")");
@@ -66,10 +64,10 @@ TimeGp::TimeGp(const GpSettings& settings, GpTrainingData data)
       fail("noise variance ", i, " must be positive and finite, got ", data.noise_variances[i]);
     if (i > 0 && !(data.times_s[i] > data.times_s[i - 1])) {
       if (data.times_s[i] == data.times_s[i - 1])
-        fail("training times must be strictly increasing: time ", i, " duplicates time ", i - 1, " (",
-             data.times_s[i], " s)");
-      fail("training times must be strictly increasing: time ", i, " (", data.times_s[i],
-           " s) comes before time ", i - 1, " (", data.times_s[i - 1], " s)");
+        fail("training times must be strictly increasing: time ", i, " duplicates time ", i - 1, " (", data.times_s[i],
+             " s)");
+      fail("training times must be strictly increasing: time ", i, " (", data.times_s[i], " s) comes before time ",
+           i - 1, " (", data.times_s[i - 1], " s)");
     }
   }
 
@@ -94,8 +92,7 @@ double TimeGp::clamp_time(double t_s) const noexcept {
 }
 
 bool TimeGp::inside(double t_s) const noexcept {
-  return settings_.extrapolation == GpExtrapolation::kRevertToPrior ||
-         (t_s >= first_time_s() && t_s <= last_time_s());
+  return settings_.extrapolation == GpExtrapolation::kRevertToPrior || (t_s >= first_time_s() && t_s <= last_time_s());
 }
 
 TimeGp::Columns TimeGp::columns(const Eigen::VectorXd& t_s, bool with_derivative) const {
@@ -176,8 +173,7 @@ Eigen::MatrixXd TimeGp::velocity_covariance(const Eigen::VectorXd& a_s, const Ei
   return a.inside.asDiagonal() * s * b.inside.asDiagonal();
 }
 
-Eigen::MatrixXd TimeGp::position_velocity_covariance(const Eigen::VectorXd& a_s,
-                                                     const Eigen::VectorXd& b_s) const {
+Eigen::MatrixXd TimeGp::position_velocity_covariance(const Eigen::VectorXd& a_s, const Eigen::VectorXd& b_s) const {
   const Columns a = columns(a_s, false);
   const Columns b = columns(b_s, true);
   Eigen::MatrixXd s(a_s.size(), b_s.size());

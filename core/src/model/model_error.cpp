@@ -9,8 +9,7 @@ const char* to_string(ModelErrorPattern pattern) noexcept {
 Scalar model_error_factor(const ModelErrorSettings& settings, int link) {
   const Scalar e = settings.relative_error;
   if (!(std::isfinite(e) && std::abs(e) < 1.0))
-    throw SetupError("ModelErrorSettings.relative_error must be finite with |e| < 1, got " +
-                     std::to_string(e));
+    throw SetupError("ModelErrorSettings.relative_error must be finite with |e| < 1, got " + std::to_string(e));
   if (link < 1) throw SetupError("model_error_factor: links are numbered from 1");
   if (settings.pattern == ModelErrorPattern::kAlternating && link % 2 == 0) return 1.0 - e;
   return 1.0 + e;

@@ -12,14 +12,14 @@ namespace {
 
 void require_positive(Scalar value, const char* name) {
   if (!(std::isfinite(value) && value > 0.0))
-    throw SetupError(std::string("PlanarTwoLinkParameters.") + name +
-                     " must be finite and > 0, got " + std::to_string(value));
+    throw SetupError(std::string("PlanarTwoLinkParameters.") + name + " must be finite and > 0, got " +
+                     std::to_string(value));
 }
 
 void require_on_link(Scalar com, Scalar length, const char* name) {
   if (!(com >= 0.0 && com <= length))
-    throw SetupError(std::string("PlanarTwoLinkParameters.") + name +
-                     " must lie on the link, in [0, length], got " + std::to_string(com));
+    throw SetupError(std::string("PlanarTwoLinkParameters.") + name + " must lie on the link, in [0, length], got " +
+                     std::to_string(com));
 }
 
 }  // namespace
@@ -45,8 +45,7 @@ SerialArmParameters<2> planar_two_link_serial_parameters(const PlanarTwoLinkPara
   return serial;
 }
 
-PlanarTwoLinkArm::PlanarTwoLinkArm(const PlanarTwoLinkParameters& parameters)
-    : parameters_(parameters) {
+PlanarTwoLinkArm::PlanarTwoLinkArm(const PlanarTwoLinkParameters& parameters) : parameters_(parameters) {
   const PlanarTwoLinkParameters& p = parameters_;
   require_positive(p.link1_length_m, "link1_length_m");
   require_positive(p.link2_length_m, "link2_length_m");
@@ -65,8 +64,7 @@ PlanarTwoLinkArm::PlanarTwoLinkArm(const PlanarTwoLinkParameters& parameters)
   const Scalar lc2 = p.link2_com_m;
   const Scalar m1 = p.link1_mass_kg;
   const Scalar m2 = p.link2_mass_kg;
-  m11_constant_ = m1 * lc1 * lc1 + p.link1_inertia_kgm2 + m2 * (l1 * l1 + lc2 * lc2) +
-                  p.link2_inertia_kgm2;
+  m11_constant_ = m1 * lc1 * lc1 + p.link1_inertia_kgm2 + m2 * (l1 * l1 + lc2 * lc2) + p.link2_inertia_kgm2;
   m12_constant_ = m2 * lc2 * lc2 + p.link2_inertia_kgm2;
   coupling_ = m2 * l1 * lc2;
   gravity1_ = (m1 * lc1 + m2 * l1) * p.gravity_mps2;
@@ -83,8 +81,7 @@ PlanarTwoLinkArm::JointMat PlanarTwoLinkArm::mass_matrix(const JointVec& q) cons
   return mass;
 }
 
-PlanarTwoLinkArm::JointMat PlanarTwoLinkArm::coriolis_matrix(const JointVec& q,
-                                                            const JointVec& qd) const noexcept {
+PlanarTwoLinkArm::JointMat PlanarTwoLinkArm::coriolis_matrix(const JointVec& q, const JointVec& qd) const noexcept {
   const Scalar h = coupling_ * std::sin(q(1));
   JointMat coriolis;
   coriolis << -h * qd(1), -h * (qd(0) + qd(1)),  //
@@ -97,20 +94,19 @@ PlanarTwoLinkArm::JointVec PlanarTwoLinkArm::gravity_torques(const JointVec& q) 
   return JointVec(gravity1_ * std::cos(q(0)) + gravity2_ * c12, gravity2_ * c12);
 }
 
-PlanarTwoLinkArm::JointVec PlanarTwoLinkArm::bias_forces(const JointVec& q,
-                                                        const JointVec& qd) const noexcept {
+PlanarTwoLinkArm::JointVec PlanarTwoLinkArm::bias_forces(const JointVec& q, const JointVec& qd) const noexcept {
   const Scalar h = coupling_ * std::sin(q(1));
   const JointVec coriolis(-h * (2.0 * qd(0) * qd(1) + qd(1) * qd(1)), h * qd(0) * qd(0));
   return coriolis + gravity_torques(q);
 }
 
-PlanarTwoLinkArm::JointVec PlanarTwoLinkArm::inverse_dynamics(
-    const JointVec& q, const JointVec& qd, const JointVec& qdd) const noexcept {
+PlanarTwoLinkArm::JointVec PlanarTwoLinkArm::inverse_dynamics(const JointVec& q, const JointVec& qd,
+                                                              const JointVec& qdd) const noexcept {
   return mass_matrix(q) * qdd + bias_forces(q, qd);
 }
 
-PlanarTwoLinkArm::JointVec PlanarTwoLinkArm::forward_dynamics(
-    const JointVec& q, const JointVec& qd, const JointVec& tau) const noexcept {
+PlanarTwoLinkArm::JointVec PlanarTwoLinkArm::forward_dynamics(const JointVec& q, const JointVec& qd,
+                                                              const JointVec& tau) const noexcept {
   const Eigen::LLT<JointMat> cholesky(mass_matrix(q));
   return cholesky.solve(tau - bias_forces(q, qd));
 }
@@ -135,8 +131,7 @@ void PlanarTwoLinkArm::task_kinematics(const JointVec& q, const JointVec& qd,
       -l1 * s1 * rate1 * rate1 - l2 * s12 * rate12 * rate12;
 }
 
-void PlanarTwoLinkArm::tool_kinematics(const JointVec& q, const JointVec& qd,
-                                       ToolKinematics<2>& out) const noexcept {
+void PlanarTwoLinkArm::tool_kinematics(const JointVec& q, const JointVec& qd, ToolKinematics<2>& out) const noexcept {
   TaskKinematics<2, 2> plane;
   task_kinematics(q, qd, plane);
   out.position_m << 0.0, plane.position_m;

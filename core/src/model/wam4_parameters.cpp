@@ -39,19 +39,16 @@ constexpr std::array<PrintedLink, kWam4Joints> kLinks{{
 }};
 
 // wam4.md §6: J2MPᵀ diag(drive inertia) J2MP, as Barrett's reflected values.
-constexpr std::array<double, kWam4Joints> kRotorInertiaKgm2{0.20519, 0.188856, 0.066907,
-                                                            0.034628};
+constexpr std::array<double, kWam4Joints> kRotorInertiaKgm2{0.20519, 0.188856, 0.066907, 0.034628};
 
 }  // namespace
 
 const char* to_string(Wam4ProductsOfInertia choice) noexcept {
-  return choice == Wam4ProductsOfInertia::kPhysicalTensor ? "physical_tensor"
-                                                          : "as_printed_libbarrett";
+  return choice == Wam4ProductsOfInertia::kPhysicalTensor ? "physical_tensor" : "as_printed_libbarrett";
 }
 
 const char* to_string(Wam4Tool choice) noexcept {
-  return choice == Wam4Tool::kBarrettManual ? "barrett_manual_0.35m"
-                                            : "libbarrett_toolplate_0.36m";
+  return choice == Wam4Tool::kBarrettManual ? "barrett_manual_0.35m" : "libbarrett_toolplate_0.36m";
 }
 
 const char* to_string(Wam4RotorInertia choice) noexcept {
@@ -60,8 +57,7 @@ const char* to_string(Wam4RotorInertia choice) noexcept {
 
 SerialArmParameters<kWam4Joints> wam4_parameters(const Wam4Options& options) {
   SerialArmParameters<kWam4Joints> p;
-  const double product_sign =
-      options.products_of_inertia == Wam4ProductsOfInertia::kPhysicalTensor ? -1.0 : 1.0;
+  const double product_sign = options.products_of_inertia == Wam4ProductsOfInertia::kPhysicalTensor ? -1.0 : 1.0;
   for (std::size_t i = 0; i < static_cast<std::size_t>(kWam4Joints); ++i) {
     p.dh[i] = DhJoint{kDh[i][0], kDh[i][1], kDh[i][2], kDh[i][3]};
     const PrintedLink& link = kLinks[i];
@@ -75,11 +71,9 @@ SerialArmParameters<kWam4Joints> wam4_parameters(const Wam4Options& options) {
         xy, l[1], yz,                             //
         xz, yz, l[2];
     p.rotor_inertia_kgm2(static_cast<Eigen::Index>(i)) =
-        options.rotor_inertia == Wam4RotorInertia::kReflectedDiagonal ? kRotorInertiaKgm2[i]
-                                                                      : 0.0;
+        options.rotor_inertia == Wam4RotorInertia::kReflectedDiagonal ? kRotorInertiaKgm2[i] : 0.0;
   }
-  const double tool_m = options.tool == Wam4Tool::kBarrettManual ? kWam4ToolLengthManualM
-                                                                 : kWam4ToolLengthLibbarrettM;
+  const double tool_m = options.tool == Wam4Tool::kBarrettManual ? kWam4ToolLengthManualM : kWam4ToolLengthLibbarrettM;
   p.tool_point_m = Vector3(0.0, 0.0, tool_m);
   p.gravity_mps2 = Vector3(0.0, 0.0, -9.81);
   return p;

@@ -150,10 +150,8 @@ DtwResult dtw_demos(const DemonstrationSet& set, const std::vector<double>& time
 
 const char* to_string(TimeAlignment alignment) noexcept {
   switch (alignment) {
-    case TimeAlignment::kNormalised:
-      return "normalised";
-    case TimeAlignment::kDynamicTimeWarping:
-      return "dtw";
+    case TimeAlignment::kNormalised: return "normalised";
+    case TimeAlignment::kDynamicTimeWarping: return "dtw";
   }
   return "unknown";
 }
@@ -184,7 +182,8 @@ void validate(const DemonstrationSet& set) {
       if (demo.positions[c].size() != ns)
         fail(set.name, ": demo ", d, " coordinate ", c, " has ", demo.positions[c].size(), " samples, times have ", ns);
       for (std::size_t k = 0; k < ns; ++k)
-        if (!std::isfinite(demo.positions[c][k])) fail(set.name, ": demo ", d, " coordinate ", c, " sample ", k, " is not finite");
+        if (!std::isfinite(demo.positions[c][k]))
+          fail(set.name, ": demo ", d, " coordinate ", c, " sample ", k, " is not finite");
     }
   }
 }
@@ -200,8 +199,8 @@ double interpolate(const Demonstration& demo, int coordinate, double t_s) {
   return (1.0 - w) * p[lo] + w * p[hi];
 }
 
-WarpingPath dynamic_time_warping(const std::vector<std::vector<double>>& a,
-                                 const std::vector<std::vector<double>>& b, double band_fraction) {
+WarpingPath dynamic_time_warping(const std::vector<std::vector<double>>& a, const std::vector<std::vector<double>>& b,
+                                 double band_fraction) {
   if (a.empty() || a.size() != b.size()) fail("DTW: the series have different coordinate counts");
   const int na = static_cast<int>(a[0].size()), nb = static_cast<int>(b[0].size());
   if (na < 1 || nb < 1) fail("DTW: empty series");
@@ -286,7 +285,8 @@ VarianceReport variance_report(const DemonstrationSet& set, const DemonstrationS
     Series s(d.positions.size(), std::vector<double>(static_cast<std::size_t>(raw_samples)));
     for (std::size_t c = 0; c < d.positions.size(); ++c)
       for (int k = 0; k < raw_samples; ++k)
-        s[c][static_cast<std::size_t>(k)] = interpolate(d, static_cast<int>(c), d.times_s.front() + k * options.output_period_s);
+        s[c][static_cast<std::size_t>(k)] =
+            interpolate(d, static_cast<int>(c), d.times_s.front() + k * options.output_period_s);
     raw.push_back(std::move(s));
   }
   r.as_recorded = mean_total_variance(raw);

@@ -17,7 +17,8 @@ template <typename... Parts>
 }
 
 void require_planar(const DemonstrationStatistics& stats) {
-  if (stats.coordinates() != 2) fail(stats.name, ": needs 2-D demonstrations, got ", stats.coordinates(), " coordinates");
+  if (stats.coordinates() != 2)
+    fail(stats.name, ": needs 2-D demonstrations, got ", stats.coordinates(), " coordinates");
   if (stats.times_s.size() < 2) fail(stats.name, ": fewer than two samples");
 }
 
@@ -50,16 +51,11 @@ LasaWorkspaceMapping lasa_wam_mapping() noexcept { return LasaWorkspaceMapping{}
 
 const char* to_string(LasaRun run) noexcept {
   switch (run) {
-    case LasaRun::kZeroTorqueCost:
-      return "zero-torque-cost";
-    case LasaRun::kTorqueCost:
-      return "torque-cost";
-    case LasaRun::kTorqueCostVelocity10:
-      return "torque-cost-vel10";
-    case LasaRun::kConstrainedDefault:
-      return "constrained-default";
-    case LasaRun::kConstrained:
-      return "constrained-vel100";
+    case LasaRun::kZeroTorqueCost: return "zero-torque-cost";
+    case LasaRun::kTorqueCost: return "torque-cost";
+    case LasaRun::kTorqueCostVelocity10: return "torque-cost-vel10";
+    case LasaRun::kConstrainedDefault: return "constrained-default";
+    case LasaRun::kConstrained: return "constrained-vel100";
   }
   return "unknown";
 }
@@ -142,7 +138,8 @@ Vector3 lasa_exemplar_std(const DemonstrationStatistics& stats, const LasaWorksp
   std::size_t hi = static_cast<std::size_t>(std::upper_bound(stats.times_s.begin(), stats.times_s.end(), clamped) -
                                             stats.times_s.begin());
   hi = std::clamp<std::size_t>(hi, 1, n - 1);
-  const double w = std::clamp((clamped - stats.times_s[hi - 1]) / (stats.times_s[hi] - stats.times_s[hi - 1]), 0.0, 1.0);
+  const double w =
+      std::clamp((clamped - stats.times_s[hi - 1]) / (stats.times_s[hi] - stats.times_s[hi - 1]), 0.0, 1.0);
   const Vector3 v = (1.0 - w) * world_variance(stats, mapping, hi - 1) + w * world_variance(stats, mapping, hi);
   return v.cwiseSqrt();
 }
@@ -231,7 +228,8 @@ SkillSpec lasa_wam_skill(const DemonstrationStatistics& stats, const LasaSetting
   const double torque_weight = setting.run == LasaRun::kZeroTorqueCost ? 0.0 : kLasaTorqueWeight;
   s.torque_weight.assign(4, torque_weight);
   s.joint_velocity_damping = setting.joint_velocity_damping;
-  const JointVector<4> tau = wam4_continuous_torque_limit_nm(), qmin = wam4_joint_min_rad(), qmax = wam4_joint_max_rad();
+  const JointVector<4> tau = wam4_continuous_torque_limit_nm(), qmin = wam4_joint_min_rad(),
+                       qmax = wam4_joint_max_rad();
   for (int j = 0; j < 4; ++j) {
     s.torque_min_nm.push_back(-tau(j));
     s.torque_max_nm.push_back(tau(j));

@@ -54,9 +54,7 @@ std::array<double, 2> planar_inverse_kinematics(double y, double z, const Planar
   return {q1, q2};
 }
 
-std::array<double, 2> planar_joint_reference(double t_s) noexcept {
-  return planar_reference(t_s - kStaticRegion);
-}
+std::array<double, 2> planar_joint_reference(double t_s) noexcept { return planar_reference(t_s - kStaticRegion); }
 
 World planar_paper_world() {
   World world;
@@ -113,7 +111,8 @@ SkillSpec planar_task_skill(double velocity_weight, const PlanarTaskPlacement& p
     o.name = axis == 0 ? "y" : "z";
     o.gp = paper_gp();
     o.training.times_s = t;
-    for (double ti : t) o.training.targets.push_back(placed_task_reference(ti, placement)[static_cast<std::size_t>(axis)]);
+    for (double ti : t)
+      o.training.targets.push_back(placed_task_reference(ti, placement)[static_cast<std::size_t>(axis)]);
     o.training.noise_variances.assign(t.size(), noise_std * noise_std);
     s.outputs.push_back(std::move(o));
   }

@@ -13,10 +13,8 @@ using skill_detail::fail;
 
 const char* to_string(ArmKind arm) noexcept {
   switch (arm) {
-    case ArmKind::kPlanar2:
-      return "planar2";
-    case ArmKind::kWam4:
-      return "wam4";
+    case ArmKind::kPlanar2: return "planar2";
+    case ArmKind::kWam4: return "wam4";
   }
   return "unknown";
 }
@@ -82,7 +80,8 @@ void validate(const SkillSpec& s) {
   if (s.space == TrackingSpace::kTask) {
     if (s.task_rows.size() != ny) fail("task space: ", ny, " outputs but ", s.task_rows.size(), " task rows");
     for (std::size_t i = 0; i < ny; ++i)
-      if (s.task_rows[i] < 0 || s.task_rows[i] > 2) fail("task row ", i, " must be 0, 1 or 2 (x, y, z), got ", s.task_rows[i]);
+      if (s.task_rows[i] < 0 || s.task_rows[i] > 2)
+        fail("task row ", i, " must be 0, 1 or 2 (x, y, z), got ", s.task_rows[i]);
   }
   // Before anything is trained: a shape that is not compiled cannot run.
   if (!controller_shape_built(s.model.kind, s.horizon, static_cast<int>(ny)))

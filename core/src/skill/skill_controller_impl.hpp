@@ -30,7 +30,8 @@ inline void check_size(const std::vector<double>& v, std::size_t n, const char* 
 template <int Nq>
 Eigen::Matrix<double, Nq, 1> joint_vector(const std::vector<double>& v, double fill) {
   Eigen::Matrix<double, Nq, 1> out = Eigen::Matrix<double, Nq, 1>::Constant(fill);
-  for (std::size_t i = 0; i < v.size() && i < static_cast<std::size_t>(Nq); ++i) out(static_cast<Eigen::Index>(i)) = v[i];
+  for (std::size_t i = 0; i < v.size() && i < static_cast<std::size_t>(Nq); ++i)
+    out(static_cast<Eigen::Index>(i)) = v[i];
   return out;
 }
 
@@ -56,8 +57,7 @@ class SkillControllerImpl final : public SkillController {
   using JointVec = Eigen::Matrix<double, kNq, 1>;
 
  public:
-  explicit SkillControllerImpl(const SkillSpec& spec)
-      : SkillController(spec) {
+  explicit SkillControllerImpl(const SkillSpec& spec) : SkillController(spec) {
     HorizonGrid grid;
     grid.start_s = 0.0;
     grid.period_s = spec.period_s;
@@ -79,7 +79,8 @@ class SkillControllerImpl final : public SkillController {
     MpcSettings<kNq, Ny> s;
     s.space = spec.space;
     if (spec.space == TrackingSpace::kTask)
-      for (int i = 0; i < Ny; ++i) s.task_rows.rows[static_cast<std::size_t>(i)] = spec.task_rows[static_cast<std::size_t>(i)];
+      for (int i = 0; i < Ny; ++i)
+        s.task_rows.rows[static_cast<std::size_t>(i)] = spec.task_rows[static_cast<std::size_t>(i)];
     s.period_s = spec.period_s;
     s.weights.position_weight = spec.position_weight;
     s.weights.velocity_weight = spec.velocity_weight;
@@ -119,7 +120,8 @@ class SkillControllerImpl final : public SkillController {
   void reset() noexcept override { mpc_->reset(); }
   void set_hold_damping(double damping_nms) noexcept override { mpc_->set_hold_damping(damping_nms); }
 
-  void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> tau) const noexcept override {
+  void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q,
+                     Eigen::Ref<Eigen::VectorXd> tau) const noexcept override {
     const JointVec qf = q;
     tau = mpc_->model().gravity_torques(qf);
   }
@@ -135,7 +137,6 @@ class SkillControllerImpl final : public SkillController {
   std::unique_ptr<Mpc> mpc_;
   std::optional<SkillStepOutput> out_;  // views of *mpc_'s result, made once mpc_ is
 };
-
 
 // One (N, outputs) shape of an arm's controller.
 template <int N, int Ny>

@@ -9,6 +9,7 @@
 #include "gpmpc/core/gp/horizon_schedule.hpp"
 #include "support/allocation_counter.hpp"
 
+using Catch::Matchers::Contains;
 using gpmpc::core::GpSettings;
 using gpmpc::core::GpTrainingData;
 using gpmpc::core::HorizonCovariance;
@@ -16,7 +17,6 @@ using gpmpc::core::HorizonGrid;
 using gpmpc::core::HorizonSchedule;
 using gpmpc::core::HorizonScheduleOptions;
 using gpmpc::core::TimeGp;
-using Catch::Matchers::Contains;
 
 namespace {
 
@@ -83,8 +83,8 @@ TEST_CASE("windows of the paper's planar set-up are symmetric positive definite"
 
   // What is inverted is well conditioned; the latent windows are not.
   const auto& c = schedule.conditioning();
-  INFO("position cond " << c.position.min << " .. " << c.position.max << ", velocity " << c.velocity.min
-                        << " .. " << c.velocity.max << ", latent position max " << c.latent_position.max
+  INFO("position cond " << c.position.min << " .. " << c.position.max << ", velocity " << c.velocity.min << " .. "
+                        << c.velocity.max << ", latent position max " << c.latent_position.max
                         << ", latent velocity max " << c.latent_velocity.max);
   CHECK(c.position.min >= 1.0);
   CHECK(c.position.max < 1e8);
@@ -139,8 +139,8 @@ TEST_CASE("the diagonal variant inverts only the diagonal", "[gp]") {
   for (int step : {10, 300, 650}) {
     const auto w = schedule.window(step);
     const auto direct = gpmpc::core::observation_covariances(gp, horizon_times(grid, step, kN));
-    const Eigen::Matrix<double, kN, kN> off = w.position_precision - Eigen::Matrix<double, kN, kN>(
-                                                                         w.position_precision.diagonal().asDiagonal());
+    const Eigen::Matrix<double, kN, kN> off =
+        w.position_precision - Eigen::Matrix<double, kN, kN>(w.position_precision.diagonal().asDiagonal());
     CHECK(off.cwiseAbs().maxCoeff() == 0.0);
     CHECK((w.position_precision.diagonal().cwiseInverse() - direct.position.diagonal()).cwiseAbs().maxCoeff() <
           1e-9 * direct.position.diagonal().maxCoeff());
@@ -206,8 +206,7 @@ TEST_CASE("a grid that does not fit is rejected with a message", "[gp]") {
                     Contains("start time must be finite"));
   CHECK_THROWS_WITH(HorizonSchedule<kN>(gp, grid_with([](auto& g) { g.start_s = -1.0; })),
                     Contains("before the first training time"));
-  CHECK_THROWS_WITH(HorizonSchedule<64>(gp, grid_with([](auto& g) { g.num_steps = 10'000'000; })),
-                    Contains("MiB"));
+  CHECK_THROWS_WITH(HorizonSchedule<64>(gp, grid_with([](auto& g) { g.num_steps = 10'000'000; })), Contains("MiB"));
   CHECK_THROWS_WITH(gpmpc::core::HorizonScheduleData(gp, planar_grid(), 0, {}), Contains("horizon must be in"));
   CHECK_THROWS_WITH(gpmpc::core::HorizonScheduleData(gp, planar_grid(), 65, {}), Contains("horizon must be in"));
 }

@@ -7,13 +7,13 @@
 #include "gpmpc/core/gp/time_gp.hpp"
 #include "gpmpc/core/setup_error.hpp"
 
+using Catch::Matchers::Contains;
 using gpmpc::core::GpExtrapolation;
 using gpmpc::core::GpSettings;
 using gpmpc::core::GpTrainingData;
 using gpmpc::core::NoiseRegion;
 using gpmpc::core::SetupError;
 using gpmpc::core::TimeGp;
-using Catch::Matchers::Contains;
 
 namespace {
 
@@ -115,9 +115,10 @@ TEST_CASE("the derivative GP equals finite differences of the position GP", "[gp
     const Eigen::MatrixXd analytic = gp.velocity_covariance(a, b);
     const Eigen::VectorXd ones = Eigen::VectorXd::Ones(a.size());
     const Eigen::VectorXd ones_b = Eigen::VectorXd::Ones(b.size());
-    const Eigen::MatrixXd fd = (gp.covariance(a + h * ones, b + h * ones_b) - gp.covariance(a + h * ones, b - h * ones_b) -
-                                gp.covariance(a - h * ones, b + h * ones_b) + gp.covariance(a - h * ones, b - h * ones_b)) /
-                               (4 * h * h);
+    const Eigen::MatrixXd fd =
+        (gp.covariance(a + h * ones, b + h * ones_b) - gp.covariance(a + h * ones, b - h * ones_b) -
+         gp.covariance(a - h * ones, b + h * ones_b) + gp.covariance(a - h * ones, b - h * ones_b)) /
+        (4 * h * h);
     const double scale = analytic.cwiseAbs().maxCoeff();
     CHECK((analytic - fd).cwiseAbs().maxCoeff() / scale < 1e-6);
   }

@@ -36,31 +36,27 @@ typename Model::JointMat mass_matrix_rate(const Model& model, const typename Mod
                                           const typename Model::JointVec& qd) {
   constexpr double kStep = 1e-5;
   using JointVec = typename Model::JointVec;
-  return (model.mass_matrix(JointVec(q + kStep * qd)) -
-          model.mass_matrix(JointVec(q - kStep * qd))) /
-         (2.0 * kStep);
+  return (model.mass_matrix(JointVec(q + kStep * qd)) - model.mass_matrix(JointVec(q - kStep * qd))) / (2.0 * kStep);
 }
 
 // ∂p/∂q of the tool point by central differences.
 template <class Model>
-Eigen::Matrix<double, 3, Model::kNq> tool_jacobian_by_differences(
-    const Model& model, const typename Model::JointVec& q) {
+Eigen::Matrix<double, 3, Model::kNq> tool_jacobian_by_differences(const Model& model,
+                                                                  const typename Model::JointVec& q) {
   constexpr double kStep = 1e-6;
   using JointVec = typename Model::JointVec;
   Eigen::Matrix<double, 3, Model::kNq> jacobian;
   for (int j = 0; j < Model::kNq; ++j) {
     const JointVec dq = kStep * JointVec::Unit(j);
-    jacobian.col(j) =
-        (model.tool_position(JointVec(q + dq)) - model.tool_position(JointVec(q - dq))) /
-        (2.0 * kStep);
+    jacobian.col(j) = (model.tool_position(JointVec(q + dq)) - model.tool_position(JointVec(q - dq))) / (2.0 * kStep);
   }
   return jacobian;
 }
 
 // J̇ = d/dt J(q + t q̇) by central differences.
 template <class Model>
-Eigen::Matrix<double, 3, Model::kNq> jacobian_dot_by_differences(
-    const Model& model, const typename Model::JointVec& q, const typename Model::JointVec& qd) {
+Eigen::Matrix<double, 3, Model::kNq> jacobian_dot_by_differences(const Model& model, const typename Model::JointVec& q,
+                                                                 const typename Model::JointVec& qd) {
   constexpr double kStep = 1e-5;
   using JointVec = typename Model::JointVec;
   core::ToolKinematics<Model::kNq> ahead, behind;
@@ -71,8 +67,7 @@ Eigen::Matrix<double, 3, Model::kNq> jacobian_dot_by_differences(
 
 // d/dt (J q̇) at q̈ = 0, i.e. J̇ q̇, by central differences along q + t q̇.
 template <class Model>
-core::Vector3 jacobian_dot_qd_by_differences(const Model& model,
-                                             const typename Model::JointVec& q,
+core::Vector3 jacobian_dot_qd_by_differences(const Model& model, const typename Model::JointVec& q,
                                              const typename Model::JointVec& qd) {
   constexpr double kStep = 1e-5;
   using JointVec = typename Model::JointVec;
@@ -84,16 +79,13 @@ core::Vector3 jacobian_dot_qd_by_differences(const Model& model,
 
 // g(q) = ∂(potential energy)/∂q by central differences.
 template <class Model>
-typename Model::JointVec gravity_by_differences(const Model& model,
-                                                const typename Model::JointVec& q) {
+typename Model::JointVec gravity_by_differences(const Model& model, const typename Model::JointVec& q) {
   constexpr double kStep = 1e-6;
   using JointVec = typename Model::JointVec;
   JointVec gravity;
   for (int j = 0; j < Model::kNq; ++j) {
     const JointVec dq = kStep * JointVec::Unit(j);
-    gravity(j) = (model.potential_energy(JointVec(q + dq)) -
-                  model.potential_energy(JointVec(q - dq))) /
-                 (2.0 * kStep);
+    gravity(j) = (model.potential_energy(JointVec(q + dq)) - model.potential_energy(JointVec(q - dq))) / (2.0 * kStep);
   }
   return gravity;
 }
@@ -101,8 +93,7 @@ typename Model::JointVec gravity_by_differences(const Model& model,
 // M(q) = Σ m_i Jv_iᵀ Jv_i + Jw_iᵀ (R_i I_i R_iᵀ) Jw_i + diag(rotor), built in
 // the world frame from the link frames: independent of the RNEA.
 template <int Nq>
-core::JointMatrix<Nq> mass_matrix_by_jacobians(const core::SerialArm<Nq>& arm,
-                                               const core::JointVector<Nq>& q) {
+core::JointMatrix<Nq> mass_matrix_by_jacobians(const core::SerialArm<Nq>& arm, const core::JointVector<Nq>& q) {
   typename core::SerialArm<Nq>::LinkFrames frames;
   arm.link_frames(q, frames);
   core::JointMatrix<Nq> mass = arm.parameters().rotor_inertia_kgm2.asDiagonal();
@@ -118,8 +109,7 @@ core::JointMatrix<Nq> mass_matrix_by_jacobians(const core::SerialArm<Nq>& arm,
       jw.col(j) = axis;
       jv.col(j) = axis.cross(com - joint_frame.translation());
     }
-    const core::Matrix3 inertia_world =
-        frame.linear() * link.inertia_com_kgm2 * frame.linear().transpose();
+    const core::Matrix3 inertia_world = frame.linear() * link.inertia_com_kgm2 * frame.linear().transpose();
     mass += link.mass_kg * jv.transpose() * jv + jw.transpose() * inertia_world * jw;
   }
   return mass;

@@ -36,9 +36,7 @@ void require_evaluations_do_not_allocate(const Model& model) {
   CHECK(count([&] { vector_sink += model.forward_dynamics(s.q, s.qd, s.qdd); }) == 0);
   CHECK(count([&] { model.tool_kinematics(s.q, s.qd, tool); }) == 0);
   CHECK(count([&] { matrix_sink += model.coriolis_matrix(s.q, s.qd); }) == 0);
-  CHECK(count([&] {
-          scalar_sink += model.kinetic_energy(s.q, s.qd) + model.potential_energy(s.q);
-        }) == 0);
+  CHECK(count([&] { scalar_sink += model.kinetic_energy(s.q, s.qd) + model.potential_energy(s.q); }) == 0);
   CHECK(std::isfinite(vector_sink.sum() + matrix_sink.sum() + scalar_sink + tool.jacobian.sum()));
 }
 

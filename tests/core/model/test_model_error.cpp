@@ -27,19 +27,16 @@ TEST_CASE("uniform model error is a gain of 1 + e on M, C and g", "[model]") {
 
   const auto s = gpmpc::test::random_state<4>(7);
   CHECK((model.mass_matrix(s.q) - 1.1 * truth.mass_matrix(s.q)).cwiseAbs().maxCoeff() < 1e-14);
-  CHECK((model.bias_forces(s.q, s.qd) - 1.1 * truth.bias_forces(s.q, s.qd)).cwiseAbs().maxCoeff() <
-        1e-13);
+  CHECK((model.bias_forces(s.q, s.qd) - 1.1 * truth.bias_forces(s.q, s.qd)).cwiseAbs().maxCoeff() < 1e-13);
   // Kinematics are not touched.
   CHECK((model.tool_position(s.q) - truth.tool_position(s.q)).norm() == 0.0);
   for (std::size_t i = 0; i < 4; ++i) {
     CHECK(model.parameters().links[i].com_m == truth_parameters.links[i].com_m);
-    CHECK(model.parameters().links[i].mass_kg ==
-          Approx(1.1 * truth_parameters.links[i].mass_kg).epsilon(1e-15));
+    CHECK(model.parameters().links[i].mass_kg == Approx(1.1 * truth_parameters.links[i].mass_kg).epsilon(1e-15));
   }
 }
 
-TEST_CASE("alternating model error scales odd links by 1 + e and even links by 1 - e",
-          "[model]") {
+TEST_CASE("alternating model error scales odd links by 1 + e and even links by 1 - e", "[model]") {
   const auto truth = gpmpc::core::wam4_parameters();
   ModelErrorSettings settings;
   settings.relative_error = 0.2;
@@ -49,9 +46,8 @@ TEST_CASE("alternating model error scales odd links by 1 + e and even links by 1
   for (std::size_t i = 0; i < 4; ++i) {
     CAPTURE(i);
     CHECK(model.links[i].mass_kg == Approx(factors[i] * truth.links[i].mass_kg).epsilon(1e-15));
-    CHECK((model.links[i].inertia_com_kgm2 - factors[i] * truth.links[i].inertia_com_kgm2)
-              .cwiseAbs()
-              .maxCoeff() < 1e-17);
+    CHECK((model.links[i].inertia_com_kgm2 - factors[i] * truth.links[i].inertia_com_kgm2).cwiseAbs().maxCoeff() <
+          1e-17);
     CHECK(gpmpc::core::check_parameters(model).ok());
   }
   // Not a gain: the ratio of the gravity torques differs from joint to joint.
@@ -69,12 +65,11 @@ TEST_CASE("planar model error matches the DH model's", "[model][planar]") {
   settings.pattern = ModelErrorPattern::kAlternating;
   const gpmpc::core::PlanarTwoLinkParameters truth;
   const gpmpc::core::PlanarTwoLinkArm closed(gpmpc::core::controller_model_parameters(truth, settings));
-  const SerialArm<2> general(gpmpc::core::controller_model_parameters(
-      gpmpc::core::planar_two_link_serial_parameters(truth), settings));
+  const SerialArm<2> general(
+      gpmpc::core::controller_model_parameters(gpmpc::core::planar_two_link_serial_parameters(truth), settings));
   const auto s = gpmpc::test::random_state<2>(3);
-  CHECK((closed.inverse_dynamics(s.q, s.qd, s.qdd) - general.inverse_dynamics(s.q, s.qd, s.qdd))
-            .cwiseAbs()
-            .maxCoeff() < 1e-12);
+  CHECK((closed.inverse_dynamics(s.q, s.qd, s.qdd) - general.inverse_dynamics(s.q, s.qd, s.qdd)).cwiseAbs().maxCoeff() <
+        1e-12);
 }
 
 TEST_CASE("model error must stay below 100 %", "[model]") {

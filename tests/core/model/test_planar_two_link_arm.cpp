@@ -40,8 +40,7 @@ TEST_CASE("planar arm reproduces the planar2.md test values", "[model][planar]")
       {Vec2(0, 0), mat2(1.416667, 0.416667, 0.416667, 0.166667), Vec2(22.0725, 4.905)},
       {Vec2(kPi / 2, 0), mat2(1.416667, 0.416667, 0.416667, 0.166667), Vec2(0, 0)},
       {Vec2(0, kPi / 2), mat2(0.916667, 0.166667, 0.166667, 0.166667), Vec2(17.1675, 0)},
-      {Vec2(kPi / 4, -kPi / 3), mat2(1.166667, 0.291667, 0.291667, 0.166667),
-       Vec2(16.87712, 4.73787)},
+      {Vec2(kPi / 4, -kPi / 3), mat2(1.166667, 0.291667, 0.291667, 0.166667), Vec2(16.87712, 4.73787)},
   };
   for (const Row& row : rows) {
     CAPTURE(row.q.transpose());
@@ -52,8 +51,7 @@ TEST_CASE("planar arm reproduces the planar2.md test values", "[model][planar]")
   const Vec2 q(0.3, kPi / 2);
   const Vec2 qd(1, 1);
   CHECK((arm.coriolis_matrix(q, qd) - mat2(-0.25, -0.5, 0.25, 0)).cwiseAbs().maxCoeff() < 1e-12);
-  CHECK((arm.bias_forces(q, qd) - arm.gravity_torques(q) - Vec2(-0.75, 0.25)).cwiseAbs().maxCoeff() <
-        1e-12);
+  CHECK((arm.bias_forces(q, qd) - arm.gravity_torques(q) - Vec2(-0.75, 0.25)).cwiseAbs().maxCoeff() < 1e-12);
 
   // At q = (0, 0) the straight arm points along +y: tip at (y, z) = (1, 0).
   gpmpc::core::TaskKinematics<2, 2> task;
@@ -76,23 +74,17 @@ TEST_CASE("planar closed form and the DH model agree", "[model][planar]") {
   constexpr double kTight = 1e-12;
 
   CHECK((closed.mass_matrix(s.q) - general.mass_matrix(s.q)).cwiseAbs().maxCoeff() < kTight);
-  CHECK((closed.bias_forces(s.q, s.qd) - general.bias_forces(s.q, s.qd)).cwiseAbs().maxCoeff() <
+  CHECK((closed.bias_forces(s.q, s.qd) - general.bias_forces(s.q, s.qd)).cwiseAbs().maxCoeff() < kTight);
+  CHECK((closed.gravity_torques(s.q) - general.gravity_torques(s.q)).cwiseAbs().maxCoeff() < kTight);
+  CHECK((closed.inverse_dynamics(s.q, s.qd, s.qdd) - general.inverse_dynamics(s.q, s.qd, s.qdd)).cwiseAbs().maxCoeff() <
         kTight);
-  CHECK((closed.gravity_torques(s.q) - general.gravity_torques(s.q)).cwiseAbs().maxCoeff() <
-        kTight);
-  CHECK((closed.inverse_dynamics(s.q, s.qd, s.qdd) - general.inverse_dynamics(s.q, s.qd, s.qdd))
-            .cwiseAbs()
-            .maxCoeff() < kTight);
   const Vec2 tau(3.0, -1.5);
-  CHECK((closed.forward_dynamics(s.q, s.qd, tau) - general.forward_dynamics(s.q, s.qd, tau))
-            .cwiseAbs()
-            .maxCoeff() < 1e-10);
+  CHECK((closed.forward_dynamics(s.q, s.qd, tau) - general.forward_dynamics(s.q, s.qd, tau)).cwiseAbs().maxCoeff() <
+        1e-10);
   CHECK(closed.kinetic_energy(s.q, s.qd) == Approx(general.kinetic_energy(s.q, s.qd)).margin(kTight));
   CHECK(closed.potential_energy(s.q) == Approx(general.potential_energy(s.q)).margin(kTight));
   // The general model's C comes from differences of M: looser.
-  CHECK((closed.coriolis_matrix(s.q, s.qd) - general.coriolis_matrix(s.q, s.qd))
-            .cwiseAbs()
-            .maxCoeff() < 1e-10);
+  CHECK((closed.coriolis_matrix(s.q, s.qd) - general.coriolis_matrix(s.q, s.qd)).cwiseAbs().maxCoeff() < 1e-10);
 
   gpmpc::core::ToolKinematics<2> closed_tool, general_tool;
   closed.tool_kinematics(s.q, s.qd, closed_tool);

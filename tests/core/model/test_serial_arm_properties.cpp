@@ -26,47 +26,35 @@ void check_mass_matrix(const Model& model, const typename Model::JointVec& q) {
 }
 
 template <class Model>
-void check_velocity_terms(const Model& model, const typename Model::JointVec& q,
-                          const typename Model::JointVec& qd) {
+void check_velocity_terms(const Model& model, const typename Model::JointVec& q, const typename Model::JointVec& qd) {
   using JointMat = typename Model::JointMat;
   const JointMat coriolis = model.coriolis_matrix(q, qd);
   const JointMat n = gpmpc::test::mass_matrix_rate(model, q, qd) - 2.0 * coriolis;
   const double scale = std::max(1.0, coriolis.cwiseAbs().maxCoeff());
   CHECK((n + n.transpose()).cwiseAbs().maxCoeff() < 1e-8 * scale);
   // The Christoffel C agrees with the RNEA's velocity terms: C q̇ = V − g.
-  const typename Model::JointVec rnea_velocity_terms =
-      model.bias_forces(q, qd) - model.gravity_torques(q);
+  const typename Model::JointVec rnea_velocity_terms = model.bias_forces(q, qd) - model.gravity_torques(q);
   CHECK((coriolis * qd - rnea_velocity_terms).cwiseAbs().maxCoeff() < 1e-9 * scale);
 }
 
 template <class Model>
-void check_kinematics(const Model& model, const typename Model::JointVec& q,
-                      const typename Model::JointVec& qd) {
+void check_kinematics(const Model& model, const typename Model::JointVec& q, const typename Model::JointVec& qd) {
   gpmpc::core::ToolKinematics<Model::kNq> tool;
   model.tool_kinematics(q, qd, tool);
   CHECK((tool.position_m - model.tool_position(q)).norm() < 1e-15);
-  CHECK((tool.jacobian - gpmpc::test::tool_jacobian_by_differences(model, q))
-            .cwiseAbs()
-            .maxCoeff() < 1e-8);
+  CHECK((tool.jacobian - gpmpc::test::tool_jacobian_by_differences(model, q)).cwiseAbs().maxCoeff() < 1e-8);
   CHECK((tool.velocity_mps - tool.jacobian * qd).norm() < 1e-14);
-  CHECK((tool.jacobian_dot - gpmpc::test::jacobian_dot_by_differences(model, q, qd))
-            .cwiseAbs()
-            .maxCoeff() < 1e-7);
-  CHECK((tool.jacobian_dot_qd_mps2 - gpmpc::test::jacobian_dot_qd_by_differences(model, q, qd))
-            .norm() < 1e-7);
+  CHECK((tool.jacobian_dot - gpmpc::test::jacobian_dot_by_differences(model, q, qd)).cwiseAbs().maxCoeff() < 1e-7);
+  CHECK((tool.jacobian_dot_qd_mps2 - gpmpc::test::jacobian_dot_qd_by_differences(model, q, qd)).norm() < 1e-7);
 }
 
 template <class Model>
 void check_dynamics(const Model& model, const gpmpc::test::JointState<Model::kNq>& s) {
   using JointVec = typename Model::JointVec;
   const JointVec tau = model.inverse_dynamics(s.q, s.qd, s.qdd);
-  CHECK((tau - (model.mass_matrix(s.q) * s.qdd + model.bias_forces(s.q, s.qd)))
-            .cwiseAbs()
-            .maxCoeff() < 1e-12);
+  CHECK((tau - (model.mass_matrix(s.q) * s.qdd + model.bias_forces(s.q, s.qd))).cwiseAbs().maxCoeff() < 1e-12);
   CHECK((model.forward_dynamics(s.q, s.qd, tau) - s.qdd).cwiseAbs().maxCoeff() < 1e-9);
-  CHECK((model.gravity_torques(s.q) - gpmpc::test::gravity_by_differences(model, s.q))
-            .cwiseAbs()
-            .maxCoeff() < 1e-7);
+  CHECK((model.gravity_torques(s.q) - gpmpc::test::gravity_by_differences(model, s.q)).cwiseAbs().maxCoeff() < 1e-7);
 }
 
 template <class Model>
@@ -81,8 +69,7 @@ void check_all(const Model& model, unsigned seed) {
 
 }  // namespace
 
-TEST_CASE("WAM model: M symmetric positive definite, Mdot - 2C skew, J and g match differences",
-          "[model][wam]") {
+TEST_CASE("WAM model: M symmetric positive definite, Mdot - 2C skew, J and g match differences", "[model][wam]") {
   using gpmpc::core::Wam4Options;
   using gpmpc::core::Wam4ProductsOfInertia;
   using gpmpc::core::Wam4RotorInertia;
@@ -101,9 +88,7 @@ TEST_CASE("WAM model: M symmetric positive definite, Mdot - 2C skew, J and g mat
   check_all(arm, seed);
   // The RNEA mass matrix equals the Jacobian-sum one built in the world frame.
   const auto s = gpmpc::test::random_state<4>(seed);
-  CHECK((arm.mass_matrix(s.q) - gpmpc::test::mass_matrix_by_jacobians(arm, s.q))
-            .cwiseAbs()
-            .maxCoeff() < 1e-13);
+  CHECK((arm.mass_matrix(s.q) - gpmpc::test::mass_matrix_by_jacobians(arm, s.q)).cwiseAbs().maxCoeff() < 1e-13);
 }
 
 TEST_CASE("planar models: M symmetric positive definite, Mdot - 2C skew, J and g match differences",
@@ -111,9 +96,7 @@ TEST_CASE("planar models: M symmetric positive definite, Mdot - 2C skew, J and g
   const gpmpc::core::PlanarTwoLinkParameters parameters;
   const auto seed = GENERATE(range(1u, 16u));
   SECTION("closed form") { check_all(gpmpc::core::PlanarTwoLinkArm(parameters), seed); }
-  SECTION("DH form") {
-    check_all(SerialArm<2>(gpmpc::core::planar_two_link_serial_parameters(parameters)), seed);
-  }
+  SECTION("DH form") { check_all(SerialArm<2>(gpmpc::core::planar_two_link_serial_parameters(parameters)), seed); }
 }
 
 TEST_CASE("serial arm parameters are checked at set-up", "[model]") {
@@ -133,13 +116,11 @@ TEST_CASE("serial arm parameters are checked at set-up", "[model]") {
   }
   SECTION("not finite") {
     parameters.dh[1].d_m = std::nan("");
-    CHECK(gpmpc::core::check_parameters(parameters).error ==
-          gpmpc::core::ParameterError::kNonFinite);
+    CHECK(gpmpc::core::check_parameters(parameters).error == gpmpc::core::ParameterError::kNonFinite);
   }
   SECTION("base rotation") {
     parameters.base_rotation(0, 0) = -1.0;  // a reflection
-    CHECK(gpmpc::core::check_parameters(parameters).error ==
-          gpmpc::core::ParameterError::kBaseRotationNotProper);
+    CHECK(gpmpc::core::check_parameters(parameters).error == gpmpc::core::ParameterError::kBaseRotationNotProper);
   }
   CHECK_THROWS_AS(SerialArm<4>(parameters), gpmpc::core::SetupError);
 }

@@ -99,8 +99,7 @@ TEST_CASE("WAM mass matrix of wam4.md", "[model][wam]") {
   CHECK(max_abs(eigen.eigenvalues() - Vec4(0.0052, 0.0224, 0.1385, 0.8312)) < kFourDecimals);
 
   const Mat4 horizontal = arm.mass_matrix(Vec4(0, kPi / 2, 0, 0));
-  CHECK(max_abs(horizontal.diagonal() - Vec4(0.93648, 0.81243, 0.00543, 0.04119)) <
-        kFiveDecimals);
+  CHECK(max_abs(horizontal.diagonal() - Vec4(0.93648, 0.81243, 0.00543, 0.04119)) < kFiveDecimals);
   CHECK(horizontal(0, 2) == Approx(0.01311).margin(kFiveDecimals));
   CHECK(horizontal(1, 3) == Approx(0.12189).margin(kFiveDecimals));
 
@@ -116,8 +115,7 @@ TEST_CASE("WAM mass matrix of wam4.md", "[model][wam]") {
     const SerialArm<4> with_rotors(gpmpc::core::wam4_parameters(options));
     const Mat4 rotor_mass = with_rotors.mass_matrix(Vec4::Zero());
     CHECK(max_abs(rotor_mass.diagonal() - Vec4(0.343, 1.001, 0.072, 0.076)) < 6e-4);
-    CHECK(max_abs((rotor_mass - mass).diagonal() -
-                  Vec4(0.20519, 0.188856, 0.066907, 0.034628)) < 1e-14);
+    CHECK(max_abs((rotor_mass - mass).diagonal() - Vec4(0.20519, 0.188856, 0.066907, 0.034628)) < 1e-14);
     // Rotor inertia changes neither gravity nor the off-diagonal.
     Mat4 off_diagonal = rotor_mass - mass;
     off_diagonal.diagonal().setZero();

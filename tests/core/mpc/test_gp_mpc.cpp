@@ -444,8 +444,7 @@ TEST_CASE("bad controller settings are rejected with a message", "[mpc]") {
     return s;
   };
   const PlanarTwoLinkArm model;
-  CHECK_THROWS_WITH(PlanarMpc(model, skill.pointers, with([](auto& s) { s.period_s = 0.02; })),
-                    Contains("period"));
+  CHECK_THROWS_WITH(PlanarMpc(model, skill.pointers, with([](auto& s) { s.period_s = 0.02; })), Contains("period"));
   CHECK_THROWS_WITH(PlanarMpc(model, skill.pointers, with([](auto& s) { s.torque_max_nm(1) = -50.0; })),
                     Contains("torque limits"));
   CHECK_THROWS_WITH(PlanarMpc(model, {skill.pointers[0], nullptr}, joint_settings()), Contains("no GP schedule"));

@@ -20,12 +20,12 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 struct RandomQpOptions {
   int n = 10;
   int m = 20;
-  double equality_fraction = 0.0;   // rows with lbA = ubA
-  double duplicate_fraction = 0.0;  // rows copied from an earlier row (same bounds)
-  double dependent_fraction = 0.0;  // rows that combine two earlier rows, tight at the feasible point
-  double tiny_row_fraction = 0.0;   // rows scaled by 1e-4 (like position rows)
+  double equality_fraction = 0.0;     // rows with lbA = ubA
+  double duplicate_fraction = 0.0;    // rows copied from an earlier row (same bounds)
+  double dependent_fraction = 0.0;    // rows that combine two earlier rows, tight at the feasible point
+  double tiny_row_fraction = 0.0;     // rows scaled by 1e-4 (like position rows)
   double equal_bound_fraction = 0.0;  // variables with lb = ub
-  double condition = 1e4;           // of H
+  double condition = 1e4;             // of H
 };
 
 // A feasible, strictly convex QP: rows and bounds are built around a point
@@ -138,8 +138,8 @@ KktCheck check_kkt(const QpProblem& p, const Result& r) {
       return;
     }
     const double slack = std::abs(value - bound) / norm;
-    k.complementarity = std::max(
-        k.complementarity, m_norm * slack / (lambda_scale * std::max(1.0, std::abs(bound) / norm)));
+    k.complementarity =
+        std::max(k.complementarity, m_norm * slack / (lambda_scale * std::max(1.0, std::abs(bound) / norm)));
   };
   for (int j = 0; j < p.n; ++j) side(lb_mult[j], x[j], p.lb[j], p.ub[j], 1.0);
   for (int i = 0; i < p.m; ++i) {

@@ -127,8 +127,7 @@ TEST_CASE("A warm start that loses most of its constraints is dropped for a cold
   // multiplier (or is absent), so the whole set is stale.
   Solver::Working flipped(p.n, p.m);
   const auto other = [](ActiveSide side) {
-    return side == ActiveSide::kLower ? ActiveSide::kUpper
-                                      : (side == ActiveSide::kUpper ? ActiveSide::kLower : side);
+    return side == ActiveSide::kLower ? ActiveSide::kUpper : (side == ActiveSide::kUpper ? ActiveSide::kLower : side);
   };
   for (int j = 0; j < p.n; ++j) flipped.set_bound(j, other(cold.working_set.bound(j)));
   for (int i = 0; i < p.m; ++i) flipped.set_row(i, other(cold.working_set.row(i)));

@@ -47,8 +47,7 @@ TEST_CASE("blocked triangular solves match Eigen's", "[qp][triangular]") {
     CHECK((lower - lower_reference).norm() <= 1e-9 * (1.0 + lower_reference.norm()));
 
     Eigen::VectorXd upper = b;
-    gpmpc::core::qp_detail::solve_lower_transpose_in_place(L.data(), n, inverse_diagonal.data(), n,
-                                                           upper.data());
+    gpmpc::core::qp_detail::solve_lower_transpose_in_place(L.data(), n, inverse_diagonal.data(), n, upper.data());
     const Eigen::VectorXd upper_reference = L.transpose().triangularView<Eigen::Upper>().solve(b);
     CHECK((L.transpose() * upper - b).norm() <= 1e-12 * (1.0 + b.norm()) * L.norm() * (1.0 + upper.norm()));
     CHECK((upper - upper_reference).norm() <= 1e-9 * (1.0 + upper_reference.norm()));

@@ -104,8 +104,7 @@ TEST_CASE("Set-up errors are reported and solve() says not set up", "[qp]") {
   const Eigen::MatrixXd too_big = Eigen::MatrixXd::Identity(9, 9);
   const Eigen::MatrixXd A = Eigen::MatrixXd::Ones(2, 4);
   REQUIRE(solver->set_matrices(too_big, Eigen::MatrixXd(0, 9)) == QpError::kBadDimension);
-  REQUIRE(solver->set_matrices(Eigen::MatrixXd::Identity(4, 4), Eigen::MatrixXd::Ones(2, 3)) ==
-          QpError::kBadDimension);
+  REQUIRE(solver->set_matrices(Eigen::MatrixXd::Identity(4, 4), Eigen::MatrixXd::Ones(2, 3)) == QpError::kBadDimension);
 
   Eigen::MatrixXd indefinite = Eigen::MatrixXd::Identity(4, 4);
   indefinite(2, 2) = -1.0;

@@ -37,13 +37,12 @@ bool check_solution(const gpmpc::qpseq::QpProblem& p, const Solver::Result& r, c
   const double objective_error = std::abs(f - f_ref) / std::max(1.0, std::abs(f_ref));
   const auto k = gpmpc::test::check_kkt(p, r);
   const bool ok = r.status == QpStatus::kOptimal && objective_error <= kObjectiveTolerance &&
-                  k.primal <= kViolationTolerance && k.stationarity <= kKktTolerance &&
-                  k.dual <= kKktTolerance && k.complementarity <= kKktTolerance;
+                  k.primal <= kViolationTolerance && k.stationarity <= kKktTolerance && k.dual <= kKktTolerance &&
+                  k.complementarity <= kKktTolerance;
   if (!ok) {
     INFO("problem " << p.index << " (" << mode << "): status " << gpmpc::core::to_string(r.status)
-                    << ", objective error " << objective_error << ", violation " << k.primal
-                    << ", stationarity " << k.stationarity << ", dual " << k.dual << ", complementarity "
-                    << k.complementarity);
+                    << ", objective error " << objective_error << ", violation " << k.primal << ", stationarity "
+                    << k.stationarity << ", dual " << k.dual << ", complementarity " << k.complementarity);
     CHECK(ok);
   }
   return ok;
@@ -74,9 +73,9 @@ SequenceSummary check_sequence(const std::string& path) {
     // and lands on the same point.
     cold->warm_start(rc.working_set);
     const auto& again = cold->solve();
-    const bool same = again.status == QpStatus::kOptimal && again.iterations <= 1 && !again.warm_start_dropped &&
-                      std::abs(again.objective - rw.objective) <=
-                          kObjectiveTolerance * std::max(1.0, std::abs(rw.objective));
+    const bool same =
+        again.status == QpStatus::kOptimal && again.iterations <= 1 && !again.warm_start_dropped &&
+        std::abs(again.objective - rw.objective) <= kObjectiveTolerance * std::max(1.0, std::abs(rw.objective));
     if (!same) {
       INFO("problem " << p.index << ": re-solve from the optimal working set took " << again.iterations
                       << " iterations, status " << gpmpc::core::to_string(again.status));

@@ -21,7 +21,8 @@ TEST_CASE("the built controller shapes are listed, and only they are built", "[m
   CHECK_FALSE(core::controller_shape_built(core::ArmKind::kPlanar2, 20, 3));
   CHECK_FALSE(core::controller_shape_built(core::ArmKind::kWam4, 20, 3));
   for (const auto& s : shapes) CHECK(core::controller_shape_built(s.arm, s.horizon, s.outputs));
-  CHECK(core::supported_controller_shapes() == "planar2: N = 20 or 45 with 2 outputs; wam4: N = 45 with 3 or 4 outputs");
+  CHECK(core::supported_controller_shapes() ==
+        "planar2: N = 20 or 45 with 2 outputs; wam4: N = 45 with 3 or 4 outputs");
 
   // Every planar shape listed builds; the planar arm's skills have 2 outputs.
   for (const auto& s : shapes) {

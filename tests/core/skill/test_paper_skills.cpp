@@ -60,7 +60,8 @@ TEST_CASE("planar-task places eq. (26) by its placement and starts on the elbow 
   const auto tip = arm.tool_position(Eigen::Vector2d(spec.q0_rad[0], spec.q0_rad[1]));
   CHECK(tip(1) == Approx(0.5).margin(1e-12));
   CHECK(tip(2) == Approx(0.5).margin(1e-12));
-  CHECK(core::planar_task_reference(1.3) == half.to_arm(core::planar_reference(1.3)[0], core::planar_reference(1.3)[1]));
+  CHECK(core::planar_task_reference(1.3) ==
+        half.to_arm(core::planar_reference(1.3)[0], core::planar_reference(1.3)[1]));
 
   // Another placement moves the path, its limits and its noise with it.
   core::PlanarTaskPlacement shifted;
@@ -93,7 +94,8 @@ TEST_CASE("planar-task-vel100 raises the velocity cost x100 for the whole run", 
   CHECK(spec.velocity_weight_outside_limits == 1.0);
   const auto controller = core::make_skill_controller(spec);
   const Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(spec.q0_rad.data(), 2);
-  for (int k = 0; k < 600; k += 7) CHECK_FALSE(controller->step(k * 0.01, q, Eigen::VectorXd::Zero(2)).velocity_weight_raised);
+  for (int k = 0; k < 600; k += 7)
+    CHECK_FALSE(controller->step(k * 0.01, q, Eigen::VectorXd::Zero(2)).velocity_weight_raised);
 }
 
 // The Fig. 5 rule, judged from the GP itself rather than the schedule's

@@ -59,7 +59,8 @@ inline constexpr int kMessageJoints = protocol::kMaxJoints;
 inline constexpr int kMessageTracked = protocol::kMaxTrackedOutputs;
 static_assert(sizeof(arm_state_t::q) / sizeof(double) == kMessageJoints, "arm_state_t's joint capacity");
 static_assert(sizeof(arm_command_t::tau) / sizeof(double) == kMessageJoints, "arm_command_t's joint capacity");
-static_assert(sizeof(controller_status_t::gp_mean) / sizeof(double) == kMessageTracked, "controller_status_t's outputs");
+static_assert(sizeof(controller_status_t::gp_mean) / sizeof(double) == kMessageTracked,
+              "controller_status_t's outputs");
 
 enum class DaemonMode : std::int32_t {
   kWaitingForState = controller_status_t::MODE_WAITING_FOR_STATE,
@@ -89,18 +90,18 @@ struct LoopOptions {
 
 // Counters for the shutdown summary.
 struct LoopCounters {
-  std::int64_t steps = 0;            // step() calls
-  std::int64_t controller_steps = 0; // QP steps (running or holding the final pose)
-  std::int64_t hold_steps = 0;       // safe-hold steps
+  std::int64_t steps = 0;             // step() calls
+  std::int64_t controller_steps = 0;  // QP steps (running or holding the final pose)
+  std::int64_t hold_steps = 0;        // safe-hold steps
   std::int64_t commands = 0;
   std::int64_t statuses = 0;
   std::int64_t republished_answers = 0;
-  std::int64_t sessions = 0;         // accepted-state sessions (1 + sender restarts)
+  std::int64_t sessions = 0;  // accepted-state sessions (1 + sender restarts)
   std::int64_t watchdog_trips = 0;
-  std::int64_t overruns = 0;         // steps whose compute time exceeded the period
+  std::int64_t overruns = 0;  // steps whose compute time exceeded the period
   std::int64_t missed_release_points = 0;
   std::int64_t qp_not_optimal = 0;
-  std::int64_t repetitions = 0;      // skill restarts (LoopOptions::repeat_after_s)
+  std::int64_t repetitions = 0;  // skill restarts (LoopOptions::repeat_after_s)
 };
 
 class ControlLoop {
@@ -169,10 +170,10 @@ class ControlLoop {
   Eigen::VectorXd tau_min_, tau_max_;  // nq, N·m
 
   StateValidator validator_;
-  arm_state_t incoming_{};       // decode target
-  arm_state_t state_{};          // last accepted state
+  arm_state_t incoming_{};  // decode target
+  arm_state_t state_{};     // last accepted state
   std::int64_t state_receive_ns_ = 0;
-  bool have_state_ = false;      // a state has ever been accepted
+  bool have_state_ = false;  // a state has ever been accepted
   bool new_state_ = false;
   bool bad_state_pending_ = false;  // newest message a content rejection
 
@@ -188,9 +189,9 @@ class ControlLoop {
   core::QpStatus last_qp_status_ = core::QpStatus::kOptimal;
   WatchdogCause watchdog_cause_ = WatchdogCause::kNone;
 
-  Eigen::VectorXd q_, qd_, tau_, gravity_;  // nq
+  Eigen::VectorXd q_, qd_, tau_, gravity_;         // nq
   const core::SkillStepOutput* output_ = nullptr;  // of this step, or null
-  double compute_us_ = 0.0;                         // state in to command out, this step
+  double compute_us_ = 0.0;                        // state in to command out, this step
   bool torque_clipped_ = false;
   int status_countdown_ = 0;
 

@@ -51,8 +51,8 @@ enum class RejectCause : std::int8_t {
 };
 inline constexpr int kRejectCounters = 8;  // the size of controller_status_t::rejected
 inline constexpr std::array<RejectCause, 7> kAllRejectCauses = {
-    RejectCause::kNonFinite,    RejectCause::kJointCount, RejectCause::kSeqStale,      RejectCause::kSeqDuplicate,
-    RejectCause::kSeqReplayed,  RejectCause::kTimeJump,   RejectCause::kDecodeFailure,
+    RejectCause::kNonFinite,   RejectCause::kJointCount, RejectCause::kSeqStale,      RejectCause::kSeqDuplicate,
+    RejectCause::kSeqReplayed, RejectCause::kTimeJump,   RejectCause::kDecodeFailure,
 };
 
 // In words, for logs ("stale seq").

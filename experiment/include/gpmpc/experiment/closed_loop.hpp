@@ -60,7 +60,6 @@ void fill_reference(const Experiment& experiment, RecordTable& table);
 
 // summary.json: the description, the metrics of the table, and (when
 // given) the substep violations and run times.
-nlohmann::json make_summary(const Experiment& experiment, const RecordTable& table,
-                            const ClosedLoopRun* run = nullptr);
+nlohmann::json make_summary(const Experiment& experiment, const RecordTable& table, const ClosedLoopRun* run = nullptr);
 
 }  // namespace gpmpc::experiment

@@ -29,14 +29,14 @@
 namespace gpmpc::experiment::lasa {
 
 struct LasaExperimentOptions {
-  std::vector<std::string> shapes;         // empty with all = false: none
+  std::vector<std::string> shapes;  // empty with all = false: none
   bool all = false;
-  std::filesystem::path lasa_dir;          // empty: the default folder
+  std::filesystem::path lasa_dir;  // empty: the default folder
   std::filesystem::path out_dir = "out/lasa";
   core::TimeAlignment alignment = core::TimeAlignment::kNormalised;
   bool plot = true;
-  std::filesystem::path plot_script;       // tools/experiment/lasa/plot_lasa.py; empty: no plots
-  bool without_observer = true;            // also run every setting without it
+  std::filesystem::path plot_script;  // tools/experiment/lasa/plot_lasa.py; empty: no plots
+  bool without_observer = true;       // also run every setting without it
   double joint_velocity_damping = core::kLasaJointVelocityDamping;
   double normal_std_m = core::kLasaNormalStdM;  // the normal axis' prescribed noise std
 };

@@ -40,9 +40,9 @@ struct LogRun {
   RecordTable table;
   // What the log held and what was dropped on the way to the table.
   std::int64_t events = 0;
-  std::int64_t states = 0;          // distinct state seqs
+  std::int64_t states = 0;  // distinct state seqs
   std::int64_t state_republishes = 0;
-  std::int64_t commands = 0;        // distinct seqs of the daemon's commands (joined to a status)
+  std::int64_t commands = 0;  // distinct seqs of the daemon's commands (joined to a status)
   std::int64_t statuses = 0;
   std::int64_t safe_hold_steps = 0;  // daemon steps in safe hold during the skill
   std::int64_t steps_after_skill = 0;

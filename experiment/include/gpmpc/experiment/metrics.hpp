@@ -66,17 +66,17 @@ struct Limit {
 
 struct MetricsSpec {
   bool task_space = false;
-  std::vector<bool> wrap_angle;         // per output
-  std::vector<Region> regions;          // per-region errors (may be empty)
+  std::vector<bool> wrap_angle;  // per output
+  std::vector<Region> regions;   // per-region errors (may be empty)
   std::vector<Limit> limits;
-  std::vector<double> torque_limit_nm;  // per joint, symmetric; empty: not checked
-  int horizon = 20;                     // N
-  double period_s = 0.01;               // Δt
+  std::vector<double> torque_limit_nm;                                 // per joint, symmetric; empty: not checked
+  int horizon = 20;                                                    // N
+  double period_s = 0.01;                                              // Δt
   double free_swing_end_s = std::numeric_limits<double>::quiet_NaN();  // NaN: not reported
-  double tolerance_s = 1e-9;            // slack on region boundaries against rounding of t_s
+  double tolerance_s = 1e-9;             // slack on region boundaries against rounding of t_s
   double limit_active_tolerance = 1e-3;  // rad or m: "on the limit"
   double low_variance_start_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no region_entry
-  double convergence_threshold = 0.05;   // rad or m, for region_entry
+  double convergence_threshold = 0.05;                                     // rad or m, for region_entry
 };
 
 // The error of an output against a target, wrapped when asked.

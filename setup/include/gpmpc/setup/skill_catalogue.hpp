@@ -20,8 +20,8 @@ enum class PlanarFamily { kJoint, kTask };
 struct BuiltinSkill {
   const char* name;
   PlanarFamily family;
-  const char* description;  // one line: the paper's section and what it tracks
-  core::World (*world)();   // the world the skill runs in
+  const char* description;                             // one line: the paper's section and what it tracks
+  core::World (*world)();                              // the world the skill runs in
   core::SkillSpec (*build)(const core::World& world);  // the skill, for that world
 };
 

@@ -30,11 +30,10 @@ template <int Nq>
 struct IntegratorSettings {
   using JointVec = Eigen::Matrix<double, Nq, 1>;
 
-  double step_s = 1e-3;            // RK4 step
-  double control_period_s = 1e-2;  // torque hold per step(); a multiple of step_s
+  double step_s = 1e-3;                              // RK4 step
+  double control_period_s = 1e-2;                    // torque hold per step(); a multiple of step_s
   JointVec viscous_friction_nms = JointVec::Zero();  // per joint, >= 0
-  JointVec torque_limit_nm =
-      JointVec::Constant(std::numeric_limits<double>::infinity());  // per joint, > 0
+  JointVec torque_limit_nm = JointVec::Constant(std::numeric_limits<double>::infinity());  // per joint, > 0
 
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
@@ -49,24 +48,19 @@ class ArmIntegrator {
   // Throws core::SetupError if the settings are not usable (step or period
   // not positive and finite, period not a whole number of steps, negative
   // friction, non-positive torque limit). Starts at rest at q = 0, t = 0.
-  ArmIntegrator(const Model& model, const Settings& settings)
-      : model_(model), settings_(settings) {
-    const auto fail = [](const std::string& what) {
-      throw core::SetupError("IntegratorSettings: " + what);
-    };
+  ArmIntegrator(const Model& model, const Settings& settings) : model_(model), settings_(settings) {
+    const auto fail = [](const std::string& what) { throw core::SetupError("IntegratorSettings: " + what); };
     if (!(std::isfinite(settings.step_s) && settings.step_s > 0.0))
       fail("step_s must be finite and > 0, got " + std::to_string(settings.step_s));
     if (!(std::isfinite(settings.control_period_s) && settings.control_period_s > 0.0))
-      fail("control_period_s must be finite and > 0, got " +
-           std::to_string(settings.control_period_s));
+      fail("control_period_s must be finite and > 0, got " + std::to_string(settings.control_period_s));
     const double ratio = settings.control_period_s / settings.step_s;
     substeps_per_period_ = static_cast<int>(std::lround(ratio));
     if (substeps_per_period_ < 1 || std::abs(ratio - substeps_per_period_) > 1e-9 * ratio)
-      fail("control_period_s (" + std::to_string(settings.control_period_s) +
-           ") must be a whole number of step_s (" + std::to_string(settings.step_s) + ")");
+      fail("control_period_s (" + std::to_string(settings.control_period_s) + ") must be a whole number of step_s (" +
+           std::to_string(settings.step_s) + ")");
     for (int i = 0; i < kNq; ++i) {
-      if (!(std::isfinite(settings.viscous_friction_nms(i)) &&
-            settings.viscous_friction_nms(i) >= 0.0))
+      if (!(std::isfinite(settings.viscous_friction_nms(i)) && settings.viscous_friction_nms(i) >= 0.0))
         fail("viscous_friction_nms[" + std::to_string(i) + "] must be finite and >= 0");
       if (!(settings.torque_limit_nm(i) > 0.0))
         fail("torque_limit_nm[" + std::to_string(i) + "] must be > 0 (+inf for none)");
@@ -82,14 +76,11 @@ class ArmIntegrator {
   }
 
   // Holds the (saturated) torque for one control period.
-  void step(const JointVec& torque_command_nm) noexcept {
-    integrate(torque_command_nm, substeps_per_period_);
-  }
+  void step(const JointVec& torque_command_nm) noexcept { integrate(torque_command_nm, substeps_per_period_); }
 
   // Holds the (saturated) torque for the given number of RK4 substeps.
   void integrate(const JointVec& torque_command_nm, int substeps) noexcept {
-    applied_torque_ =
-        torque_command_nm.cwiseMax(-settings_.torque_limit_nm).cwiseMin(settings_.torque_limit_nm);
+    applied_torque_ = torque_command_nm.cwiseMax(-settings_.torque_limit_nm).cwiseMin(settings_.torque_limit_nm);
     const double h = settings_.step_s;
     for (int n = 0; n < substeps; ++n) {
       const JointVec k1_q = qd_;
@@ -116,16 +107,13 @@ class ArmIntegrator {
   const Model& model() const noexcept { return model_; }
 
   // Kinetic plus potential energy of the current state (J).
-  double energy() const noexcept {
-    return model_.kinetic_energy(q_, qd_) + model_.potential_energy(q_);
-  }
+  double energy() const noexcept { return model_.kinetic_energy(q_, qd_) + model_.potential_energy(q_); }
 
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 
  private:
   JointVec acceleration(const JointVec& q, const JointVec& qd) const noexcept {
-    return model_.forward_dynamics(
-        q, qd, JointVec(applied_torque_ - settings_.viscous_friction_nms.cwiseProduct(qd)));
+    return model_.forward_dynamics(q, qd, JointVec(applied_torque_ - settings_.viscous_friction_nms.cwiseProduct(qd)));
   }
 
   Model model_;

@@ -40,8 +40,7 @@ TorqueLimits torque_limits(const core::SkillSpec& spec);
 // Clamps the first num_joints entries of tau_nm into the limits, zeroes the
 // rest; returns whether any entry was changed. The one saturation rule of
 // the simulated arm, in the simulator process and in the experiments.
-bool clip_torque(const JointArray& tau_nm, const TorqueLimits& limits, int num_joints,
-                 JointArray& clipped_nm) noexcept;
+bool clip_torque(const JointArray& tau_nm, const TorqueLimits& limits, int num_joints, JointArray& clipped_nm) noexcept;
 
 class SimulatedArm {
  public:
@@ -61,8 +60,7 @@ class SimulatedArm {
   //   τ = clamp(g(q) − K_d q̇, limits),  K_d = damping_nms on every joint,
   // g the true gravity torque. Writes the torque of the last substep;
   // returns whether any substep's torque was clipped.
-  virtual bool hold_step(double damping_nms, const TorqueLimits& limits,
-                         JointArray& last_tau_nm) noexcept = 0;
+  virtual bool hold_step(double damping_nms, const TorqueLimits& limits, JointArray& last_tau_nm) noexcept = 0;
 
   virtual const JointArray& q_rad() const noexcept = 0;
   virtual const JointArray& qd_radps() const noexcept = 0;

@@ -48,12 +48,12 @@ const char* to_string(SimMode mode) noexcept;
 // for ignoring it, checked in this order.
 enum class CommandVerdict {
   kAccepted,
-  kDecodeFailure,     // payload did not decode (size, fingerprint)
-  kWrongJointCount,   // num_joints is not the arm's
-  kNonFiniteTorque,   // NaN or Inf in tau[0, num_joints)
-  kDuplicate,         // state_seq already answered by an accepted command (duplicate, replay)
-  kStale,             // state_seq not among the last K published (too old, from before
-                      // the hold, never published)
+  kDecodeFailure,    // payload did not decode (size, fingerprint)
+  kWrongJointCount,  // num_joints is not the arm's
+  kNonFiniteTorque,  // NaN or Inf in tau[0, num_joints)
+  kDuplicate,        // state_seq already answered by an accepted command (duplicate, replay)
+  kStale,            // state_seq not among the last K published (too old, from before
+                     // the hold, never published)
 };
 inline constexpr int kIgnoreCauseCount = 5;
 const char* to_string(CommandVerdict verdict) noexcept;
@@ -63,7 +63,7 @@ struct SimulatorSettings {
   double control_period_s = 0.01;   // one state per period; a whole number of µs and of sim steps
   double command_timeout_s = 0.05;  // realtime: no accepted command for longer → damped hold
   double hold_damping_nms = core::kDefaultHoldDampingNms;  // K_d of the hold (core/model/damped_hold.hpp)
-  int recent_states = 3;            // K: a command must answer one of the last K states
+  int recent_states = 3;                                   // K: a command must answer one of the last K states
 };
 
 struct SimulatorCounters {
@@ -167,7 +167,7 @@ class Simulator {
   bool started_ = false;
   JointArray command_tau_nm_{};  // the accepted command, unclipped
   bool has_command_ = false;
-  bool command_pending_ = false;           // lockstep
+  bool command_pending_ = false;  // lockstep
   std::int64_t last_accepted_state_seq_ = -1;
   double last_accept_s_ = 0.0;
   double start_s_ = 0.0;

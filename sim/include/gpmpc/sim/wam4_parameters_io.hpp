@@ -21,7 +21,7 @@
 
 namespace gpmpc::sim {
 
-core::SerialArmParameters<core::kWam4Joints> load_wam4_parameters(
-    const std::string& path, const core::Wam4Options& options = {});
+core::SerialArmParameters<core::kWam4Joints> load_wam4_parameters(const std::string& path,
+                                                                  const core::Wam4Options& options = {});
 
 }  // namespace gpmpc::sim

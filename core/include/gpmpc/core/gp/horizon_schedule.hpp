@@ -94,8 +94,7 @@ class HorizonScheduleData {
   // non-finite period or start, fewer than one step, a horizon outside
   // [1, kMaxHorizon], a start before the first training time, or a schedule
   // too large to hold.
-  HorizonScheduleData(const TimeGp& gp, const HorizonGrid& grid, int horizon,
-                      const HorizonScheduleOptions& options);
+  HorizonScheduleData(const TimeGp& gp, const HorizonGrid& grid, int horizon, const HorizonScheduleOptions& options);
 
   int horizon() const noexcept { return horizon_; }
   int num_steps() const noexcept { return grid_.num_steps; }
@@ -144,13 +143,13 @@ template <int N>
 struct HorizonWindow {
   using Vector = Eigen::Matrix<double, N, 1>;
   using Matrix = Eigen::Matrix<double, N, N>;
-  double time_s;                                   // t_k; the horizon is t_k + Δt … t_k + NΔt
-  Eigen::Map<const Vector> position_mean;          // x̄ over the horizon
-  Eigen::Map<const Vector> velocity_mean;          // ẋ̄ over the horizon
-  Eigen::Map<const Vector> position_std;           // sqrt(diag Σ)
-  Eigen::Map<const Vector> velocity_std;           // sqrt(diag Σ')
-  Eigen::Map<const Matrix> position_precision;     // Σ⁻¹
-  Eigen::Map<const Matrix> velocity_precision;     // Σ'⁻¹
+  double time_s;                                // t_k; the horizon is t_k + Δt … t_k + NΔt
+  Eigen::Map<const Vector> position_mean;       // x̄ over the horizon
+  Eigen::Map<const Vector> velocity_mean;       // ẋ̄ over the horizon
+  Eigen::Map<const Vector> position_std;        // sqrt(diag Σ)
+  Eigen::Map<const Vector> velocity_std;        // sqrt(diag Σ')
+  Eigen::Map<const Matrix> position_precision;  // Σ⁻¹
+  Eigen::Map<const Matrix> velocity_precision;  // Σ'⁻¹
 };
 
 template <int N>

@@ -43,9 +43,9 @@ enum class GpExtrapolation { kHoldLast, kRevertToPrior };
 const char* to_string(GpExtrapolation e) noexcept;
 
 struct GpSettings {
-  double sigma_f = 1.0;           // signal std, unit of the variable
-  double length_scale_s = 0.2;    // l, seconds
-  double prior_mean = 0.0;        // constant prior mean mu
+  double sigma_f = 1.0;         // signal std, unit of the variable
+  double length_scale_s = 0.2;  // l, seconds
+  double prior_mean = 0.0;      // constant prior mean mu
   GpExtrapolation extrapolation = GpExtrapolation::kHoldLast;
 };
 
@@ -98,8 +98,7 @@ class TimeGp {
   // cov(f'(a_i), f'(b_j))
   Eigen::MatrixXd velocity_covariance(const Eigen::VectorXd& a_s, const Eigen::VectorXd& b_s) const;
   // cov(f(a_i), f'(b_j))
-  Eigen::MatrixXd position_velocity_covariance(const Eigen::VectorXd& a_s,
-                                               const Eigen::VectorXd& b_s) const;
+  Eigen::MatrixXd position_velocity_covariance(const Eigen::VectorXd& a_s, const Eigen::VectorXd& b_s) const;
 
   // The observation noise variance sigma_n²(t) at any time: linear
   // interpolation of the training samples' variances, held beyond the ends.
@@ -112,10 +111,10 @@ class TimeGp {
   // Prepared kernel columns for a batch of query times: what every posterior
   // quantity at those times is built from. Exposed for HorizonSchedule.
   struct Columns {
-    Eigen::VectorXd clamped;    // query times after extrapolation clamping
-    Eigen::VectorXd inside;     // 1 where d(clamped)/dt = 1, else 0
-    Eigen::MatrixXd whitened;   // L⁻¹ k(T, clamped), samples × queries
-    Eigen::MatrixXd whitened_d; // L⁻¹ ∂k(T, s)/∂s at s = clamped
+    Eigen::VectorXd clamped;     // query times after extrapolation clamping
+    Eigen::VectorXd inside;      // 1 where d(clamped)/dt = 1, else 0
+    Eigen::MatrixXd whitened;    // L⁻¹ k(T, clamped), samples × queries
+    Eigen::MatrixXd whitened_d;  // L⁻¹ ∂k(T, s)/∂s at s = clamped
   };
   Columns columns(const Eigen::VectorXd& t_s, bool with_derivative) const;
 

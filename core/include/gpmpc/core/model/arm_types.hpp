@@ -55,8 +55,7 @@ inline constexpr TaskRows<3> kAllTaskRows{{0, 1, 2}};
 
 // Copies the chosen rows of the 3-D tool kinematics into a task record.
 template <int Nq, int Nx>
-void select_task_rows(const ToolKinematics<Nq>& tool, const TaskRows<Nx>& rows,
-                      TaskKinematics<Nq, Nx>& task) noexcept {
+void select_task_rows(const ToolKinematics<Nq>& tool, const TaskRows<Nx>& rows, TaskKinematics<Nq, Nx>& task) noexcept {
   for (int r = 0; r < Nx; ++r) {
     const int row = rows.rows[static_cast<std::size_t>(r)];
     assert(row >= 0 && row < 3);

@@ -27,11 +27,11 @@ struct PlanarTwoLinkParameters {
   Scalar link2_length_m = 0.5;
   Scalar link1_mass_kg = 3.0;
   Scalar link2_mass_kg = 2.0;
-  Scalar link1_com_m = 0.25;        // from joint 1 along link 1
-  Scalar link2_com_m = 0.25;        // from joint 2 along link 2
-  Scalar link1_inertia_kgm2 = 0.0625;      // about the COM, normal to the plane (m l²/12)
+  Scalar link1_com_m = 0.25;           // from joint 1 along link 1
+  Scalar link2_com_m = 0.25;           // from joint 2 along link 2
+  Scalar link1_inertia_kgm2 = 0.0625;  // about the COM, normal to the plane (m l²/12)
   Scalar link2_inertia_kgm2 = 2.0 * 0.25 / 12.0;
-  Scalar gravity_mps2 = 9.81;       // magnitude, acting along −z
+  Scalar gravity_mps2 = 9.81;  // magnitude, acting along −z
 };
 
 // The world rows (y, z) of the 3-D tool point: the planar task space.
@@ -63,17 +63,13 @@ class PlanarTwoLinkArm {
   JointMat coriolis_matrix(const JointVec& q, const JointVec& qd) const noexcept;
   JointVec gravity_torques(const JointVec& q) const noexcept;
   JointVec bias_forces(const JointVec& q, const JointVec& qd) const noexcept;
-  JointVec inverse_dynamics(const JointVec& q, const JointVec& qd,
-                            const JointVec& qdd) const noexcept;
-  JointVec forward_dynamics(const JointVec& q, const JointVec& qd,
-                            const JointVec& tau) const noexcept;
+  JointVec inverse_dynamics(const JointVec& q, const JointVec& qd, const JointVec& qdd) const noexcept;
+  JointVec forward_dynamics(const JointVec& q, const JointVec& qd, const JointVec& tau) const noexcept;
 
   // Tip (y, z) and its first-order terms.
-  void task_kinematics(const JointVec& q, const JointVec& qd,
-                       TaskKinematics<2, 2>& out) const noexcept;
+  void task_kinematics(const JointVec& q, const JointVec& qd, TaskKinematics<2, 2>& out) const noexcept;
   // The tip as a 3-D world point (0, y, z).
-  void tool_kinematics(const JointVec& q, const JointVec& qd,
-                       ToolKinematics<2>& out) const noexcept;
+  void tool_kinematics(const JointVec& q, const JointVec& qd, ToolKinematics<2>& out) const noexcept;
   Vector3 tool_position(const JointVec& q) const noexcept;
 
   Scalar kinetic_energy(const JointVec& q, const JointVec& qd) const noexcept;

@@ -54,8 +54,7 @@ class SerialArm {
   // Linear (position) part of the tool-point Jacobian, 3 x Nq.
   Eigen::Matrix<Scalar, 3, Nq> tool_jacobian(const JointVec& q) const noexcept;
   // Position, velocity, J, J̇ and J̇q̇ of the tool point in one pass.
-  void tool_kinematics(const JointVec& q, const JointVec& qd,
-                       ToolKinematics<Nq>& out) const noexcept;
+  void tool_kinematics(const JointVec& q, const JointVec& qd, ToolKinematics<Nq>& out) const noexcept;
   // The same, restricted to the chosen world coordinates (e.g. the planar
   // arm's (y, z): kPlanarTaskRows).
   template <int Nx>
@@ -64,15 +63,13 @@ class SerialArm {
 
   // --- Dynamics ---------------------------------------------------------------
   // τ = M q̈ + C q̇ + g (RNEA), in N·m.
-  JointVec inverse_dynamics(const JointVec& q, const JointVec& qd,
-                            const JointVec& qdd) const noexcept;
+  JointVec inverse_dynamics(const JointVec& q, const JointVec& qd, const JointVec& qdd) const noexcept;
   JointMat mass_matrix(const JointVec& q) const noexcept;
   // V = C(q, q̇) q̇ + g(q).
   JointVec bias_forces(const JointVec& q, const JointVec& qd) const noexcept;
   JointVec gravity_torques(const JointVec& q) const noexcept;
   // q̈ = M⁻¹ (τ − V), with a fixed-size Cholesky factorisation of M.
-  JointVec forward_dynamics(const JointVec& q, const JointVec& qd,
-                            const JointVec& tau) const noexcept;
+  JointVec forward_dynamics(const JointVec& q, const JointVec& qd, const JointVec& tau) const noexcept;
   // The Christoffel-symbol Coriolis matrix,
   //   C_ij = Σ_k ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k,
   // so that Ṁ − 2C is skew-symmetric and C q̇ = V − g. The partial
@@ -100,8 +97,8 @@ class SerialArm {
   JointMat mass_matrix(const Rotations& rotations) const noexcept;
 
   Parameters parameters_;
-  Vector3 gravity_base_mps2_;                  // gravity in frame 0
-  std::array<Vector3, Nq> origin_in_link_m_;   // origin i from origin i-1, frame i
+  Vector3 gravity_base_mps2_;                   // gravity in frame 0
+  std::array<Vector3, Nq> origin_in_link_m_;    // origin i from origin i-1, frame i
   std::array<Vector3, Nq> joint_axis_in_link_;  // z_{i-1} in frame i
 };
 

@@ -37,8 +37,8 @@ struct DhJoint {
 
 struct LinkInertial {
   Scalar mass_kg = 0.0;
-  Vector3 com_m = Vector3::Zero();                // in DH frame i
-  Matrix3 inertia_com_kgm2 = Matrix3::Zero();     // about the COM, frame-i axes
+  Vector3 com_m = Vector3::Zero();             // in DH frame i
+  Matrix3 inertia_com_kgm2 = Matrix3::Zero();  // about the COM, frame-i axes
 };
 
 template <int Nq>
@@ -50,10 +50,10 @@ struct SerialArmParameters {
   // Reflected rotor (armature) inertia per joint, added to diag(M). It is
   // the usual simplified model: the rotors' gyroscopic coupling is ignored.
   JointVector<Nq> rotor_inertia_kgm2 = JointVector<Nq>::Zero();
-  Vector3 tool_point_m = Vector3::Zero();          // in DH frame Nq
-  Matrix3 base_rotation = Matrix3::Identity();     // world_R_frame0
-  Vector3 base_position_m = Vector3::Zero();       // frame-0 origin in world
-  Vector3 gravity_mps2{0.0, 0.0, -9.81};           // in world
+  Vector3 tool_point_m = Vector3::Zero();       // in DH frame Nq
+  Matrix3 base_rotation = Matrix3::Identity();  // world_R_frame0
+  Vector3 base_position_m = Vector3::Zero();    // frame-0 origin in world
+  Vector3 gravity_mps2{0.0, 0.0, -9.81};        // in world
 
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
@@ -87,8 +87,8 @@ template <int Nq>
 ParameterCheck check_parameters(const SerialArmParameters<Nq>& p) noexcept {
   constexpr Scalar kTolerance = 1e-12;
   const auto finite3 = [](const Vector3& v) { return v.allFinite(); };
-  if (!finite3(p.tool_point_m) || !finite3(p.base_position_m) ||
-      !finite3(p.gravity_mps2) || !p.base_rotation.allFinite())
+  if (!finite3(p.tool_point_m) || !finite3(p.base_position_m) || !finite3(p.gravity_mps2) ||
+      !p.base_rotation.allFinite())
     return {ParameterError::kNonFinite, 0};
   const Matrix3 orthogonality = p.base_rotation.transpose() * p.base_rotation - Matrix3::Identity();
   if (orthogonality.cwiseAbs().maxCoeff() > 1e-9 || p.base_rotation.determinant() < 0.0)
@@ -98,9 +98,8 @@ ParameterCheck check_parameters(const SerialArmParameters<Nq>& p) noexcept {
     const DhJoint& j = p.dh[index];
     const LinkInertial& link = p.links[index];
     if (!std::isfinite(j.a_m) || !std::isfinite(j.alpha_rad) || !std::isfinite(j.d_m) ||
-        !std::isfinite(j.theta_offset_rad) || !std::isfinite(link.mass_kg) ||
-        !finite3(link.com_m) || !link.inertia_com_kgm2.allFinite() ||
-        !std::isfinite(p.rotor_inertia_kgm2(i)))
+        !std::isfinite(j.theta_offset_rad) || !std::isfinite(link.mass_kg) || !finite3(link.com_m) ||
+        !link.inertia_com_kgm2.allFinite() || !std::isfinite(p.rotor_inertia_kgm2(i)))
       return {ParameterError::kNonFinite, i + 1};
     if (!(link.mass_kg > 0.0)) return {ParameterError::kNonPositiveMass, i + 1};
     const Matrix3& inertia = link.inertia_com_kgm2;
@@ -109,8 +108,7 @@ ParameterCheck check_parameters(const SerialArmParameters<Nq>& p) noexcept {
       return {ParameterError::kInertiaNotSymmetric, i + 1};
     const Eigen::SelfAdjointEigenSolver<Matrix3> eigen(inertia, Eigen::EigenvaluesOnly);
     const Vector3 moments = eigen.eigenvalues();
-    if (moments.minCoeff() < -kTolerance * scale)
-      return {ParameterError::kInertiaNotPositiveSemidefinite, i + 1};
+    if (moments.minCoeff() < -kTolerance * scale) return {ParameterError::kInertiaNotPositiveSemidefinite, i + 1};
     if (moments(2) > moments(0) + moments(1) + kTolerance * scale)
       return {ParameterError::kInertiaViolatesTriangleInequality, i + 1};
     if (p.rotor_inertia_kgm2(i) < 0.0) return {ParameterError::kNegativeRotorInertia, i + 1};

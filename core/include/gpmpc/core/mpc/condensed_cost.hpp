@@ -37,11 +37,11 @@ namespace gpmpc::core {
 // The tracked outputs at the current state, linearised for the horizon.
 template <int Nq, int Ny>
 struct TrackedOutputs {
-  Eigen::Matrix<double, Ny, 1> y;         // y_0 (rad or m)
-  Eigen::Matrix<double, Ny, 1> ydot;      // ẏ_0 = J q̇_0
-  Eigen::Matrix<double, Ny, Nq> J;        // ∂y/∂q
-  Eigen::Matrix<double, Ny, Nq> Jdot;     // dJ/dt at the current state
-  Eigen::Matrix<double, Ny, 1> Jdot_qd;   // J̇ q̇_0 (m/s² or rad/s²)
+  Eigen::Matrix<double, Ny, 1> y;        // y_0 (rad or m)
+  Eigen::Matrix<double, Ny, 1> ydot;     // ẏ_0 = J q̇_0
+  Eigen::Matrix<double, Ny, Nq> J;       // ∂y/∂q
+  Eigen::Matrix<double, Ny, Nq> Jdot;    // dJ/dt at the current state
+  Eigen::Matrix<double, Ny, 1> Jdot_qd;  // J̇ q̇_0 (m/s² or rad/s²)
   // A constant joint acceleration added to every planned u_k by the plant
   // (the disturbance estimate of offset-free MPC); zero for the plain method.
   Eigen::Matrix<double, Nq, 1> acceleration_offset = Eigen::Matrix<double, Nq, 1>::Zero();
@@ -67,11 +67,11 @@ struct HorizonTargets {
 
 template <int Nq>
 struct EffortWeights {
-  double position_weight = 1.0;  // w_pos
-  double velocity_weight = 1.0;  // w_vel
+  double position_weight = 1.0;                                                       // w_pos
+  double velocity_weight = 1.0;                                                       // w_vel
   Eigen::Matrix<double, Nq, 1> torque_weight = Eigen::Matrix<double, Nq, 1>::Zero();  // diag R_τ, 1/(N·m)²
-  double joint_velocity_damping = 0.0;   // w_qd, 1/(rad/s)²
-  double acceleration_regularisation = 0.0;  // ε, 1/(rad/s²)²
+  double joint_velocity_damping = 0.0;                                                // w_qd, 1/(rad/s)²
+  double acceleration_regularisation = 0.0;                                           // ε, 1/(rad/s²)²
 };
 
 template <int Nq, int N, int Ny>
@@ -142,8 +142,8 @@ class CondensedCost {
 
  private:
   // Accumulates Aᵀ_p W A_q for (p, q) in {c, d}² and Aᵀ_p W e for p in {c, d}.
-  void accumulate(const Square& w, const Horizon& e, const RunningSumPolynomial& pc,
-                  const RunningSumPolynomial& pd, bool with_drift) noexcept;
+  void accumulate(const Square& w, const Horizon& e, const RunningSumPolynomial& pc, const RunningSumPolynomial& pd,
+                  bool with_drift) noexcept;
 
   double dt_;
   HorizonPolynomials polynomials_;

@@ -72,10 +72,10 @@ enum class TrackingSpace { kJoint, kTask };
 
 // What a step did when its QP was not optimal.
 enum class MpcFallback : std::int8_t {
-  kNone,              // the QP's optimum was applied
-  kFeasibleIterate,   // iteration/time limit: the solver's feasible point
-  kShiftedPlan,       // the previous plan, one step on
-  kHold,              // gravity compensation with damping
+  kNone,             // the QP's optimum was applied
+  kFeasibleIterate,  // iteration/time limit: the solver's feasible point
+  kShiftedPlan,      // the previous plan, one step on
+  kHold,             // gravity compensation with damping
 };
 
 const char* to_string(TrackingSpace s) noexcept;
@@ -104,7 +104,7 @@ struct MpcSettings {
   double slack_linear_weight = 1e4;     // ρ, per unit of violation (rad or m)
   double slack_quadratic_weight = 1e2;  // μ
   bool disturbance_observer = false;
-  double disturbance_gain = 0.5;  // β in (0, 1]
+  double disturbance_gain = 0.5;                     // β in (0, 1]
   double hold_damping_nms = kDefaultHoldDampingNms;  // fallback hold (model/damped_hold.hpp)
   bool shift_warm_start = true;
   QpSettings qp;
@@ -129,13 +129,13 @@ struct MpcStepResult : MpcStepStatus {
   using JointVec = Eigen::Matrix<double, Nq, 1>;
   using OutputVec = Eigen::Matrix<double, Ny, 1>;
 
-  JointVec torque_nm = JointVec::Zero();  // applied, within limits
+  JointVec torque_nm = JointVec::Zero();             // applied, within limits
   JointVec planned_acceleration = JointVec::Zero();  // q̈_0 of the plan
-  Eigen::Matrix<double, N, Nq> predicted_q;   // horizon steps 1..N
+  Eigen::Matrix<double, N, Nq> predicted_q;          // horizon steps 1..N
   Eigen::Matrix<double, N, Nq> predicted_qd;
   Eigen::Matrix<double, N, Ny> predicted_y;   // outputs (task space: m)
   Eigen::Matrix<double, N, Ny> predicted_yd;  // their rates
-  OutputVec gp_mean = OutputVec::Zero();  // GP mean and std at the current time
+  OutputVec gp_mean = OutputVec::Zero();      // GP mean and std at the current time
   OutputVec gp_std = OutputVec::Zero();
   OutputVec tracking_error = OutputVec::Zero();  // y − mean (wrapped where set)
   JointVec disturbance = JointVec::Zero();       // estimated q̈ disturbance

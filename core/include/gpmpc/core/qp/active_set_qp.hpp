@@ -61,15 +61,12 @@ class ActiveSetQp {
   // (m x n, any storage order; m may be 0), factorises H and normalises the
   // rows of A. The vectors stay valid if n and m are unchanged.
   template <typename DerivedH, typename DerivedA>
-  QpError set_matrices(const Eigen::MatrixBase<DerivedH>& H,
-                       const Eigen::MatrixBase<DerivedA>& A) noexcept;
+  QpError set_matrices(const Eigen::MatrixBase<DerivedH>& H, const Eigen::MatrixBase<DerivedA>& A) noexcept;
 
   // Loads g (n), lb, ub (n) and lbA, ubA (m); +-inf marks an absent bound.
-  template <typename DerivedG, typename DerivedLb, typename DerivedUb, typename DerivedLbA,
-            typename DerivedUbA>
+  template <typename DerivedG, typename DerivedLb, typename DerivedUb, typename DerivedLbA, typename DerivedUbA>
   QpError set_vectors(const Eigen::MatrixBase<DerivedG>& g, const Eigen::MatrixBase<DerivedLb>& lb,
-                      const Eigen::MatrixBase<DerivedUb>& ub,
-                      const Eigen::MatrixBase<DerivedLbA>& lbA,
+                      const Eigen::MatrixBase<DerivedUb>& ub, const Eigen::MatrixBase<DerivedLbA>& lbA,
                       const Eigen::MatrixBase<DerivedUbA>& ubA) noexcept;
 
   // The next solve() starts from this working set (for example the last
@@ -252,18 +249,18 @@ class ActiveSetQp {
   // iterates below: n or m long, set by set_dimensions().
   VectorN g_, lb_, ub_;
   VectorN inverse_diagonal_;  // n: 1 / diag(L)
-  VectorM lba_, uba_;          // m: as given
-  VectorM row_norm_;           // m: 2-norm of each row of A (0 for a zero row)
-  VectorM row_inverse_norm_;   // m: 1 / row_norm_ (0 for a zero row)
-  VectorM row_lb_, row_ub_;    // m: normalised row bounds
-  VectorM row_values_;         // m: normalised A x (a partial scan: its rows' values, in order)
+  VectorM lba_, uba_;         // m: as given
+  VectorM row_norm_;          // m: 2-norm of each row of A (0 for a zero row)
+  VectorM row_inverse_norm_;  // m: 1 / row_norm_ (0 for a zero row)
+  VectorM row_lb_, row_ub_;   // m: normalised row bounds
+  VectorM row_values_;        // m: normalised A x (a partial scan: its rows' values, in order)
   // m: a lower bound on the distance of each row's value to its nearer
   // bound at any x within |x - x_scan_| of x_scan_, minus that distance
   // (negative or zero: the row must be evaluated in the next scan).
   VectorM row_margin_;
-  VectorN x_scan_;             // n: x at the last full scan
+  VectorN x_scan_;                      // n: x at the last full scan
   std::array<int, kMaxM> scan_rows_{};  // the rows a partial scan evaluates
-  Scalar x_scan_norm_ = 0.0;   // |x_scan_|
+  Scalar x_scan_norm_ = 0.0;            // |x_scan_|
   bool scan_reference_valid_ = false;
   // The iterate is y_ = L'x; x_ = L^-T y_ only when x_current_.
   bool x_current_ = false;
@@ -275,17 +272,17 @@ class ActiveSetQp {
   bool warm_start_dropped_ = false;
 
   // Iterates and work vectors.
-  VectorN y0_;  // n: -L^-1 g, so that x0 = L^-T y0 is the unconstrained minimum
-  VectorN x_;   // n: iterate
-  VectorN y_;   // n: L'x
-  VectorN w_;   // n: L^-1 n_p of the entering constraint
-  VectorN w2_;  // n: part of w_ orthogonal to the basis
-  VectorN z_;   // n: scratch (the stationarity residual)
-  VectorN work_n_;     // n: scratch
-  ActiveVector d_;     // q: basis coefficients of w_
-  ActiveVector r_;     // q: dual step direction R^-1 d
-  ActiveVector u_;     // q: multipliers of the working set (normalised rows)
-  ActiveVector v_;     // q: scratch
+  VectorN y0_;           // n: -L^-1 g, so that x0 = L^-T y0 is the unconstrained minimum
+  VectorN x_;            // n: iterate
+  VectorN y_;            // n: L'x
+  VectorN w_;            // n: L^-1 n_p of the entering constraint
+  VectorN w2_;           // n: part of w_ orthogonal to the basis
+  VectorN z_;            // n: scratch (the stationarity residual)
+  VectorN work_n_;       // n: scratch
+  ActiveVector d_;       // q: basis coefficients of w_
+  ActiveVector r_;       // q: dual step direction R^-1 d
+  ActiveVector u_;       // q: multipliers of the working set (normalised rows)
+  ActiveVector v_;       // q: scratch
   ActiveVector work_q_;  // q: scratch
 
   // Working set, in order of entry (equalities first).

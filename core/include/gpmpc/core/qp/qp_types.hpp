@@ -171,12 +171,12 @@ struct QpResult {
   // (QpSettings::stale_warm_start_fraction).
   bool warm_start_dropped = false;
   KktResiduals kkt;
-  int iterations = 0;        // active-set changes in this solve
-  int active_count = 0;      // constraints in the working set
+  int iterations = 0;    // active-set changes in this solve
+  int active_count = 0;  // constraints in the working set
   // Rows of A evaluated by the searches for the most violated constraint
   // (m per scan with QpSettings::full_violation_scan).
   int rows_scanned = 0;
-  double solve_time_s = 0.0; // wall-clock time of solve()
+  double solve_time_s = 0.0;  // wall-clock time of solve()
 };
 
 }  // namespace gpmpc::core

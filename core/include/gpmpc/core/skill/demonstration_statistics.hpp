@@ -61,8 +61,8 @@ const char* to_string(TimeAlignment alignment) noexcept;
 struct DemonstrationStatisticsOptions {
   double output_period_s = 0.02;  // 50 Hz, the GP's training rate
   TimeAlignment alignment = TimeAlignment::kNormalised;
-  int dtw_samples = 400;            // fine grid for DTW, per demo
-  double dtw_band_fraction = 0.2;   // Sakoe–Chiba half-width, fraction of the grid
+  int dtw_samples = 400;           // fine grid for DTW, per demo
+  double dtw_band_fraction = 0.2;  // Sakoe–Chiba half-width, fraction of the grid
 };
 
 // Per-sample mean and variance on a common time axis.
@@ -72,13 +72,13 @@ struct DemonstrationStatistics {
   std::string position_unit;
   TimeAlignment alignment = TimeAlignment::kNormalised;
   int num_demos = 0;
-  double duration_s = 0.0;                   // common duration T
-  std::vector<double> times_s;               // 0, Δ, …, T
-  std::vector<std::vector<double>> mean;     // [coordinate][sample]
-  std::vector<std::vector<double>> variance; // [coordinate][sample], unit²
+  double duration_s = 0.0;                    // common duration T
+  std::vector<double> times_s;                // 0, Δ, …, T
+  std::vector<std::vector<double>> mean;      // [coordinate][sample]
+  std::vector<std::vector<double>> variance;  // [coordinate][sample], unit²
   // The demos on the common axis, [demo][coordinate][sample] (plots).
   std::vector<std::vector<std::vector<double>>> aligned_demos;
-  int reference_demo = -1;                   // DTW only: the medoid
+  int reference_demo = -1;  // DTW only: the medoid
   int coordinates() const noexcept { return static_cast<int>(coordinate_names.size()); }
 };
 
@@ -111,7 +111,7 @@ struct WarpingPath {
   std::vector<std::pair<int, int>> pairs;
   double cost = 0.0;
 };
-WarpingPath dynamic_time_warping(const std::vector<std::vector<double>>& a,
-                                 const std::vector<std::vector<double>>& b, double band_fraction);
+WarpingPath dynamic_time_warping(const std::vector<std::vector<double>>& a, const std::vector<std::vector<double>>& b,
+                                 double band_fraction);
 
 }  // namespace gpmpc::core

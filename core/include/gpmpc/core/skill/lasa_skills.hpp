@@ -57,22 +57,22 @@
 
 namespace gpmpc::core {
 
-inline constexpr double kLasaNoiseFloorStdM = 1e-3;     // 1 mm
-inline constexpr double kLasaNormalStdM = 1e-3;         // z: 1 mm
-inline constexpr double kLasaSignalStdM = 0.2;          // σf
-inline constexpr double kLasaLengthScaleS = 0.2;        // l
-inline constexpr double kLasaTorqueWeight = 0.005;      // R_τ, 1/(N·m)²
+inline constexpr double kLasaNoiseFloorStdM = 1e-3;  // 1 mm
+inline constexpr double kLasaNormalStdM = 1e-3;      // z: 1 mm
+inline constexpr double kLasaSignalStdM = 0.2;       // σf
+inline constexpr double kLasaLengthScaleS = 0.2;     // l
+inline constexpr double kLasaTorqueWeight = 0.005;   // R_τ, 1/(N·m)²
 inline constexpr double kLasaVelocityWeightRaised = 10.0;
 inline constexpr double kLasaVelocityWeightOutsideLimits = 100.0;
 inline constexpr double kLasaJointVelocityDamping = 0.1;  // 1/(rad/s)²
 inline constexpr double kLasaSettleS = 1.0;
-inline constexpr double kLasaConstraintDepth = 0.15;   // fraction of the shape's extent cut off
+inline constexpr double kLasaConstraintDepth = 0.15;  // fraction of the shape's extent cut off
 
 struct LasaWorkspaceMapping {
   double scale_m_per_unit = 0.004;
-  Vector3 origin_m{0.55, 0.0, 0.0};  // the goal (0, 0)
-  Vector3 axis_x{1.0, 0.0, 0.0};     // world direction of dataset x
-  Vector3 axis_y{0.0, 1.0, 0.0};     // world direction of dataset y
+  Vector3 origin_m{0.55, 0.0, 0.0};       // the goal (0, 0)
+  Vector3 axis_x{1.0, 0.0, 0.0};          // world direction of dataset x
+  Vector3 axis_y{0.0, 1.0, 0.0};          // world direction of dataset y
   double normal_std_m = kLasaNormalStdM;  // the normal axis' prescribed noise std
   Vector3 to_world(double x, double y) const noexcept {
     return origin_m + scale_m_per_unit * (x * axis_x + y * axis_y);
@@ -84,11 +84,11 @@ LasaWorkspaceMapping lasa_wam_mapping() noexcept;
 
 // The paper's Table I settings and its constrained run (Fig. 5).
 enum class LasaRun {
-  kZeroTorqueCost,         // R_τ = 0
-  kTorqueCost,             // R_τ = 0.005
-  kTorqueCostVelocity10,   // R_τ = 0.005, velocity weight ×10
-  kConstrainedDefault,     // R_τ = 0.005, a task-space limit cutting the shape (Fig. 5's red line)
-  kConstrained,            // the same with the velocity cost ×100 near the limit (Fig. 5's green line)
+  kZeroTorqueCost,        // R_τ = 0
+  kTorqueCost,            // R_τ = 0.005
+  kTorqueCostVelocity10,  // R_τ = 0.005, velocity weight ×10
+  kConstrainedDefault,    // R_τ = 0.005, a task-space limit cutting the shape (Fig. 5's red line)
+  kConstrained,           // the same with the velocity cost ×100 near the limit (Fig. 5's green line)
 };
 inline constexpr LasaRun kAllLasaRuns[] = {LasaRun::kZeroTorqueCost, LasaRun::kTorqueCost,
                                            LasaRun::kTorqueCostVelocity10, LasaRun::kConstrainedDefault,
@@ -98,7 +98,7 @@ const char* to_string(LasaRun run) noexcept;
 
 struct LasaSetting {
   LasaRun run = LasaRun::kTorqueCost;
-  bool disturbance_observer = true;  // offset-free option; off = the paper's method
+  bool disturbance_observer = true;                           // offset-free option; off = the paper's method
   double joint_velocity_damping = kLasaJointVelocityDamping;  // null-space damping, 1/(rad/s)²
 };
 
@@ -140,8 +140,7 @@ struct InverseKinematics {
   double error_m = 0.0;
   bool converged = false;
 };
-InverseKinematics wam_inverse_kinematics(const SerialArm<4>& arm, const Vector3& target_m,
-                                         const JointVector<4>& seed);
+InverseKinematics wam_inverse_kinematics(const SerialArm<4>& arm, const Vector3& target_m, const JointVector<4>& seed);
 
 // A comfortable posture over the writing plane: the IK seed of a start.
 JointVector<4> lasa_wam_seed() noexcept;
@@ -149,10 +148,10 @@ JointVector<4> lasa_wam_seed() noexcept;
 struct Reachability {
   bool reachable = true;
   double max_ik_error_m = 0.0;
-  double min_joint_margin_rad = 1e9;   // to the nearer limit
-  double min_singular_value = 1e9;     // of the 3×4 position Jacobian, m/rad
+  double min_joint_margin_rad = 1e9;  // to the nearer limit
+  double min_singular_value = 1e9;    // of the 3×4 position Jacobian, m/rad
   double max_distance_from_shoulder_m = 0.0;
-  std::string reason;                  // the first failure, empty when reachable
+  std::string reason;  // the first failure, empty when reachable
 };
 inline constexpr double kLasaJointMarginRad = 0.1;
 inline constexpr double kLasaSingularMargin = 0.05;  // m/rad

@@ -40,12 +40,12 @@ struct SkillStepOutput : MpcStepStatus {
         tracking_error(r.tracking_error.data(), Ny),
         disturbance(r.disturbance.data(), Nq) {}
 
-  VectorView torque_nm;             // nq, within limits
-  VectorView planned_acceleration;  // nq
-  MatrixView predicted_q;           // N × nq, horizon steps 1..N
-  MatrixView predicted_qd;          // N × nq
-  MatrixView predicted_y;           // N × ny
-  MatrixView predicted_yd;          // N × ny
+  VectorView torque_nm;                        // nq, within limits
+  VectorView planned_acceleration;             // nq
+  MatrixView predicted_q;                      // N × nq, horizon steps 1..N
+  MatrixView predicted_qd;                     // N × nq
+  MatrixView predicted_y;                      // N × ny
+  MatrixView predicted_yd;                     // N × ny
   VectorView gp_mean, gp_std, tracking_error;  // ny, at the current time
   VectorView disturbance;                      // nq
 };

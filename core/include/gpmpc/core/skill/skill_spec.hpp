@@ -30,10 +30,10 @@ int joint_count(ArmKind arm) noexcept;
 // One tracked output (a joint angle, or a task coordinate of the tool point):
 // its demonstration statistics and GP.
 struct OutputSpec {
-  std::string name;          // "q1", "y", … (for logs and plots)
-  GpTrainingData training;   // times, mean targets, noise variances
+  std::string name;         // "q1", "y", … (for logs and plots)
+  GpTrainingData training;  // times, mean targets, noise variances
   GpSettings gp;
-  bool wrap_angle = false;   // joint space: a continuous joint
+  bool wrap_angle = false;                // joint space: a continuous joint
   double min = -MpcSettings<1, 1>::kInf;  // limit on this output (task space; joint space uses joint_min)
   double max = MpcSettings<1, 1>::kInf;
 };
@@ -50,17 +50,17 @@ struct SkillSpec {
   std::string name = "skill";
   ArmModel model;
   TrackingSpace space = TrackingSpace::kJoint;
-  std::vector<int> task_rows;          // task space: tool-point world rows (0 x, 1 y, 2 z)
-  std::vector<OutputSpec> outputs;     // one per tracked output
-  int horizon = 20;                    // N
-  double period_s = 0.01;              // Δt
-  double duration_s = 8.0;             // skill length; the schedule covers it
+  std::vector<int> task_rows;       // task space: tool-point world rows (0 x, 1 y, 2 z)
+  std::vector<OutputSpec> outputs;  // one per tracked output
+  int horizon = 20;                 // N
+  double period_s = 0.01;           // Δt
+  double duration_s = 8.0;          // skill length; the schedule covers it
   HorizonCovariance covariance = HorizonCovariance::kFull;
 
   // Controller (MpcSettings), per joint where a vector.
   double position_weight = 1.0;
   double velocity_weight = 1.0;
-  std::vector<double> torque_weight;   // diag R_τ
+  std::vector<double> torque_weight;  // diag R_τ
   double joint_velocity_damping = 0.0;
   double acceleration_regularisation = 0.0;
   std::vector<double> torque_min_nm, torque_max_nm;

@@ -59,8 +59,7 @@ void SerialArm<Nq>::link_frames(const JointVec& q, LinkFrames& frames) const noe
   frames[0].makeAffine();
   for (std::size_t i = 0; i < static_cast<std::size_t>(Nq); ++i) {
     const Matrix3& previous = frames[i].linear();
-    frames[i + 1].translation() =
-        frames[i].translation() + previous * (rotations[i] * origin_in_link_m_[i]);
+    frames[i + 1].translation() = frames[i].translation() + previous * (rotations[i] * origin_in_link_m_[i]);
     frames[i + 1].linear() = previous * rotations[i];
     frames[i + 1].makeAffine();
   }
@@ -82,8 +81,7 @@ Eigen::Matrix<Scalar, 3, Nq> SerialArm<Nq>::tool_jacobian(const JointVec& q) con
 }
 
 template <int Nq>
-void SerialArm<Nq>::tool_kinematics(const JointVec& q, const JointVec& qd,
-                                    ToolKinematics<Nq>& out) const noexcept {
+void SerialArm<Nq>::tool_kinematics(const JointVec& q, const JointVec& qd, ToolKinematics<Nq>& out) const noexcept {
   Rotations rotations;
   joint_rotations(q, rotations);
 
@@ -119,8 +117,8 @@ void SerialArm<Nq>::tool_kinematics(const JointVec& q, const JointVec& qd,
     const auto column = static_cast<Eigen::Index>(i);
     const Vector3 lever = tool_m - origin_m[i];
     jacobian.col(column) = axis[i].cross(lever);
-    jacobian_dot.col(column) = frame_omega[i].cross(axis[i]).cross(lever) +
-                               axis[i].cross(tool_velocity - origin_velocity_mps[i]);
+    jacobian_dot.col(column) =
+        frame_omega[i].cross(axis[i]).cross(lever) + axis[i].cross(tool_velocity - origin_velocity_mps[i]);
   }
 
   const Matrix3& world = parameters_.base_rotation;
@@ -133,8 +131,7 @@ void SerialArm<Nq>::tool_kinematics(const JointVec& q, const JointVec& qd,
 
 template <int Nq>
 template <int Nx>
-void SerialArm<Nq>::task_kinematics(const JointVec& q, const JointVec& qd,
-                                    const TaskRows<Nx>& rows,
+void SerialArm<Nq>::task_kinematics(const JointVec& q, const JointVec& qd, const TaskRows<Nx>& rows,
                                     TaskKinematics<Nq, Nx>& out) const noexcept {
   ToolKinematics<Nq> tool;
   tool_kinematics(q, qd, tool);
@@ -142,11 +139,10 @@ void SerialArm<Nq>::task_kinematics(const JointVec& q, const JointVec& qd,
 }
 
 template <int Nq>
-typename SerialArm<Nq>::JointVec SerialArm<Nq>::rnea(const Rotations& rotations,
-                                                     const JointVec& qd, const JointVec& qdd,
-                                                     bool include_gravity) const noexcept {
+typename SerialArm<Nq>::JointVec SerialArm<Nq>::rnea(const Rotations& rotations, const JointVec& qd,
+                                                     const JointVec& qdd, bool include_gravity) const noexcept {
   const Vector3 ez = Vector3::UnitZ();
-  std::array<Vector3, Nq> force_n;   // m_i a_ci
+  std::array<Vector3, Nq> force_n;    // m_i a_ci
   std::array<Vector3, Nq> moment_nm;  // I_i ω̇_i + ω_i × I_i ω_i
 
   Vector3 omega = Vector3::Zero();
@@ -162,11 +158,9 @@ typename SerialArm<Nq>::JointVec SerialArm<Nq>::rnea(const Rotations& rotations,
     accel = r.transpose() * accel + omega_dot.cross(link) + omega.cross(omega.cross(link));
 
     const LinkInertial& body = parameters_.links[i];
-    const Vector3 com_accel =
-        accel + omega_dot.cross(body.com_m) + omega.cross(omega.cross(body.com_m));
+    const Vector3 com_accel = accel + omega_dot.cross(body.com_m) + omega.cross(omega.cross(body.com_m));
     force_n[i] = body.mass_kg * com_accel;
-    moment_nm[i] = body.inertia_com_kgm2 * omega_dot +
-                   omega.cross(body.inertia_com_kgm2 * omega);
+    moment_nm[i] = body.inertia_com_kgm2 * omega_dot + omega.cross(body.inertia_com_kgm2 * omega);
   }
 
   JointVec tau;
@@ -188,20 +182,18 @@ typename SerialArm<Nq>::JointVec SerialArm<Nq>::rnea(const Rotations& rotations,
 }
 
 template <int Nq>
-typename SerialArm<Nq>::JointVec SerialArm<Nq>::inverse_dynamics(
-    const JointVec& q, const JointVec& qd, const JointVec& qdd) const noexcept {
+typename SerialArm<Nq>::JointVec SerialArm<Nq>::inverse_dynamics(const JointVec& q, const JointVec& qd,
+                                                                 const JointVec& qdd) const noexcept {
   Rotations rotations;
   joint_rotations(q, rotations);
   return rnea(rotations, qd, qdd, true);
 }
 
 template <int Nq>
-typename SerialArm<Nq>::JointMat SerialArm<Nq>::mass_matrix(
-    const Rotations& rotations) const noexcept {
+typename SerialArm<Nq>::JointMat SerialArm<Nq>::mass_matrix(const Rotations& rotations) const noexcept {
   JointMat mass;
   const JointVec zero = JointVec::Zero();
-  for (Eigen::Index j = 0; j < Nq; ++j)
-    mass.col(j) = rnea(rotations, zero, JointVec::Unit(j), false);
+  for (Eigen::Index j = 0; j < Nq; ++j) mass.col(j) = rnea(rotations, zero, JointVec::Unit(j), false);
   return mass;
 }
 
@@ -213,8 +205,7 @@ typename SerialArm<Nq>::JointMat SerialArm<Nq>::mass_matrix(const JointVec& q) c
 }
 
 template <int Nq>
-typename SerialArm<Nq>::JointVec SerialArm<Nq>::bias_forces(const JointVec& q,
-                                                            const JointVec& qd) const noexcept {
+typename SerialArm<Nq>::JointVec SerialArm<Nq>::bias_forces(const JointVec& q, const JointVec& qd) const noexcept {
   Rotations rotations;
   joint_rotations(q, rotations);
   return rnea(rotations, qd, JointVec::Zero(), true);
@@ -228,8 +219,8 @@ typename SerialArm<Nq>::JointVec SerialArm<Nq>::gravity_torques(const JointVec& 
 }
 
 template <int Nq>
-typename SerialArm<Nq>::JointVec SerialArm<Nq>::forward_dynamics(
-    const JointVec& q, const JointVec& qd, const JointVec& tau) const noexcept {
+typename SerialArm<Nq>::JointVec SerialArm<Nq>::forward_dynamics(const JointVec& q, const JointVec& qd,
+                                                                 const JointVec& tau) const noexcept {
   Rotations rotations;
   joint_rotations(q, rotations);
   const JointMat mass = mass_matrix(rotations);
@@ -239,16 +230,14 @@ typename SerialArm<Nq>::JointVec SerialArm<Nq>::forward_dynamics(
 }
 
 template <int Nq>
-typename SerialArm<Nq>::JointMat SerialArm<Nq>::coriolis_matrix(
-    const JointVec& q, const JointVec& qd) const noexcept {
+typename SerialArm<Nq>::JointMat SerialArm<Nq>::coriolis_matrix(const JointVec& q, const JointVec& qd) const noexcept {
   constexpr Scalar kStep = 1e-3;
   std::array<JointMat, Nq> dmass;  // ∂M/∂q_k
   for (Eigen::Index k = 0; k < Nq; ++k) {
     const JointVec dq = kStep * JointVec::Unit(k);
-    dmass[static_cast<std::size_t>(k)] =
-        (mass_matrix(JointVec(q - 2.0 * dq)) - 8.0 * mass_matrix(JointVec(q - dq)) +
-         8.0 * mass_matrix(JointVec(q + dq)) - mass_matrix(JointVec(q + 2.0 * dq))) /
-        (12.0 * kStep);
+    dmass[static_cast<std::size_t>(k)] = (mass_matrix(JointVec(q - 2.0 * dq)) - 8.0 * mass_matrix(JointVec(q - dq)) +
+                                          8.0 * mass_matrix(JointVec(q + dq)) - mass_matrix(JointVec(q + 2.0 * dq))) /
+                                         (12.0 * kStep);
   }
   JointMat coriolis = JointMat::Zero();
   for (Eigen::Index i = 0; i < Nq; ++i)
@@ -257,8 +246,7 @@ typename SerialArm<Nq>::JointMat SerialArm<Nq>::coriolis_matrix(
         const auto uk = static_cast<std::size_t>(k);
         const auto uj = static_cast<std::size_t>(j);
         const auto ui = static_cast<std::size_t>(i);
-        coriolis(i, j) +=
-            0.5 * (dmass[uk](i, j) + dmass[uj](i, k) - dmass[ui](j, k)) * qd(k);
+        coriolis(i, j) += 0.5 * (dmass[uk](i, j) + dmass[uj](i, k) - dmass[ui](j, k)) * qd(k);
       }
   return coriolis;
 }

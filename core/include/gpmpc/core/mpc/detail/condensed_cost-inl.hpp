@@ -50,8 +50,9 @@ void CondensedCost<Nq, N, Ny>::build(const TrackedOutputs<Nq, Ny>& out, const Ho
 
     // Velocity, with its per-step weight multipliers as D W D, D = diag(√s).
     const Horizon root_scale = targets.velocity_weight_scale.col(i).cwiseSqrt();
-    w_ = weights.velocity_weight * (root_scale.asDiagonal() * Eigen::Map<const Square>(targets.velocity_precision[idx]) *
-                                    root_scale.asDiagonal());
+    w_ =
+        weights.velocity_weight *
+        (root_scale.asDiagonal() * Eigen::Map<const Square>(targets.velocity_precision[idx]) * root_scale.asDiagonal());
     e = free_velocity_.col(i) - Eigen::Map<const Horizon>(targets.velocity_mean[idx]);
     accumulate(w_, e, polynomials_.velocity_from_u, polynomials_.velocity_from_drift, with_drift);
 

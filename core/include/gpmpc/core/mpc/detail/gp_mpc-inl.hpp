@@ -7,24 +7,18 @@ namespace gpmpc::core {
 
 inline const char* to_string(TrackingSpace s) noexcept {
   switch (s) {
-    case TrackingSpace::kJoint:
-      return "joint";
-    case TrackingSpace::kTask:
-      return "task";
+    case TrackingSpace::kJoint: return "joint";
+    case TrackingSpace::kTask: return "task";
   }
   return "unknown";
 }
 
 inline const char* to_string(MpcFallback f) noexcept {
   switch (f) {
-    case MpcFallback::kNone:
-      return "none";
-    case MpcFallback::kFeasibleIterate:
-      return "feasible_iterate";
-    case MpcFallback::kShiftedPlan:
-      return "shifted_plan";
-    case MpcFallback::kHold:
-      return "hold";
+    case MpcFallback::kNone: return "none";
+    case MpcFallback::kFeasibleIterate: return "feasible_iterate";
+    case MpcFallback::kShiftedPlan: return "shifted_plan";
+    case MpcFallback::kHold: return "hold";
   }
   return "unknown";
 }
@@ -46,8 +40,12 @@ inline double wrap_to_pi(double a) noexcept { return a - 2.0 * M_PI * std::round
 
 template <class Model, int N, int Ny>
 GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const Settings& settings)
-    : model_(model), schedules_(schedules), settings_(settings), cost_(settings.period_s),
-      hard_qp_(settings.qp), soft_qp_(settings.qp) {
+    : model_(model),
+      schedules_(schedules),
+      settings_(settings),
+      cost_(settings.period_s),
+      hard_qp_(settings.qp),
+      soft_qp_(settings.qp) {
   using mpc_detail::fail;
   const Settings& s = settings;
   if (!(s.period_s > 0.0) || !std::isfinite(s.period_s)) fail("period_s must be positive, got ", s.period_s);
@@ -291,8 +289,8 @@ bool GpMpc<Model, N, Ny>::solve_hard() noexcept {
   result_.qp_status = r.status;
   result_.qp_iterations = r.iterations;
   result_.active_set_size = r.active_count;
-  if (r.status == QpStatus::kOptimal || (r.x_feasible && (r.status == QpStatus::kIterationLimit ||
-                                                          r.status == QpStatus::kTimeLimit))) {
+  if (r.status == QpStatus::kOptimal ||
+      (r.x_feasible && (r.status == QpStatus::kIterationLimit || r.status == QpStatus::kTimeLimit))) {
     plan_ = r.x.head(kNu);
     if (r.status != QpStatus::kOptimal) result_.fallback = MpcFallback::kFeasibleIterate;
     return true;
@@ -336,8 +334,8 @@ bool GpMpc<Model, N, Ny>::solve_soft() noexcept {
   result_.qp_status = r.status;
   result_.qp_iterations += r.iterations;
   result_.active_set_size = r.active_count;
-  if (r.status == QpStatus::kOptimal || (r.x_feasible && (r.status == QpStatus::kIterationLimit ||
-                                                          r.status == QpStatus::kTimeLimit))) {
+  if (r.status == QpStatus::kOptimal ||
+      (r.x_feasible && (r.status == QpStatus::kIterationLimit || r.status == QpStatus::kTimeLimit))) {
     plan_ = r.x.head(kNu);
     result_.max_slack = r.x.tail(N).maxCoeff();
     if (r.status != QpStatus::kOptimal) result_.fallback = MpcFallback::kFeasibleIterate;
@@ -370,7 +368,8 @@ template <class Model, int N, int Ny>
 void GpMpc<Model, N, Ny>::apply_fallback(const JointVec& q, const JointVec& qd) noexcept {
   if (have_previous_plan_) {
     // The previous plan one step on, and its tail held.
-    for (int l = 0; l + 1 < N; ++l) plan_.template segment<kNq>(l * kNq) = previous_plan_.template segment<kNq>((l + 1) * kNq);
+    for (int l = 0; l + 1 < N; ++l)
+      plan_.template segment<kNq>(l * kNq) = previous_plan_.template segment<kNq>((l + 1) * kNq);
     plan_.template tail<kNq>() = previous_plan_.template tail<kNq>();
     result_.fallback = MpcFallback::kShiftedPlan;
     return;
@@ -385,7 +384,7 @@ void GpMpc<Model, N, Ny>::apply_fallback(const JointVec& q, const JointVec& qd) 
 
 template <class Model, int N, int Ny>
 const typename GpMpc<Model, N, Ny>::Result& GpMpc<Model, N, Ny>::step(double t_s, const JointVec& q,
-                                                                        const JointVec& qd) noexcept {
+                                                                      const JointVec& qd) noexcept {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   const Settings& s = settings_;

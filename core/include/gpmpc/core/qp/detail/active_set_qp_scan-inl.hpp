@@ -98,8 +98,7 @@ int ActiveSetQp<kMaxN, kMaxM>::most_violated(Scalar* sign) noexcept {
 }
 
 template <int kMaxN, int kMaxM>
-typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::max_scaled_violation(
-    const VectorN& x) noexcept {
+typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::max_scaled_violation(const VectorN& x) noexcept {
   Scalar worst = 0.0;
   const auto consider = [&worst](Scalar value, Scalar lower, Scalar upper) {
     if (lower - value > 0.0) worst = std::max(worst, (lower - value) / std::max(1.0, std::abs(lower)));

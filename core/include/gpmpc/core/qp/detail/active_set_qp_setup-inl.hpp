@@ -16,9 +16,8 @@ namespace qp_detail {
 inline bool settings_valid(const QpSettings& s) noexcept {
   const auto positive = [](double v) { return v > 0.0 && !std::isnan(v); };
   return s.max_iterations >= 0 && positive(s.time_budget_s) && positive(s.primal_tolerance) &&
-         std::isfinite(s.primal_tolerance) && positive(s.dual_tolerance) &&
-         std::isfinite(s.dual_tolerance) && positive(s.dependency_tolerance) &&
-         s.dependency_tolerance < 1.0 && s.stale_warm_start_fraction >= 0.0 &&
+         std::isfinite(s.primal_tolerance) && positive(s.dual_tolerance) && std::isfinite(s.dual_tolerance) &&
+         positive(s.dependency_tolerance) && s.dependency_tolerance < 1.0 && s.stale_warm_start_fraction >= 0.0 &&
          s.stale_warm_start_fraction <= 1.0 && s.stale_warm_start_min_drops >= 1;
 }
 
@@ -116,8 +115,8 @@ template <int kMaxN, int kMaxM>
 void ActiveSetQp<kMaxN, kMaxM>::set_dimensions(int n, int m) noexcept {
   n_ = n;
   m_ = m;
-  for (VectorN* v : {&g_, &lb_, &ub_, &inverse_diagonal_, &x_scan_, &y0_, &x_, &y_, &w_, &w2_, &z_, &work_n_,
-                     &primal_guess_}) {
+  for (VectorN* v :
+       {&g_, &lb_, &ub_, &inverse_diagonal_, &x_scan_, &y0_, &x_, &y_, &w_, &w2_, &z_, &work_n_, &primal_guess_}) {
     v->resize(n);
   }
   for (VectorM* v : {&lba_, &uba_, &row_norm_, &row_inverse_norm_, &row_lb_, &row_ub_, &row_values_, &row_margin_}) {
@@ -202,8 +201,7 @@ QpError ActiveSetQp<kMaxN, kMaxM>::load_rows(const Eigen::MatrixBase<DerivedA>& 
 }
 
 template <int kMaxN, int kMaxM>
-template <typename DerivedG, typename DerivedLb, typename DerivedUb, typename DerivedLbA,
-          typename DerivedUbA>
+template <typename DerivedG, typename DerivedLb, typename DerivedUb, typename DerivedLbA, typename DerivedUbA>
 QpError ActiveSetQp<kMaxN, kMaxM>::set_vectors(const Eigen::MatrixBase<DerivedG>& g,
                                                const Eigen::MatrixBase<DerivedLb>& lb,
                                                const Eigen::MatrixBase<DerivedUb>& ub,
@@ -211,8 +209,7 @@ QpError ActiveSetQp<kMaxN, kMaxM>::set_vectors(const Eigen::MatrixBase<DerivedG>
                                                const Eigen::MatrixBase<DerivedUbA>& ubA) noexcept {
   vectors_set_ = false;
   if (!matrices_set_) return QpError::kNotSetUp;
-  if (g.size() != n_ || lb.size() != n_ || ub.size() != n_ || lbA.size() != m_ ||
-      ubA.size() != m_) {
+  if (g.size() != n_ || lb.size() != n_ || ub.size() != n_ || lbA.size() != m_ || ubA.size() != m_) {
     return QpError::kBadDimension;
   }
   for (int j = 0; j < n_; ++j) {

@@ -43,8 +43,7 @@ bool ActiveSetQp<kMaxN, kMaxM>::prepare_problem() noexcept {
       row_ub_[i] = uba_[i] * row_inverse_norm_[i];
     } else {
       // A zero row constrains nothing but its own bounds.
-      if (lba_[i] > tol * std::max(1.0, std::abs(lba_[i])) ||
-          uba_[i] < -tol * std::max(1.0, std::abs(uba_[i]))) {
+      if (lba_[i] > tol * std::max(1.0, std::abs(lba_[i])) || uba_[i] < -tol * std::max(1.0, std::abs(uba_[i]))) {
         infeasible = true;
       }
       row_lb_[i] = -kInf;
@@ -149,8 +148,7 @@ void ActiveSetQp<kMaxN, kMaxM>::iterate() noexcept {
       case Entry::kRecheck:
         if (!resolve_from_factors()) return;
         break;
-      case Entry::kStopped:
-        return;
+      case Entry::kStopped: return;
     }
   }
 }

@@ -23,8 +23,8 @@ constexpr double kReorthogonalizeBelow = 0.7071067811865476;
 }  // namespace qp_detail
 
 template <int kMaxN, int kMaxM>
-typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::normal_dot(
-    int c, const VectorN& v) const noexcept {
+typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::normal_dot(int c,
+                                                                                 const VectorN& v) const noexcept {
   if (is_bound(c)) return v[c];
   return rows().row(c - n_).dot(v);
 }
@@ -79,8 +79,7 @@ typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::orthogonal
 }
 
 template <int kMaxN, int kMaxM>
-void ActiveSetQp<kMaxN, kMaxM>::append(int c, Scalar sign, bool equality, Scalar multiplier,
-                                       Scalar norm_w2) noexcept {
+void ActiveSetQp<kMaxN, kMaxM>::append(int c, Scalar sign, bool equality, Scalar multiplier, Scalar norm_w2) noexcept {
   const int k = working_set_size_;
   basis_column(k) = w2_ * (1.0 / norm_w2);
   basis_triangle_.col(k).head(k) = d_.head(k);
@@ -123,10 +122,9 @@ void ActiveSetQp<kMaxN, kMaxM>::remove(int k) noexcept {
   }
   // The basis turns with R, so that basis * R is still L^-1 N.
   MatrixMap Q(basis_storage_.data(), n_, size);
-  qp_detail::remove_triangle_column(basis_triangle_, size, k,
-                                    [&Q](int j, const Eigen::JacobiRotation<Scalar>& rotation) {
-                                      Q.applyOnTheRight(j, j + 1, rotation);
-                                    });
+  qp_detail::remove_triangle_column(
+      basis_triangle_, size, k,
+      [&Q](int j, const Eigen::JacobiRotation<Scalar>& rotation) { Q.applyOnTheRight(j, j + 1, rotation); });
   --working_set_size_;
   // Keep R's diagonal positive: flip the sign of a column pair if needed.
   for (int j = k; j < working_set_size_; ++j) {
@@ -198,7 +196,7 @@ void ActiveSetQp<kMaxN, kMaxM>::update_x() noexcept {
 
 template <int kMaxN, int kMaxM>
 int ActiveSetQp<kMaxN, kMaxM>::most_negative_multiplier(const ActiveVector& u, int size,
-                                                         const bool* equality) const noexcept {
+                                                        const bool* equality) const noexcept {
   int worst = -1;
   Scalar worst_value = -settings_.dual_tolerance;
   for (int k = 0; k < size; ++k) {

@@ -21,8 +21,8 @@ namespace gpmpc::core::qp_detail {
 
 // sums[k] = v_k[begin..end) . x[begin..end) for the four vectors v_0..v_3,
 // four lanes at a time, each load of x shared by the four.
-inline void four_dot_products(const double* v0, const double* v1, const double* v2, const double* v3,
-                              const double* x, int begin, int end, double* sums) noexcept {
+inline void four_dot_products(const double* v0, const double* v1, const double* v2, const double* v3, const double* x,
+                              int begin, int end, double* sums) noexcept {
   using Lanes = Eigen::Array4d;
   using ConstLanes = Eigen::Map<const Lanes>;
   Lanes a0 = Lanes::Zero();
@@ -68,8 +68,7 @@ inline void solve_lower_in_place(const double* L, Eigen::Index ld, const double*
     const double x0 = x[j] * inverse_diagonal[j];
     const double x1 = (x[j + 1] - x0 * c0[j + 1]) * inverse_diagonal[j + 1];
     const double x2 = (x[j + 2] - x0 * c0[j + 2] - x1 * c1[j + 2]) * inverse_diagonal[j + 2];
-    const double x3 =
-        (x[j + 3] - x0 * c0[j + 3] - x1 * c1[j + 3] - x2 * c2[j + 3]) * inverse_diagonal[j + 3];
+    const double x3 = (x[j + 3] - x0 * c0[j + 3] - x1 * c1[j + 3] - x2 * c2[j + 3]) * inverse_diagonal[j + 3];
     x[j] = x0;
     x[j + 1] = x1;
     x[j + 2] = x2;
@@ -87,8 +86,8 @@ inline void solve_lower_in_place(const double* L, Eigen::Index ld, const double*
 // Solves L'x = b in place, L as above. Works upwards from the last
 // unknown; each block's dot products with the unknowns below it are
 // vectorised over four rows at a time.
-inline void solve_lower_transpose_in_place(const double* L, Eigen::Index ld, const double* inverse_diagonal,
-                                           int n, double* x) noexcept {
+inline void solve_lower_transpose_in_place(const double* L, Eigen::Index ld, const double* inverse_diagonal, int n,
+                                           double* x) noexcept {
   int j = n;
   // The n % 4 last unknowns one at a time, so that the blocks end at 0.
   for (int k = 0; k < n % 4; ++k) {
