@@ -50,6 +50,15 @@ add_test(NAME dependency_directions_self_test
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_dependencies.py --self-test)
 set_tests_properties(dependency_directions dependency_directions_self_test PROPERTIES LABELS architecture)
 
+# One layout: every C++ file as .clang-format lays it out.
+find_program(GPMPC_CLANG_FORMAT NAMES clang-format-14 clang-format REQUIRED)
+add_test(NAME clang_format
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_format.sh ${PROJECT_SOURCE_DIR} ${GPMPC_CLANG_FORMAT})
+add_test(NAME clang_format_self_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_format.sh --self-test ${PROJECT_SOURCE_DIR}
+          ${GPMPC_CLANG_FORMAT})
+set_tests_properties(clang_format clang_format_self_test PROPERTIES LABELS architecture)
+
 # gpmpc-tested: every program the suite runs, and nothing else (the
 # benchmarks, the demo and the QP benchmark are not run by a test); the
 # sanitizer job (tools/ci/sanitizers.sh) builds only this.

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package gpmpc needs to build, test, plot and watch
-# itself, and to fuzz itself (clang-14 with libFuzzer).
+# itself, to fuzz itself (clang-14 with libFuzzer) and to check its layout
+# (clang-format-14).
 # Idempotent: packages already present are left as they are.
 set -euo pipefail
 
@@ -15,7 +16,7 @@ packages=(
   default-jdk-headless default-jre libjchart2d-java
   python3 python3-numpy python3-matplotlib
   iproute2 util-linux
-  clang-14 libclang-rt-14-dev
+  clang-14 libclang-rt-14-dev clang-format-14
 )
 
 if [ "$(id -u)" -eq 0 ]; then

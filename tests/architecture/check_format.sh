@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Every C++ file of the tree laid out by its .clang-format (Google style,
+# 120 columns): lists the files `clang-format -i` would change and exits 1
+# if there are any. Fix them with
+#   clang-format-14 -i $(git ls-files '*.cpp' '*.hpp' '*.h')
+#
+# Usage: check_format.sh ROOT [CLANG_FORMAT]   (default clang-format-14)
+#        check_format.sh --self-test ROOT [CLANG_FORMAT]
+#          a scratch tree with ROOT's .clang-format and one misformatted
+#          file must fail the check
+set -euo pipefail
+if [ "$1" = --self-test ]; then
+  scratch=$(mktemp -d)
+  trap 'rm -rf "$scratch"' EXIT
+  cp "$2/.clang-format" "$scratch/"
+  mkdir -p "$scratch/core"
+  printf 'int  f( int x ){return x;}\n' > "$scratch/core/misformatted.cpp"
+  if "$0" "$scratch" "${3:-clang-format-14}" > "$scratch/out.txt"; then
+    echo "self-test: a misformatted file passed"
+    exit 1
+  fi
+  grep -q 'core/misformatted.cpp' "$scratch/out.txt" || { echo "self-test: the file was not named"; exit 1; }
+  echo "self-test: the misformatted file was reported"
+  exit 0
+fi
+root=$1
+clang_format=${2:-clang-format-14}
+cd "$root"
+folders=()
+for folder in core setup daemon sim experiment lcmtypes tools tests fuzz; do
+  [ -d "$folder" ] && folders+=("$folder")
+done
+unformatted=()
+while IFS= read -r -d '' file; do
+  if ! "$clang_format" --dry-run --Werror "$file" > /dev/null 2>&1; then
+    unformatted+=("$file")
+  fi
+done < <(find "${folders[@]}" -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.h' \) -print0 | sort -z)
+if [ ${#unformatted[@]} -gt 0 ]; then
+  printf '%s: not laid out by .clang-format\n' "${unformatted[@]}"
+  echo "${#unformatted[@]} file(s) to format: $clang_format -i FILE..."
+  exit 1
+fi
+echo "every C++ file is laid out by .clang-format"
