@@ -180,14 +180,7 @@ Reachability lasa_reachability(const DemonstrationStatistics& stats, const LasaW
   return r;
 }
 
-World lasa_wam_world() {
-  World world;
-  world.arm = ArmKind::kWam4;
-  world.wam4 = Wam4Options{};
-  world.model_error = {0.10, ModelErrorPattern::kUniform};
-  world.sim_step_s = 1e-3;
-  return world;
-}
+World lasa_wam_world() { return paper_world(ArmKind::kWam4); }
 
 SkillSpec lasa_wam_skill(const DemonstrationStatistics& stats, const LasaSetting& setting,
                          const LasaWorkspaceMapping& mapping, const World& world) {

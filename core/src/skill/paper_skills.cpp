@@ -56,14 +56,7 @@ std::array<double, 2> planar_inverse_kinematics(double y, double z, const Planar
 
 std::array<double, 2> planar_joint_reference(double t_s) noexcept { return planar_reference(t_s - kStaticRegion); }
 
-World planar_paper_world() {
-  World world;
-  world.arm = ArmKind::kPlanar2;
-  world.planar = PlanarTwoLinkParameters{};
-  world.model_error = {0.10, ModelErrorPattern::kUniform};
-  world.sim_step_s = 1e-3;
-  return world;
-}
+World planar_paper_world() { return paper_world(ArmKind::kPlanar2); }
 
 SkillSpec planar_joint_skill(const World& world) {
   SkillSpec s = planar_common(world);

@@ -7,6 +7,14 @@
 
 namespace gpmpc::core {
 
+World paper_world(ArmKind arm) {
+  World world;
+  world.arm = arm;
+  world.model_error = {0.10, ModelErrorPattern::kUniform};
+  world.sim_step_s = 1e-3;
+  return world;
+}
+
 void validate(const World& world) {
   if (!(world.sim_step_s > 0.0) || !std::isfinite(world.sim_step_s))
     throw_setup_error("world", "sim_step_s must be positive, got ", world.sim_step_s);

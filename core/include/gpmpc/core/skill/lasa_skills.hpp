@@ -116,9 +116,7 @@ struct LasaTaskLimit {
 };
 LasaTaskLimit lasa_task_limit(const DemonstrationStatistics& stats, const LasaWorkspaceMapping& mapping);
 
-// The world of the LASA runs: the 4-dof WAM of shared/reference/wam4.md
-// (default Wam4Options), a controller model 10 % heavier (uniform), RK4 at
-// 1 ms, no friction.
+// The world of the LASA runs: paper_world(ArmKind::kWam4).
 World lasa_wam_world();
 
 // Builds the skill for the world's WAM (its start by IK on the true arm).

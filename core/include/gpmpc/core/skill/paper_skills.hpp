@@ -26,9 +26,7 @@ inline constexpr double kPlanarReferenceDuration = 6.0;  // s
 // Eq. (26): (q1, q2)(τ) for τ in [0, 6] s, held at its end values outside.
 std::array<double, 2> planar_reference(double tau_s) noexcept;
 
-// The world of both planar experiments: the planar arm of
-// shared/reference/planar2.md, a controller model 10 % heavier (uniform
-// model error), RK4 at 1 ms, no friction.
+// The world of both planar experiments: paper_world(ArmKind::kPlanar2).
 World planar_paper_world();
 
 // planar-joint (IV.A.1): a 2 s static region holding eq. (26)'s start

@@ -26,6 +26,12 @@ struct World {
   std::vector<double> viscous_friction_nms;  // per joint, N·m·s/rad; empty: none
 };
 
+// The paper's world for an arm: its reference parameters
+// (shared/reference/planar2.md, or wam4.md with the default Wam4Options),
+// a controller model 10 % heavier on every link (uniform model error), RK4
+// at 1 ms, no friction.
+World paper_world(ArmKind arm);
+
 // Throws SetupError naming the first problem: a non-positive or non-finite
 // step, a friction vector of the wrong size or with a negative or
 // non-finite entry, a model error with |e| >= 1.
