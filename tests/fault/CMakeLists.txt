@@ -14,14 +14,18 @@ if(TARGET gpmpc-sim AND TARGET gpmpc-daemon AND TARGET gpmpc-experiment AND TARG
   endforeach()
 endif()
 
-# A 2-minute soak (tools/soak/soak): a skill repeated in real time; no
-# process dies, both end cleanly, no RSS growth beyond 1 MiB after warm-up;
-# deadline misses, compute drift and holds are reported (soak.json), not
-# judged: on this kind of machine they measure the machine. The default run
-# is 30 min: tools/soak/soak.
+# A soak of GPMPC_SOAK_MINUTES (tools/soak/soak): a skill repeated in real
+# time; no process dies, both end cleanly, no RSS growth beyond 1 MiB after
+# warm-up; deadline misses, compute drift and holds are reported
+# (soak.json), not judged: on this kind of machine they measure the
+# machine. The default run of tools/soak/soak is 30 min. The sanitizer job
+# (tools/ci/sanitizers.sh) soaks half a minute: the sanitizers report a
+# leak or a bad access the first time it happens, and under ASan's
+# quarantine the RSS bound measures the allocator, not the program.
+set(GPMPC_SOAK_MINUTES 2 CACHE STRING "Length of the soak test, minutes (0.1 to 1440)")
 if(TARGET gpmpc-sim AND TARGET gpmpc-daemon)
-  add_test(NAME soak_2min
-    COMMAND ${PROJECT_SOURCE_DIR}/tools/soak/soak --minutes 2
+  add_test(NAME soak
+    COMMAND ${PROJECT_SOURCE_DIR}/tools/soak/soak --minutes ${GPMPC_SOAK_MINUTES}
             --out ${PROJECT_BINARY_DIR}/soak --bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
-  set_tests_properties(soak_2min PROPERTIES LABELS fault TIMEOUT 300 RUN_SERIAL TRUE)
+  set_tests_properties(soak PROPERTIES LABELS fault TIMEOUT 300 RUN_SERIAL TRUE)
 endif()

@@ -40,9 +40,11 @@ export LSAN_OPTIONS=report_objects=1
 # Optimised as the real build is; -g1 (line tables only) is enough for the
 # reports' stack traces and much cheaper to compile than full debug
 # information on the Eigen templates.
+# The soak test runs half a minute here instead of two (tests/fault/CMakeLists.txt
+# says why that loses nothing the sanitizers check).
 cmake -S . -B "$build_dir" -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1" -DGPMPC_SANITIZE=address,undefined -DGPMPC_FUZZ=ON \
-  -DGPMPC_CHECK_NO_MALLOC=OFF
+  -DGPMPC_CHECK_NO_MALLOC=OFF -DGPMPC_SOAK_MINUTES=0.5
 read -r -d "" -a targets <<< "${GPMPC_SANITIZE_TARGETS:-gpmpc-tested gpmpc-fuzzers}" || true  # every word, across lines
 cmake --build "$build_dir" -j"$jobs" --target "${targets[@]}"
 ctest_filter=()
