@@ -3,10 +3,14 @@
 # alike, so that no object file escapes the check. Empty (the default) adds
 # nothing. tools/ci/sanitizers.sh is the build that uses it.
 #
-# GPMPC_FUZZ adds libFuzzer's coverage instrumentation to every target (the
-# fuzz targets themselves link libFuzzer, fuzz/CMakeLists.txt) and turns on
-# ASan and UBSan when no sanitizer was chosen: a fuzzer without them finds
-# only crashes.
+# GPMPC_FUZZ adds libFuzzer's edge coverage (inline 8-bit counters and the
+# PC table) to every target, and turns on ASan and UBSan when no sanitizer
+# was chosen: a fuzzer without them finds only crashes. The comparison
+# tracing that lets the fuzzer guess magic values (trace-cmp) goes only on
+# the code that parses outside input (fuzz/CMakeLists.txt): on the numeric
+# kernels it is a call per loop test, which makes the test suite in the same
+# tree (tools/ci/sanitizers.sh) several times slower. The fuzz targets
+# themselves link libFuzzer (fuzz/CMakeLists.txt).
 set(GPMPC_SANITIZE "" CACHE STRING
   "Sanitizers for every target, comma-separated (e.g. address,undefined); empty for none")
 
@@ -17,7 +21,7 @@ if(GPMPC_FUZZ)
   if(NOT GPMPC_SANITIZE)
     set(GPMPC_SANITIZE "address,undefined" CACHE STRING "" FORCE)
   endif()
-  add_compile_options(-fsanitize=fuzzer-no-link)
+  add_compile_options(-fsanitize-coverage=inline-8bit-counters,pc-table)
 endif()
 
 if(GPMPC_SANITIZE)

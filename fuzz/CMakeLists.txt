@@ -19,6 +19,13 @@ function(gpmpc_add_fuzzer name)
   set(gpmpc_fuzzers ${gpmpc_fuzzers} PARENT_SCOPE)
 endfunction()
 
+# Comparison tracing (cmake/GpmpcSanitizers.cmake) on the libraries with the
+# parsers under test: the configuration and demonstration readers (setup),
+# the ARM_STATE check (daemon) and the ARM_COMMAND rules (sim).
+foreach(parser_library gpmpc_setup gpmpc_daemon gpmpc_sim)
+  target_compile_options(${parser_library} PRIVATE -fsanitize-coverage=trace-cmp)
+endforeach()
+
 set(gpmpc_fuzzers "")
 gpmpc_add_fuzzer(gpmpc-fuzz-arm-state SOURCES fuzz_arm_state.cpp LIBRARIES gpmpc::daemon)
 gpmpc_add_fuzzer(gpmpc-fuzz-arm-command SOURCES fuzz_arm_command.cpp LIBRARIES gpmpc::sim)
