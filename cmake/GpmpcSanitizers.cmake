@@ -8,8 +8,8 @@
 # was chosen: a fuzzer without them finds only crashes. The comparison
 # tracing that lets the fuzzer guess magic values (trace-cmp) goes only on
 # the code that parses outside input (fuzz/CMakeLists.txt): on the numeric
-# kernels it is a call per loop test, which makes the test suite in the same
-# tree (tools/ci/sanitizers.sh) several times slower. The fuzz targets
+# kernels it is a call per loop test, which makes the numeric code (and any
+# test built in the same tree) several times slower. The fuzz targets
 # themselves link libFuzzer (fuzz/CMakeLists.txt).
 set(GPMPC_SANITIZE "" CACHE STRING
   "Sanitizers for every target, comma-separated (e.g. address,undefined); empty for none")

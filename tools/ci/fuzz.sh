@@ -18,10 +18,9 @@
 #
 # Environment: JOBS (default 2) for the build and the number of targets run
 # at once. GPMPC_FUZZ_BUILD_DIR names a tree configured with GPMPC_FUZZ=ON
-# to build the targets in (tools/ci/sanitizers.sh leaves one in
-# build-asan/, so CI compiles the project under the sanitizers once);
-# unset, the job configures its own, build-fuzz/ (-O1: the build dominates
-# a short run).
+# to build the targets in (for instance a clang tree under the sanitizers
+# that also runs the suite); unset, the job configures its own,
+# build-fuzz/ (-O1: the build dominates a short run).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 seconds=${1:-60}

@@ -1,20 +1,14 @@
 #!/usr/bin/env bash
-# The sanitizer job: builds everything with clang, ASan and UBSan into
-# build-asan/ (GPMPC_SANITIZE=address,undefined, cmake/GpmpcSanitizers.cmake),
+# The sanitizer job: builds everything with ASan and UBSan into build-asan/
+# (GPMPC_SANITIZE=address,undefined, cmake/GpmpcSanitizers.cmake),
 # runs the whole CTest suite under it, then a short daemon + simulator
 # lock-step run inside tools/lcm-netns, whose leak check at exit
 # (LeakSanitizer) must be clean too. Any sanitizer report fails the job.
 #
 # Usage: tools/ci/sanitizers.sh [BUILD_DIR]    (default build-asan)
 # It builds what the suite runs (the target gpmpc-tested: the test binaries
-# and the programs the tests start) and the fuzz targets (GPMPC_FUZZ=ON,
-# target gpmpc-fuzzers), so that tools/ci/fuzz.sh runs them from this tree
-# (GPMPC_FUZZ_BUILD_DIR) instead of compiling the project a third time.
-# clang, because the fuzz targets need it and because it compiles this
-# code about twice as fast as GCC under the sanitizers; the default build
-# (the README's command) keeps GCC, so both compilers check the code with
-# -Werror. Each library is built once: the checked twins of the default
-# build (EIGEN_RUNTIME_NO_MALLOC, cmake/GpmpcComponent.cmake) are off here,
+# and the programs the tests start), each library once: the checked twins
+# of the default build (EIGEN_RUNTIME_NO_MALLOC, cmake/GpmpcComponent.cmake) are off here,
 # since the tests' counting allocator proves the no-allocation claims under
 # the sanitizers as well, and the default build runs Eigen's own check.
 # Assertions stay on (no -DNDEBUG) in every translation unit, so that
@@ -42,10 +36,10 @@ export LSAN_OPTIONS=report_objects=1
 # information on the Eigen templates.
 # The soak test runs half a minute here instead of two (tests/fault/CMakeLists.txt
 # says why that loses nothing the sanitizers check).
-cmake -S . -B "$build_dir" -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1" -DGPMPC_SANITIZE=address,undefined -DGPMPC_FUZZ=ON \
+cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1" -DGPMPC_SANITIZE=address,undefined \
   -DGPMPC_CHECK_NO_MALLOC=OFF -DGPMPC_SOAK_MINUTES=0.5
-read -r -d "" -a targets <<< "${GPMPC_SANITIZE_TARGETS:-gpmpc-tested gpmpc-fuzzers}" || true  # every word, across lines
+read -r -d "" -a targets <<< "${GPMPC_SANITIZE_TARGETS:-gpmpc-tested}" || true  # every word, across lines
 cmake --build "$build_dir" -j"$jobs" --target "${targets[@]}"
 ctest_filter=()
 if [ -n "${GPMPC_SANITIZE_LABELS:-}" ]; then
