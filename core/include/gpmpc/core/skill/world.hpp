@@ -4,8 +4,9 @@
 //
 // The simulator (sim::make_simulated_arm) and the experiment runner use
 // it. The controller never sees it: a SkillSpec carries only the model
-// derived from it (controller_arm_model), so the daemon, which builds its
-// controller from a SkillSpec, has no way to read the true arm.
+// derived from it (controller_arm_model). The daemon builds its controller
+// from a SkillSpec and never names the world (tests/architecture checks
+// that).
 #pragma once
 
 #include <vector>
