@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
+#include <string>
 
 #include <Eigen/Dense>
 
@@ -161,20 +161,24 @@ Reachability lasa_reachability(const DemonstrationStatistics& stats, const LasaW
       const Vector3 p = mapping.to_world(paths[d][0][k], paths[d][1][k]);
       const InverseKinematics ik = wam_inverse_kinematics(arm, p, q);
       q = ik.q;
-      std::ostringstream where;
-      where << (d + 1 == paths.size() ? std::string("mean") : "demo " + std::to_string(d)) << " sample " << k;
+      // Named only when something is wrong: a stream per sample made this
+      // check some 30 times slower under ASan.
+      const auto where = [&] {
+        return (d + 1 == paths.size() ? std::string("mean") : "demo " + std::to_string(d)) + " sample " +
+               std::to_string(k);
+      };
       r.max_ik_error_m = std::max(r.max_ik_error_m, ik.error_m);
       r.max_distance_from_shoulder_m = std::max(r.max_distance_from_shoulder_m, p.norm());
-      if (!ik.converged) note(where.str() + ": inverse kinematics did not converge");
+      if (!ik.converged) note(where() + ": inverse kinematics did not converge");
       const double margin = std::min((q - qmin).minCoeff(), (qmax - q).minCoeff());
       r.min_joint_margin_rad = std::min(r.min_joint_margin_rad, margin);
-      if (margin < kLasaJointMarginRad) note(where.str() + ": a joint is within the margin of its limit");
+      if (margin < kLasaJointMarginRad) note(where() + ": a joint is within the margin of its limit");
       // Smallest singular value of J: the root of the smallest eigenvalue of J Jᵀ.
       const Eigen::Matrix<double, 3, 4> J = arm.tool_jacobian(q);
       const Eigen::SelfAdjointEigenSolver<Matrix3> eig(J * J.transpose(), Eigen::EigenvaluesOnly);
       const double smin = std::sqrt(std::max(0.0, eig.eigenvalues()(0)));
       r.min_singular_value = std::min(r.min_singular_value, smin);
-      if (smin < kLasaSingularMargin) note(where.str() + ": near a singularity");
+      if (smin < kLasaSingularMargin) note(where() + ": near a singularity");
     }
   }
   return r;
