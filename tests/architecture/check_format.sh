@@ -30,12 +30,24 @@ folders=()
 for folder in core setup daemon sim experiment lcmtypes tools tests fuzz; do
   [ -d "$folder" ] && folders+=("$folder")
 done
-unformatted=()
+files=()
 while IFS= read -r -d '' file; do
-  if ! "$clang_format" --dry-run --Werror "$file" > /dev/null 2>&1; then
-    unformatted+=("$file")
-  fi
+  files+=("$file")
 done < <(find "${folders[@]}" -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.h' \) -print0 | sort -z)
+# One call for every file (a call per file took some 20 s of CPU): it names
+# each file it would change in "FILE:LINE:COL: error: code should be
+# clang-formatted" lines.
+status=0
+report=$("$clang_format" --dry-run --Werror "${files[@]}" 2>&1 > /dev/null) || status=$?
+unformatted=()
+while IFS= read -r file; do
+  [ -n "$file" ] && unformatted+=("$file")
+done < <(sed -nE 's/^(.*):[0-9]+:[0-9]+: error: code should be clang-formatted.*/\1/p' <<< "$report" | sort -u)
+if [ "$status" -ne 0 ] && [ ${#unformatted[@]} -eq 0 ]; then
+  printf '%s\n' "$report" >&2
+  echo "$clang_format failed (exit $status) without naming a file" >&2
+  exit 2
+fi
 if [ ${#unformatted[@]} -gt 0 ]; then
   printf '%s: not laid out by .clang-format\n' "${unformatted[@]}"
   echo "${#unformatted[@]} file(s) to format: $clang_format -i FILE..."
