@@ -22,10 +22,14 @@ endif()
 # (tools/ci/sanitizers.sh) soaks half a minute: the sanitizers report a
 # leak or a bad access the first time it happens, and under ASan's
 # quarantine the RSS bound measures the allocator, not the program.
+# Not RUN_SERIAL: nothing it judges depends on timing, and its two processes
+# at 100 Hz leave the other core to the suite. The highest COST starts it
+# first, so that the suite's CPU-bound tests run beside it; the real-time
+# tests (RUN_SERIAL) still run alone, after it.
 set(GPMPC_SOAK_MINUTES 2 CACHE STRING "Length of the soak test, minutes (0.1 to 1440)")
 if(TARGET gpmpc-sim AND TARGET gpmpc-daemon)
   add_test(NAME soak
     COMMAND ${PROJECT_SOURCE_DIR}/tools/soak/soak --minutes ${GPMPC_SOAK_MINUTES}
             --out ${PROJECT_BINARY_DIR}/soak --bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
-  set_tests_properties(soak PROPERTIES LABELS fault TIMEOUT 300 RUN_SERIAL TRUE)
+  set_tests_properties(soak PROPERTIES LABELS fault TIMEOUT 300 COST 1000)
 endif()

@@ -1,5 +1,6 @@
 #include <cmath>
 #include <optional>
+#include <string>
 
 #include <catch2/catch.hpp>
 
@@ -7,6 +8,7 @@
 #include "gpmpc/setup/demonstration_readers.hpp"
 #include "gpmpc/experiment/lasa_closed_loop.hpp"
 #include "lasa_test_support.hpp"
+#include "support/sanitizers.hpp"
 
 namespace core = gpmpc::core;
 namespace fs = std::filesystem;
@@ -139,7 +141,11 @@ TEST_CASE("every LASA shape is reachable with margin in the mapped workspace", "
   const auto shapes = gpmpc::setup::lasa_shapes(dir);
   REQUIRE(shapes.size() == 30);
   const auto mapping = core::lasa_wam_mapping();
-  for (const auto& shape : shapes) {
+  // Under ASan every tenth shape: the inverse kinematics of every point run
+  // some 40 times slower there, and the default build checks all 30.
+  const std::size_t stride = gpmpc::test::kUnderAddressSanitizer ? 10 : 1;
+  for (std::size_t i = 0; i < shapes.size(); i += stride) {
+    const std::string& shape = shapes[i];
     const auto stats = core::demonstration_statistics(gpmpc::setup::read_lasa_mat(dir / (shape + ".mat")));
     const auto reach = core::lasa_reachability(stats, mapping);
     INFO(shape << ": " << reach.reason << "; joint margin " << reach.min_joint_margin_rad
