@@ -25,8 +25,18 @@ endif()
 option(GPMPC_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (on under CI)" ${gpmpc_werror_default})
 option(GPMPC_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(GPMPC_BUILD_BENCHMARKS "Build the benchmarks" ON)
-option(GPMPC_CHECK_NO_MALLOC
-  "Build a second core library for the tests with EIGEN_RUNTIME_NO_MALLOC and assertions on" ON)
+# The checked build: every target with Eigen's runtime allocation check,
+# which makes the tests' NoAllocationGuard (tests/support) catch Eigen's
+# own mallocs too, and with assertions on. One whole tree, because inline
+# Eigen code must agree in every translation unit of a binary; the
+# sanitizer job (tools/ci/sanitizers.sh) is this build. Off by default:
+# the default build is the one whose programs are timed.
+option(GPMPC_CHECKED_BUILD
+  "Compile every target with EIGEN_RUNTIME_NO_MALLOC and assertions on (the sanitizer job's build)" OFF)
+if(GPMPC_CHECKED_BUILD)
+  add_compile_definitions(EIGEN_RUNTIME_NO_MALLOC)
+  add_compile_options(-UNDEBUG)
+endif()
 
 option(GPMPC_FUZZ "Build the libFuzzer targets of fuzz/ (clang; implies ASan and UBSan)" OFF)
 
@@ -58,14 +68,6 @@ endif()
 include(cmake/GpmpcWarnings.cmake)
 include(cmake/GpmpcSanitizers.cmake)
 include(cmake/GpmpcComponent.cmake)
-
-# The checked twins of the components (cmake/GpmpcComponent.cmake), for
-# the tests only.
-if(GPMPC_BUILD_TESTS AND GPMPC_CHECK_NO_MALLOC)
-  set(GPMPC_CHECKED_TWINS ON)
-else()
-  set(GPMPC_CHECKED_TWINS OFF)
-endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(spdlog REQUIRED)

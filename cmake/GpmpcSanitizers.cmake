@@ -3,14 +3,15 @@
 # alike, so that no object file escapes the check. Empty (the default) adds
 # nothing. tools/ci/sanitizers.sh is the build that uses it.
 #
-# GPMPC_FUZZ adds libFuzzer's edge coverage (inline 8-bit counters and the
-# PC table) to every target, and turns on ASan and UBSan when no sanitizer
-# was chosen: a fuzzer without them finds only crashes. The comparison
-# tracing that lets the fuzzer guess magic values (trace-cmp) goes only on
-# the code that parses outside input (fuzz/CMakeLists.txt): on the numeric
-# kernels it is a call per loop test, which makes the numeric code (and any
-# test built in the same tree) several times slower. The fuzz targets
-# themselves link libFuzzer (fuzz/CMakeLists.txt).
+# GPMPC_FUZZ builds the fuzz targets of fuzz/ and turns on ASan and UBSan
+# when no sanitizer was chosen: a fuzzer without them finds only crashes.
+# libFuzzer's guidance, GPMPC_FUZZ_GUIDANCE (edge coverage as inline 8-bit
+# counters and the PC table, and comparison tracing, which lets it guess
+# magic values), goes only on the code that reads outside input or
+# validates it: each component names those sources (FUZZ_GUIDED,
+# cmake/GpmpcComponent.cmake). Not on the numeric kernels, where it is work
+# in every loop: the suite runs in the same tree (tools/ci/sanitizers.sh)
+# and would be several times slower.
 set(GPMPC_SANITIZE "" CACHE STRING
   "Sanitizers for every target, comma-separated (e.g. address,undefined); empty for none")
 
@@ -21,7 +22,7 @@ if(GPMPC_FUZZ)
   if(NOT GPMPC_SANITIZE)
     set(GPMPC_SANITIZE "address,undefined" CACHE STRING "" FORCE)
   endif()
-  add_compile_options(-fsanitize-coverage=inline-8bit-counters,pc-table)
+  set(GPMPC_FUZZ_GUIDANCE -fsanitize-coverage=inline-8bit-counters,pc-table,trace-cmp)
 endif()
 
 if(GPMPC_SANITIZE)

@@ -5,6 +5,7 @@
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)  # --stats-json
 gpmpc_add_component(daemon
+  FUZZ_GUIDED ALL
   SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/src/clock.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/compute_statistics.cpp

@@ -19,13 +19,10 @@ function(gpmpc_add_fuzzer name)
   set(gpmpc_fuzzers ${gpmpc_fuzzers} PARENT_SCOPE)
 endfunction()
 
-# Comparison tracing (cmake/GpmpcSanitizers.cmake) on the libraries with the
-# parsers under test: the configuration and demonstration readers (setup),
-# the ARM_STATE check (daemon) and the ARM_COMMAND rules (sim).
-foreach(parser_library gpmpc_setup gpmpc_daemon gpmpc_sim)
-  target_compile_options(${parser_library} PRIVATE -fsanitize-coverage=trace-cmp)
-endforeach()
-
+# libFuzzer's guidance is compiled into the sources each component marks
+# FUZZ_GUIDED (cmake/GpmpcComponent.cmake): all of setup and the daemon, the
+# simulator's command rules and parameter files, core's skill and arm
+# validation.
 set(gpmpc_fuzzers "")
 gpmpc_add_fuzzer(gpmpc-fuzz-arm-state SOURCES fuzz_arm_state.cpp LIBRARIES gpmpc::daemon)
 gpmpc_add_fuzzer(gpmpc-fuzz-arm-command SOURCES fuzz_arm_command.cpp LIBRARIES gpmpc::sim)

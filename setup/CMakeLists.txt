@@ -7,6 +7,7 @@ pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 find_package(ZLIB REQUIRED)
 
 gpmpc_add_component(setup
+  FUZZ_GUIDED ALL
   SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/src/config_reader.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/config_warnings.cpp

@@ -7,6 +7,8 @@ find_package(nlohmann_json 3 REQUIRED)
 file(GLOB gpmpc_sim_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 gpmpc_add_component(sim
   SOURCES ${gpmpc_sim_sources}
+  # The ARM_COMMAND rules and the parameter files, not the integrator.
+  FUZZ_GUIDED src/simulator.cpp src/wam4_parameters_io.cpp
   COMPONENTS core
   PUBLIC gpmpc::lcmtypes
   PRIVATE nlohmann_json::nlohmann_json)

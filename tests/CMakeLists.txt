@@ -11,17 +11,16 @@ target_link_libraries(gpmpc_test_support PUBLIC Catch2::Catch2 Eigen3::Eigen)
 gpmpc_set_warnings(gpmpc_test_support)
 
 # gpmpc_add_test(<name> LABELS <label>... SOURCES <file>... [LIBRARIES <lib>...])
-# Tests link the components' gpmpc::<name>_tested builds (the checked twins,
-# cmake/GpmpcComponent.cmake), never other components' sources.
+# Tests link the components' libraries, never other components' sources.
+# Built as the rest of the tree is: in the checked build
+# (GPMPC_CHECKED_BUILD) with Eigen's allocation check and assertions.
 function(gpmpc_add_test name)
   cmake_parse_arguments(arg "" "" "LABELS;SOURCES;LIBRARIES" ${ARGN})
   add_executable(${name} ${arg_SOURCES})
   target_link_libraries(${name} PRIVATE
-    gpmpc_test_support gpmpc::core_tested ${arg_LIBRARIES} Catch2::Catch2WithMain)
+    gpmpc_test_support gpmpc::core ${arg_LIBRARIES} Catch2::Catch2WithMain)
   target_compile_definitions(${name} PRIVATE
     GPMPC_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
-  # Test binaries keep their assertions: Eigen's allocation check is one.
-  target_compile_options(${name} PRIVATE -UNDEBUG)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
   gpmpc_set_warnings(${name})
   # --warn NoTests: a test whose name selects no test case fails instead of

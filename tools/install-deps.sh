@@ -6,7 +6,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake pkg-config git ca-certificates
+  build-essential cmake ninja-build pkg-config git ca-certificates
   libeigen3-dev
   liblcm-dev liblcm-bin liblcm-java libglib2.0-dev
   libspdlog-dev libfmt-dev

@@ -1,7 +1,7 @@
 # Tests of daemon/: the control loop, its parts and its LCM side.
 gpmpc_add_test(test_control_loop LABELS daemon
   SOURCES test_control_loop.cpp test_loop_parts.cpp test_lcm_port.cpp
-  LIBRARIES gpmpc::daemon_tested)
+  LIBRARIES gpmpc::daemon)
 gpmpc_lcm_subscriber(test_control_loop)
 
 # Multi-process: daemon and gpmpc-sim over UDP multicast inside tools/lcm-netns.

@@ -4,7 +4,7 @@ gpmpc_add_test(test_lasa LABELS lasa SOURCES
   test_demonstration_readers.cpp
   test_demonstration_statistics.cpp
   test_lasa_skills.cpp
-  LIBRARIES gpmpc::experiment_tested)
+  LIBRARIES gpmpc::experiment)
 
 # GShape through gpmpc-sim + gpmpc-daemon over LCM in lock-step (inside a
 # private network namespace) equals the in-process run; skipped without the

@@ -3,5 +3,5 @@
 # too: the configuration is what the daemon (and the simulator) start from.
 gpmpc_add_test(test_config LABELS setup daemon
   SOURCES test_config.cpp
-  LIBRARIES gpmpc::setup_tested)
+  LIBRARIES gpmpc::setup)
 target_compile_definitions(test_config PRIVATE GPMPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

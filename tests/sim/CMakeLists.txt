@@ -3,12 +3,12 @@ find_package(nlohmann_json 3 REQUIRED)  # the loader test edits copies of wam4.j
 gpmpc_add_test(test_sim LABELS sim SOURCES
   test_arm_integrator.cpp
   test_wam4_parameters_io.cpp
-  LIBRARIES gpmpc::sim_tested nlohmann_json::nlohmann_json)
+  LIBRARIES gpmpc::sim nlohmann_json::nlohmann_json)
 
 # The simulator process's logic in process (injected publisher and clock).
 gpmpc_add_test(test_sim_process LABELS sim SOURCES
   test_sim_process.cpp
-  LIBRARIES gpmpc::sim_tested)
+  LIBRARIES gpmpc::sim)
 
 # gpmpc-sim as a process over UDP multicast (inside tools/lcm-netns), with a
 # scripted responder in place of the daemon: lockstep determinism, the

@@ -1,18 +1,19 @@
 #!/usr/bin/env bash
-# The sanitizer job: builds everything with ASan and UBSan into build-asan/
-# (GPMPC_SANITIZE=address,undefined, cmake/GpmpcSanitizers.cmake),
-# runs the whole CTest suite under it, then a short daemon + simulator
-# lock-step run inside tools/lcm-netns, whose leak check at exit
-# (LeakSanitizer) must be clean too. Any sanitizer report fails the job.
+# The sanitizer job: builds the checked tree under ASan and UBSan with
+# clang-14 into build-asan/ (GPMPC_SANITIZE=address,undefined,
+# cmake/GpmpcSanitizers.cmake; GPMPC_CHECKED_BUILD: Eigen's runtime
+# allocation check and assertions in every translation unit), runs the
+# whole CTest suite under it, then a short daemon + simulator lock-step run
+# inside tools/lcm-netns, whose leak check at exit (LeakSanitizer) must be
+# clean too. Any sanitizer report fails the job.
 #
 # Usage: tools/ci/sanitizers.sh [BUILD_DIR]    (default build-asan)
 # It builds what the suite runs (the target gpmpc-tested: the test binaries
-# and the programs the tests start), each library once: the checked twins
-# of the default build (EIGEN_RUNTIME_NO_MALLOC, cmake/GpmpcComponent.cmake) are off here,
-# since the tests' counting allocator proves the no-allocation claims under
-# the sanitizers as well, and the default build runs Eigen's own check.
-# Assertions stay on (no -DNDEBUG) in every translation unit, so that
-# inline Eigen code agrees across the binary.
+# and the programs the tests start) and, in the same tree (GPMPC_FUZZ), the
+# fuzz targets, so that the fuzz job (tools/ci/fuzz.sh with
+# GPMPC_FUZZ_BUILD_DIR=build-asan, as .ci/run runs it) compiles nothing
+# again. Clang rather than GCC: it compiles this code about twice as fast
+# under the sanitizers, and libFuzzer is clang's.
 #
 # Environment: JOBS (default 2) for the build and CTest. For a time-boxed
 # run, GPMPC_SANITIZE_TARGETS (space-separated) builds only those targets
@@ -36,16 +37,20 @@ export LSAN_OPTIONS=report_objects=1
 # information on the Eigen templates.
 # The soak test runs half a minute here instead of two (tests/fault/CMakeLists.txt
 # says why that loses nothing the sanitizers check).
-cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1" -DGPMPC_SANITIZE=address,undefined \
-  -DGPMPC_CHECK_NO_MALLOC=OFF -DGPMPC_SOAK_MINUTES=0.5
-read -r -d "" -a targets <<< "${GPMPC_SANITIZE_TARGETS:-gpmpc-tested}" || true  # every word, across lines
+cmake -S . -B "$build_dir" -G Ninja -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1" \
+  -DGPMPC_SANITIZE=address,undefined -DGPMPC_FUZZ=ON -DGPMPC_CHECKED_BUILD=ON -DGPMPC_SOAK_MINUTES=0.5
+read -r -d "" -a targets <<< "${GPMPC_SANITIZE_TARGETS:-gpmpc-tested gpmpc-fuzzers}" || true  # every word, across lines
 cmake --build "$build_dir" -j"$jobs" --target "${targets[@]}"
 ctest_filter=()
 if [ -n "${GPMPC_SANITIZE_LABELS:-}" ]; then
   ctest_filter=(-L "$GPMPC_SANITIZE_LABELS")
 fi
-ctest --test-dir "$build_dir" --output-on-failure -j"$jobs" "${ctest_filter[@]}"
+# A test that times out runs once more (and fails if it times out again):
+# LeakSanitizer's check at exit has, rarely, never ended after a SIGTERM on
+# this kind of virtual machine (the program spinning, its stop-the-world
+# tracer asleep). A sanitizer report or a failed check is not retried.
+ctest --test-dir "$build_dir" --output-on-failure -j"$jobs" --repeat after-timeout:2 "${ctest_filter[@]}"
 
 # The system as the README runs it, under the sanitizers: lock-step, so it
 # ends by itself (the simulator after 9 s of simulated time, the daemon one

@@ -2,4 +2,4 @@
 gpmpc_add_test(test_mpc LABELS mpc SOURCES
   test_condensed_cost.cpp
   test_gp_mpc.cpp
-  LIBRARIES gpmpc::sim_tested)
+  LIBRARIES gpmpc::sim)
