@@ -32,6 +32,17 @@ export ASAN_OPTIONS=detect_leaks=1:halt_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 export LSAN_OPTIONS=report_objects=1
 
+# A tree configured otherwise (another build, or this job's before it
+# moved from GCC and make to clang and Ninja) cannot be reconfigured with
+# another compiler and generator; say so rather than fail inside CMake.
+cache=$build_dir/CMakeCache.txt
+if [ -f "$cache" ] && ! { grep -q '^CMAKE_GENERATOR:INTERNAL=Ninja$' "$cache" &&
+  grep -q '^CMAKE_CXX_COMPILER:[A-Z]*=.*clang++-14$' "$cache"; }; then
+  echo "sanitizers: $build_dir/ is configured with another compiler or generator than clang-14 and Ninja;" \
+    "remove it, or name another folder" >&2
+  exit 2
+fi
+
 # Optimised as the real build is; -g1 (line tables only) is enough for the
 # reports' stack traces and much cheaper to compile than full debug
 # information on the Eigen templates.
