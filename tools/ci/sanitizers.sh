@@ -18,7 +18,8 @@
 # Environment: JOBS (default 2) for the build and CTest. For a time-boxed
 # run, GPMPC_SANITIZE_TARGETS (space-separated) builds only those targets
 # and GPMPC_SANITIZE_LABELS (a `ctest -L` regex) runs only those tests.
-# Unset (as in .ci/run), the whole suite is built and run.
+# Unset (as in .ci/run), the whole suite and the fuzz targets are built, and
+# the whole suite is run.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 build_dir=${1:-build-asan}
