@@ -161,8 +161,7 @@ Reachability lasa_reachability(const DemonstrationStatistics& stats, const LasaW
       const Vector3 p = mapping.to_world(paths[d][0][k], paths[d][1][k]);
       const InverseKinematics ik = wam_inverse_kinematics(arm, p, q);
       q = ik.q;
-      // Named only when something is wrong: a stream per sample made this
-      // check some 30 times slower under ASan.
+      // The sample's name, built only when something is wrong with it.
       const auto where = [&] {
         return (d + 1 == paths.size() ? std::string("mean") : "demo " + std::to_string(d)) + " sample " +
                std::to_string(k);
