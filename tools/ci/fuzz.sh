@@ -43,7 +43,7 @@ else
   build_dir=build-fuzz
   # -O1 -g1: the build dominates a short run, and line tables are enough for
   # the reports.
-  cmake -S . -B "$build_dir" -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
+  cmake -S . -B "$build_dir" -DCMAKE_CXX_COMPILER=clang++-14 \
     -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DGPMPC_FUZZ=ON \
     -DGPMPC_BUILD_TESTS=OFF -DGPMPC_BUILD_JAVA_TYPES=OFF
 fi

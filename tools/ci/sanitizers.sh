@@ -49,7 +49,7 @@ fi
 # information on the Eigen templates.
 # The soak test runs half a minute here instead of two (tests/fault/CMakeLists.txt
 # says why that loses nothing the sanitizers check).
-cmake -S . -B "$build_dir" -G Ninja -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
+cmake -S . -B "$build_dir" -G Ninja -DCMAKE_CXX_COMPILER=clang++-14 \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1" \
   -DGPMPC_SANITIZE=address,undefined -DGPMPC_FUZZ=ON -DGPMPC_CHECKED_BUILD=ON -DGPMPC_SOAK_MINUTES=0.5
 read -r -d "" -a targets <<< "${GPMPC_SANITIZE_TARGETS:-gpmpc-tested gpmpc-fuzzers}" || true  # every word, across lines
