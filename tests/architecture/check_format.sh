@@ -34,6 +34,11 @@ files=()
 while IFS= read -r -d '' file; do
   files+=("$file")
 done < <(find "${folders[@]}" -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.h' \) -print0 | sort -z)
+# With no file, clang-format would read standard input instead.
+if [ ${#files[@]} -eq 0 ]; then
+  echo "no C++ file under ${folders[*]:-$root}"
+  exit 0
+fi
 # One call for every file (a call per file took some 20 s of CPU): it names
 # each file it would change in "FILE:LINE:COL: error: code should be
 # clang-formatted" lines.
