@@ -28,7 +28,7 @@
 #include "gpmpc/setup/stop_signals.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/daemon/control_loop.hpp"
-#include "gpmpc/daemon/latency_histogram.hpp"
+#include "gpmpc/core/timing/latency_histogram.hpp"
 #include "gpmpc/daemon/lcm_port.hpp"
 #include "gpmpc/daemon/log_ring.hpp"
 #include "gpmpc/daemon/release_schedule.hpp"
@@ -37,6 +37,7 @@ namespace {
 
 using namespace gpmpc::daemon;
 using namespace gpmpc::setup;
+using gpmpc::core::LatencyHistogram;
 
 // Touches the stack the loop may use, so that its pages are mapped (and,
 // under mlockall, locked) before the first step.

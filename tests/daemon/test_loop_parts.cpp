@@ -6,12 +6,13 @@
 #include <vector>
 
 #include "gpmpc/daemon/compute_statistics.hpp"
-#include "gpmpc/daemon/latency_histogram.hpp"
+#include "gpmpc/core/timing/latency_histogram.hpp"
 #include "gpmpc/daemon/log_ring.hpp"
 #include "gpmpc/daemon/release_schedule.hpp"
 #include "support/allocation_counter.hpp"
 
 using namespace gpmpc::daemon;
+using gpmpc::core::LatencyHistogram;
 
 TEST_CASE("release points: drift-free, missed ones counted, re-anchored without a burst", "[daemon]") {
   ReleaseSchedule s(10, 100);

@@ -49,7 +49,7 @@
 #include "gpmpc/daemon/compute_statistics.hpp"
 #include "gpmpc/lcm/protocol.hpp"
 #include "gpmpc/setup/config.hpp"
-#include "gpmpc/daemon/latency_histogram.hpp"
+#include "gpmpc/core/timing/latency_histogram.hpp"
 #include "gpmpc/daemon/log_ring.hpp"
 #include "gpmpc/daemon/state_validator.hpp"
 
@@ -139,7 +139,7 @@ class ControlLoop {
   const LoopCounters& counters() const noexcept { return counters_; }
   const ComputeStatistics& compute_statistics() const noexcept { return compute_; }
   // Every commanded step's compute time over the whole run (percentiles at shutdown).
-  const LatencyHistogram& compute_histogram() const noexcept { return compute_histogram_; }
+  const core::LatencyHistogram& compute_histogram() const noexcept { return compute_histogram_; }
   const core::SkillController& controller() const noexcept { return *controller_; }
 
  private:
@@ -201,7 +201,7 @@ class ControlLoop {
   int command_size_ = 0;
 
   ComputeStatistics compute_;
-  LatencyHistogram compute_histogram_;
+  core::LatencyHistogram compute_histogram_;
   LoopCounters counters_;
 };
 

@@ -1,7 +1,9 @@
-// Whole-run distribution of a duration (wake-up lateness, compute time) in
-// 1 µs bins: record() is O(1) and allocates nothing (the bins are reserved
+// Whole-run distribution of a duration (wake-up lateness, compute time,
+// message latency) in 1 µs bins: record() is O(1) and allocates nothing (the bins are reserved
 // at construction), so the loop can keep one for hours; percentiles walk
 // the bins at shutdown.
+// The daemon and the simulator both keep them; it lives in core because
+// both depend on core and neither on the other.
 #pragma once
 
 #include <algorithm>
@@ -10,7 +12,7 @@
 #include <limits>
 #include <vector>
 
-namespace gpmpc::daemon {
+namespace gpmpc::core {
 
 class LatencyHistogram {
  public:
@@ -59,4 +61,4 @@ class LatencyHistogram {
   double sum_ = 0.0;
 };
 
-}  // namespace gpmpc::daemon
+}  // namespace gpmpc::core
