@@ -14,6 +14,7 @@ gpmpc_add_component(setup
     ${CMAKE_CURRENT_SOURCE_DIR}/src/config_writer.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/csv_reader.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/lasa_mat_reader.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/realtime.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/skill_catalogue.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/skill_from_demonstrations.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/stop_signals.cpp

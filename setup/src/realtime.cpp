@@ -1,0 +1,40 @@
+#include "gpmpc/setup/realtime.hpp"
+
+#include <sched.h>
+#include <sys/mman.h>
+
+#include <cerrno>
+#include <cstddef>
+#include <cstring>
+#include <string>
+
+namespace gpmpc::setup {
+namespace {
+
+// Touches the stack the loop may use, so that its pages are mapped (and,
+// under mlockall, locked) before the first step.
+[[gnu::noinline]] int prefault_stack() {
+  constexpr std::size_t kBytes = 512 * 1024;
+  volatile unsigned char pages[kBytes];
+  for (std::size_t i = 0; i < kBytes; i += 4096) pages[i] = 0;
+  return pages[0];
+}
+
+}  // namespace
+
+RealtimeResult enter_realtime(int priority) {
+  RealtimeResult result;
+  result.memory_locked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
+  if (!result.memory_locked)
+    result.warnings.push_back(std::string("mlockall failed (") + std::strerror(errno) + "); memory is not locked");
+  (void)prefault_stack();
+  sched_param param{};
+  param.sched_priority = priority;
+  result.fifo_scheduling = sched_setscheduler(0, SCHED_FIFO, &param) == 0;
+  if (!result.fifo_scheduling)
+    result.warnings.push_back("SCHED_FIFO priority " + std::to_string(priority) + " not permitted (" +
+                              std::strerror(errno) + "); running with the normal scheduler");
+  return result;
+}
+
+}  // namespace gpmpc::setup
