@@ -12,6 +12,7 @@ gpmpc_add_component(daemon
     ${CMAKE_CURRENT_SOURCE_DIR}/src/control_loop.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/lcm_port.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/log_ring.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/run_loop.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/state_validator.cpp
   COMPONENTS core setup
   PUBLIC gpmpc::lcmtypes

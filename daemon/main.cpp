@@ -1,12 +1,8 @@
 // gpmpc-daemon: the 100 Hz GP-MPC control loop between the arm (or
 // gpmpc-sim) and LCM. Start-up does everything that may fail or allocate
 // (configuration, GP training and cost schedules, controller workspace,
-// LCM, a warm-up step, --realtime); the loop then only drains LCM, steps
-// and publishes. See daemon/README.md.
-#include <poll.h>
-#include <sched.h>
-#include <sys/mman.h>
-
+// LCM, a warm-up step, --realtime); the loop then answers each state as it
+// arrives (or, --clocked, steps on its own clock). See daemon/README.md.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -25,49 +21,21 @@
 #include "gpmpc/core/skill/skill_controller.hpp"
 #include "gpmpc/daemon/clock.hpp"
 #include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/realtime.hpp"
 #include "gpmpc/setup/stop_signals.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
-#include "gpmpc/daemon/control_loop.hpp"
 #include "gpmpc/core/timing/latency_histogram.hpp"
+#include "gpmpc/daemon/control_loop.hpp"
+#include "gpmpc/daemon/cycle_timing.hpp"
 #include "gpmpc/daemon/lcm_port.hpp"
 #include "gpmpc/daemon/log_ring.hpp"
-#include "gpmpc/daemon/release_schedule.hpp"
+#include "gpmpc/daemon/run_loop.hpp"
 
 namespace {
 
 using namespace gpmpc::daemon;
 using namespace gpmpc::setup;
 using gpmpc::core::LatencyHistogram;
-
-// Touches the stack the loop may use, so that its pages are mapped (and,
-// under mlockall, locked) before the first step.
-[[gnu::noinline]] int prefault_stack() {
-  constexpr std::size_t kBytes = 512 * 1024;
-  volatile unsigned char pages[kBytes];
-  for (std::size_t i = 0; i < kBytes; i += 4096) pages[i] = 0;
-  return pages[0];
-}
-
-// mlockall and SCHED_FIFO; warns and goes on when not permitted. Returns
-// whether both took effect.
-bool enter_realtime(int priority) {
-  bool ok = true;
-  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-    spdlog::warn("--realtime: mlockall failed ({}); memory is not locked", std::strerror(errno));
-    ok = false;
-  }
-  (void)prefault_stack();
-  sched_param param{};
-  param.sched_priority = priority;
-  if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
-    spdlog::warn("--realtime: SCHED_FIFO priority {} not permitted ({}); running with the normal scheduler", priority,
-                 std::strerror(errno));
-    ok = false;
-  } else {
-    spdlog::info("--realtime: SCHED_FIFO priority {}", priority);
-  }
-  return ok;
-}
 
 struct Options {
   std::string config_file;
@@ -76,10 +44,14 @@ struct Options {
   bool realtime = false;
   int priority = 80;
   bool lockstep = false;
+  bool clocked = false;
+  double answer_deadline_us = 1000.0;
   double exit_after_s = -1.0;
   bool print_config = false;
   int status_every = 1;
   std::string stats_json;
+  std::string timing_csv;
+  std::int64_t timing_capacity = 360000;
   double repeat_after_s = -1.0;
 };
 
@@ -92,7 +64,7 @@ SystemConfig effective_config(const Options& o) {
   return config;
 }
 
-void log_summary(const ControlLoop& loop, std::int64_t missed_release_points, const LogRing& ring) {
+void log_summary(const ControlLoop& loop, const LogRing& ring) {
   const LoopCounters& c = loop.counters();
   const ComputeStatistics& s = loop.compute_statistics();
   spdlog::info(
@@ -101,8 +73,9 @@ void log_summary(const ControlLoop& loop, std::int64_t missed_release_points, co
   spdlog::info(
       "compute (state in to command out) over {} steps: min {:.1f} us, mean {:.1f} us, max {:.1f} us, stdev {:.1f} us",
       s.count(), s.min_us(), s.mean_us(), s.max_us(), s.stdev_us());
-  spdlog::info("overruns: {}, missed release points: {}, QP not optimal: {}", c.overruns, missed_release_points,
-               c.qp_not_optimal);
+  spdlog::info(
+      "overruns: {}, missed release points: {}, late answers: {}, superseded states: {}, QP not optimal: {}",
+      c.overruns, c.missed_release_points, c.late_answers, c.superseded_states, c.qp_not_optimal);
   std::string rejected;
   for (RejectCause cause : kAllRejectCauses)
     rejected += (rejected.empty() ? "" : ", ") + std::string(to_string(cause)) + " " +
@@ -114,7 +87,7 @@ void log_summary(const ControlLoop& loop, std::int64_t missed_release_points, co
 
 // The loop's whole-run timing and counters as JSON (benchmarks, scripts).
 void write_stats_json(const std::string& path, const ControlLoop& loop, const LatencyHistogram& wake_lateness,
-                      const LogRing& ring, bool lockstep, bool realtime) {
+                      const LogRing& ring, const LoopOptions& options, std::int64_t timing_rows_dropped) {
   const auto distribution = [](const LatencyHistogram& h) {
     nlohmann::json d = {{"count", h.count()}};
     if (h.count() == 0) return d;
@@ -128,8 +101,9 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
   nlohmann::json states_rejected = nlohmann::json::object();
   for (RejectCause cause : kAllRejectCauses) states_rejected[key_of(cause)] = loop.validator().rejected(cause);
   nlohmann::json stats = {
-      {"mode", lockstep ? "lockstep" : "realtime"},
-      {"realtime_scheduling", realtime},
+      {"mode", options.lockstep ? "lockstep" : "realtime"},
+      {"trigger", to_string(options.trigger)},
+      {"realtime_scheduling", options.realtime},
       {"period_s", loop.period_s()},
       {"steps", c.steps},
       {"controller_steps", c.controller_steps},
@@ -139,8 +113,16 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
       {"skill_time_s", loop.skill_time_s()},
       {"wake_lateness_us", distribution(wake_lateness)},
       {"compute_us", distribution(loop.compute_histogram())},
+      {"decode_us", distribution(loop.decode_histogram())},
+      {"step_us", distribution(loop.step_histogram())},
+      {"encode_us", distribution(loop.encode_histogram())},
+      {"publish_us", distribution(loop.publish_histogram())},
       {"overruns", c.overruns},
-      {"deadline_misses", c.missed_release_points},
+      {"deadline_misses", c.missed_release_points + c.late_answers},
+      {"missed_release_points", c.missed_release_points},
+      {"late_answers", c.late_answers},
+      {"superseded_states", c.superseded_states},
+      {"timing_rows_dropped", timing_rows_dropped},
       {"qp_not_optimal", c.qp_not_optimal},
       {"repetitions", c.repetitions},
       {"watchdog_trips", c.watchdog_trips},
@@ -150,53 +132,23 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
       {"log_records_dropped", ring.dropped()},
       {"states_rejected", states_rejected},
   };
-  if (lockstep) stats["wake_lateness_us"]["note"] = "lock-step steps on arrival, not on release points";
+  if (options.trigger == Trigger::kState)
+    stats["wake_lateness_us"]["note"] = "state trigger: only the watchdog's timed wake-ups (no state came)";
   std::ofstream out(path);
   out << stats.dump(2) << '\n';
   if (!out) spdlog::error("--stats-json: cannot write {}", path);
 }
 
-bool should_exit(const ControlLoop& loop, double exit_after_s) {
-  return exit_after_s >= 0.0 && loop.skill_time_s() >= loop.duration_s() + exit_after_s;
-}
-
-// Real time: absolute release points every period on CLOCK_MONOTONIC.
-// Records how late each wake-up came after its release point.
-void run_periodic(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock, double exit_after_s,
-                  LatencyHistogram& wake_lateness) {
-  const auto period_ns = static_cast<std::int64_t>(std::llround(loop.period_s() * 1e9));
-  ReleaseSchedule schedule(period_ns, clock.now_ns() + period_ns);
-  while (stop_signal() == 0) {
-    if (!sleep_until_ns(schedule.next_release_ns())) continue;  // a signal: check it
-    wake_lateness.record(static_cast<double>(clock.now_ns() - schedule.next_release_ns()) * 1e-3);
-    port.drain();
-    loop.step();
-    loop.add_missed_release_points(schedule.advance(clock.now_ns()));
-    if (should_exit(loop, exit_after_s)) break;
-  }
-}
-
-// Lock-step: a step as soon as a new state is accepted; without one, a
-// watchdog step every period.
-void run_lockstep(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock, double exit_after_s) {
-  const auto period_ns = static_cast<std::int64_t>(std::llround(loop.period_s() * 1e9));
-  std::int64_t next_tick_ns = clock.now_ns() + period_ns;
-  pollfd fd{};
-  fd.fd = port.file_descriptor();
-  fd.events = POLLIN;
-  while (stop_signal() == 0) {
-    const std::int64_t wait_ns = std::max<std::int64_t>(0, next_tick_ns - clock.now_ns());
-    timespec timeout{};
-    timeout.tv_sec = static_cast<time_t>(wait_ns / 1000000000);
-    timeout.tv_nsec = static_cast<long>(wait_ns % 1000000000);
-    if (ppoll(&fd, 1, &timeout, nullptr) > 0) port.drain();
-    const std::int64_t now = clock.now_ns();
-    if (loop.has_new_state() || now >= next_tick_ns) {
-      loop.step();
-      next_tick_ns = clock.now_ns() + period_ns;
-    }
-    if (should_exit(loop, exit_after_s)) break;
-  }
+// One row per commanded cycle (cycle_timing.hpp), CLOCK_MONOTONIC ns.
+void write_timing_csv(const std::string& path, const CycleTimingLog& timing) {
+  std::ofstream out(path);
+  out << "state_seq,received_ns,decoded_ns,step_start_ns,stepped_ns,encoded_ns,published_ns\n";
+  for (const CycleTiming& r : timing.rows())
+    out << r.state_seq << ',' << r.received_ns << ',' << r.decoded_ns << ',' << r.step_start_ns << ','
+        << r.stepped_ns << ',' << r.encoded_ns << ',' << r.published_ns << '\n';
+  if (!out) spdlog::error("--timing-csv: cannot write {}", path);
+  if (timing.dropped() > 0)
+    spdlog::warn("--timing-csv: {} cycles past --timing-capacity were not recorded", timing.dropped());
 }
 
 int run(const Options& o) {
@@ -227,42 +179,56 @@ int run(const Options& o) {
   MonotonicClock clock;
   LogRing ring;
   LoopOptions loop_options;
+  loop_options.trigger = o.clocked ? Trigger::kClock : Trigger::kState;
   loop_options.lockstep = o.lockstep;
+  loop_options.answer_deadline_s = o.answer_deadline_us * 1e-6;
   loop_options.status_every = o.status_every;
   loop_options.repeat_after_s = o.repeat_after_s;
-  ControlLoop loop(config, std::move(controller), port, clock, loop_options, &ring);
+  // Reserved now, so that recording never allocates.
+  CycleTimingLog timing(o.timing_csv.empty() ? 0 : static_cast<std::size_t>(o.timing_capacity));
+  ControlLoop loop(config, std::move(controller), port, clock, loop_options, &ring,
+                   o.timing_csv.empty() ? nullptr : &timing);
   port.subscribe_states(config.run.state_channel, loop);
   loop.warm_up();
   spdlog::info("LCM {}: states on {}, commands on {}, status on {}; {} at {:.0f} Hz", config.run.lcm_url,
                config.run.state_channel, config.run.command_channel, config.run.status_channel,
-               o.lockstep ? "lock-step" : "real time", 1.0 / loop.period_s());
+               o.lockstep  ? "lock-step"
+               : o.clocked ? "real time, clock-triggered"
+                           : "real time, state-triggered",
+               1.0 / loop.period_s());
 
   // The log thread first: it must not inherit SCHED_FIFO.
   LogWriter writer(ring);
   if (o.realtime) {
     const int priority = std::clamp(o.priority, 1, 90);
     if (priority != o.priority) spdlog::warn("--priority {} clamped to {}", o.priority, priority);
-    loop_options.realtime = enter_realtime(priority);
+    const RealtimeResult entered = enter_realtime(priority);
+    for (const std::string& w : entered.warnings) spdlog::warn("--realtime: {}", w);
+    if (entered.fifo_scheduling) spdlog::info("--realtime: SCHED_FIFO priority {}", priority);
+    loop_options.realtime = entered.ok();
   }
   // FLAG_REALTIME is reported only when both mlockall and SCHED_FIFO took.
   if (loop_options.realtime) loop.set_realtime(true);
   install_stop_signal_handlers();
 
   LatencyHistogram wake_lateness;
-  if (o.lockstep)
-    run_lockstep(loop, port, clock, o.exit_after_s);
+  RunLimits limits;
+  limits.exit_after_s = o.exit_after_s;
+  if (o.clocked)
+    run_clocked(loop, port, clock, limits, wake_lateness);
   else
-    run_periodic(loop, port, clock, o.exit_after_s, wake_lateness);
+    run_state_triggered(loop, port, clock, limits, wake_lateness);
 
   writer.stop();
   spdlog::info("gpmpc-daemon: stopping ({})", stop_signal() != 0 ? stop_signal_name() : "--exit-after");
-  log_summary(loop, loop.counters().missed_release_points, ring);
+  log_summary(loop, ring);
   if (wake_lateness.count() > 0)
-    spdlog::info("wake-up lateness over {} release points: p50 {:.0f} us, p99 {:.0f} us, max {:.1f} us",
-                 wake_lateness.count(), wake_lateness.percentile_us(50), wake_lateness.percentile_us(99),
-                 wake_lateness.max_us());
+    spdlog::info("wake-up lateness over {} {}: p50 {:.0f} us, p99 {:.0f} us, max {:.1f} us", wake_lateness.count(),
+                 o.clocked ? "release points" : "timed wake-ups", wake_lateness.percentile_us(50),
+                 wake_lateness.percentile_us(99), wake_lateness.max_us());
   if (!o.stats_json.empty())
-    write_stats_json(o.stats_json, loop, wake_lateness, ring, o.lockstep, loop_options.realtime);
+    write_stats_json(o.stats_json, loop, wake_lateness, ring, loop_options, timing.dropped());
+  if (!o.timing_csv.empty()) write_timing_csv(o.timing_csv, timing);
   return 0;
 }
 
@@ -285,9 +251,17 @@ int main(int argc, char** argv) {
   app.add_flag("--realtime", o.realtime, "mlockall and SCHED_FIFO (warns and goes on when not permitted)");
   app.add_option("--priority", o.priority, "SCHED_FIFO priority under --realtime, clamped to [1, 90]")
       ->capture_default_str();
-  app.add_flag(
-      "--lockstep", o.lockstep,
-      "step once per new state, skill time from the state's utime (deterministic with gpmpc-sim --mode lockstep)");
+  auto* lockstep = app.add_flag("--lockstep", o.lockstep,
+                                "the sender waits for each answer (gpmpc-sim --mode lockstep): answer its re-sends "
+                                "again, no answer deadline");
+  app.add_flag("--clocked", o.clocked,
+               "step on the daemon's own clock every period, on the newest state (a sender faster than the "
+               "control rate), instead of answering each state as it arrives")
+      ->excludes(lockstep);
+  app.add_option("--answer-deadline", o.answer_deadline_us,
+                 "state trigger: an answer later than this after its state's arrival is a missed deadline, us")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_option("--exit-after", o.exit_after_s, "stop this many seconds (skill time) after the skill ends")
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--print-config", o.print_config, "print the effective configuration as TOML and exit");
@@ -301,6 +275,11 @@ int main(int argc, char** argv) {
       ->excludes(exit_after);
   app.add_option("--stats-json", o.stats_json,
                  "at shutdown, write the whole run's wake-up lateness, compute time and counters to this JSON file");
+  app.add_option("--timing-csv", o.timing_csv,
+                 "at shutdown, write each commanded cycle's timestamps (CLOCK_MONOTONIC ns) to this CSV file");
+  app.add_option("--timing-capacity", o.timing_capacity, "--timing-csv: cycles to reserve room for")
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{100000000}))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   try {

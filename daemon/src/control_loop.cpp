@@ -23,6 +23,14 @@ std::int32_t qp_status_code(core::QpStatus status) noexcept {
 
 }  // namespace
 
+const char* to_string(Trigger trigger) noexcept {
+  switch (trigger) {
+    case Trigger::kState: return "state";
+    case Trigger::kClock: return "clock";
+  }
+  return "unknown";
+}
+
 const char* to_string(DaemonMode mode) noexcept {
   switch (mode) {
     case DaemonMode::kWaitingForState: return "waiting for state";
@@ -34,32 +42,44 @@ const char* to_string(DaemonMode mode) noexcept {
 }
 
 ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core::SkillController> controller,
-                         MessageSink& sink, const Clock& clock, const LoopOptions& options, LogRing* log)
+                         MessageSink& sink, const Clock& clock, const LoopOptions& options, LogRing* log,
+                         CycleTimingLog* timing)
     : controller_(std::move(controller)),
       sink_(sink),
       clock_(clock),
       options_(options),
       log_(log),
+      timing_(timing),
       run_(config.run),
       command_channel_(config.run.command_channel),
       status_channel_(config.run.status_channel),
       nq_(0),
       ny_(0),
       period_s_(0.0),
+      period_ns_(0),
       timeout_ns_(0),
+      answer_deadline_ns_(0),
       validator_(StateLimits{}) {
   if (!controller_) throw std::invalid_argument("control loop: no controller");
   if (options_.status_every < 1) throw std::invalid_argument("control loop: status_every must be >= 1");
+  if (options_.lockstep && options_.trigger != Trigger::kState)
+    throw std::invalid_argument("control loop: lock-step needs the state trigger");
+  if (!(options_.answer_deadline_s > 0.0)) throw std::invalid_argument("control loop: answer_deadline_s must be > 0");
   nq_ = controller_->num_joints();
   ny_ = controller_->num_outputs();
   if (nq_ > kMessageJoints || ny_ > kMessageTracked)
     throw std::invalid_argument("control loop: the messages carry at most 8 joints and 8 tracked outputs");
   const core::SkillSpec& spec = controller_->spec();
   period_s_ = spec.period_s;
-  // Stale once (N - 1/2) periods old: the watchdog runs once per step and a
-  // state is time-stamped while the step before it drains LCM, so an exact
-  // N would trip at step N or N + 1 by wake-up jitter; this trips at step N.
+  period_ns_ = static_cast<std::int64_t>(std::llround(period_s_ * 1e9));
+  // Stale once (N - 1/2) periods old. Clock trigger: the watchdog runs once
+  // per step and a state is time-stamped while the step before it drains
+  // LCM, so an exact N would trip at step N or N + 1 by wake-up jitter; this
+  // trips at step N. State trigger: the loop wakes at that limit, so the
+  // hold comes N - 1/2 periods after the last state, within N whatever the
+  // wake-up jitter below half a period.
   timeout_ns_ = static_cast<std::int64_t>(std::llround((run_.state_timeout_periods - 0.5) * period_s_ * 1e9));
+  answer_deadline_ns_ = static_cast<std::int64_t>(std::llround(options_.answer_deadline_s * 1e9));
   tau_min_ = Eigen::Map<const Eigen::VectorXd>(spec.torque_min_nm.data(), nq_);
   tau_max_ = Eigen::Map<const Eigen::VectorXd>(spec.torque_max_nm.data(), nq_);
 
@@ -71,24 +91,25 @@ ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core
   limits.period_s = period_s_;
   validator_ = StateValidator(limits);
 
-  q_.setZero(nq_);
-  qd_.setZero(nq_);
   tau_.setZero(nq_);
   gravity_.setZero(nq_);
-  state_.seq = -1;
-  state_.utime = -1;
+  for (arm_state_t& s : states_) {
+    s.seq = -1;
+    s.utime = -1;
+  }
   command_buffer_.resize(static_cast<std::size_t>(command_.getEncodedSize()));
   status_buffer_.resize(static_cast<std::size_t>(status_.getEncodedSize()));
 }
 
 void ControlLoop::warm_up() {
   const core::SkillSpec& spec = controller_->spec();
+  Eigen::VectorXd q0(nq_), qd0(nq_);
   for (int j = 0; j < nq_; ++j) {
-    q_(j) = spec.q0_rad[static_cast<std::size_t>(j)];
-    qd_(j) = spec.qd0_radps.empty() ? 0.0 : spec.qd0_radps[static_cast<std::size_t>(j)];
+    q0(j) = spec.q0_rad[static_cast<std::size_t>(j)];
+    qd0(j) = spec.qd0_radps.empty() ? 0.0 : spec.qd0_radps[static_cast<std::size_t>(j)];
   }
-  controller_->step(0.0, q_, qd_);
-  controller_->model_gravity(q_, gravity_);
+  controller_->step(0.0, q0, qd0);
+  controller_->model_gravity(q0, gravity_);
   controller_->reset();
   command_.encode(command_buffer_.data(), 0, static_cast<int>(command_buffer_.size()));
   status_.encode(status_buffer_.data(), 0, static_cast<int>(status_buffer_.size()));
@@ -111,25 +132,29 @@ void ControlLoop::log(LogEvent event, std::int64_t a, std::int64_t b, double x) 
 
 void ControlLoop::on_state_message(const void* data, int size) noexcept {
   const std::int64_t now = clock_.now_ns();
-  const std::int64_t previous_seq = state_.seq;
-  switch (validator_.check(data, size, incoming_)) {
+  const std::int64_t previous_seq = state().seq;
+  arm_state_t& decoded = incoming();
+  const StateVerdict verdict = validator_.check(data, size, decoded);
+  switch (verdict) {
     case StateVerdict::kAccepted:
-      state_ = incoming_;
+      if (new_state_) ++counters_.superseded_states;  // the newest wins
+      accepted_slot_ = 1 - accepted_slot_;
       state_receive_ns_ = now;
+      state_decoded_ns_ = clock_.now_ns();
       new_state_ = true;
       bad_state_pending_ = false;
       if (validator_.last_started_session()) {
         ++counters_.sessions;
-        if (have_state_) log(LogEvent::kSenderRestart, previous_seq, state_.seq, 0.0);
+        if (have_state_) log(LogEvent::kSenderRestart, previous_seq, decoded.seq, 0.0);
         session_start_skill_s_ = skill_time_s_;
-        session_first_utime_ = state_.utime;
+        session_first_utime_ = decoded.utime;
       }
       have_state_ = true;
       break;
     case StateVerdict::kRepublished:
       // Lock-step: the sender is still waiting for the answer to this state
       // (the command may have been lost): send it again, do not step again.
-      if (options_.lockstep && command_size_ > 0 && command_.state_seq == incoming_.seq) {
+      if (options_.lockstep && command_size_ > 0 && command_.state_seq == decoded.seq) {
         sink_.publish(command_channel_, command_buffer_.data(), command_size_);
         ++counters_.republished_answers;
       }
@@ -138,7 +163,7 @@ void ControlLoop::on_state_message(const void* data, int size) noexcept {
       const RejectCause cause = validator_.last_cause();
       if (is_content_rejection(cause)) bad_state_pending_ = true;
       log(LogEvent::kStateRejected, static_cast<std::int64_t>(cause),
-          cause == RejectCause::kDecodeFailure ? -1 : incoming_.seq, 0.0);
+          cause == RejectCause::kDecodeFailure ? -1 : decoded.seq, 0.0);
       break;
     }
   }
@@ -148,6 +173,13 @@ void ControlLoop::add_missed_release_points(std::int64_t n) noexcept {
   if (n <= 0) return;
   counters_.missed_release_points += n;
   log(LogEvent::kMissedRelease, n, counters_.missed_release_points, 0.0);
+}
+
+std::int64_t ControlLoop::next_watchdog_ns() const noexcept {
+  const bool fresh = have_state_ && !bad_state_pending_ && mode_ != DaemonMode::kSafeHold &&
+                     mode_ != DaemonMode::kWaitingForState;
+  if (fresh) return state_receive_ns_ + timeout_ns_;
+  return last_step_ns_ + period_ns_;
 }
 
 WatchdogCause ControlLoop::watchdog(std::int64_t now_ns) const noexcept {
@@ -164,12 +196,9 @@ void ControlLoop::set_mode(DaemonMode mode, std::int64_t) noexcept {
 }
 
 void ControlLoop::hold_torque() noexcept {
-  for (int j = 0; j < nq_; ++j) {
-    q_(j) = state_.q[j];
-    qd_(j) = state_.qd[j];
-  }
-  controller_->model_gravity(q_, gravity_);
-  core::damped_hold_torque(gravity_, qd_, run_.hold_damping_nms, tau_);
+  const Eigen::Map<const Eigen::VectorXd> q(state().q, nq_), qd(state().qd, nq_);
+  controller_->model_gravity(q, gravity_);
+  core::damped_hold_torque(gravity_, qd, run_.hold_damping_nms, tau_);
   torque_clipped_ = false;
   for (int j = 0; j < nq_; ++j) {
     const double clipped = std::clamp(tau_(j), tau_min_(j), tau_max_(j));
@@ -179,11 +208,9 @@ void ControlLoop::hold_torque() noexcept {
 }
 
 void ControlLoop::run_controller() noexcept {
-  for (int j = 0; j < nq_; ++j) {
-    q_(j) = state_.q[j];
-    qd_(j) = state_.qd[j];
-  }
-  output_ = &controller_->step(skill_time_s_, q_, qd_);
+  // Views of the decoded message: the controller reads it in place.
+  const Eigen::Map<const Eigen::VectorXd> q(state().q, nq_), qd(state().qd, nq_);
+  output_ = &controller_->step(skill_time_s_, q, qd);
   ++counters_.controller_steps;
   tau_ = output_->torque_nm;
   torque_clipped_ = output_->torque_clipped;
@@ -202,10 +229,11 @@ void ControlLoop::run_controller() noexcept {
 }
 
 void ControlLoop::publish_command(std::int64_t now_ns) noexcept {
+  cycle_.stepped_ns = clock_.now_ns();
   command_.utime = now_ns / 1000;
   command_.seq = counters_.commands;
-  command_.state_seq = state_.seq;
-  command_.state_utime = state_.utime;
+  command_.state_seq = state().seq;
+  command_.state_utime = state().utime;
   command_.num_joints = static_cast<std::int8_t>(nq_);
   for (int j = 0; j < kMessageJoints; ++j) command_.tau[j] = j < nq_ ? tau_(j) : 0.0;
   command_.mode = static_cast<std::int32_t>(mode_);
@@ -219,7 +247,9 @@ void ControlLoop::publish_command(std::int64_t now_ns) noexcept {
   if (torque_clipped_) flags |= arm_command_t::FLAG_TORQUE_CLIPPED;
   command_.flags = flags;
   command_size_ = command_.encode(command_buffer_.data(), 0, static_cast<int>(command_buffer_.size()));
+  cycle_.encoded_ns = clock_.now_ns();
   if (command_size_ > 0) sink_.publish(command_channel_, command_buffer_.data(), command_size_);
+  cycle_.published_ns = clock_.now_ns();
   ++counters_.commands;
 }
 
@@ -227,8 +257,8 @@ void ControlLoop::fill_status(std::int64_t now_ns, double compute_us, bool comma
   controller_status_t& s = status_;
   s.utime = now_ns / 1000;
   s.seq = counters_.statuses;
-  s.state_seq = have_state_ ? state_.seq : -1;
-  s.state_utime = have_state_ ? state_.utime : -1;
+  s.state_seq = have_state_ ? state().seq : -1;
+  s.state_utime = have_state_ ? state().utime : -1;
   s.mode = static_cast<std::int32_t>(mode_);
   s.qp_status = output_ ? qp_status_code(output_->qp_status) : controller_status_t::QP_NOT_SOLVED;
   s.qp_iterations = output_ ? output_->qp_iterations : 0;
@@ -245,7 +275,7 @@ void ControlLoop::fill_status(std::int64_t now_ns, double compute_us, bool comma
   s.step_time_p50_us = w.p50_us;
   s.step_time_p99_us = w.p99_us;
   s.step_time_max_us = w.max_us;
-  s.deadline_misses = counters_.missed_release_points;
+  s.deadline_misses = counters_.missed_release_points + counters_.late_answers;
   const auto& rejected = validator_.rejected();
   for (int i = 0; i < kRejectCounters; ++i) s.rejected[i] = rejected[static_cast<std::size_t>(i)];
   s.num_tracked = static_cast<std::int8_t>(output_ ? ny_ : 0);
@@ -262,33 +292,34 @@ void ControlLoop::fill_status(std::int64_t now_ns, double compute_us, bool comma
 void ControlLoop::safe_hold_step(WatchdogCause cause, std::int64_t start_ns) noexcept {
   if (mode_ != DaemonMode::kSafeHold || watchdog_cause_ != cause) {
     if (mode_ != DaemonMode::kSafeHold) ++counters_.watchdog_trips;
-    log(LogEvent::kWatchdogTrip, static_cast<std::int64_t>(cause), state_.seq,
+    log(LogEvent::kWatchdogTrip, static_cast<std::int64_t>(cause), state().seq,
         static_cast<double>(start_ns - state_receive_ns_) * 1e-9);
   }
   watchdog_cause_ = cause;
   set_mode(DaemonMode::kSafeHold, start_ns);
   // The sender is gone: whatever comes next starts a new session.
   if (cause == WatchdogCause::kStale) validator_.rearm();
+  new_state_ = false;  // the hold answers it (a bad newest message: the last good state)
   hold_torque();
   publish_command(start_ns);
   ++counters_.hold_steps;
   clock_running_ = false;
 }
 
-// Skill time of this step: 0 at the first, then the state's utime in
-// lock-step or the elapsed clock in real time; wrapped for repeats.
+// Skill time of this step: 0 at the first, then the state's utime (state
+// trigger) or the elapsed clock (clock trigger); wrapped for repeats.
 void ControlLoop::advance_skill_time(std::int64_t start_ns) noexcept {
   if (!skill_started_) {
     skill_started_ = true;
     skill_time_s_ = 0.0;
-  } else if (options_.lockstep) {
-    skill_time_s_ = session_start_skill_s_ + static_cast<double>(state_.utime - session_first_utime_) * 1e-6;
+  } else if (state_triggered()) {
+    skill_time_s_ = session_start_skill_s_ + static_cast<double>(state().utime - session_first_utime_) * 1e-6;
   } else if (clock_running_) {
     skill_time_s_ += static_cast<double>(start_ns - last_step_ns_) * 1e-9;
   }
   if (options_.repeat_after_s >= 0.0 && skill_time_s_ >= duration_s() + options_.repeat_after_s) {
-    // The skill again from its start; lock-step skill time follows the
-    // state's utime, so its origin moves by the same cycle.
+    // The skill again from its start; skill time from utime moves its
+    // origin by the same cycle.
     const double cycle = duration_s() + options_.repeat_after_s;
     skill_time_s_ -= cycle;
     session_start_skill_s_ -= cycle;
@@ -296,14 +327,13 @@ void ControlLoop::advance_skill_time(std::int64_t start_ns) noexcept {
     ++counters_.repetitions;
   }
   clock_running_ = true;
-  last_step_ns_ = start_ns;
 }
 
 // A usable state: the skill (or its final pose), commanded. Returns false
-// when lock-step has no new state to answer (nothing is sent).
+// when the state trigger has no new state to answer (nothing is sent).
 bool ControlLoop::skill_step(std::int64_t start_ns) noexcept {
   watchdog_cause_ = WatchdogCause::kNone;
-  if (options_.lockstep && !new_state_) return false;
+  if (state_triggered() && !new_state_) return false;
   if (mode_ == DaemonMode::kSafeHold) controller_->reset();  // the warm start and estimate are stale
   advance_skill_time(start_ns);
   set_mode(skill_time_s_ > duration_s() ? DaemonMode::kHoldingFinalPose : DaemonMode::kRunningSkill, start_ns);
@@ -313,13 +343,32 @@ bool ControlLoop::skill_step(std::int64_t start_ns) noexcept {
   return true;
 }
 
-void ControlLoop::record_compute_time(std::int64_t start_ns) noexcept {
-  compute_us_ = static_cast<double>(clock_.now_ns() - start_ns) * 1e-3;
+// answered_state: a controller step on a state received for it (not a
+// hold, not the clock trigger's reuse of an older state).
+void ControlLoop::record_compute_time(std::int64_t start_ns, bool answered_state) noexcept {
+  const auto us = [](std::int64_t from, std::int64_t to) { return static_cast<double>(to - from) * 1e-3; };
+  const bool from_arrival = answered_state && state_triggered();
+  compute_us_ = us(from_arrival ? state_receive_ns_ : start_ns, cycle_.published_ns);
   compute_.add(compute_us_);
   compute_histogram_.record(compute_us_);
+  if (answered_state) decode_histogram_.record(us(state_receive_ns_, state_decoded_ns_));
+  step_histogram_.record(us(start_ns, cycle_.stepped_ns));
+  encode_histogram_.record(us(cycle_.stepped_ns, cycle_.encoded_ns));
+  publish_histogram_.record(us(cycle_.encoded_ns, cycle_.published_ns));
   if (compute_us_ > period_s_ * 1e6) {
     ++counters_.overruns;
     log(LogEvent::kOverrun, counters_.steps, 0, compute_us_);
+  }
+  if (from_arrival && !options_.lockstep && cycle_.published_ns - state_receive_ns_ > answer_deadline_ns_) {
+    ++counters_.late_answers;
+    log(LogEvent::kLateAnswer, state().seq, counters_.late_answers, compute_us_);
+  }
+  if (timing_ != nullptr) {
+    cycle_.state_seq = answered_state ? state().seq : -1;
+    cycle_.received_ns = answered_state ? state_receive_ns_ : start_ns;
+    cycle_.decoded_ns = answered_state ? state_decoded_ns_ : start_ns;
+    cycle_.step_start_ns = start_ns;
+    timing_->record(cycle_);
   }
 }
 
@@ -339,7 +388,9 @@ void ControlLoop::step() noexcept {
   torque_clipped_ = false;
   bool commanded = false;
 
+  const bool fresh_state = new_state_;
   const WatchdogCause cause = watchdog(start_ns);
+  bool answered_state = false;
   if (cause == WatchdogCause::kNoState) {
     watchdog_cause_ = cause;
     set_mode(DaemonMode::kWaitingForState, start_ns);
@@ -348,9 +399,11 @@ void ControlLoop::step() noexcept {
     commanded = true;
   } else {
     commanded = skill_step(start_ns);
+    answered_state = commanded && fresh_state;
   }
-  if (commanded) record_compute_time(start_ns);
+  if (commanded) record_compute_time(start_ns, answered_state);
   publish_status(start_ns, commanded);
+  last_step_ns_ = start_ns;
 }
 
 }  // namespace gpmpc::daemon

@@ -36,6 +36,9 @@ void write_log_record(const LogRecord& r) {
     case LogEvent::kSenderRestart: spdlog::info("[{:.3f}] new state session: seq {} after {}", t_s, r.b, r.a); break;
     case LogEvent::kMissedRelease: spdlog::warn("[{:.3f}] missed {} release point(s), {} in all", t_s, r.a, r.b); break;
     case LogEvent::kOverrun: spdlog::warn("[{:.3f}] step {} overran the period: {:.0f} us", t_s, r.a, r.x); break;
+    case LogEvent::kLateAnswer:
+      spdlog::warn("[{:.3f}] the answer to state {} came {:.0f} us after it ({} late in all)", t_s, r.a, r.x, r.b);
+      break;
     case LogEvent::kQpNotOptimal:
       spdlog::warn("[{:.3f}] QP status {} (fallback {}) at skill time {:.3f} s", t_s, r.a, r.b, r.x);
       break;

@@ -35,3 +35,16 @@ if(TARGET gpmpc-sim)
             $<TARGET_FILE:gpmpc-daemon> $<TARGET_FILE:gpmpc-sim> $<TARGET_FILE:daemon_status_probe>)
   set_tests_properties(daemon_sim_command_line PROPERTIES LABELS "daemon;sim" TIMEOUT 180)
 endif()
+
+# The whole cycle on UDP multicast, counted for allocations: a Catch2
+# program that CTest runs inside tools/lcm-netns.
+add_executable(test_cycle_over_lcm test_cycle_over_lcm.cpp ${PROJECT_SOURCE_DIR}/tests/support/c_heap_counter.cpp)
+target_link_libraries(test_cycle_over_lcm PRIVATE gpmpc_test_support gpmpc::daemon Catch2::Catch2WithMain)
+set_target_properties(test_cycle_over_lcm PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+gpmpc_set_warnings(test_cycle_over_lcm)
+gpmpc_lcm_subscriber(test_cycle_over_lcm)
+set_property(GLOBAL APPEND PROPERTY GPMPC_TEST_PROGRAMS test_cycle_over_lcm)
+add_test(NAME daemon_cycle_over_lcm
+  COMMAND ${PROJECT_SOURCE_DIR}/tools/lcm-netns $<TARGET_FILE:test_cycle_over_lcm> --warn NoTests)
+set_tests_properties(daemon_cycle_over_lcm PROPERTIES LABELS daemon TIMEOUT 120
+  SKIP_REGULAR_EXPRESSION "GPMPC_TEST_SKIPPED")

@@ -136,12 +136,15 @@ class SpyController final : public gpmpc::core::SkillController {
   std::optional<gpmpc::core::SkillStepOutput> edited_;
 };
 
-LoopOptions loop_options(bool lockstep, double repeat_after_s) {
+LoopOptions loop_options(bool lockstep, double repeat_after_s, Trigger trigger = Trigger::kState) {
   LoopOptions options;
+  options.trigger = trigger;
   options.lockstep = lockstep;
   options.repeat_after_s = repeat_after_s;
   return options;
 }
+
+LoopOptions clocked_options() { return loop_options(false, -1.0, Trigger::kClock); }
 
 // One loop on the built-in planar-joint skill (or the given configuration),
 // a manual clock and a recording sink; with a spy, its controller is a
@@ -163,7 +166,7 @@ struct LoopFixture {
     const StateBytes b = encode(s);
     loop->on_state_message(b.bytes.data(), b.size);
   }
-  // Real time: one period passes, then a state arrives and the step runs.
+  // One period passes, then a state arrives and the step runs.
   void period_with_state(std::int64_t seq) {
     clock.advance_ns(kPeriodNs);
     feed(planar_state(seq, seq * 10'000));
@@ -285,7 +288,7 @@ TEST_CASE("running: the command answers the newest accepted state with the contr
   CHECK(s.num_tracked == 2);
   CHECK(s.gp_std[0] > 0.0);
   CHECK(s.compute_window_steps == 10);
-  // Skill time from 0 at the first state, the loop clock after it.
+  // Skill time from 0 at the first state, the states' utime after it.
   CHECK(s.skill_time_s == Approx(0.09));
   CHECK(s.step_count == 10);
 }
@@ -356,8 +359,9 @@ TEST_CASE("each rejection cause is counted under its index", "[daemon]") {
   CHECK(status.rejected[7] == 0);
 }
 
-TEST_CASE("watchdog: a silent sender means safe hold within 3 periods, valid states resume the skill", "[daemon]") {
-  LoopFixture f;
+TEST_CASE("watchdog, clock trigger: a silent sender means safe hold within 3 periods, valid states resume the skill",
+          "[daemon]") {
+  LoopFixture f(LoopFixture::config(), clocked_options());
   for (int k = 0; k < 50; ++k) f.period_with_state(k);
   REQUIRE(f.loop->mode() == DaemonMode::kRunningSkill);
   const double last_state_at = f.loop->skill_time_s();
@@ -562,10 +566,11 @@ TEST_CASE("lock-step: one step per new state, skill time from utime, re-publish 
   }
 }
 
-TEST_CASE("repeat: the skill starts again after its end plus the pause, in real time and lock-step", "[daemon]") {
+TEST_CASE("repeat: the skill starts again after its end plus the pause, on either trigger and in lock-step",
+          "[daemon]") {
   const double duration = LoopFixture::config().skill.duration_s;
-  SECTION("real time") {
-    LoopFixture f(false, 0.5);
+  SECTION("clock trigger") {
+    LoopFixture f(LoopFixture::config(), loop_options(false, 0.5, Trigger::kClock));
     const auto cycle_steps = static_cast<std::int64_t>(std::llround((duration + 0.5) / 0.01));
     for (std::int64_t k = 0; k <= cycle_steps + 10; ++k) {
       f.period_with_state(k);
@@ -711,4 +716,154 @@ TEST_CASE("flags: FLAG_QP_RELAXED, FLAG_TORQUE_CLIPPED and FLAG_FALLBACK follow 
     CHECK(f.sink.command().flags == c.flags);
     CHECK(f.sink.status().flags == c.flags);
   }
+}
+
+TEST_CASE("state trigger: the newest state wins, and a stale state is never answered after a newer one", "[daemon]") {
+  LoopFixture f;
+  f.period_with_state(4);
+  REQUIRE(f.sink.command().state_seq == 4);
+  // Two states arrive before the loop steps (it was busy): only the newer is answered.
+  f.clock.advance_ns(kPeriodNs);
+  f.feed(planar_state(5, 50'000));
+  f.feed(planar_state(6, 60'000));
+  f.loop->step();
+  CHECK(f.sink.commands() == 2);
+  CHECK(f.sink.command().state_seq == 6);
+  CHECK(f.loop->counters().superseded_states == 1);
+  CHECK(f.loop->skill_time_s() == Approx(0.02));
+  // The older one, arriving late, is rejected; nothing is answered for it.
+  f.feed(planar_state(5, 50'000));
+  CHECK_FALSE(f.loop->has_new_state());
+  f.loop->step();
+  CHECK(f.sink.commands() == 2);
+  CHECK(f.loop->validator().rejected()[controller_status_t::REJECT_SEQ_STALE] == 1);
+  f.period_with_state(7);
+  CHECK(f.sink.command().state_seq == 7);
+  CHECK(f.loop->counters().controller_steps == 3);
+}
+
+TEST_CASE("state trigger: one controller step per state, skill time from utime, statuses between", "[daemon]") {
+  LoopFixture f;
+  f.feed(planar_state(0, 2'000'000));
+  f.loop->step();
+  // A step without a new state (the watchdog's wake-up) publishes status only.
+  f.clock.advance_ns(kPeriodNs / 2);
+  f.loop->step();
+  CHECK(f.sink.commands() == 1);
+  CHECK(f.sink.statuses() == 2);
+  CHECK(f.loop->mode() == DaemonMode::kRunningSkill);
+  // The skill follows the arm's clock, not the loop's: a state 20 ms of utime later.
+  f.clock.advance_ns(kPeriodNs / 2);
+  f.feed(planar_state(2, 2'020'000));
+  f.loop->step();
+  CHECK(f.loop->skill_time_s() == Approx(0.02));
+  CHECK(f.loop->counters().controller_steps == 2);
+}
+
+TEST_CASE("state trigger: the watchdog's limit is 2.5 periods after the last state, the hold comes there", "[daemon]") {
+  LoopFixture f;
+  // Waiting: a status every period.
+  f.loop->step();
+  CHECK(f.loop->next_watchdog_ns() == f.clock.now_ns() + kPeriodNs);
+  for (int k = 0; k < 20; ++k) f.period_with_state(k);
+  const std::int64_t last_state_ns = f.clock.now_ns();
+  REQUIRE(f.loop->mode() == DaemonMode::kRunningSkill);
+  const std::int64_t limit_ns = f.loop->next_watchdog_ns();
+  CHECK(limit_ns - last_state_ns == 5 * kPeriodNs / 2);
+  // The runner wakes at the limit (no state came): the hold, within 3 periods of the state.
+  f.clock.set_ns(limit_ns - 1);
+  f.loop->step();
+  CHECK(f.loop->mode() == DaemonMode::kRunningSkill);
+  f.clock.set_ns(limit_ns);
+  f.loop->step();
+  CHECK(f.loop->mode() == DaemonMode::kSafeHold);
+  CHECK(f.clock.now_ns() - last_state_ns <= 3 * kPeriodNs);
+  CHECK(f.sink.command().mode == controller_status_t::MODE_SAFE_HOLD);
+  CHECK(f.sink.command().state_seq == 19);
+  // In the hold, a hold command every period.
+  CHECK(f.loop->next_watchdog_ns() == limit_ns + kPeriodNs);
+  const int commands = f.sink.commands();
+  f.clock.set_ns(limit_ns + kPeriodNs);
+  f.loop->step();
+  CHECK(f.sink.commands() == commands + 1);
+}
+
+TEST_CASE("state trigger: an answer past the deadline is counted, the compute time runs from the state's arrival",
+          "[daemon]") {
+  // A controller that takes 2 ms of the loop's (manual) clock per step.
+  class SlowController final : public gpmpc::core::SkillController {
+   public:
+    SlowController(std::unique_ptr<gpmpc::core::SkillController> inner, ManualClock& clock, std::int64_t& cost_ns)
+        : SkillController(inner->spec()), inner_(std::move(inner)), clock_(clock), cost_ns_(cost_ns) {}
+    const gpmpc::core::SkillStepOutput& step(double t_s, const Eigen::Ref<const Eigen::VectorXd>& q,
+                                             const Eigen::Ref<const Eigen::VectorXd>& qd) noexcept override {
+      clock_.advance_ns(cost_ns_);
+      return inner_->step(t_s, q, qd);
+    }
+    void reset() noexcept override { inner_->reset(); }
+    void set_hold_damping(double d) noexcept override { inner_->set_hold_damping(d); }
+    void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q,
+                       Eigen::Ref<Eigen::VectorXd> tau) const noexcept override {
+      inner_->model_gravity(q, tau);
+    }
+    const gpmpc::core::TimeGp& gp(int output) const override { return inner_->gp(output); }
+    const gpmpc::core::HorizonScheduleData& schedule(int output) const override { return inner_->schedule(output); }
+
+   private:
+    std::unique_ptr<gpmpc::core::SkillController> inner_;
+    ManualClock& clock_;
+    std::int64_t& cost_ns_;
+  };
+  const SystemConfig& c = LoopFixture::config();
+  ManualClock clock(1'000'000'000);
+  std::int64_t cost_ns = 0;
+  RecordingSink sink;
+  CycleTimingLog timing(8);
+  ControlLoop loop(c,
+                   std::make_unique<SlowController>(gpmpc::core::make_skill_controller(c.skill), clock, cost_ns),
+                   sink, clock, LoopOptions{}, nullptr, &timing);
+  loop.warm_up();
+  const auto feed_and_step = [&](std::int64_t seq) {
+    clock.advance_ns(kPeriodNs);
+    const StateBytes b = encode(planar_state(seq, seq * 10'000));
+    loop.on_state_message(b.bytes.data(), b.size);
+    clock.advance_ns(300'000);  // the state waited 0.3 ms for its step
+    loop.step();
+  };
+  cost_ns = 500'000;
+  feed_and_step(0);
+  CHECK(loop.counters().late_answers == 0);
+  CHECK(loop.compute_histogram().max_us() == Approx(800.0));
+  CHECK(loop.step_histogram().max_us() == Approx(500.0));
+  cost_ns = 2'000'000;
+  feed_and_step(1);
+  CHECK(loop.counters().late_answers == 1);
+  CHECK(sink.status().deadline_misses == 1);
+  REQUIRE(timing.rows().size() == 2);
+  const CycleTiming& row = timing.rows()[1];
+  CHECK(row.state_seq == 1);
+  CHECK(row.step_start_ns - row.received_ns == 300'000);
+  CHECK(row.stepped_ns - row.step_start_ns == 2'000'000);
+  CHECK(row.published_ns >= row.encoded_ns);
+  CHECK(row.encoded_ns >= row.stepped_ns);
+
+  SECTION("lock-step has no answer deadline") {
+    ManualClock lock_clock(1'000'000'000);
+    ControlLoop lockstep_loop(
+        c, std::make_unique<SlowController>(gpmpc::core::make_skill_controller(c.skill), lock_clock, cost_ns), sink,
+        lock_clock, loop_options(true, -1.0));
+    const StateBytes b = encode(planar_state(0, 0));
+    lockstep_loop.on_state_message(b.bytes.data(), b.size);
+    lockstep_loop.step();
+    CHECK(lockstep_loop.counters().late_answers == 0);
+  }
+}
+
+TEST_CASE("lock-step needs the state trigger", "[daemon]") {
+  RecordingSink sink;
+  ManualClock clock;
+  const SystemConfig& c = LoopFixture::config();
+  CHECK_THROWS_AS(ControlLoop(c, gpmpc::core::make_skill_controller(c.skill), sink, clock,
+                              loop_options(true, -1.0, Trigger::kClock)),
+                  std::invalid_argument);
 }

@@ -31,6 +31,9 @@ void start_counting_allocations() noexcept {
   counting = true;
 }
 void stop_counting_allocations() noexcept { counting = false; }
+void count_c_allocation() noexcept {
+  if (counting) ++count;
+}
 }  // namespace gpmpc::test
 
 void* operator new(std::size_t size) { return counted_allocate(size); }

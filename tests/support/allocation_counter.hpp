@@ -17,6 +17,8 @@ namespace gpmpc::test {
 std::int64_t allocation_count() noexcept;
 void start_counting_allocations() noexcept;
 void stop_counting_allocations() noexcept;
+// For c_heap_counter.cpp: one C-heap allocation on this thread.
+void count_c_allocation() noexcept;
 
 class NoAllocationGuard {
  public:

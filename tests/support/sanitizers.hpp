@@ -3,18 +3,19 @@
 // code runs on every sample, some 40 times slower.
 #pragma once
 
-namespace gpmpc::test {
-
 #if defined(__SANITIZE_ADDRESS__)
-inline constexpr bool kUnderAddressSanitizer = true;
+#define GPMPC_TEST_UNDER_ASAN 1
 #elif defined(__has_feature)
 #if __has_feature(address_sanitizer)
-inline constexpr bool kUnderAddressSanitizer = true;
-#else
-inline constexpr bool kUnderAddressSanitizer = false;
+#define GPMPC_TEST_UNDER_ASAN 1
 #endif
-#else
-inline constexpr bool kUnderAddressSanitizer = false;
 #endif
+#ifndef GPMPC_TEST_UNDER_ASAN
+#define GPMPC_TEST_UNDER_ASAN 0
+#endif
+
+namespace gpmpc::test {
+
+inline constexpr bool kUnderAddressSanitizer = GPMPC_TEST_UNDER_ASAN != 0;
 
 }  // namespace gpmpc::test

@@ -1,8 +1,8 @@
 // The daemon's control loop logic, without sockets or clocks of its own:
 // raw state payloads in (on_state_message), one control step per call
 // (step), encoded command and status payloads out through a MessageSink.
-// main.cpp wires it to LCM and a periodic timer; the tests drive it with
-// fake payloads, a ManualClock and a recording sink.
+// run_loop.hpp wires it to LCM and the monotonic clock; the tests drive it
+// with fake payloads, a ManualClock and a recording sink.
 //
 // Modes (controller_status_t::MODE_*):
 //   waiting for state   no state accepted yet: status only, no command
@@ -14,22 +14,32 @@
 //                       limits; FLAG_STATE_TIMEOUT when the state is stale
 //                       or missing
 // The watchdog judges the last accepted state by its local receive time:
-// older than state_timeout_periods control periods → safe hold (stale);
-// the newest message a content rejection (decode, non-finite or absurd,
-// joint count) → safe hold (bad state). Valid states resume the skill
-// where its clock stopped, with the controller's warm start and
+// older than state_timeout_periods − ½ control periods → safe hold
+// (stale); the newest message a content rejection (decode, non-finite or
+// absurd, joint count) → safe hold (bad state). Valid states resume the
+// skill where its clock stopped, with the controller's warm start and
 // disturbance estimate reset.
 //
-// Skill time. Real time: the loop clock's elapsed time, counted only while
-// running or holding the final pose. Lock-step: the state's utime,
-// t = t_session_start + (utime − first utime of the session) · 1e-6, so that
-// a run is deterministic; a restarted sender continues the skill clock.
-//
-// Lock-step steps once per new accepted state (step() without one only
-// runs the watchdog and publishes status, plus the hold command in safe
-// hold); a re-published copy of the last state is answered again with the
-// last command, without stepping. Real time steps every call on the newest
-// accepted state.
+// Triggers (LoopOptions::trigger):
+//   state (default)  a controller step per new accepted state, as soon as
+//                    it arrives; step() without one only runs the watchdog
+//                    and publishes status (plus the hold command in safe
+//                    hold). Skill time from the state's utime:
+//                    t = t_session_start + (utime − first utime of the
+//                    session) · 1e-6, so that the skill follows the arm's
+//                    clock and a run is the same in real time as in
+//                    lock-step; a restarted sender continues the skill
+//                    clock. With lockstep set (a sender that waits for each
+//                    answer), a re-published copy of the last state is
+//                    answered again with the last command, without
+//                    stepping, and no answer deadline applies.
+//   clock            a controller step every call (a periodic timer) on the
+//                    newest accepted state; skill time is the loop clock's
+//                    elapsed time, counted only while running or holding
+//                    the final pose. For a sender faster than the control
+//                    rate.
+// A state accepted while another still waits for its step replaces it (the
+// newest wins; LoopCounters::superseded_states counts the replaced ones).
 #pragma once
 
 #include <array>
@@ -47,6 +57,7 @@
 #include "gpmpc/core/skill/skill_controller.hpp"
 #include "gpmpc/daemon/clock.hpp"
 #include "gpmpc/daemon/compute_statistics.hpp"
+#include "gpmpc/daemon/cycle_timing.hpp"
 #include "gpmpc/lcm/protocol.hpp"
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/core/timing/latency_histogram.hpp"
@@ -78,10 +89,20 @@ class MessageSink {
   virtual void publish(const std::string& channel, const void* data, int size) noexcept = 0;
 };
 
+enum class Trigger : std::int8_t { kState, kClock };
+
+const char* to_string(Trigger trigger) noexcept;
+
 struct LoopOptions {
-  bool lockstep = false;
+  Trigger trigger = Trigger::kState;
+  bool lockstep = false;  // a lock-step sender (requires the state trigger)
   int status_every = 1;   // publish status every N steps (N >= 1)
   bool realtime = false;  // reported in FLAG_REALTIME
+  // State trigger, not lock-step: an answer published later than this after
+  // its state arrived is a missed deadline (LoopCounters::late_answers).
+  // One simulator substep: a later answer acts a substep later than the
+  // delay model assumes (sim/README.md).
+  double answer_deadline_s = 1e-3;
   // >= 0: the skill starts again from its beginning this long (skill time)
   // after it ends, from wherever the arm is, forever (soak runs); < 0: it
   // ends in its final pose.
@@ -99,15 +120,19 @@ struct LoopCounters {
   std::int64_t sessions = 0;  // accepted-state sessions (1 + sender restarts)
   std::int64_t watchdog_trips = 0;
   std::int64_t overruns = 0;  // steps whose compute time exceeded the period
-  std::int64_t missed_release_points = 0;
+  std::int64_t missed_release_points = 0;  // clock trigger
+  std::int64_t late_answers = 0;           // state trigger: past answer_deadline_s
+  std::int64_t superseded_states = 0;      // accepted, replaced by a newer one before a step used it
   std::int64_t qp_not_optimal = 0;
   std::int64_t repetitions = 0;  // skill restarts (LoopOptions::repeat_after_s)
 };
 
 class ControlLoop {
  public:
+  // log and timing may be null.
   ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core::SkillController> controller, MessageSink& sink,
-              const Clock& clock, const LoopOptions& options, LogRing* log = nullptr);
+              const Clock& clock, const LoopOptions& options, LogRing* log = nullptr,
+              CycleTimingLog* timing = nullptr);
 
   // One controller step at the start state and a full encode, so that every
   // lazy initialisation happens before the loop; then the controller is
@@ -120,8 +145,13 @@ class ControlLoop {
   // One control step (see the header comment). Allocation-free, noexcept.
   void step() noexcept;
 
-  // Lock-step: an accepted state has arrived that no step has used yet.
+  // An accepted state has arrived that no step has used yet.
   bool has_new_state() const noexcept { return new_state_; }
+
+  // State trigger: when step() must run if no new state arrives first, on
+  // the loop's clock: the watchdog's limit while states come, else one
+  // period after the last step (waiting, safe hold).
+  std::int64_t next_watchdog_ns() const noexcept;
 
   // Whether the loop runs SCHED_FIFO with memory locked (FLAG_REALTIME).
   void set_realtime(bool on) noexcept { options_.realtime = on; }
@@ -138,22 +168,34 @@ class ControlLoop {
   const StateValidator& validator() const noexcept { return validator_; }
   const LoopCounters& counters() const noexcept { return counters_; }
   const ComputeStatistics& compute_statistics() const noexcept { return compute_; }
-  // Every commanded step's compute time over the whole run (percentiles at shutdown).
+  // Every commanded step's compute time over the whole run (percentiles at
+  // shutdown): state trigger, from the state's arrival to the command's
+  // publish; clock trigger (and holds), from the step's start.
   const core::LatencyHistogram& compute_histogram() const noexcept { return compute_histogram_; }
+  // Its parts, per commanded step: decode and validation of the state
+  // (controller steps only), the controller step or hold law, the encode,
+  // LCM's publish.
+  const core::LatencyHistogram& decode_histogram() const noexcept { return decode_histogram_; }
+  const core::LatencyHistogram& step_histogram() const noexcept { return step_histogram_; }
+  const core::LatencyHistogram& encode_histogram() const noexcept { return encode_histogram_; }
+  const core::LatencyHistogram& publish_histogram() const noexcept { return publish_histogram_; }
   const core::SkillController& controller() const noexcept { return *controller_; }
 
  private:
+  static constexpr int kPartHistogramUs = 20000;  // longer parts share the overflow bin
+
   WatchdogCause watchdog(std::int64_t now_ns) const noexcept;
   void set_mode(DaemonMode mode, std::int64_t now_ns) noexcept;
   // step(), by mode.
   void safe_hold_step(WatchdogCause cause, std::int64_t start_ns) noexcept;
   bool skill_step(std::int64_t start_ns) noexcept;
   void advance_skill_time(std::int64_t start_ns) noexcept;
-  void record_compute_time(std::int64_t start_ns) noexcept;
+  void record_compute_time(std::int64_t start_ns, bool answered_state) noexcept;
   void publish_status(std::int64_t start_ns, bool commanded) noexcept;
   void run_controller() noexcept;
   void hold_torque() noexcept;
   void publish_command(std::int64_t now_ns) noexcept;
+  bool state_triggered() const noexcept { return options_.trigger == Trigger::kState; }
   void fill_status(std::int64_t now_ns, double compute_us, bool stepped) noexcept;
   void log(LogEvent event, std::int64_t a, std::int64_t b, double x) noexcept;
 
@@ -162,22 +204,30 @@ class ControlLoop {
   const Clock& clock_;
   LoopOptions options_;
   LogRing* log_;
+  CycleTimingLog* timing_;
   setup::RunConfig run_;
   std::string command_channel_, status_channel_;
   int nq_, ny_;
   double period_s_;
+  std::int64_t period_ns_;
   std::int64_t timeout_ns_;
+  std::int64_t answer_deadline_ns_;
   Eigen::VectorXd tau_min_, tau_max_;  // nq, N·m
 
   StateValidator validator_;
-  arm_state_t incoming_{};  // decode target
-  arm_state_t state_{};     // last accepted state
-  std::int64_t state_receive_ns_ = 0;
+  // Decoded in place, never copied: the validator decodes into the slot
+  // that is not the last accepted state, and acceptance flips the index.
+  std::array<arm_state_t, 2> states_{};
+  int accepted_slot_ = 0;
+  arm_state_t& incoming() noexcept { return states_[static_cast<std::size_t>(1 - accepted_slot_)]; }
+  const arm_state_t& state() const noexcept { return states_[static_cast<std::size_t>(accepted_slot_)]; }
+  std::int64_t state_receive_ns_ = 0;  // of the last accepted state, its handler's entry
+  std::int64_t state_decoded_ns_ = 0;
   bool have_state_ = false;  // a state has ever been accepted
   bool new_state_ = false;
   bool bad_state_pending_ = false;  // newest message a content rejection
 
-  // Session bookkeeping for lock-step skill time.
+  // Session bookkeeping for skill time from utime (state trigger).
   double session_start_skill_s_ = 0.0;
   std::int64_t session_first_utime_ = 0;
 
@@ -185,13 +235,14 @@ class ControlLoop {
   bool skill_started_ = false;
   double skill_time_s_ = 0.0;
   std::int64_t last_step_ns_ = 0;
-  bool clock_running_ = false;  // the previous step advanced the skill (real time)
+  bool clock_running_ = false;  // the previous step advanced the skill (clock trigger)
   core::QpStatus last_qp_status_ = core::QpStatus::kOptimal;
   WatchdogCause watchdog_cause_ = WatchdogCause::kNone;
 
-  Eigen::VectorXd q_, qd_, tau_, gravity_;         // nq
+  Eigen::VectorXd tau_, gravity_;                  // nq
   const core::SkillStepOutput* output_ = nullptr;  // of this step, or null
   double compute_us_ = 0.0;                        // state in to command out, this step
+  CycleTiming cycle_{};                            // this step's timestamps
   bool torque_clipped_ = false;
   int status_countdown_ = 0;
 
@@ -202,6 +253,8 @@ class ControlLoop {
 
   ComputeStatistics compute_;
   core::LatencyHistogram compute_histogram_;
+  core::LatencyHistogram decode_histogram_{kPartHistogramUs}, step_histogram_{kPartHistogramUs},
+      encode_histogram_{kPartHistogramUs}, publish_histogram_{kPartHistogramUs};
   LoopCounters counters_;
 };
 

@@ -21,6 +21,7 @@ enum class LogEvent : std::int8_t {
   kMissedRelease,  // a = release points missed at once, b = total
   kOverrun,        // a = step count, x = compute time us
   kQpNotOptimal,   // a = QP status code, b = fallback (core::MpcFallback), x = skill time s
+  kLateAnswer,     // a = state seq, b = late answers in all, x = state arrival to publish us
 };
 
 enum class WatchdogCause : std::int8_t { kNone, kNoState, kStale, kBadState };

@@ -1,0 +1,80 @@
+#include "gpmpc/daemon/run_loop.hpp"
+
+#include <poll.h>
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+
+#include "gpmpc/daemon/release_schedule.hpp"
+#include "gpmpc/setup/stop_signals.hpp"
+
+namespace gpmpc::daemon {
+namespace {
+
+class StopCheck {
+ public:
+  StopCheck(const ControlLoop& loop, const MonotonicClock& clock, const RunLimits& limits) noexcept
+      : loop_(loop), clock_(clock), limits_(limits), start_ns_(clock.now_ns()) {}
+
+  bool operator()() const noexcept {
+    if (setup::stop_signal() != 0) return true;
+    if (limits_.exit_after_s >= 0.0 && loop_.skill_time_s() >= loop_.duration_s() + limits_.exit_after_s) return true;
+    if (limits_.max_steps >= 0 && loop_.counters().steps >= limits_.max_steps) return true;
+    return limits_.max_wall_ns >= 0 && clock_.now_ns() - start_ns_ >= limits_.max_wall_ns;
+  }
+
+ private:
+  const ControlLoop& loop_;
+  const MonotonicClock& clock_;
+  RunLimits limits_;
+  std::int64_t start_ns_;
+};
+
+timespec duration_timespec(std::int64_t ns) noexcept {
+  timespec t{};
+  ns = std::max<std::int64_t>(0, ns);
+  t.tv_sec = static_cast<time_t>(ns / 1000000000);
+  t.tv_nsec = static_cast<long>(ns % 1000000000);
+  return t;
+}
+
+}  // namespace
+
+void run_state_triggered(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock, const RunLimits& limits,
+                         core::LatencyHistogram& wake_lateness) {
+  const StopCheck should_stop(loop, clock, limits);
+  pollfd fd{};
+  fd.fd = port.file_descriptor();
+  fd.events = POLLIN;
+  while (!should_stop()) {
+    const std::int64_t due_ns = loop.next_watchdog_ns();
+    const timespec timeout = duration_timespec(due_ns - clock.now_ns());
+    if (ppoll(&fd, 1, &timeout, nullptr) > 0) port.drain();
+    if (loop.has_new_state()) {
+      loop.step();
+      continue;
+    }
+    const std::int64_t now = clock.now_ns();
+    if (now >= due_ns) {
+      wake_lateness.record(static_cast<double>(now - due_ns) * 1e-3);
+      loop.step();
+    }
+  }
+}
+
+void run_clocked(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock, const RunLimits& limits,
+                 core::LatencyHistogram& wake_lateness) {
+  const StopCheck should_stop(loop, clock, limits);
+  const auto period_ns = static_cast<std::int64_t>(std::llround(loop.period_s() * 1e9));
+  ReleaseSchedule schedule(period_ns, clock.now_ns() + period_ns);
+  while (!should_stop()) {
+    if (!sleep_until_ns(schedule.next_release_ns())) continue;  // a signal: check it
+    wake_lateness.record(static_cast<double>(clock.now_ns() - schedule.next_release_ns()) * 1e-3);
+    port.drain();
+    loop.step();
+    loop.add_missed_release_points(schedule.advance(clock.now_ns()));
+  }
+}
+
+}  // namespace gpmpc::daemon
