@@ -3,8 +3,8 @@
 // input byte picks the mode (even: lock-step, odd: realtime); the rest is a
 // sequence of payloads (payload_frames.hpp). After each payload the
 // simulator advances as gpmpc-sim would: lock-step steps when a command is
-// pending, realtime integrates one period on a clock that advances one
-// period per payload. Beyond crashes and undefined behaviour, the target
+// pending, realtime integrates one period substep by substep on a clock
+// that advances one substep each. Beyond crashes and undefined behaviour, the target
 // traps on an accepted command that breaks a rule of simulator.hpp, or on a
 // published state that is not finite.
 #include <cmath>
@@ -62,11 +62,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
           command.state_seq <= latest - settings.recent_states)
         __builtin_trap();
     }
-    now_s += settings.control_period_s;
-    if (settings.mode == SimMode::kLockstep)
+    if (settings.mode == SimMode::kLockstep) {
+      now_s += settings.control_period_s;
       sim.lockstep_step(now_s);
-    else
-      sim.realtime_step(now_s);
+    } else {
+      for (int i = 0; i < sim.substeps_per_period(); ++i) sim.realtime_substep(now_s += sim.substep_s());
+    }
   });
   return 0;
 }

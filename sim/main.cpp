@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <lcm/lcm-cpp.hpp>
@@ -22,6 +23,7 @@
 #include <spdlog/spdlog.h>
 
 #include "gpmpc/core/setup_error.hpp"
+#include "gpmpc/core/timing/latency_histogram.hpp"
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/stop_signals.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
@@ -35,6 +37,14 @@ constexpr double kRepublishInterval_s = 0.02;  // lockstep: re-send the waiting 
 constexpr int kMaxMessagesPerDrain = 1000;     // bounds one drain of the socket
 constexpr int kExitSetupError = 1;
 constexpr int kExitGaveUpWaiting = 3;
+constexpr int kWakeLatenessRange_us = 100000;  // longer wake-ups share the histogram's overflow bin
+constexpr double kMaxReceiveAge_s = 1.0;       // an older kernel timestamp means the wall clock was stepped
+
+std::int64_t monotonic_ns() noexcept {
+  timespec t{};
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return static_cast<std::int64_t>(t.tv_sec) * 1000000000 + t.tv_nsec;
+}
 
 double monotonic_s() noexcept {
   timespec t{};
@@ -59,18 +69,112 @@ class LcmStatePublisher final : public sim::StatePublisher {
   LcmStatePublisher(lcm::LCM& lcm, std::string channel) : lcm_(lcm), channel_(std::move(channel)) {}
 
   void publish_state(const std::uint8_t* data, int size) noexcept override {
+    last_publish_ns_ = monotonic_ns();  // what the per-state timing joins on: right before the send
     if (lcm_.publish(channel_, data, static_cast<unsigned int>(size)) != 0) ++failures_;
   }
   std::int64_t failures() const noexcept { return failures_; }
+  std::int64_t last_publish_ns() const noexcept { return last_publish_ns_; }
 
  private:
   lcm::LCM& lcm_;
   const std::string channel_;  // built once: publish takes a const std::string&
   std::int64_t failures_ = 0;
+  std::int64_t last_publish_ns_ = -1;
 };
 
-void on_command_message(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/, sim::Simulator* simulator) {
-  simulator->on_command(buffer->data, static_cast<int>(buffer->data_size), monotonic_s());
+// Per published state, for --timing-csv: when it went out, when its first
+// accepted answer arrived and in which substep after it that answer first
+// acted. Rows are indexed by seq and reserved at start-up; states past the
+// capacity are not kept, only counted.
+class StateTimingLog {
+ public:
+  struct Row {
+    std::int64_t publish_ns = -1;
+    std::int64_t first_answer_ns = -1;
+    std::int64_t applied_substep = -1;
+  };
+
+  StateTimingLog(const std::string& path, std::int64_t capacity) : path_(path) {
+    if (path.empty()) return;
+    file_ = std::fopen(path.c_str(), "w");
+    if (file_ == nullptr) throw gpmpc::core::SetupError("cannot write " + path);
+    rows_.resize(static_cast<std::size_t>(capacity));
+  }
+  ~StateTimingLog() {
+    if (file_ != nullptr) std::fclose(file_);
+  }
+  StateTimingLog(const StateTimingLog&) = delete;
+  StateTimingLog& operator=(const StateTimingLog&) = delete;
+
+  bool enabled() const noexcept { return file_ != nullptr; }
+
+  void on_publish(std::int64_t seq, std::int64_t publish_ns) noexcept {
+    if (Row* r = row(seq)) {
+      r->publish_ns = publish_ns;
+      published_ = std::max(published_, seq + 1);
+    } else if (enabled()) {
+      ++dropped_;
+    }
+  }
+  void on_answer(std::int64_t seq, std::int64_t arrival_ns) noexcept {
+    Row* r = row(seq);
+    if (r != nullptr && r->first_answer_ns < 0) r->first_answer_ns = arrival_ns;
+  }
+  void on_applied(const sim::AppliedCommand& applied) noexcept {
+    Row* r = row(applied.state_seq);
+    if (r != nullptr && r->applied_substep < 0) r->applied_substep = applied.delay_substeps;
+  }
+  std::int64_t dropped() const noexcept { return dropped_; }
+
+  // At exit: one row per state kept.
+  void write() {
+    if (file_ == nullptr) return;
+    std::fprintf(file_, "seq,publish_ns,first_answer_ns,applied_substep\n");
+    for (std::int64_t seq = 0; seq < published_; ++seq) {
+      const Row& r = rows_[static_cast<std::size_t>(seq)];
+      std::fprintf(file_, "%lld,%lld,%lld,%lld\n", static_cast<long long>(seq), static_cast<long long>(r.publish_ns),
+                   static_cast<long long>(r.first_answer_ns), static_cast<long long>(r.applied_substep));
+    }
+    if (std::fflush(file_) != 0) throw gpmpc::core::SetupError("cannot write " + path_);
+  }
+
+ private:
+  Row* row(std::int64_t seq) noexcept {
+    return seq >= 0 && seq < static_cast<std::int64_t>(rows_.size()) ? &rows_[static_cast<std::size_t>(seq)] : nullptr;
+  }
+
+  std::string path_;
+  std::FILE* file_ = nullptr;
+  std::vector<Row> rows_;
+  std::int64_t published_ = 0;  // rows 0 .. published_ - 1 hold states
+  std::int64_t dropped_ = 0;
+};
+
+struct CommandReceiver {
+  sim::Simulator* simulator = nullptr;
+  StateTimingLog* timing = nullptr;
+};
+
+// The arrival time on CLOCK_MONOTONIC. LCM's UDP provider stamps each
+// datagram with the kernel's receive time (SO_TIMESTAMP, wall clock, µs),
+// so the age of a message that waited for the next substep's drain is
+// known; it is moved onto the monotonic clock by the current offset of the
+// two. Without a usable stamp (in the future, or older than a clock step
+// would explain), the handling time.
+double arrival_s(const lcm::ReceiveBuffer* buffer) noexcept {
+  timespec wall{};
+  clock_gettime(CLOCK_REALTIME, &wall);
+  const double now = monotonic_s();
+  const double age_s = to_s(wall) - 1e-6 * static_cast<double>(buffer->recv_utime);
+  return age_s >= 0.0 && age_s < kMaxReceiveAge_s ? now - age_s : now;
+}
+
+void on_command_message(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/, CommandReceiver* receiver) {
+  const double arrived_s = arrival_s(buffer);
+  const sim::CommandVerdict verdict =
+      receiver->simulator->on_command(buffer->data, static_cast<int>(buffer->data_size), arrived_s);
+  if (verdict == sim::CommandVerdict::kAccepted)
+    receiver->timing->on_answer(receiver->simulator->last_accepted_state_seq(), std::llround(arrived_s * 1e9));
 }
 
 // Handles what is waiting on the socket, without blocking; bounded.
@@ -129,62 +233,86 @@ struct Options {
   double hold_damping_nms = -1.0;  // < 0: the configuration's
   int recent_states = 3;
   std::string log_csv;
+  std::string timing_csv;
+  std::int64_t timing_capacity = 360000;  // 1 h of states at 100 Hz
   bool verbose = false;
 };
 
 struct LoopResult {
   bool gave_up = false;
-  std::int64_t missed_release_points = 0;  // realtime
+  // Realtime: substep release points passed while the sim was late (each a
+  // substep of wall time the simulation did not follow).
+  std::int64_t missed_release_points = 0;
+  // Realtime: how late after each substep release point the sim woke, µs.
+  gpmpc::core::LatencyHistogram wake_lateness{kWakeLatenessRange_us};
 };
+
+// Feeds the timing log what the last call changed.
+void note_progress(const sim::Simulator& simulator, const LcmStatePublisher& publisher, StateTimingLog& timing,
+                   bool published, std::int64_t& last_applied_seq) noexcept {
+  if (published) timing.on_publish(simulator.seq(), publisher.last_publish_ns());
+  const sim::AppliedCommand& applied = simulator.last_applied_command();
+  if (applied.state_seq != last_applied_seq) {
+    timing.on_applied(applied);
+    last_applied_seq = applied.state_seq;
+  }
+}
 
 bool duration_reached(const sim::Simulator& simulator, std::int64_t duration_us) {
   return duration_us > 0 && simulator.state().utime >= duration_us;
 }
 
-LoopResult run_realtime(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv, std::int64_t duration_us, bool verbose) {
-  LoopResult result;
-  const auto period_ns = static_cast<std::int64_t>(std::llround(simulator.settings().control_period_s * 1e9));
-  const double period_s = simulator.settings().control_period_s;
+// Wakes at every integration substep, so that a command acts from the
+// first substep after it arrives rather than from the next period.
+void run_realtime(sim::Simulator& simulator, lcm::LCM& lcm, const LcmStatePublisher& publisher, CsvLog& csv,
+                  StateTimingLog& timing, std::int64_t duration_us, bool verbose, LoopResult& result) {
+  const double substep_s = simulator.substep_s();
+  const auto substep_ns = static_cast<std::int64_t>(std::llround(substep_s * 1e9));
   timespec next{};
   clock_gettime(CLOCK_MONOTONIC, &next);
   simulator.start(to_s(next));
   csv.write(simulator.state());
+  std::int64_t last_applied_seq = -1;
+  note_progress(simulator, publisher, timing, true, last_applied_seq);
   bool was_holding = false;
   while (gpmpc::setup::stop_signal() == 0 && !duration_reached(simulator, duration_us)) {
-    next = add_ns(next, period_ns);
+    next = add_ns(next, substep_ns);
     int rc = 0;
     do {
       rc = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
     } while (rc == EINTR && gpmpc::setup::stop_signal() == 0);
     if (gpmpc::setup::stop_signal() != 0) break;
-    drain(lcm);
-    const double now = monotonic_s();
+    const double late_s = monotonic_s() - to_s(next);
+    result.wake_lateness.record(late_s * 1e6);
     // Overrun: count the release points missed and re-anchor; never burst.
-    const double late_s = now - to_s(next);
-    if (late_s > period_s) {
-      result.missed_release_points += static_cast<std::int64_t>(late_s / period_s);
+    if (late_s > substep_s) {
+      result.missed_release_points += static_cast<std::int64_t>(late_s / substep_s);
       clock_gettime(CLOCK_MONOTONIC, &next);
     }
-    simulator.realtime_step(now);
+    drain(lcm);
+    const bool published = simulator.realtime_substep(monotonic_s());
+    note_progress(simulator, publisher, timing, published, last_applied_seq);
+    if (!published) continue;
     csv.write(simulator.state());
     if (verbose && simulator.holding() != was_holding)
       spdlog::info("{} at seq {}", simulator.holding() ? "damped hold engaged" : "hold released", simulator.seq());
     was_holding = simulator.holding();
   }
-  return result;
 }
 
 // With max_rate_hz > 0 an accepted command waits until 1/max_rate_hz after
 // the previous state before the next is integrated and published: the same
 // states, only spread out in wall time (so that a recorder such as
 // lcm-logger on a loaded machine does not lose a burst).
-LoopResult run_lockstep(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv, std::int64_t duration_us,
-                        double max_wait_s, double max_rate_hz) {
-  LoopResult result;
+void run_lockstep(sim::Simulator& simulator, lcm::LCM& lcm, const LcmStatePublisher& publisher, CsvLog& csv,
+                  StateTimingLog& timing, std::int64_t duration_us, double max_wait_s, double max_rate_hz,
+                  LoopResult& result) {
   const double min_interval_s = max_rate_hz > 0.0 ? 1.0 / max_rate_hz : 0.0;
   double now = monotonic_s();
   simulator.start(now);
   csv.write(simulator.state());
+  std::int64_t last_applied_seq = -1;
+  note_progress(simulator, publisher, timing, true, last_applied_seq);
   double last_progress = now;
   double last_send = now;
   while (gpmpc::setup::stop_signal() == 0 && !duration_reached(simulator, duration_us)) {
@@ -198,6 +326,7 @@ LoopResult run_lockstep(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv, s
     }
     now = monotonic_s();
     if (now - last_progress >= min_interval_s && simulator.lockstep_step(now)) {
+      note_progress(simulator, publisher, timing, true, last_applied_seq);
       csv.write(simulator.state());
       last_progress = last_send = now;
       continue;
@@ -211,11 +340,10 @@ LoopResult run_lockstep(sim::Simulator& simulator, lcm::LCM& lcm, CsvLog& csv, s
       break;
     }
   }
-  return result;
 }
 
 void print_summary(const sim::Simulator& simulator, const LoopResult& loop, const LcmStatePublisher& publisher,
-                   const char* stop_reason) {
+                   const StateTimingLog& timing, const char* stop_reason) {
   const auto& c = simulator.counters();
   std::printf("gpmpc-sim summary\n");
   std::printf("  mode: %s\n", sim::to_string(simulator.settings().mode));
@@ -239,7 +367,21 @@ void print_summary(const sim::Simulator& simulator, const LoopResult& loop, cons
   const double mean_latency_ms = c.commands_accepted > 0 ? 1e3 * c.command_latency_sum_s / c.commands_accepted : 0.0;
   std::printf("  command_latency_mean_ms: %.3f\n", mean_latency_ms);
   std::printf("  command_latency_max_ms: %.3f\n", 1e3 * c.command_latency_max_s);
+  const auto& latency = simulator.command_latency();
+  std::printf("  command_latency_p50_us: %.0f\n", latency.percentile_us(50.0));
+  std::printf("  command_latency_p99_us: %.0f\n", latency.percentile_us(99.0));
+  std::printf("  command_latency_max_us: %.1f\n", latency.max_us());
+  const auto& delay = simulator.command_delay_substeps();
+  std::printf("  commands_applied: %lld\n", static_cast<long long>(delay.total));
+  std::printf("  command_delay_substeps_p50: %lld\n", static_cast<long long>(delay.percentile(50.0)));
+  std::printf("  command_delay_substeps_p99: %lld\n", static_cast<long long>(delay.percentile(99.0)));
+  std::printf("  command_delay_substeps_max: %lld\n", static_cast<long long>(delay.max));
+  std::printf("  sim_step_s: %.9g\n", simulator.substep_s());
+  std::printf("  wake_lateness_p50_us: %.0f\n", loop.wake_lateness.percentile_us(50.0));
+  std::printf("  wake_lateness_p99_us: %.0f\n", loop.wake_lateness.percentile_us(99.0));
+  std::printf("  wake_lateness_max_us: %.1f\n", loop.wake_lateness.max_us());
   std::printf("  missed_release_points: %lld\n", static_cast<long long>(loop.missed_release_points));
+  if (timing.enabled()) std::printf("  timing_rows_dropped: %lld\n", static_cast<long long>(timing.dropped()));
   std::fflush(stdout);
 }
 
@@ -281,6 +423,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
   app.add_option("--log-csv", o.log_csv, "write one row per published state to this file");
+  app.add_option("--timing-csv", o.timing_csv,
+                 "at exit, write seq,publish_ns,first_answer_ns,applied_substep per published state to this file");
+  app.add_option("--timing-capacity", o.timing_capacity, "states kept for --timing-csv (reserved at start-up)")
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{100000000}))
+      ->capture_default_str();
   app.add_flag("--verbose", o.verbose, "log the configuration and hold changes");
   CLI11_PARSE(app, argc, argv);
   o.mode = mode_name == "lockstep" ? sim::SimMode::kLockstep : sim::SimMode::kRealtime;
@@ -303,7 +450,9 @@ int main(int argc, char** argv) {
     if (!lcm.good()) throw gpmpc::core::SetupError("LCM could not start on " + lcm_url);
     LcmStatePublisher publisher(lcm, state_channel);
     sim::Simulator simulator(config.world, config.skill, settings, publisher);
-    lcm.subscribeFunction(command_channel, &on_command_message, &simulator);
+    StateTimingLog timing(o.timing_csv, o.timing_capacity);
+    CommandReceiver receiver{&simulator, &timing};
+    lcm.subscribeFunction(command_channel, &on_command_message, &receiver);
     CsvLog csv(o.log_csv, simulator.num_joints());
 
     spdlog::info("{} arm, {} mode, {:.1f} Hz, RK4 step {} s, from {}", gpmpc::core::to_string(config.world.arm),
@@ -320,14 +469,17 @@ int main(int argc, char** argv) {
 
     gpmpc::setup::install_stop_signal_handlers();
     const std::int64_t duration_us = std::llround(o.duration_s * 1e6);
-    const LoopResult loop = settings.mode == sim::SimMode::kRealtime
-                                ? run_realtime(simulator, lcm, csv, duration_us, o.verbose)
-                                : run_lockstep(simulator, lcm, csv, duration_us, o.max_wait_s, o.max_rate_hz);
+    LoopResult loop;
+    if (settings.mode == sim::SimMode::kRealtime)
+      run_realtime(simulator, lcm, publisher, csv, timing, duration_us, o.verbose, loop);
+    else
+      run_lockstep(simulator, lcm, publisher, csv, timing, duration_us, o.max_wait_s, o.max_rate_hz, loop);
 
     const char* reason = gpmpc::setup::stop_signal() != 0 ? gpmpc::setup::stop_signal_name()
                          : loop.gave_up                   ? "max_wait"
                                                           : "duration";
-    print_summary(simulator, loop, publisher, reason);
+    print_summary(simulator, loop, publisher, timing, reason);
+    timing.write();
     if (loop.gave_up) {
       spdlog::error("no command for {} s in lockstep: giving up", o.max_wait_s);
       return kExitGaveUpWaiting;

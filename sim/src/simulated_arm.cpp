@@ -88,19 +88,13 @@ class IntegratedArm final : public SimulatedArm {
     copy_state();
   }
 
-  bool hold_step(double damping_nms, const TorqueLimits& limits, JointArray& last_tau_nm) noexcept override {
-    bool clipped = false;
+  bool hold_substep(double damping_nms, const TorqueLimits& limits, JointArray& tau_nm) noexcept override {
+    JointVec hold;
+    core::damped_hold_torque(integrator_.model().gravity_torques(integrator_.q()), integrator_.qd(), damping_nms, hold);
     JointArray tau{};
-    for (int n = 0; n < integrator_.substeps_per_period(); ++n) {
-      JointVec hold;
-      core::damped_hold_torque(integrator_.model().gravity_torques(integrator_.q()), integrator_.qd(), damping_nms,
-                               hold);
-      for (int i = 0; i < kNq; ++i) tau[i] = hold(i);
-      clipped = clip_torque(tau, limits, kNq, last_tau_nm) || clipped;
-      integrator_.integrate(to_vec(last_tau_nm), 1);
-    }
-    substeps_ += integrator_.substeps_per_period();
-    copy_state();
+    for (int i = 0; i < kNq; ++i) tau[i] = hold(i);
+    const bool clipped = clip_torque(tau, limits, kNq, tau_nm);
+    substep(tau_nm);
     return clipped;
   }
 

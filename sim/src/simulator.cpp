@@ -1,5 +1,6 @@
 #include "gpmpc/sim/simulator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -40,11 +41,30 @@ std::int64_t SimulatorCounters::ignored_total() const noexcept {
   return total;
 }
 
+void DelaySubstepCounts::record(std::int64_t delay_substeps) noexcept {
+  const std::int64_t bin = std::clamp<std::int64_t>(delay_substeps, 0, kMaxCounted);
+  ++counts[static_cast<std::size_t>(bin)];
+  ++total;
+  max = std::max(max, delay_substeps);
+}
+
+std::int64_t DelaySubstepCounts::percentile(double p) const noexcept {
+  if (total == 0) return -1;
+  const double clamped = std::clamp(p, 0.0, 100.0);
+  const auto rank =
+      std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil(clamped / 100.0 * static_cast<double>(total))));
+  std::int64_t seen = 0;
+  for (int bin = 0; bin <= kMaxCounted; ++bin) {
+    seen += counts[static_cast<std::size_t>(bin)];
+    if (seen >= rank) return std::min<std::int64_t>(bin, max);
+  }
+  return max;
+}
+
 namespace {
 
 [[noreturn]] void fail(const std::string& what) { throw core::SetupError("Simulator: " + what); }
 
-// Copies a per-joint vector of the spec; empty gives fill_value.
 }  // namespace
 
 Simulator::Simulator(const core::World& world, const core::SkillSpec& spec, const SimulatorSettings& settings,
@@ -69,6 +89,8 @@ Simulator::Simulator(const core::World& world, const core::SkillSpec& spec, cons
     core::validate(world, spec);
     arm_ = make_simulated_arm(world, settings.control_period_s);
     num_joints_ = arm_->num_joints();
+    substeps_per_period_ = arm_->substeps_per_period();
+    substep_s_ = settings.control_period_s / substeps_per_period_;
     limits_ = sim::torque_limits(spec);
     q0 = joint_array(spec.q0_rad, num_joints_, 0.0, "q0_rad");
     qd0 = joint_array(spec.qd0_radps, num_joints_, 0.0, "qd0_radps");
@@ -88,9 +110,7 @@ Simulator::~Simulator() = default;
 
 double Simulator::time_s() const noexcept { return static_cast<double>(state_.utime) * 1e-6; }
 
-double Simulator::hold_time_s() const noexcept {
-  return static_cast<double>(counters_.hold_periods) * static_cast<double>(period_us_) * 1e-6;
-}
+double Simulator::hold_time_s() const noexcept { return static_cast<double>(counters_.hold_substeps) * substep_s_; }
 
 void Simulator::start(double now_s) noexcept {
   start_s_ = now_s;
@@ -98,6 +118,13 @@ void Simulator::start(double now_s) noexcept {
   state_.seq = -1;  // publish_new_state() makes it 0
   JointArray zero{};
   publish_new_state(zero, false, now_s);
+  if (settings_.mode == SimMode::kRealtime) {
+    // No command yet: the run begins in the hold, at the instant state 0 is
+    // published, so an answer to state 0 already releases it.
+    holding_ = true;
+    hold_first_seq_ = 0;
+    ++counters_.hold_engagements;
+  }
 }
 
 CommandVerdict Simulator::on_command(const void* data, int size, double now_s) noexcept {
@@ -122,6 +149,7 @@ CommandVerdict Simulator::on_command(const void* data, int size, double now_s) n
   for (int i = 0; i < kMaxJoints; ++i) command_tau_nm_[i] = i < num_joints_ ? command_.tau[i] : 0.0;
   has_command_ = true;
   command_pending_ = settings_.mode == SimMode::kLockstep;
+  command_unapplied_ = true;
   last_accepted_state_seq_ = answered;
   last_accept_s_ = now_s;
   ++counters_.commands_accepted;
@@ -129,11 +157,11 @@ CommandVerdict Simulator::on_command(const void* data, int size, double now_s) n
   const double latency_s = now_s - publish_time_s_[answered % kPublishTimeRing];
   counters_.command_latency_sum_s += latency_s;
   if (latency_s > counters_.command_latency_max_s) counters_.command_latency_max_s = latency_s;
+  command_latency_.record(latency_s * 1e6);
   return CommandVerdict::kAccepted;
 }
 
-void Simulator::realtime_step(double now_s) noexcept {
-  if (settings_.mode != SimMode::kRealtime || !started_) return;
+void Simulator::update_hold(double now_s) noexcept {
   const double since_command_s = now_s - (has_command_ ? last_accept_s_ : start_s_);
   const bool timed_out = !has_command_ || since_command_s > settings_.command_timeout_s;
   if (timed_out && !holding_) {
@@ -144,22 +172,51 @@ void Simulator::realtime_step(double now_s) noexcept {
   } else if (!timed_out && holding_) {
     holding_ = false;  // a command answering a state of the hold was accepted
   }
+}
 
+void Simulator::note_first_application() noexcept {
+  if (!command_unapplied_) return;
+  command_unapplied_ = false;
+  // State s is published after s whole periods, in both modes.
+  const std::int64_t published_at = last_accepted_state_seq_ * substeps_per_period_;
+  last_applied_.state_seq = last_accepted_state_seq_;
+  last_applied_.delay_substeps = arm_->substeps() - published_at;
+  delay_substeps_.record(last_applied_.delay_substeps);
+}
+
+bool Simulator::realtime_substep(double now_s) noexcept {
+  if (settings_.mode != SimMode::kRealtime || !started_) return false;
+  // This substep's torque was fixed at its start (the previous call):
+  // what arrived since acts from the next one.
   JointArray applied{};
-  bool saturated = false;
+  bool clipped = false;
   if (holding_) {
-    saturated = arm_->hold_step(settings_.hold_damping_nms, limits_, applied);
-    ++counters_.hold_periods;
+    clipped = arm_->hold_substep(settings_.hold_damping_nms, limits_, applied);
+    ++counters_.hold_substeps;
   } else {
-    saturated = clip_torque(command_tau_nm_, limits_, num_joints_, applied);
-    arm_->step(applied);
+    clipped = clip_torque(active_tau_nm_, limits_, num_joints_, applied);
+    arm_->substep(applied);
   }
-  publish_new_state(applied, saturated, now_s);
+  period_saturated_ = period_saturated_ || clipped;
+  const bool period_done = ++substep_in_period_ == substeps_per_period_;
+  if (period_done) {
+    publish_new_state(applied, period_saturated_, now_s);
+    substep_in_period_ = 0;
+    period_saturated_ = false;
+  }
+  // Fix the next substep's torque: the hold, or the newest accepted command.
+  update_hold(now_s);
+  if (!holding_) {
+    note_first_application();
+    active_tau_nm_ = command_tau_nm_;
+  }
+  return period_done;
 }
 
 bool Simulator::lockstep_step(double now_s) noexcept {
   if (settings_.mode != SimMode::kLockstep || !command_pending_) return false;
   command_pending_ = false;
+  note_first_application();
   JointArray applied{};
   const bool saturated = clip_torque(command_tau_nm_, limits_, num_joints_, applied);
   arm_->step(applied);

@@ -2,11 +2,14 @@
 # gpmpc-sim as a process, over UDP multicast inside a private network
 # namespace (tools/lcm-netns), with sim_command_responder standing in for
 # the daemon:
-#   1. lockstep: two runs give byte-identical CSV logs, one state per command;
+#   1. lockstep: two runs give byte-identical CSV logs, one state per command,
+#      each acting from substep 0 (--timing-csv);
 #   2. watchdog: in realtime, when the responder stops answering, the damped
 #      hold engages within the command timeout plus one period, counted in
 #      the sim's own periods from the state that first carried the last
-#      command's torque;
+#      command's torque; --timing-csv has a row per state, the answers
+#      arriving after their state and acting from substep 1 on, and the
+#      summary the latency, delay and wake-up keys;
 #   3. lockstep gives up after --max-wait without commands (exit 3), having
 #      re-sent its waiting state;
 #   4. SIGTERM and SIGINT end a realtime run cleanly, with the summary.
@@ -22,7 +25,7 @@ responder="$2"
 # --- 1. lockstep, twice ------------------------------------------------------
 run_lockstep() {  # $1: tag
   timeout 60 "$sim" --mode lockstep --lcm-url "$url" --duration 0.5 --max-wait 10 \
-    --log-csv "$work_dir/$1.csv" > "$work_dir/$1.summary" 2> "$work_dir/$1.log" &
+    --log-csv "$work_dir/$1.csv" --timing-csv "$work_dir/$1.timing" > "$work_dir/$1.summary" 2> "$work_dir/$1.log" &
   local sim_pid=$!
   pids+=("$sim_pid")
   timeout 60 "$responder" "$url" -1 50 > "$work_dir/$1.responder" &
@@ -43,7 +46,14 @@ awk -F, 'NR > 1 && $3 != 4 { exit 1 }' "$work_dir/first.csv" ||
   fail "lockstep: a state without exactly FLAG_LOCK_STEP"
 cmp -s "$work_dir/first.csv" "$work_dir/second.csv" ||
   fail "lockstep: the two runs' logs differ"
-echo "ok lockstep: 51 states, two runs byte-identical"
+awk -F, 'NR == 1 && $0 != "seq,publish_ns,first_answer_ns,applied_substep" { exit 1 }
+  NR > 1 && ($1 != NR - 2 || $2 <= 0) { exit 1 }
+  NR > 1 && NR < 52 && ($3 < $2 || $4 != 0) { exit 1 }
+  END { if (NR != 52) exit 1 }' "$work_dir/first.timing" ||
+  fail "lockstep: --timing-csv is not 51 rows of states answered from substep 0"
+[ "$(summary_value "$work_dir/first.summary" command_delay_substeps_max)" = 0 ] ||
+  fail "lockstep: a command acted after substep 0"
+echo "ok lockstep: 51 states, two runs byte-identical, every command from substep 0"
 
 # --- 2. watchdog: the responder stops, the hold engages ----------------------
 answers=40
@@ -51,7 +61,8 @@ timeout_s=0.05
 # The realtime run ends on SIGTERM once the hold is seen; --duration only
 # bounds it should that never come.
 timeout 90 "$sim" --mode realtime --lcm-url "$url" --duration 60 --command-timeout "$timeout_s" \
-  --verbose --log-csv "$work_dir/rt.csv" > "$work_dir/rt.summary" 2> "$work_dir/rt.log" &
+  --verbose --log-csv "$work_dir/rt.csv" --timing-csv "$work_dir/rt.timing" \
+  > "$work_dir/rt.summary" 2> "$work_dir/rt.log" &
 sim_pid=$!
 pids+=("$sim_pid")
 # The first loop cycle holds (no command yet) and --verbose says so; the
@@ -112,6 +123,27 @@ awk -F, -v last="$last_accepted" 'NR > 2 && $2 <= last && $3 % 2 == 0 { found = 
   fail "watchdog: expected a hold at the start and one when the commands stopped"
 [ "$(summary_value "$work_dir/rt.summary" stopped_by)" = SIGTERM ] ||
   fail "watchdog: the realtime run did not end on the SIGTERM"
+# Per-state timing: one row per state, in order, 10 ms apart or more; an
+# answer arrives after its state and acts from substep 1 or later.
+published=$(summary_value "$work_dir/rt.summary" states_published)
+awk -F, -v n="$published" 'NR > 1 && $1 != NR - 2 { exit 1 }
+  NR > 2 && $2 - previous < 9000000 { exit 1 }
+  NR > 1 { previous = $2 }
+  NR > 1 && $3 >= 0 && ($3 < $2 || ($4 >= 0 && $4 < 1)) { exit 1 }
+  NR > 1 && $4 >= 0 { applied++ }
+  END { if (NR - 1 != n || applied < 1) exit 1 }' "$work_dir/rt.timing" ||
+  fail "realtime: --timing-csv rows disagree with the states published ($published) or the delay model"
+for key in command_latency_p50_us command_latency_p99_us command_latency_max_us command_delay_substeps_p50 \
+  command_delay_substeps_max wake_lateness_p50_us wake_lateness_p99_us wake_lateness_max_us; do
+  value=$(summary_value "$work_dir/rt.summary" "$key")
+  [[ "$value" =~ ^[0-9.]+$ ]] || fail "realtime: summary $key is '$value'"
+done
+[ "$(summary_value "$work_dir/rt.summary" command_delay_substeps_p50)" -ge 1 ] ||
+  fail "realtime: a command acted in the substep it arrived in"
+[ "$(summary_value "$work_dir/rt.summary" timing_rows_dropped)" = 0 ] || fail "realtime: timing rows dropped"
+echo "ok realtime timing: command latency p50 $(summary_value "$work_dir/rt.summary" command_latency_p50_us) us," \
+  "delay p50 $(summary_value "$work_dir/rt.summary" command_delay_substeps_p50) substeps," \
+  "wake lateness p99 $(summary_value "$work_dir/rt.summary" wake_lateness_p99_us) us"
 echo "ok watchdog: hold engaged $delay_states periods after the last command was taken in" \
   "(bound $max_delay; max_hold_delay_s $(summary_value "$work_dir/rt.summary" max_hold_delay_s))"
 

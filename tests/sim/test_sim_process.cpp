@@ -118,6 +118,42 @@ gpmpc::core::World world_for(const gpmpc::core::SkillSpec& spec) {
   return world;
 }
 
+// The injected clock of a realtime run: each substep ends kSubstep_s after
+// the previous one.
+constexpr double kSubstep_s = 0.001;
+constexpr int kSubsteps = 10;  // per 10 ms period
+
+struct RealtimeClock {
+  double now_s = 0.0;
+
+  bool substep(Simulator& sim) { return sim.realtime_substep(now_s += kSubstep_s); }
+  // The substeps up to the next publication (a whole period from a
+  // publication).
+  void period(Simulator& sim) {
+    for (int i = 0; i < kSubsteps; ++i)
+      if (substep(sim)) return;
+    FAIL("no state published after a period of substeps");
+  }
+};
+
+gpmpc::core::JointVector<2> joint_vector(const std::array<double, 8>& tau) {
+  return gpmpc::core::JointVector<2>(tau[0], tau[1]);
+}
+
+// The planar arm's integrator stepped by hand, started like the simulator.
+gpmpc::sim::ArmIntegrator<gpmpc::core::PlanarTwoLinkArm> reference_arm(const gpmpc::core::SkillSpec& spec) {
+  gpmpc::sim::IntegratorSettings<2> settings;
+  settings.step_s = world_for(spec).sim_step_s;
+  settings.control_period_s = spec.period_s;
+  gpmpc::sim::ArmIntegrator<gpmpc::core::PlanarTwoLinkArm> arm(gpmpc::core::PlanarTwoLinkArm(world_for(spec).planar),
+                                                               settings);
+  const gpmpc::core::JointVector<2> qd0 = spec.qd0_radps.empty()
+                                              ? gpmpc::core::JointVector<2>::Zero()
+                                              : gpmpc::core::JointVector<2>(spec.qd0_radps[0], spec.qd0_radps[1]);
+  arm.reset(gpmpc::core::JointVector<2>(spec.q0_rad[0], spec.q0_rad[1]), qd0);
+  return arm;
+}
+
 double planar_kinetic_energy(const gpmpc::core::SkillSpec& spec, const arm_state_t& s) {
   const gpmpc::core::PlanarTwoLinkArm arm(world_for(spec).planar);
   return arm.kinetic_energy(gpmpc::core::JointVector<2>(s.q[0], s.q[1]), gpmpc::core::JointVector<2>(s.qd[0], s.qd[1]));
@@ -230,18 +266,15 @@ TEST_CASE("Replayed, duplicate and stale commands are ignored", "[sim]") {
   RecordingPublisher out;
   SimulatorSettings settings = settings_for(SimMode::kRealtime);
   settings.recent_states = 3;
+  settings.command_timeout_s = 1.0;  // no hold here: it would make older answers stale
   Simulator sim(planar_paper_world(), planar_joint_skill(), settings, out);
-  double now = 0.0;
-  sim.start(now);
+  RealtimeClock clock;
+  sim.start(clock.now_s);
+  const double now = clock.now_s;
 
   // Five states published without answers (the daemon fell behind): seqs 0..5.
-  // The commands keep the hold off only if accepted, so keep them coming
-  // within the timeout from the first one on.
   REQUIRE(send(sim, encode_command(0), now) == CommandVerdict::kAccepted);
-  for (int k = 0; k < 5; ++k) {
-    now += 0.01;
-    sim.realtime_step(now);
-  }
+  for (int k = 0; k < 5; ++k) clock.period(sim);
   REQUIRE(sim.seq() == 5);
   const auto& c = sim.counters();
 
@@ -276,11 +309,12 @@ TEST_CASE("K = 1 accepts only answers to the newest state", "[sim]") {
   SimulatorSettings settings = settings_for(SimMode::kRealtime);
   settings.recent_states = 1;
   Simulator sim(planar_paper_world(), planar_joint_skill(), settings, out);
-  sim.start(0.0);
-  sim.realtime_step(0.01);
-  sim.realtime_step(0.02);
-  CHECK(send(sim, encode_command(1), 0.02) == CommandVerdict::kStale);
-  CHECK(send(sim, encode_command(2), 0.02) == CommandVerdict::kAccepted);
+  RealtimeClock clock;
+  sim.start(clock.now_s);
+  clock.period(sim);
+  clock.period(sim);
+  CHECK(send(sim, encode_command(1), clock.now_s) == CommandVerdict::kStale);
+  CHECK(send(sim, encode_command(2), clock.now_s) == CommandVerdict::kAccepted);
 }
 
 TEST_CASE("Lockstep advances exactly one control period per accepted command", "[sim]") {
@@ -329,10 +363,14 @@ TEST_CASE("Lockstep advances exactly one control period per accepted command", "
   }
   CHECK(sim.counters().states_published == 26);
   CHECK(sim.counters().commands_accepted == 25);
-  CHECK(sim.counters().hold_periods == 0);
+  CHECK(sim.counters().hold_substeps == 0);
   CHECK(sim.time_s() == Approx(0.25));
-  // Lockstep ignores realtime steps altogether.
-  sim.realtime_step(100.0);
+  // Every command acted from the first substep after its state.
+  CHECK(sim.command_delay_substeps().total == 25);
+  CHECK(sim.command_delay_substeps().counts[0] == 25);
+  CHECK(sim.command_delay_substeps().max == 0);
+  // Lockstep ignores realtime substeps altogether.
+  CHECK_FALSE(sim.realtime_substep(100.0));
   CHECK(sim.seq() == 25);
 }
 
@@ -345,68 +383,131 @@ TEST_CASE("Realtime holds after the command timeout and releases on fresh comman
   settings.hold_damping_nms = 2.0;
   Simulator sim(world_for(spec), spec, settings, out);
   const auto& c = sim.counters();
-  double now = 100.0;
-  sim.start(now);
-  CHECK(out.last().flags == 0);
-
-  // Commands answering every state: no hold.
-  for (int k = 0; k < 5; ++k) {
-    REQUIRE(send(sim, encode_command(sim.seq(), {1.0, 1.0}), now + 0.002) == CommandVerdict::kAccepted);
-    now += 0.01;
-    sim.realtime_step(now);
-    CHECK((out.last().flags & kHoldFlag) == 0);
-  }
-  CHECK(c.hold_engagements == 0);
-
-  // The commands stop (last accepted at now - 0.008): the hold engages on
-  // the first step more than 0.05 s after it, not before.
-  const double last_accept = now - 0.008;
-  int held_at = -1;
-  for (int k = 0; k < 10 && held_at < 0; ++k) {
-    now += 0.01;
-    sim.realtime_step(now);
-    if (out.last().flags & kHoldFlag)
-      held_at = k;
-    else
-      CHECK(out.last().tau_measured[0] == 1.0);  // the command still held (ZOH)
-  }
-  REQUIRE(held_at >= 0);
-  CHECK(now - last_accept > 0.05);
-  CHECK(now - 0.01 - last_accept <= 0.05);
-  CHECK(sim.holding());
+  RealtimeClock clock{100.0};
+  sim.start(clock.now_s);
+  CHECK(sim.holding());  // no command yet
   CHECK(c.hold_engagements == 1);
-  CHECK(c.max_hold_delay_s == Approx(now - last_accept));
-  const std::int64_t first_hold_seq = sim.seq();
-  // A late answer to a state from before the hold (still among the last K)
-  // does not release it.
-  CHECK(send(sim, encode_command(first_hold_seq - 1), now) == CommandVerdict::kStale);
+
+  // Commands answering every state (the first releases the start's hold),
+  // each arriving 0.2 ms after its state: no hold from the second substep on.
+  double last_accept = 0.0;
+  for (int k = 0; k < 5; ++k) {
+    last_accept = clock.now_s + 0.0002;
+    REQUIRE(send(sim, encode_command(sim.seq(), {1.0, 1.0}), last_accept) == CommandVerdict::kAccepted);
+    clock.period(sim);
+    CHECK((out.last().flags & kHoldFlag) == 0);
+    CHECK(out.last().tau_measured[0] == 1.0);
+  }
+  CHECK(c.hold_engagements == 1);
+  const std::int64_t hold_substeps_at_start = c.hold_substeps;
+  CHECK(hold_substeps_at_start == 1);  // the first substep, fixed before any command
+
+  // The commands stop: the hold engages at the first substep start more
+  // than the timeout after the last acceptance, not before.
+  while (!sim.holding()) {
+    REQUIRE(clock.now_s - last_accept < 0.1);
+    const bool published = clock.substep(sim);
+    if (published) CHECK(out.last().tau_measured[0] == 1.0);  // the command still held
+  }
+  CHECK(clock.now_s - last_accept > 0.05);
+  CHECK(clock.now_s - kSubstep_s - last_accept <= 0.05);
+  CHECK(c.hold_engagements == 2);
+  CHECK(c.max_hold_delay_s == Approx(clock.now_s - last_accept));
+  CHECK(c.max_hold_delay_s <= settings.command_timeout_s + kSubstep_s);
+  // The state published next is the first of the hold; a late answer to
+  // the one before it (still among the last K) does not release it.
+  const std::int64_t before_hold_seq = sim.seq();
+  const std::int64_t hold_substeps_at_engagement = c.hold_substeps;
+  int held_substeps = 1;
+  while (!clock.substep(sim)) ++held_substeps;
+  CHECK((out.last().flags & kHoldFlag) != 0);
+  CHECK(send(sim, encode_command(before_hold_seq), clock.now_s) == CommandVerdict::kStale);
   CHECK(c.ignored(CommandVerdict::kStale) == 1);
 
   // The hold brakes the arm: kinetic energy falls every period.
   double energy = planar_kinetic_energy(spec, out.last());
   for (int k = 0; k < 20; ++k) {
-    now += 0.01;
-    sim.realtime_step(now);
+    clock.period(sim);
     CHECK((out.last().flags & kHoldFlag) != 0);
     const double e = planar_kinetic_energy(spec, out.last());
     CHECK(e < energy);
     energy = e;
   }
-  CHECK(c.hold_periods == 21);
-  CHECK(sim.hold_time_s() == Approx(0.21));
+  held_substeps += 20 * kSubsteps;
+  CHECK(c.hold_substeps - hold_substeps_at_engagement == held_substeps);
+  CHECK(sim.hold_time_s() == Approx(kSubstep_s * static_cast<double>(c.hold_substeps)));
 
-  // An answer to a state from the hold releases it, from the next step on.
-  now += 0.01;
-  sim.realtime_step(now);
-  CHECK((out.last().flags & kHoldFlag) != 0);
-  REQUIRE(send(sim, encode_command(sim.seq(), {0.25, -0.5}), now + 0.001) == CommandVerdict::kAccepted);
-  now += 0.01;
-  sim.realtime_step(now);
+  // An answer to a state of the hold, arriving 3.5 ms into the period,
+  // releases it from the next substep start on: four substeps of hold (the
+  // three before it, the one during which it arrived), six of the command.
+  for (int i = 0; i < 3; ++i) clock.substep(sim);
+  REQUIRE(send(sim, encode_command(sim.seq(), {0.25, -0.5}), clock.now_s + 0.0005) == CommandVerdict::kAccepted);
+  const std::int64_t hold_substeps_before = c.hold_substeps;
+  clock.period(sim);
+  CHECK(c.hold_substeps - hold_substeps_before == 1);
   CHECK((out.last().flags & kHoldFlag) == 0);
   CHECK_FALSE(sim.holding());
   CHECK(out.last().tau_measured[0] == 0.25);
   CHECK(out.last().tau_measured[1] == -0.5);
-  CHECK(c.hold_engagements == 1);
+  CHECK(sim.last_applied_command().delay_substeps == 4);
+  CHECK(c.hold_engagements == 2);
+}
+
+TEST_CASE("A realtime command acts from the substep after the one it arrives in", "[sim]") {
+  RecordingPublisher out;
+  const auto spec = gpmpc::core::planar_joint_skill();
+  Simulator sim(world_for(spec), spec, settings_for(SimMode::kRealtime), out);
+  REQUIRE(sim.substeps_per_period() == kSubsteps);
+  REQUIRE(sim.substep_s() == kSubstep_s);
+  auto reference = reference_arm(spec);
+  const int arrival_substep = GENERATE(0, 1, 4, 8, 9);
+  CAPTURE(arrival_substep);
+  const std::array<double, 8> first = {2.0, -1.0};
+  const std::array<double, 8> second = {-3.0, 1.5};
+
+  RealtimeClock clock;
+  sim.start(clock.now_s);
+  // State 0 is answered 0.3 ms after it: its first substep holds (from
+  // rest, with the true gravity), the command acts from the second.
+  REQUIRE(send(sim, encode_command(0, first), clock.now_s + 0.0003) == CommandVerdict::kAccepted);
+  clock.period(sim);
+  const gpmpc::core::PlanarTwoLinkArm truth(world_for(spec).planar);
+  reference.integrate(truth.gravity_torques(reference.q()), 1);  // at rest: no damping term
+  reference.integrate(joint_vector(first), kSubsteps - 1);
+  const double published_s = clock.now_s;
+
+  // State 1 is answered during substep arrival_substep of the next period.
+  for (int i = 0; i < arrival_substep; ++i) CHECK_FALSE(clock.substep(sim));
+  const double arrival_s = clock.now_s + 0.0004;
+  REQUIRE(send(sim, encode_command(1, second), arrival_s) == CommandVerdict::kAccepted);
+  for (int i = arrival_substep; i < kSubsteps; ++i) CHECK(clock.substep(sim) == (i == kSubsteps - 1));
+  reference.integrate(joint_vector(first), arrival_substep + 1);
+  reference.integrate(joint_vector(second), kSubsteps - arrival_substep - 1);
+
+  const arm_state_t& s = out.last();
+  CHECK(s.seq == 2);
+  CHECK(s.q[0] == reference.q()(0));
+  CHECK(s.q[1] == reference.q()(1));
+  CHECK(s.qd[0] == reference.qd()(0));
+  CHECK(s.qd[1] == reference.qd()(1));
+  // tau_measured: the torque of the period's last substep.
+  const std::array<double, 8>& last = arrival_substep == kSubsteps - 1 ? first : second;
+  CHECK(s.tau_measured[0] == last[0]);
+  CHECK(s.tau_measured[1] == last[1]);
+
+  // Delays: 1 substep for the first command, arrival_substep + 1 for the
+  // second (1 ms substeps: ceil(latency / 1 ms)); latencies on the injected clock.
+  const auto& delays = sim.command_delay_substeps();
+  CHECK(delays.total == 2);  // for the last arrival substep: about to act, from the next period's first
+  CHECK(delays.counts[1] == (arrival_substep == 0 ? 2 : 1));
+  CHECK(delays.counts[static_cast<std::size_t>(arrival_substep + 1)] >= 1);
+  CHECK(delays.max == arrival_substep + 1);
+  CHECK(sim.last_applied_command().state_seq == 1);
+  CHECK(sim.last_applied_command().delay_substeps == std::ceil((arrival_s - published_s) / kSubstep_s));
+  const auto& latency = sim.command_latency();
+  CHECK(latency.count() == 2);
+  CHECK(latency.max_us() == Approx(1e6 * (arrival_s - published_s)));
+  CHECK(sim.counters().late_commands == 0);
 }
 
 TEST_CASE("Realtime counts a command that misses its release point as late", "[sim]") {
@@ -414,28 +515,29 @@ TEST_CASE("Realtime counts a command that misses its release point as late", "[s
   const auto spec = gpmpc::core::planar_joint_skill();
   Simulator sim(world_for(spec), spec, settings_for(SimMode::kRealtime), out);
   const auto& c = sim.counters();
-  double now = 0.0;
-  sim.start(now);
+  RealtimeClock clock;
+  sim.start(clock.now_s);
   // Answers within their period: on time.
   for (int k = 0; k < 3; ++k) {
-    REQUIRE(send(sim, encode_command(sim.seq(), {0.5, 0.5}), now + 0.003) == CommandVerdict::kAccepted);
-    now += 0.01;
-    sim.realtime_step(now);
+    REQUIRE(send(sim, encode_command(sim.seq(), {0.5, 0.5}), clock.now_s + 0.0003) == CommandVerdict::kAccepted);
+    clock.period(sim);
   }
   CHECK(c.late_commands == 0);
   // The answer to seq s arrives after state s + 1 was published: accepted
-  // (still recent), counted late, and applied over the period after s + 1.
+  // (still recent), counted late, and acting from the second substep after
+  // s + 1: 11 substeps after its own state.
   const std::int64_t answered = sim.seq();
-  now += 0.01;
-  sim.realtime_step(now);
-  REQUIRE(send(sim, encode_command(answered, {-0.75, 0.25}), now + 0.001) == CommandVerdict::kAccepted);
+  clock.period(sim);
+  REQUIRE(send(sim, encode_command(answered, {-0.75, 0.25}), clock.now_s + 0.0003) == CommandVerdict::kAccepted);
   CHECK(c.late_commands == 1);
   CHECK(out.last().tau_measured[0] == 0.5);
-  now += 0.01;
-  sim.realtime_step(now);
+  clock.period(sim);
   CHECK(out.last().tau_measured[0] == -0.75);
+  CHECK(sim.last_applied_command().state_seq == answered);
+  CHECK(sim.last_applied_command().delay_substeps == kSubsteps + 1);
+  CHECK(sim.command_delay_substeps().max == kSubsteps + 1);
   // Back on time: the count stays.
-  REQUIRE(send(sim, encode_command(sim.seq(), {0.5, 0.5}), now + 0.003) == CommandVerdict::kAccepted);
+  REQUIRE(send(sim, encode_command(sim.seq(), {0.5, 0.5}), clock.now_s + 0.0003) == CommandVerdict::kAccepted);
   CHECK(c.late_commands == 1);
   CHECK(c.commands_accepted == 5);
 }
@@ -444,10 +546,14 @@ TEST_CASE("Realtime starts in the hold until a command arrives", "[sim]") {
   RecordingPublisher out;
   const auto spec = gpmpc::core::planar_joint_skill();
   Simulator sim(world_for(spec), spec, settings_for(SimMode::kRealtime), out);
-  sim.start(0.0);
-  for (int k = 1; k <= 30; ++k) sim.realtime_step(0.01 * k);
+  RealtimeClock clock;
+  sim.start(clock.now_s);
+  for (int k = 1; k <= 30; ++k) clock.period(sim);
   CHECK(sim.counters().hold_engagements == 1);
-  CHECK(sim.counters().hold_periods == 30);
+  CHECK(sim.counters().hold_substeps == 300);
+  CHECK(sim.hold_time_s() == Approx(0.3));
+  CHECK(sim.command_delay_substeps().total == 0);
+  CHECK(sim.command_delay_substeps().percentile(50.0) == -1);
   // From rest, the hold with the true gravity keeps the arm exactly still.
   const arm_state_t& s = out.last();
   CHECK((s.flags & kHoldFlag) != 0);
@@ -486,6 +592,30 @@ TEST_CASE("Torque is saturated at the configured limits and flagged", "[sim]") {
   CHECK(sim.counters().saturated_periods == 2);
 }
 
+TEST_CASE("Realtime flags a period as saturated when any of its substeps was clipped", "[sim]") {
+  RecordingPublisher out;
+  auto spec = gpmpc::core::planar_joint_skill();
+  spec.torque_min_nm = {-10.0, -10.0};
+  spec.torque_max_nm = {10.0, 10.0};
+  Simulator sim(world_for(spec), spec, settings_for(SimMode::kRealtime), out);
+  RealtimeClock clock;
+  sim.start(clock.now_s);
+  REQUIRE(send(sim, encode_command(0, {30.0, 0.0}), clock.now_s) == CommandVerdict::kAccepted);
+  clock.period(sim);
+  CHECK((out.last().flags & kSaturatedFlag) != 0);
+  CHECK(out.last().tau_measured[0] == 10.0);
+  // Within the limits from the sixth substep on: the period is still flagged,
+  // tau_measured is the last substep's.
+  for (int i = 0; i < 4; ++i) clock.substep(sim);
+  REQUIRE(send(sim, encode_command(1, {5.0, 0.0}), clock.now_s) == CommandVerdict::kAccepted);
+  clock.period(sim);
+  CHECK((out.last().flags & kSaturatedFlag) != 0);
+  CHECK(out.last().tau_measured[0] == 5.0);
+  clock.period(sim);
+  CHECK((out.last().flags & kSaturatedFlag) == 0);
+  CHECK(sim.counters().saturated_periods == 2);
+}
+
 TEST_CASE("The hold torque is saturated too", "[sim]") {
   RecordingPublisher out;
   auto spec = gpmpc::core::planar_joint_skill();
@@ -493,8 +623,9 @@ TEST_CASE("The hold torque is saturated too", "[sim]") {
   spec.torque_min_nm = {-1.0, -1.0};
   spec.torque_max_nm = {1.0, 1.0};
   Simulator sim(world_for(spec), spec, settings_for(SimMode::kRealtime), out);
-  sim.start(0.0);
-  sim.realtime_step(0.01);
+  RealtimeClock clock;
+  sim.start(clock.now_s);
+  clock.period(sim);
   const arm_state_t& s = out.last();
   CHECK(s.flags == (kHoldFlag | kSaturatedFlag));
   CHECK(std::abs(s.tau_measured[0]) == 1.0);
@@ -565,18 +696,27 @@ TEST_CASE("The step path allocates nothing", "[sim][alloc]") {
     CHECK(v2 == CommandVerdict::kDuplicate);
     CHECK(v3 == CommandVerdict::kDecodeFailure);
   }
-  SECTION("realtime: held command, then the damped hold") {
+  SECTION("realtime substeps: the start's hold, a command mid-period, publication, the timeout's hold") {
     Simulator sim(world_for(wam4_spec()), wam4_spec(), settings_for(SimMode::kRealtime), out);
     sim.start(0.0);
     const Payload command = encode_command(0, {1.0, 2.0, 0.5, 0.1}, 4);
+    const Payload next = encode_command(1, {1.5, 2.0, 0.5, 0.1}, 4);
+    int published = 0;
     gpmpc::test::NoAllocationGuard guard;
-    const CommandVerdict v = send(sim, command, 0.001);
-    sim.realtime_step(0.01);
-    sim.realtime_step(0.2);  // timed out: hold
+    for (int i = 1; i <= 3; ++i) published += sim.realtime_substep(0.001 * i) ? 1 : 0;
+    const CommandVerdict v1 = send(sim, command, 0.0035);
+    for (int i = 4; i <= 14; ++i) published += sim.realtime_substep(0.001 * i) ? 1 : 0;
+    const CommandVerdict v2 = send(sim, next, 0.0145);
+    for (int i = 15; i <= 20; ++i) published += sim.realtime_substep(0.001 * i) ? 1 : 0;
+    for (int i = 1; i <= 10; ++i) published += sim.realtime_substep(0.2 + 0.001 * i) ? 1 : 0;  // timed out: hold
     const auto n = guard.stop();
     REQUIRE(n == 0);
-    CHECK(v == CommandVerdict::kAccepted);
+    CHECK(v1 == CommandVerdict::kAccepted);
+    CHECK(v2 == CommandVerdict::kAccepted);
+    CHECK(published == 3);
     CHECK(sim.holding());
+    CHECK(sim.command_delay_substeps().total == 2);
+    CHECK(sim.command_latency().count() == 2);
   }
   CHECK(out.failures == 0);
 }

@@ -55,12 +55,13 @@ class SimulatedArm {
   // of them are one step(), for a caller that watches every substep.
   virtual void substep(const JointArray& tau_nm) noexcept = 0;
 
-  // One control period of damped hold, recomputed at every integration
-  // substep (a driver holds at its servo rate, not at the command rate):
+  // One integration substep of damped hold (a driver holds at its servo
+  // rate, not at the command rate; held over a whole 10 ms period the
+  // damping of a light joint would be unstable):
   //   τ = clamp(g(q) − K_d q̇, limits),  K_d = damping_nms on every joint,
-  // g the true gravity torque. Writes the torque of the last substep;
-  // returns whether any substep's torque was clipped.
-  virtual bool hold_step(double damping_nms, const TorqueLimits& limits, JointArray& last_tau_nm) noexcept = 0;
+  // g the true gravity torque at the substep's start. Writes the torque
+  // applied; returns whether it was clipped.
+  virtual bool hold_substep(double damping_nms, const TorqueLimits& limits, JointArray& tau_nm) noexcept = 0;
 
   virtual const JointArray& q_rad() const noexcept = 0;
   virtual const JointArray& qd_radps() const noexcept = 0;

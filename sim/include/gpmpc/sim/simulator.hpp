@@ -6,8 +6,8 @@
 // Protocol (sim/README.md):
 //   - ARM_STATE: utime = simulated time since start, µs (both modes); seq
 //     from 0, +1 per newly integrated state; q, qd; tau_measured = the torque
-//     applied over the last period (after saturation; in the hold, that of
-//     the last integration substep); flags DAMPED_HOLD, TORQUE_SATURATED,
+//     of the period's last integration substep (after saturation); flags
+//     DAMPED_HOLD, TORQUE_SATURATED (any substep of the period clipped),
 //     LOCK_STEP.
 //   - ARM_COMMAND is accepted only if it decodes, num_joints matches, the
 //     used tau entries are finite, its state_seq is one of the last K
@@ -19,11 +19,15 @@
 //     only answer k) is held for exactly one control period, then state k+1
 //     is published. Nothing else advances the arm, so a run is a function of
 //     the commands alone.
-//   - Realtime: each realtime_step() integrates one period with the newest
-//     accepted command held. If none was accepted for longer than
-//     command_timeout_s (or none yet), the period is integrated in damped
-//     hold instead, until a command answering a state published since the
-//     hold began is accepted.
+//   - Realtime: each realtime_substep(now) integrates the substep (sim_step_s)
+//     that ends at now with the torque fixed at its start: the newest command
+//     accepted before that, so a command accepted during substep i (between
+//     calls i - 1 and i) acts from substep i + 1. Every substeps_per_period()
+//     substeps the state is published. If no command was accepted for longer
+//     than command_timeout_s (or none yet), checked at each substep start,
+//     the substeps are integrated in damped hold instead, until a command
+//     answering a state published since the hold began is accepted; the run
+//     starts in the hold, begun with state 0.
 //
 // Every call after construction is noexcept and allocates nothing.
 #pragma once
@@ -37,6 +41,7 @@
 
 #include "gpmpc/core/model/damped_hold.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/core/timing/latency_histogram.hpp"
 #include "gpmpc/sim/simulated_arm.hpp"
 
 namespace gpmpc::sim {
@@ -76,11 +81,11 @@ struct SimulatorCounters {
   std::int64_t late_commands = 0;
   std::array<std::int64_t, kIgnoreCauseCount> commands_ignored{};  // by cause, see ignored()
   std::int64_t hold_engagements = 0;
-  std::int64_t hold_periods = 0;       // periods integrated in damped hold
-  std::int64_t saturated_periods = 0;  // periods whose torque was clipped
+  std::int64_t hold_substeps = 0;      // integration substeps in damped hold
+  std::int64_t saturated_periods = 0;  // periods with a clipped substep
   // Realtime: the longest time from the last accepted command (or start) to
   // a hold engaging, on the injected clock, s. At most the timeout plus one
-  // period when steps run on time.
+  // substep when substeps run on time.
   double max_hold_delay_s = 0.0;
   // State publication to command acceptance, on the injected clock, s.
   double command_latency_sum_s = 0.0;
@@ -88,6 +93,30 @@ struct SimulatorCounters {
 
   std::int64_t ignored(CommandVerdict cause) const noexcept;
   std::int64_t ignored_total() const noexcept;
+};
+
+// For each accepted command that was applied: how many integration
+// substeps after the publication of the state it answers it first acted
+// (0: from the first substep after that publication, as in lockstep; a
+// realtime command that arrives d s after its state acts from substep
+// ceil(d / sim_step_s), or later if the sim woke late). A command replaced
+// by a newer one before the next substep never acts and is not counted.
+struct DelaySubstepCounts {
+  static constexpr int kMaxCounted = 63;  // delays above it share the last bin
+  std::array<std::int64_t, kMaxCounted + 1> counts{};
+  std::int64_t total = 0;
+  std::int64_t max = -1;  // exact; -1 before the first
+
+  void record(std::int64_t delay_substeps) noexcept;
+  // The smallest delay with at least p % of the counts at or below it
+  // (kMaxCounted for the last bin); -1 when empty.
+  std::int64_t percentile(double p) const noexcept;
+};
+
+// The command most recently applied for the first time.
+struct AppliedCommand {
+  std::int64_t state_seq = -1;       // the state it answers; -1: none yet
+  std::int64_t delay_substeps = -1;  // substeps from that state's publication to its first one
 };
 
 // Where encoded ARM_STATE messages go (LCM in the process, a recorder in
@@ -119,9 +148,13 @@ class Simulator {
   // (lockstep).
   CommandVerdict on_command(const void* data, int size, double now_s) noexcept;
 
-  // Realtime: integrates one control period (held command or damped hold)
-  // and publishes the new state. No effect in lockstep.
-  void realtime_step(double now_s) noexcept;
+  // Realtime: integrates one integration substep (sim_step_s), ending at
+  // now_s, with the torque fixed when the previous one ended (the damped
+  // hold or the command accepted before that), and, when that completes a
+  // control period, publishes the new state and returns true. Then fixes
+  // the next substep's torque from what was accepted by now_s. Returns
+  // false otherwise, and does nothing in lockstep.
+  bool realtime_substep(double now_s) noexcept;
 
   // Lockstep: if a command answering the current state was accepted,
   // integrates one period with it, publishes the new state and returns
@@ -135,6 +168,13 @@ class Simulator {
 
   const gpmpc::arm_state_t& state() const noexcept { return state_; }  // the last published
   const SimulatorCounters& counters() const noexcept { return counters_; }
+  // Per accepted command: its state's publication to its arrival (the
+  // on_command time), µs.
+  const core::LatencyHistogram& command_latency() const noexcept { return command_latency_; }
+  const DelaySubstepCounts& command_delay_substeps() const noexcept { return delay_substeps_; }
+  const AppliedCommand& last_applied_command() const noexcept { return last_applied_; }
+  int substeps_per_period() const noexcept { return substeps_per_period_; }
+  double substep_s() const noexcept { return substep_s_; }
   const SimulatorSettings& settings() const noexcept { return settings_; }
   bool holding() const noexcept { return holding_; }
   std::int64_t seq() const noexcept { return state_.seq; }
@@ -150,6 +190,10 @@ class Simulator {
   static constexpr int kPublishTimeRing = 64;  // >= the largest K accepted
 
   void publish_new_state(const JointArray& applied_nm, bool saturated, double now_s) noexcept;
+  void update_hold(double now_s) noexcept;
+  // Records the delay of the newest accepted command when the next substep
+  // (or lockstep period) is its first.
+  void note_first_application() noexcept;
 
   SimulatorSettings settings_;
   StatePublisher& publisher_;
@@ -157,6 +201,8 @@ class Simulator {
   int num_joints_ = 0;
   TorqueLimits limits_;
   std::int64_t period_us_ = 0;
+  int substeps_per_period_ = 1;
+  double substep_s_ = 0.0;
 
   gpmpc::arm_state_t state_{};
   gpmpc::arm_command_t command_{};  // decode target
@@ -166,15 +212,22 @@ class Simulator {
 
   bool started_ = false;
   JointArray command_tau_nm_{};  // the accepted command, unclipped
+  JointArray active_tau_nm_{};   // realtime: the command the next substep integrates, unclipped
   bool has_command_ = false;
-  bool command_pending_ = false;  // lockstep
+  bool command_pending_ = false;    // lockstep
+  bool command_unapplied_ = false;  // accepted, not yet integrated
   std::int64_t last_accepted_state_seq_ = -1;
   double last_accept_s_ = 0.0;
   double start_s_ = 0.0;
   bool holding_ = false;
   std::int64_t hold_first_seq_ = 0;  // first state published in the current hold
+  int substep_in_period_ = 0;        // realtime: substeps integrated since the last publication
+  bool period_saturated_ = false;    // realtime: a substep of this period was clipped
 
   SimulatorCounters counters_;
+  core::LatencyHistogram command_latency_;
+  DelaySubstepCounts delay_substeps_;
+  AppliedCommand last_applied_;
 };
 
 }  // namespace gpmpc::sim
