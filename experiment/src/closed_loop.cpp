@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <string>
 
 #include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/core/skill/skill_controller.hpp"
@@ -38,6 +39,11 @@ ClosedLoopRun run_closed_loop(const Experiment& e, const ClosedLoopOptions& opti
   // The simulated arm of the simulator process, with its saturation rule.
   const std::unique_ptr<sim::SimulatedArm> arm = sim::make_simulated_arm(e.world, spec.period_s);
   const sim::TorqueLimits torque_limits = sim::torque_limits(spec);
+  const int delay = options.command_delay_substeps;
+  if (delay < 0 || delay >= arm->substeps_per_period())
+    throw core::SetupError("experiment " + e.name + ": command_delay_substeps must be in [0, " +
+                           std::to_string(arm->substeps_per_period()) + "), got " + std::to_string(delay));
+  run.command_delay_substeps = delay;
   arm->reset(sim::joint_array(spec.q0_rad, nq, 0.0, "q0_rad"), sim::joint_array(spec.qd0_radps, nq, 0.0, "qd0_radps"));
 
   const std::vector<Limit>& limits = e.metrics.limits;
@@ -61,7 +67,7 @@ ClosedLoopRun run_closed_loop(const Experiment& e, const ClosedLoopOptions& opti
   const int last_step = static_cast<int>(std::lround(spec.duration_s / spec.period_s));
   run.table.rows.reserve(static_cast<std::size_t>(last_step) + 1);
   Eigen::VectorXd q(nq), qd(nq);
-  sim::JointArray tau{}, applied{};
+  sim::JointArray tau{}, applied{}, previous{};
   const auto loop_start = Clock::now();
   for (int k = 0; k <= last_step; ++k) {
     const double t = k * spec.period_s;
@@ -96,10 +102,13 @@ ClosedLoopRun run_closed_loop(const Experiment& e, const ClosedLoopOptions& opti
     if (k < last_step) {
       for (int j = 0; j < nq; ++j) tau[static_cast<std::size_t>(j)] = out.torque_nm(j);
       sim::clip_torque(tau, torque_limits, nq, applied);
+      // Period 0 has no previous command to keep.
+      const int delayed = k == 0 ? 0 : delay;
       for (int s = 0; s < arm->substeps_per_period(); ++s) {
-        arm->substep(applied);
+        arm->substep(s < delayed ? previous : applied);
         check_limits();
       }
+      previous = applied;
     }
     if (options.progress && (k % std::max(1, options.progress_every) == 0 || k == last_step))
       options.progress(k, last_step + 1);
@@ -129,6 +138,8 @@ nlohmann::json make_summary(const Experiment& experiment, const RecordTable& tab
     summary["max_violation_1khz"] = run->max_violation_substeps;
     summary["setup_s"] = run->setup_s;
     summary["run_s"] = run->run_s;
+    // Only when set, so that the summaries of undelayed runs stay as they were.
+    if (run->command_delay_substeps != 0) summary["command_delay_substeps"] = run->command_delay_substeps;
   }
   return summary;
 }

@@ -1,10 +1,11 @@
 # The experiment runner's library: metrics on synthetic record tables, the
 # CSV round trip, the LCM log reader, the paper's planar experiments in
-# closed loop, summaries of a configuration's run, and the printed
+# closed loop and its command delay, summaries of a configuration's run, and the printed
 # configuration's round trip through a closed loop.
 gpmpc_add_test(test_experiment LABELS mpc SOURCES
   test_metrics.cpp
   test_closed_loop.cpp
+  test_command_delay.cpp
   test_lcm_log_records.cpp
   test_summary_fidelity.cpp
   test_config_round_trip.cpp

@@ -126,11 +126,12 @@ gpmpc::setup::SystemConfig load_experiment_config(const std::string& file, const
 }
 
 // One experiment into dir: loop, CSV, summary, plots.
-bool run_one(const ex::Experiment& e, const fs::path& dir, bool plot) {
+bool run_one(const ex::Experiment& e, const fs::path& dir, bool plot, int command_delay_substeps) {
   fs::create_directories(dir);
   std::fprintf(stderr, "gpmpc-experiment: %s%s -> %s\n", e.name.c_str(),
                e.spec.disturbance_observer ? " (observer)" : "", dir.string().c_str());
   ex::ClosedLoopOptions options;
+  options.command_delay_substeps = command_delay_substeps;
   options.progress = [](int step, int steps) {
     std::fprintf(stderr, "\r  step %d / %d", step + 1, steps);
     if (step + 1 == steps) std::fprintf(stderr, "\n");
@@ -154,14 +155,20 @@ int main(int argc, char** argv) {
     bool observer = false;
     bool plot = true;
     std::string config;
+    int command_delay_substeps = 0;
   };
   std::vector<std::pair<CLI::App*, std::string>> single;
   std::vector<std::unique_ptr<Common>> commons;
-  const auto add_common = [&](CLI::App* sub, bool with_observer) {
+  const auto add_common = [&](CLI::App* sub, bool with_observer, bool runs_loop) {
     commons.push_back(std::make_unique<Common>());
     Common* c = commons.back().get();
     sub->add_option("--out", c->out, "output folder (created)")->required();
     sub->add_flag("!--no-plot", c->plot, "write summary.json and log.csv only");
+    if (runs_loop)
+      sub->add_option("--command-delay-substeps", c->command_delay_substeps,
+                      "each command acts from this 1 kHz substep of its period, the previous one before it "
+                      "(gpmpc-sim's realtime delay model; default 0: the whole period)")
+          ->check(CLI::NonNegativeNumber);
     if (with_observer) {
       auto* observer =
           sub->add_flag("--observer", c->observer, "with the disturbance observer (offset-free; beyond the paper)");
@@ -176,17 +183,17 @@ int main(int argc, char** argv) {
     const std::string name = skill.name;
     CLI::App* sub = app.add_subcommand(name, std::string("paper ") + skill.description);
     single.emplace_back(sub, name);
-    single_options.push_back(add_common(sub, true));
+    single_options.push_back(add_common(sub, true, true));
   }
   CLI::App* all = app.add_subcommand("all",
                                      "every experiment, without and with the disturbance observer, "
                                      "into OUT/NAME and OUT/NAME-observer, plus comparison plots");
-  Common* all_options = add_common(all, false);
+  Common* all_options = add_common(all, false, true);
 
   CLI::App* summarise = app.add_subcommand("summarise",
                                            "summary.json, log.csv and plots from a record CSV (README.md) "
                                            "or from an lcm-logger log of a daemon + sim run");
-  Common* summarise_options = add_common(summarise, true);
+  Common* summarise_options = add_common(summarise, true, false);
   std::string summarise_name, summarise_log, summarise_lcm_log;
   ex::LcmChannels summarise_channels;
   summarise->add_option("experiment", summarise_name, "the experiment the log is of (or the base of --config)")
@@ -221,7 +228,7 @@ int main(int argc, char** argv) {
       const ex::Experiment e = c.config.empty()
                                    ? ex::paper_experiment(single[i].second, c.observer)
                                    : ex::experiment_from_config(load_experiment_config(c.config, single[i].second));
-      return run_one(e, c.out, c.plot) ? 0 : 1;
+      return run_one(e, c.out, c.plot, c.command_delay_substeps) ? 0 : 1;
     }
     if (all->parsed()) {
       bool ok = true;
@@ -229,7 +236,7 @@ int main(int argc, char** argv) {
       for (bool observer : {false, true})
         for (const std::string& name : ex::paper_experiment_names())
           ok = run_one(ex::paper_experiment(name, observer), root / (observer ? name + "-observer" : name),
-                       all_options->plot) &&
+                       all_options->plot, all_options->command_delay_substeps) &&
                ok;
       if (all_options->plot) {
         ok = run_plotter({"--compare", (root / "planar-task").string(), (root / "planar-task-vel100").string(), "--out",

@@ -2,10 +2,11 @@
 // (no LCM): controller at 1/Δt (100 Hz), the world's true arm the
 // simulator process's (sim::SimulatedArm: RK4 at world.sim_step_s, 1 kHz),
 // the torque saturated by the simulator's rule (sim::clip_torque, at the
-// spec's limits) and held over each period. The controller predicts with
-// the skill's model (the world's arm with its model error); only the
-// simulated arm uses the true parameters. Every experiment, planar and
-// LASA, runs here.
+// spec's limits) and held over each period, or, with a command delay of d
+// substeps, from substep d of it on (gpmpc-sim's delay model). The
+// controller predicts with the skill's model (the world's arm with its
+// model error); only the simulated arm uses the true parameters. Every
+// experiment, planar and LASA, runs here.
 #pragma once
 
 #include <functional>
@@ -39,6 +40,13 @@ struct ClosedLoopOptions {
   // Called every progress_every steps and at the end (step, total steps).
   std::function<void(int step, int steps)> progress;
   int progress_every = 100;
+  // The command of each period acts from this integration substep on; the
+  // d substeps before it keep the previous period's (clipped) torque, as
+  // gpmpc-sim in realtime when the answer arrives d - 1 to d substeps after
+  // its state (sim/README.md, "Delay model"). Period 0 has no previous
+  // command: its command acts from substep 0. 0 (the default): the whole
+  // period, as gpmpc-sim in lockstep. In [0, substeps per period).
+  int command_delay_substeps = 0;
 };
 
 struct ClosedLoopRun {
@@ -46,8 +54,9 @@ struct ClosedLoopRun {
   // Limit violations of the simulated state at every integrator substep
   // (1 kHz), per MetricsSpec limit: what the 100 Hz samples may miss.
   nlohmann::json max_violation_substeps = nlohmann::json::object();
-  double setup_s = 0.0;  // GP training, schedules, controller
-  double run_s = 0.0;    // the loop, wall clock
+  double setup_s = 0.0;            // GP training, schedules, controller
+  double run_s = 0.0;              // the loop, wall clock
+  int command_delay_substeps = 0;  // the option it ran with
 };
 
 // Runs the skill from its start state for duration_s (steps 0 … duration/Δt,
@@ -59,7 +68,8 @@ ClosedLoopRun run_closed_loop(const Experiment& experiment, const ClosedLoopOpti
 void fill_reference(const Experiment& experiment, RecordTable& table);
 
 // summary.json: the description, the metrics of the table, and (when
-// given) the substep violations and run times.
+// given) the substep violations, run times and, when not 0, the command
+// delay (command_delay_substeps).
 nlohmann::json make_summary(const Experiment& experiment, const RecordTable& table, const ClosedLoopRun* run = nullptr);
 
 }  // namespace gpmpc::experiment

@@ -25,7 +25,7 @@ struct StepRecord {
   int step = 0;                      // control step k
   double t_s = 0.0;                  // skill time t_k = k Δt
   Eigen::VectorXd q_rad, qd_radps;   // nq, measured state fed to the controller
-  Eigen::VectorXd tau_nm;            // nq, torque applied over [t_k, t_k + Δt)
+  Eigen::VectorXd tau_nm;            // nq, the command for [t_k, t_k + Δt) (acting from substep d)
   Eigen::VectorXd y, yd;             // ny, true outputs and rates (rad, rad/s or m, m/s)
   Eigen::VectorXd y_ref, yd_ref;     // ny, the demonstrated reference and its rate
   Eigen::VectorXd gp_mean, gp_std;   // ny, GP posterior (latent) mean and std at t_k
