@@ -73,9 +73,8 @@ void log_summary(const ControlLoop& loop, const LogRing& ring) {
   spdlog::info(
       "compute (state in to command out) over {} steps: min {:.1f} us, mean {:.1f} us, max {:.1f} us, stdev {:.1f} us",
       s.count(), s.min_us(), s.mean_us(), s.max_us(), s.stdev_us());
-  spdlog::info(
-      "overruns: {}, missed release points: {}, late answers: {}, superseded states: {}, QP not optimal: {}",
-      c.overruns, c.missed_release_points, c.late_answers, c.superseded_states, c.qp_not_optimal);
+  spdlog::info("overruns: {}, missed release points: {}, late answers: {}, superseded states: {}, QP not optimal: {}",
+               c.overruns, c.missed_release_points, c.late_answers, c.superseded_states, c.qp_not_optimal);
   std::string rejected;
   for (RejectCause cause : kAllRejectCauses)
     rejected += (rejected.empty() ? "" : ", ") + std::string(to_string(cause)) + " " +
@@ -144,8 +143,8 @@ void write_timing_csv(const std::string& path, const CycleTimingLog& timing) {
   std::ofstream out(path);
   out << "state_seq,received_ns,decoded_ns,step_start_ns,stepped_ns,encoded_ns,published_ns\n";
   for (const CycleTiming& r : timing.rows())
-    out << r.state_seq << ',' << r.received_ns << ',' << r.decoded_ns << ',' << r.step_start_ns << ','
-        << r.stepped_ns << ',' << r.encoded_ns << ',' << r.published_ns << '\n';
+    out << r.state_seq << ',' << r.received_ns << ',' << r.decoded_ns << ',' << r.step_start_ns << ',' << r.stepped_ns
+        << ',' << r.encoded_ns << ',' << r.published_ns << '\n';
   if (!out) spdlog::error("--timing-csv: cannot write {}", path);
   if (timing.dropped() > 0)
     spdlog::warn("--timing-csv: {} cycles past --timing-capacity were not recorded", timing.dropped());
@@ -175,15 +174,31 @@ int run(const Options& o) {
                config.skill.name, controller->num_joints(), controller->num_outputs(), controller->horizon(),
                config.skill.duration_s, setup_s);
 
+  // The log thread first: it must not inherit SCHED_FIFO. LCM's receive
+  // thread after --realtime: it must, or each state would wait for a thread
+  // of normal priority to be scheduled before the loop hears of it.
+  LogRing ring;
+  LogWriter writer(ring);
+  bool realtime = false;
+  if (o.realtime) {
+    const int priority = std::clamp(o.priority, 1, 90);
+    if (priority != o.priority) spdlog::warn("--priority {} clamped to {}", o.priority, priority);
+    const RealtimeResult entered = enter_realtime(priority);
+    for (const std::string& w : entered.warnings) spdlog::warn("--realtime: {}", w);
+    if (entered.fifo_scheduling) spdlog::info("--realtime: SCHED_FIFO priority {}", priority);
+    // FLAG_REALTIME is reported only when both mlockall and SCHED_FIFO took.
+    realtime = entered.ok();
+  }
+
   LcmPort port(config.run.lcm_url);
   MonotonicClock clock;
-  LogRing ring;
   LoopOptions loop_options;
   loop_options.trigger = o.clocked ? Trigger::kClock : Trigger::kState;
   loop_options.lockstep = o.lockstep;
   loop_options.answer_deadline_s = o.answer_deadline_us * 1e-6;
   loop_options.status_every = o.status_every;
   loop_options.repeat_after_s = o.repeat_after_s;
+  loop_options.realtime = realtime;
   // Reserved now, so that recording never allocates.
   CycleTimingLog timing(o.timing_csv.empty() ? 0 : static_cast<std::size_t>(o.timing_capacity));
   ControlLoop loop(config, std::move(controller), port, clock, loop_options, &ring,
@@ -196,19 +211,6 @@ int run(const Options& o) {
                : o.clocked ? "real time, clock-triggered"
                            : "real time, state-triggered",
                1.0 / loop.period_s());
-
-  // The log thread first: it must not inherit SCHED_FIFO.
-  LogWriter writer(ring);
-  if (o.realtime) {
-    const int priority = std::clamp(o.priority, 1, 90);
-    if (priority != o.priority) spdlog::warn("--priority {} clamped to {}", o.priority, priority);
-    const RealtimeResult entered = enter_realtime(priority);
-    for (const std::string& w : entered.warnings) spdlog::warn("--realtime: {}", w);
-    if (entered.fifo_scheduling) spdlog::info("--realtime: SCHED_FIFO priority {}", priority);
-    loop_options.realtime = entered.ok();
-  }
-  // FLAG_REALTIME is reported only when both mlockall and SCHED_FIFO took.
-  if (loop_options.realtime) loop.set_realtime(true);
   install_stop_signal_handlers();
 
   LatencyHistogram wake_lateness;
@@ -226,8 +228,7 @@ int run(const Options& o) {
     spdlog::info("wake-up lateness over {} {}: p50 {:.0f} us, p99 {:.0f} us, max {:.1f} us", wake_lateness.count(),
                  o.clocked ? "release points" : "timed wake-ups", wake_lateness.percentile_us(50),
                  wake_lateness.percentile_us(99), wake_lateness.max_us());
-  if (!o.stats_json.empty())
-    write_stats_json(o.stats_json, loop, wake_lateness, ring, loop_options, timing.dropped());
+  if (!o.stats_json.empty()) write_stats_json(o.stats_json, loop, wake_lateness, ring, loop_options, timing.dropped());
   if (!o.timing_csv.empty()) write_timing_csv(o.timing_csv, timing);
   return 0;
 }

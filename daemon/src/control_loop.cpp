@@ -97,6 +97,7 @@ ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core
     s.seq = -1;
     s.utime = -1;
   }
+  last_step_ns_ = clock_.now_ns();  // the first wait for a state is a period long
   command_buffer_.resize(static_cast<std::size_t>(command_.getEncodedSize()));
   status_buffer_.resize(static_cast<std::size_t>(status_.getEncodedSize()));
 }
@@ -117,6 +118,7 @@ void ControlLoop::warm_up() {
   compute_.window();
   command_ = arm_command_t{};
   status_ = controller_status_t{};
+  last_step_ns_ = clock_.now_ns();
 }
 
 void ControlLoop::log(LogEvent event, std::int64_t a, std::int64_t b, double x) noexcept {
@@ -176,8 +178,8 @@ void ControlLoop::add_missed_release_points(std::int64_t n) noexcept {
 }
 
 std::int64_t ControlLoop::next_watchdog_ns() const noexcept {
-  const bool fresh = have_state_ && !bad_state_pending_ && mode_ != DaemonMode::kSafeHold &&
-                     mode_ != DaemonMode::kWaitingForState;
+  const bool fresh =
+      have_state_ && !bad_state_pending_ && mode_ != DaemonMode::kSafeHold && mode_ != DaemonMode::kWaitingForState;
   if (fresh) return state_receive_ns_ + timeout_ns_;
   return last_step_ns_ + period_ns_;
 }

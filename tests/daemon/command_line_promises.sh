@@ -161,13 +161,15 @@ import json, sys
 path, mode, conditions = sys.argv[1], sys.argv[2], sys.argv[3:]
 s = json.load(open(path))
 counters = ["steps", "controller_steps", "hold_steps", "commands", "statuses", "overruns", "deadline_misses",
+            "missed_release_points", "late_answers", "superseded_states", "timing_rows_dropped",
             "qp_not_optimal", "repetitions", "watchdog_trips", "sessions", "states_republished",
             "republished_answers", "log_records_dropped"]
+distributions = ["wake_lateness_us", "compute_us", "decode_us", "step_us", "encode_us", "publish_us"]
 causes = ["non_finite", "joint_count", "seq_stale", "seq_duplicate", "seq_replayed", "time_jump", "decode_failure"]
-missing = [k for k in ["mode", "realtime_scheduling", "period_s", "skill_time_s", "wake_lateness_us",
-                       "compute_us", "states_rejected"] + counters if k not in s]
+missing = [k for k in ["mode", "trigger", "realtime_scheduling", "period_s", "skill_time_s",
+                       "states_rejected"] + distributions + counters if k not in s]
 missing += ["states_rejected." + c for c in causes if c not in s.get("states_rejected", {})]
-for name in ("wake_lateness_us", "compute_us"):
+for name in distributions:
     d = s.get(name, {})
     if d.get("count", 0) > 0:
         missing += ["%s.%s" % (name, k) for k in ("p50", "p99", "max", "mean") if k not in d]
@@ -176,7 +178,7 @@ if missing:
 bad = [k for k in counters if not (isinstance(s[k], int) and s[k] >= 0)]
 bad += ["states_rejected." + c for c in causes if not (isinstance(s["states_rejected"][c], int)
                                                         and s["states_rejected"][c] >= 0)]
-for name in ("wake_lateness_us", "compute_us"):
+for name in distributions:
     d = s[name]
     if d["count"] > 0 and not (0 <= d["p50"] <= d["p99"] <= d["max"] and 0 <= d["mean"] <= d["max"]):
         bad.append("%s: p50 %s, p99 %s, max %s, mean %s" % (name, d["p50"], d["p99"], d["max"], d["mean"]))
@@ -192,22 +194,26 @@ if bad:
 EOF
 }
 # Lock-step, on states 0 .. 50: one controller step each, skill time from
-# the last state's utime, no wake-up lateness (it steps on arrival),
-# nothing rejected. Stopped after the sim, it may have tripped its
-# watchdog once and held since: a command and a compute time per
-# controller or hold step, a status per step.
+# the last state's utime, wake-up lateness only for the watchdog's timed
+# wake-ups (one per step without a state), nothing rejected, no deadline.
+# Stopped after the sim, it may have tripped its watchdog once and held
+# since: a command and a compute time per controller or hold step, the
+# parts per controller step, a status per step.
 check_stats "$work_dir/lockstep-stats.json" lockstep \
   's["controller_steps"] == 51' 's["commands"] == s["controller_steps"] + s["hold_steps"]' \
   's["compute_us"]["count"] == s["commands"]' 's["statuses"] == s["steps"]' \
+  's["decode_us"]["count"] == s["controller_steps"]' 's["step_us"]["count"] == s["commands"]' \
   's["watchdog_trips"] <= 1' '(s["hold_steps"] > 0) == (s["watchdog_trips"] == 1)' \
-  'abs(s["skill_time_s"] - 0.5) < 1e-9' 's["wake_lateness_us"]["count"] == 0' '"note" in s["wake_lateness_us"]' \
+  'abs(s["skill_time_s"] - 0.5) < 1e-9' 's["trigger"] == "state"' \
+  's["wake_lateness_us"]["count"] == s["steps"] - s["controller_steps"]' '"note" in s["wake_lateness_us"]' \
+  's["deadline_misses"] == 0' 's["wake_lateness_us"].get("max", 0) < 1e6' \
   's["sessions"] == 1' 'sum(s["states_rejected"].values()) == 0' 's["qp_not_optimal"] == 0' \
   's["repetitions"] == 0' 's["realtime_scheduling"] is False' ||
   fail "--stats-json after the lock-step run"
 
 # Real time, no simulator: the daemon waits for a state, stepping every
-# period; stopped once 20 of its statuses are heard. Every step woke at a
-# release point; nothing was computed, no state came.
+# period; stopped once 20 of its statuses are heard. Every step was a
+# timed wake-up; nothing was computed, no state came.
 status="$work_dir/rt-status.txt"
 timeout 90 "$probe" "$url" CONTROLLER_STATUS "$status" 80 &
 pids+=("$!")
@@ -220,7 +226,7 @@ wait "$daemon_pid" || fail "real-time run: gpmpc-daemon exited with $? on SIGTER
 check_stats "$work_dir/realtime-stats.json" realtime \
   's["steps"] >= 20' 's["wake_lateness_us"]["count"] == s["steps"]' 's["controller_steps"] == 0' \
   's["compute_us"]["count"] == 0' 's["commands"] == 0' 's["statuses"] == s["steps"]' 's["sessions"] == 0' \
-  's["skill_time_s"] == 0' 'sum(s["states_rejected"].values()) == 0' ||
+  's["skill_time_s"] == 0' 'sum(s["states_rejected"].values()) == 0' 's["wake_lateness_us"]["max"] < 1e6' ||
   fail "--stats-json after the real-time run"
 echo "ok --stats-json: the documented keys, values that fit a lock-step and a real-time run"
 

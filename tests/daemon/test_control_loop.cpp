@@ -819,8 +819,7 @@ TEST_CASE("state trigger: an answer past the deadline is counted, the compute ti
   std::int64_t cost_ns = 0;
   RecordingSink sink;
   CycleTimingLog timing(8);
-  ControlLoop loop(c,
-                   std::make_unique<SlowController>(gpmpc::core::make_skill_controller(c.skill), clock, cost_ns),
+  ControlLoop loop(c, std::make_unique<SlowController>(gpmpc::core::make_skill_controller(c.skill), clock, cost_ns),
                    sink, clock, LoopOptions{}, nullptr, &timing);
   loop.warm_up();
   const auto feed_and_step = [&](std::int64_t seq) {

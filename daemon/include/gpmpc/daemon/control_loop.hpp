@@ -119,7 +119,7 @@ struct LoopCounters {
   std::int64_t republished_answers = 0;
   std::int64_t sessions = 0;  // accepted-state sessions (1 + sender restarts)
   std::int64_t watchdog_trips = 0;
-  std::int64_t overruns = 0;  // steps whose compute time exceeded the period
+  std::int64_t overruns = 0;               // steps whose compute time exceeded the period
   std::int64_t missed_release_points = 0;  // clock trigger
   std::int64_t late_answers = 0;           // state trigger: past answer_deadline_s
   std::int64_t superseded_states = 0;      // accepted, replaced by a newer one before a step used it
@@ -131,8 +131,7 @@ class ControlLoop {
  public:
   // log and timing may be null.
   ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core::SkillController> controller, MessageSink& sink,
-              const Clock& clock, const LoopOptions& options, LogRing* log = nullptr,
-              CycleTimingLog* timing = nullptr);
+              const Clock& clock, const LoopOptions& options, LogRing* log = nullptr, CycleTimingLog* timing = nullptr);
 
   // One controller step at the start state and a full encode, so that every
   // lazy initialisation happens before the loop; then the controller is
