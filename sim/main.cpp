@@ -25,6 +25,7 @@
 #include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/core/timing/latency_histogram.hpp"
 #include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/realtime.hpp"
 #include "gpmpc/setup/stop_signals.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/sim/simulator.hpp"
@@ -236,6 +237,8 @@ struct Options {
   std::string timing_csv;
   std::int64_t timing_capacity = 360000;  // 1 h of states at 100 Hz
   bool verbose = false;
+  bool realtime = false;
+  int priority = 80;
 };
 
 struct LoopResult {
@@ -429,6 +432,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{100000000}))
       ->capture_default_str();
   app.add_flag("--verbose", o.verbose, "log the configuration and hold changes");
+  app.add_flag("--realtime", o.realtime,
+               "mlockall and SCHED_FIFO, as an arm driver runs (warns and goes on when not permitted)");
+  app.add_option("--priority", o.priority, "SCHED_FIFO priority under --realtime, clamped to [1, 90]")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   o.mode = mode_name == "lockstep" ? sim::SimMode::kLockstep : sim::SimMode::kRealtime;
 
@@ -446,6 +453,14 @@ int main(int argc, char** argv) {
     settings.hold_damping_nms = o.hold_damping_nms >= 0.0 ? o.hold_damping_nms : config.run.hold_damping_nms;
     settings.recent_states = o.recent_states;
 
+    // Before LCM: its receive thread inherits SCHED_FIFO, so that a command
+    // is read as soon as it arrives.
+    if (o.realtime) {
+      const int priority = std::clamp(o.priority, 1, 90);
+      const gpmpc::setup::RealtimeResult entered = gpmpc::setup::enter_realtime(priority);
+      for (const std::string& w : entered.warnings) spdlog::warn("--realtime: {}", w);
+      if (entered.fifo_scheduling) spdlog::info("--realtime: SCHED_FIFO priority {}", priority);
+    }
     lcm::LCM lcm(lcm_url);
     if (!lcm.good()) throw gpmpc::core::SetupError("LCM could not start on " + lcm_url);
     LcmStatePublisher publisher(lcm, state_channel);
