@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs every Debian package gpmpc needs to build, test, plot and watch
 # itself, to fuzz itself (clang-14 with libFuzzer) and to check its layout
-# (clang-format-14).
+# (clang-format-14), and to measure its loop against the machine (rt-tests:
+# cyclictest).
 # Idempotent: packages already present are left as they are.
 set -euo pipefail
 
@@ -16,6 +17,7 @@ packages=(
   default-jdk-headless default-jre libjchart2d-java
   python3 python3-numpy python3-matplotlib
   iproute2 util-linux
+  rt-tests
   clang-14 libclang-rt-14-dev clang-format-14
 )
 
