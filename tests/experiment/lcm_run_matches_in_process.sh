@@ -5,8 +5,10 @@
 #   1. lock-step: every metric of summary.json but timing equal to 1e-9
 #      (the same arithmetic), one controller step per in-process step, no
 #      safe hold, no message lost;
-#   2. real time, one attempt: the tracking RMSE of the low-variance regions
-#      within the tolerance below, torques within limits; beyond the
+#   2. real time, one attempt, against the in-process run with the
+#      simulator's delay model (--command-delay-substeps 1): the tracking
+#      RMSE of the low-variance regions within the tolerance below, the
+#      free swing's torque below 0.01 N m, torques within limits; beyond the
 #      tolerance it fails, or is skipped (77) when the programs report
 #      timing faults.
 # run-over-lcm runs inside a private network namespace (tools/lcm-netns) and
@@ -42,6 +44,7 @@ json_value() {  # file, python expression on s
 }
 
 "$bin/gpmpc-experiment" planar-joint --out "$work_dir/in-process" --no-plot
+"$bin/gpmpc-experiment" planar-joint --command-delay-substeps 1 --out "$work_dir/in-process-delayed" --no-plot
 
 "$repo_dir/tools/run-over-lcm" planar-joint --mode lockstep --out "$work_dir/lockstep" --no-plot --bin "$bin" ||
   fail "lock-step run over LCM"
@@ -60,21 +63,20 @@ echo "ok lock-step over LCM equals the in-process run to 1e-9"
 
 # Real time runs as on an arm, under SCHED_FIFO where permitted (--fifo),
 # and alone (RUN_SERIAL), so that other tests do not delay it.
-# Real time differs from lock-step in what the controller sees: the sim and
-# the daemon run on their own clocks, the skill time is the daemon's elapsed
-# time, and a command that reaches the sim after the release point following
-# its state acts a period late. Where the skill asks for tracking (low
-# variance, from 4 s) the RMSE per joint stays within 0.01 rad + 25 % of the
-# in-process run; in the free regions it is not compared (any trajectory is
-# acceptable there).
+# Real time differs from lock-step in one thing the controller sees: the
+# sim applies each command from its next 1 ms substep after it arrives, not
+# at the start of the period (the skill time comes from the state's utime in
+# both). The in-process run with --command-delay-substeps 1 models that, so
+# where the skill asks for tracking (low variance, from 4 s) the RMSE per
+# joint stays within 1e-3 rad + 5 % of it (measured: 0.06 %); in the free
+# regions it is not compared (any trajectory is acceptable there).
 #
-# One attempt. The skill reaches its low-variance region at the end of a
-# swing at the torque limit, so a period of delay there changes the arrival
-# and the RMSE after it. A run beyond the tolerance fails, unless the
-# programs' own counters report a timing fault; then the test is skipped
-# (exit 77) with the faults named. Commands acting a period late are such a
-# fault of the clocked daemon: whether they occur depends on the phase of its
-# clock against the sim's, fixed when the two start.
+# One attempt. A command that arrives later than 1 ms acts a substep or more
+# later than the model, and one that misses its period a period later: the
+# skill reaches its low-variance region at the end of a swing at the torque
+# limit, where such a delay changes the arrival and the RMSE after it. A run
+# beyond the tolerance fails, unless the programs' own counters report a
+# timing fault; then the test is skipped (exit 77) with the faults named.
 timing_faults() {  # run dir -> a description of the timing faults, or nothing
   "$python" - "$1" <<'PY'
 import json, re, sys
@@ -82,9 +84,10 @@ run = sys.argv[1]
 lcm = json.load(open(run + "/summary.json"))["lcm_log"]
 sim = dict(re.findall(r"^ *(\w+): (\S+)$", open(run + "/sim-summary.txt").read(), re.M))
 faults = {
-    "sim missed release points": int(sim["missed_release_points"]),
+    "sim missed substeps": int(sim["missed_release_points"]),
     "commands the sim ignored": int(sim["commands_ignored"]),
     "commands that acted a period late": int(sim["late_commands"]),
+    "substeps of delay beyond the model's 1 (the largest)": max(0, int(float(sim["command_delay_substeps_max"])) - 1),
     "daemon deadline misses": lcm["daemon_deadline_misses"],
     "daemon safe-hold steps": lcm["safe_hold_steps"],
     "lost messages": lcm["lost_states"] + lcm["lost_commands"] + lcm["lost_statuses"],
@@ -101,9 +104,13 @@ real="$run/summary.json"
 faults="$(timing_faults "$run")"
 echo "real time: timing faults: ${faults:-none}"
 grep -E "command_latency" "$run/sim-summary.txt" || true
-if "${compare[@]}" "$work_dir/in-process/summary.json" "$real" \
-  --only rmse_rad.low --only rmse_rad.low_steady --abs 0.01 --rel 0.25 --verbose; then
-  echo "ok real time over LCM: low-variance RMSE within 0.01 rad + 25 % of the in-process run"
+free_swing="$(json_value "$real" "s['free_swing_max_abs_tau']")"
+echo "real time: free swing max |tau| $free_swing N m"
+if "${compare[@]}" "$work_dir/in-process-delayed/summary.json" "$real" \
+  --only rmse_rad.low --only rmse_rad.low_steady --abs 0.001 --rel 0.05 --verbose &&
+  [ "$(json_value "$real" "int(s['free_swing_max_abs_tau'] < 0.01)")" = 1 ]; then
+  echo "ok real time over LCM: low-variance RMSE within 1e-3 rad + 5 % of the in-process run with the delay model," \
+    "free swing below 0.01 N m"
   exit 0
 fi
 [ -n "$faults" ] || fail "real time over LCM: beyond tolerance in a run without timing faults"
