@@ -30,6 +30,7 @@
 
 #include <Eigen/Core>
 
+#include "gpmpc/core/memory/prefault.hpp"
 #include "gpmpc/core/mpc/horizon_prediction.hpp"
 
 namespace gpmpc::core {
@@ -85,7 +86,13 @@ class CondensedCost {
   using JointVec = Eigen::Matrix<double, Nq, 1>;
   using JointMat = Eigen::Matrix<double, Nq, Nq>;
 
-  explicit CondensedCost(double dt) : dt_(dt), polynomials_(dt), H_(kNu, kNu), g_(kNu) {}
+  explicit CondensedCost(double dt) : dt_(dt), polynomials_(dt), H_(kNu, kNu), g_(kNu) {
+    // Built on every step: its pages mapped now (memory/prefault.hpp).
+    H_.setZero();
+    g_.setZero();
+    prefault(H_);
+    prefault(g_);
+  }
 
   // Forms H, g and c for the current state. Allocation-free.
   void build(const TrackedOutputs<Nq, Ny>& out, const HorizonTargets<N, Ny>& targets, const JointVec& qd,

@@ -61,6 +61,7 @@
 
 #include "gpmpc/core/model/damped_hold.hpp"
 #include "gpmpc/core/gp/horizon_schedule.hpp"
+#include "gpmpc/core/memory/prefault.hpp"
 #include "gpmpc/core/model/arm_types.hpp"
 #include "gpmpc/core/mpc/condensed_cost.hpp"
 #include "gpmpc/core/qp/active_set_qp.hpp"

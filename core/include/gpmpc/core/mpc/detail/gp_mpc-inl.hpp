@@ -125,6 +125,13 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
   result_.predicted_yd.setZero();
   outputs_.joint_space = s.space == TrackingSpace::kJoint;
   shifted_.clear(kNu, hard_rows_);
+  // Zeroed is not mapped (memory/prefault.hpp). The soft problem's memory
+  // is first used by the first relaxed step, which may come at any time.
+  for (auto* m : {&a_hard_, &h_soft_, &a_soft_}) prefault(*m);
+  for (auto* v : {&lba_hard_, &uba_hard_, &lb_u_, &ub_u_, &g_soft_, &lb_soft_, &ub_soft_, &lba_soft_, &uba_soft_,
+                  &plan_, &previous_plan_, &disturbance_plan_})
+    prefault(*v);
+  prefault(this, sizeof(*this));
 }
 
 template <class Model, int N, int Ny>

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <initializer_list>
 
+#include "gpmpc/core/memory/prefault.hpp"
 #include "gpmpc/core/qp/active_set_qp.hpp"
 #include "gpmpc/core/qp/detail/kernels.hpp"
 
@@ -70,6 +71,11 @@ ActiveSetQp<kMaxN, kMaxM>::ActiveSetQp(const QpSettings& settings)
   v_.setZero(kMaxN);
   work_q_.setZero(kMaxN);
   side_of_.fill(ActiveSide::kInactive);
+  // Zeroed is not mapped (memory/prefault.hpp): map the pages here, not in the first solve.
+  for (auto* storage : {&factor_storage_, &a_storage_, &basis_storage_}) prefault(*storage);
+  prefault(basis_triangle_);
+  prefault(preview_r_);
+  prefault(this, sizeof(*this));
 }
 
 template <int kMaxN, int kMaxM>
