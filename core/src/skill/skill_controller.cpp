@@ -30,6 +30,18 @@ const std::vector<ControllerShape>& built_controller_shapes() {
   return shapes;
 }
 
+void SkillController::warm_up() {
+  const int nq = num_joints();
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(nq), qd = Eigen::VectorXd::Zero(nq);
+  for (int j = 0; j < nq; ++j) {
+    const auto index = static_cast<std::size_t>(j);
+    if (index < spec_.q0_rad.size()) q(j) = spec_.q0_rad[index];
+    if (index < spec_.qd0_radps.size()) qd(j) = spec_.qd0_radps[index];
+  }
+  step(0.0, q, qd);
+  reset();
+}
+
 bool controller_shape_built(ArmKind arm, int horizon, int outputs) {
   for (const ControllerShape& s : built_controller_shapes())
     if (s.arm == arm && s.horizon == horizon && s.outputs == outputs) return true;

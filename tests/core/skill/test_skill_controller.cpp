@@ -1,6 +1,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <vector>
 
 #include "gpmpc/core/model/planar_two_link_arm.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
@@ -62,4 +63,57 @@ TEST_CASE("an unsupported skill shape or bad sizes are rejected with a message",
   spec = core::planar_joint_skill();
   spec.outputs[1].training.times_s[3] = spec.outputs[1].training.times_s[2];
   CHECK_THROWS_WITH(core::make_skill_controller(spec), Contains("output 1 (q2)") && Contains("duplicates"));
+}
+
+namespace {
+
+// What a run of `steps` periods from (q, qd) produced, the arm following the
+// planned accelerations exactly: torques and predicted outputs, QP
+// iterations, relaxed steps.
+struct FollowedPlan {
+  std::vector<double> values;
+  std::vector<int> iterations;
+  int relaxed_steps = 0;
+};
+
+FollowedPlan follow_plan(core::SkillController& controller, Eigen::VectorXd q, Eigen::VectorXd qd, int steps) {
+  FollowedPlan run;
+  const double dt = controller.spec().period_s;
+  for (int k = 0; k < steps; ++k) {
+    const core::SkillStepOutput& out = controller.step(k * dt, q, qd);
+    for (Eigen::Index j = 0; j < out.torque_nm.size(); ++j) run.values.push_back(out.torque_nm(j));
+    for (Eigen::Index i = 0; i < out.predicted_y.size(); ++i) run.values.push_back(out.predicted_y.data()[i]);
+    run.iterations.push_back(out.qp_iterations);
+    run.relaxed_steps += out.relaxed ? 1 : 0;
+    qd += dt * out.planned_acceleration;
+    q += dt * qd;
+  }
+  return run;
+}
+
+}  // namespace
+
+TEST_CASE("a warmed-up controller answers as a fresh one does", "[mpc]") {
+  // planar-joint, planar-task, planar-task from beyond its q2 <= 2 rad limit (relaxed steps)
+  const int variant = GENERATE(0, 1, 2);
+  const bool task_space = variant > 0;
+  const bool start_beyond_limit = variant == 2;
+  const core::SkillSpec spec = task_space ? core::planar_task_skill(1.0) : core::planar_joint_skill();
+  CAPTURE(spec.name, start_beyond_limit);
+  Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(spec.q0_rad.data(), 2);
+  const Eigen::VectorXd qd = Eigen::VectorXd::Zero(2);
+  if (start_beyond_limit) q(1) = 2.05;
+  const auto fresh = core::make_skill_controller(spec);
+  const auto warmed = core::make_skill_controller(spec);
+  warmed->warm_up();
+  const FollowedPlan expected = follow_plan(*fresh, q, qd, 200);
+  const FollowedPlan got = follow_plan(*warmed, q, qd, 200);
+  CHECK(got.values == expected.values);
+  CHECK(got.iterations == expected.iterations);
+  CHECK(got.relaxed_steps == expected.relaxed_steps);
+  if (start_beyond_limit) CHECK(expected.relaxed_steps > 0);
+  // After a run, warm_up() again is as good as new too.
+  warmed->warm_up();
+  const auto another = core::make_skill_controller(spec);
+  CHECK(follow_plan(*warmed, q, qd, 50).values == follow_plan(*another, q, qd, 50).values);
 }

@@ -171,6 +171,17 @@ class GpMpc {
   // Forgets the previous plan, working sets and disturbance estimate.
   void reset() noexcept;
 
+  // Start-up, from the start state (q, qd): takes every path a step can
+  // take once, so that their first-time costs (code and stack pages, Eigen's
+  // lazily queried cache sizes, cold predictors and caches) fall here and
+  // not on a real step, then forgets it all. Steps at the start and at later
+  // schedule times (targets away from q: constraints enter, the next step
+  // warm-starts from the shifted set), one solve of the relaxed problem
+  // (its own solver and code, else first run by the first relaxed step),
+  // then reset() and the result cleared: the controller then answers as a
+  // fresh one does. Allocation-free, noexcept.
+  void warm_up(const JointVec& q, const JointVec& qd) noexcept;
+
   const Settings& settings() const noexcept { return settings_; }
   // K_d of the fallback's damped hold ([run] hold_damping_nms); start-up.
   void set_hold_damping(double damping_nms) noexcept { settings_.hold_damping_nms = damping_nms; }
@@ -197,6 +208,7 @@ class GpMpc {
   void shift_working_set() noexcept;
   void predict(const Eigen::VectorXd& U) noexcept;
   void apply_fallback(const JointVec& q, const JointVec& qd) noexcept;
+  void clear_result() noexcept;
 
   Model model_;
   Schedules schedules_;

@@ -63,6 +63,13 @@ class SkillController {
   virtual const SkillStepOutput& step(double t_s, const Eigen::Ref<const Eigen::VectorXd>& q,
                                       const Eigen::Ref<const Eigen::VectorXd>& qd) noexcept = 0;
   virtual void reset() noexcept = 0;
+  // Start-up, before the first real state: every path of step() once from
+  // the skill's start state (q0_rad, qd0_radps), at several skill times and
+  // relaxed, then reset (GpMpc::warm_up). Afterwards the controller answers
+  // as a fresh one does, and its first real step costs what any step does.
+  // This default, for other implementations: one step at the start state,
+  // then reset().
+  virtual void warm_up();
   // K_d of the fallback's damped hold (model/damped_hold.hpp), start-up.
   virtual void set_hold_damping(double damping_nms) noexcept = 0;
 

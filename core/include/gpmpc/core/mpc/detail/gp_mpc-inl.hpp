@@ -119,10 +119,7 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
   plan_.setZero(kNu);
   previous_plan_.setZero(kNu);
   disturbance_plan_.setZero(kNu);
-  result_.predicted_q.setZero();
-  result_.predicted_qd.setZero();
-  result_.predicted_y.setZero();
-  result_.predicted_yd.setZero();
+  clear_result();
   outputs_.joint_space = s.space == TrackingSpace::kJoint;
   shifted_.clear(kNu, hard_rows_);
   // Zeroed is not mapped (memory/prefault.hpp). The soft problem's memory
@@ -141,6 +138,39 @@ void GpMpc<Model, N, Ny>::reset() noexcept {
   disturbance_.setZero();
   hard_qp_.cold_start();
   soft_qp_.cold_start();
+}
+
+template <class Model, int N, int Ny>
+void GpMpc<Model, N, Ny>::clear_result() noexcept {
+  static_cast<MpcStepStatus&>(result_) = MpcStepStatus{};
+  result_.torque_nm.setZero();
+  result_.planned_acceleration.setZero();
+  result_.predicted_q.setZero();
+  result_.predicted_qd.setZero();
+  result_.predicted_y.setZero();
+  result_.predicted_yd.setZero();
+  result_.gp_mean.setZero();
+  result_.gp_std.setZero();
+  result_.tracking_error.setZero();
+  result_.disturbance.setZero();
+}
+
+template <class Model, int N, int Ny>
+void GpMpc<Model, N, Ny>::warm_up(const JointVec& q, const JointVec& qd) noexcept {
+  const HorizonGrid& grid = schedules_[0]->data().grid();
+  constexpr int kTimes = 4;  // the start and three later points of the skill
+  for (int i = 0; i < kTimes; ++i) {
+    const double t_s = grid.start_s + (i * (grid.num_steps - 1) / kTimes) * settings_.period_s;
+    step(t_s, q, qd);
+    step(t_s + settings_.period_s, q, qd);
+  }
+  if (hard_rows_ > first_state_row_) solve_soft();
+  reset();
+  plan_.setZero();
+  previous_plan_.setZero();
+  previous_qd_.setZero();
+  previous_applied_acceleration_.setZero();
+  clear_result();
 }
 
 template <class Model, int N, int Ny>
