@@ -228,12 +228,14 @@ bool later(const timespec& a, const timespec& b) noexcept {
 enum class WarmUp {
   kNone,    // first real step on a fresh controller
   kDaemon,  // one step at the start state, then reset() (ControlLoop::warm_up)
+  kCore,    // SkillController::warm_up(): every path of the step, then reset
 };
 
 const char* to_string(WarmUp w) {
   switch (w) {
     case WarmUp::kNone: return "none";
     case WarmUp::kDaemon: return "daemon";
+    case WarmUp::kCore: return "core";
   }
   return "unknown";
 }
@@ -252,6 +254,7 @@ struct PacedRun {
   long warm_up_faults = 0;
   int missed_deadlines = 0;
   std::vector<double> thrash_us;
+  double touch_sum = 0.0;
 };
 
 struct PaceOptions {
@@ -259,7 +262,26 @@ struct PaceOptions {
   CacheThrasher* thrasher = nullptr;  // a pass between steps when set
   int steps = 300;
   WarmUp warm_up = WarmUp::kDaemon;
+  bool touch_schedule = false;  // read the step's schedule window just before it (untimed)
 };
+
+// Reads the schedule window the step at t_s will read (means, stds and
+// precision matrices of every output), as a prefetch would bring it in.
+double touch_schedule(const core::SkillController& c, double t_s) {
+  double sum = 0.0;
+  const int n = c.horizon();
+  for (int i = 0; i < c.num_outputs(); ++i) {
+    const core::HorizonScheduleData& d = c.schedule(i);
+    const int step = d.clamp_step(static_cast<int>(std::lround((t_s - d.grid().start_s) / d.grid().period_s)));
+    for (const int k : {step, step > 0 ? step - 1 : 0}) {
+      for (const double* v : {d.position_mean(k), d.velocity_mean(k), d.position_std(k)})
+        for (int j = 0; j < n; ++j) sum += v[j];
+      for (const double* m : {d.position_precision(k), d.velocity_precision(k)})
+        for (int j = 0; j < n * n; j += 8) sum += m[j];
+    }
+  }
+  return sum;
+}
 
 // The skill from its start state, as the daemon and the simulator run it:
 // the controller built as the daemon builds it, warmed up, then one step per
@@ -296,6 +318,8 @@ PacedRun run_paced(const ex::Experiment& e, const PaceOptions& o) {
     }
     run.warm_up = to_sample(controller->step(0.0, q, qd), 0);
     controller->reset();
+  } else if (o.warm_up == WarmUp::kCore) {
+    controller->warm_up();
   }
   run.warm_up_us = now_us() - warm_up_start;
   run.warm_up_faults = minor_faults() - faults_before_warm_up;
@@ -319,6 +343,7 @@ PacedRun run_paced(const ex::Experiment& e, const PaceOptions& o) {
       q(j) = arm->q_rad()[static_cast<std::size_t>(j)];
       qd(j) = arm->qd_radps()[static_cast<std::size_t>(j)];
     }
+    if (o.touch_schedule) run.touch_sum += touch_schedule(*controller, k * spec.period_s);
     const long faults_before = minor_faults();
     const core::SkillStepOutput& out = controller->step(k * spec.period_s, q, qd);
     run.steps.push_back(to_sample(out, minor_faults() - faults_before));
@@ -381,6 +406,7 @@ struct PacedOptions {
   int first_steps = 5;
   std::size_t thrash_bytes = 0;  // 0: no periodic_thrash mode
   WarmUp warm_up = WarmUp::kDaemon;
+  bool touch_schedule = false;
 };
 
 // The periodic modes of one configuration; the periodic run's first real
@@ -402,11 +428,13 @@ json bench_paced(const ex::Experiment& e, const PacedOptions& o, CacheThrasher* 
     p.thrasher = m.thrash ? thrasher : nullptr;
     p.steps = o.steps;
     p.warm_up = o.warm_up;
+    p.touch_schedule = o.touch_schedule;
     const PacedRun run = run_paced(e, p);
     json mode = step_timings(run.steps,
                              static_cast<std::size_t>(std::min<int>(o.warmup, static_cast<int>(run.steps.size()) - 1)));
     mode["missed_deadlines"] = run.missed_deadlines;
     if (!run.thrash_us.empty()) mode["thrash_pass_us"] = timing(run.thrash_us);
+    if (p.touch_schedule) mode["touch_checksum"] = run.touch_sum;
     // The first real steps, as the daemon meets them after its warm-up.
     const double median = mode["total_us"]["p50"].get<double>();
     json steps = json::array();
@@ -416,6 +444,25 @@ json bench_paced(const ex::Experiment& e, const PacedOptions& o, CacheThrasher* 
       steps.push_back(s);
     }
     json f{{"warm_up", to_string(o.warm_up)}, {"median_total_us", median}, {"steps", steps}};
+    // The first step whose QP iterates (constraints enter): its code runs
+    // for the first time there unless the warm-up ran it.
+    std::vector<double> iterating;
+    int first_iterating = -1;
+    for (std::size_t k = 0; k < run.steps.size(); ++k) {
+      if (run.steps[k].qp_iterations == 0) continue;
+      if (first_iterating < 0)
+        first_iterating = static_cast<int>(k);
+      else
+        iterating.push_back(run.steps[k].total_us);
+    }
+    if (first_iterating >= 0 && !iterating.empty()) {
+      const StepSample& s = run.steps[static_cast<std::size_t>(first_iterating)];
+      json first_iterating_step = sample_json(s);
+      first_iterating_step["step"] = first_iterating;
+      first_iterating_step["median_total_us_of_iterating_steps"] = ex::percentile(iterating, 50.0);
+      first_iterating_step["ratio_to_median"] = s.total_us / ex::percentile(iterating, 50.0);
+      f["first_iterating_step"] = first_iterating_step;
+    }
     if (o.warm_up != WarmUp::kNone) {
       f["warm_up_us"] = run.warm_up_us;
       f["warm_up_minor_faults"] = run.warm_up_faults;
@@ -455,9 +502,12 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 100));
   std::string warm_up = "daemon";
   app.add_option("--warm-up", warm_up,
-                 "before the first real step: none, or daemon (one step at the start state, then reset)")
+                 "before the first real step: none, daemon (one step at the start state, then reset) or "
+                 "core (SkillController::warm_up)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"none", "daemon"}));
+      ->check(CLI::IsMember({"none", "daemon", "core"}));
+  app.add_flag("--touch-schedule", paced.touch_schedule,
+               "periodic modes: read each step's GP schedule window just before the step, untimed");
   int cpu = -1;
   app.add_option("--cpu", cpu, "pin the process to this CPU (sched_setaffinity; -1: not pinned)")
       ->capture_default_str()
@@ -467,7 +517,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"planar-joint", "planar-task", "wam-task"}));
   CLI11_PARSE(app, argc, argv);
   paced.warmup = warmup;
-  paced.warm_up = warm_up == "none" ? WarmUp::kNone : WarmUp::kDaemon;
+  paced.warm_up = warm_up == "none" ? WarmUp::kNone : warm_up == "core" ? WarmUp::kCore : WarmUp::kDaemon;
   paced.thrash_bytes = static_cast<std::size_t>(thrash_mib * static_cast<double>(kMiB));
   try {
     if (cpu >= 0) {
@@ -511,6 +561,8 @@ int main(int argc, char** argv) {
          "0.005; joint velocity damping 1e-3"},
         {"cpu", cpu},
         {"periodic_steps", paced.steps},
+        {"warm_up", to_string(paced.warm_up)},
+        {"touch_schedule", paced.touch_schedule},
         {"llc_bytes_reported", llc_bytes},
         {"thrash_bytes", thrasher ? thrasher->bytes() : 0},
         {"configurations", results}};
