@@ -5,6 +5,11 @@ add_executable(gpmpc-bench-gp bench_gp.cpp)
 target_link_libraries(gpmpc-bench-gp PRIVATE gpmpc::core nlohmann_json::nlohmann_json)
 gpmpc_set_warnings(gpmpc-bench-gp)
 
+# The first solves of fresh solver objects in a new process (page faults, first runs).
+add_executable(gpmpc-bench-first-solve bench_first_solve.cpp)
+target_link_libraries(gpmpc-bench-first-solve PRIVATE gpmpc::core nlohmann_json::nlohmann_json)
+gpmpc_set_warnings(gpmpc-bench-first-solve)
+
 # The full control step in closed loop (the experiment runner's loop).
 find_package(CLI11 REQUIRED)
 add_executable(gpmpc-bench-step bench_step.cpp)
