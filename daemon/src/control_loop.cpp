@@ -104,14 +104,12 @@ ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core
 
 void ControlLoop::warm_up() {
   const core::SkillSpec& spec = controller_->spec();
-  Eigen::VectorXd q0(nq_), qd0(nq_);
-  for (int j = 0; j < nq_; ++j) {
-    q0(j) = spec.q0_rad[static_cast<std::size_t>(j)];
-    qd0(j) = spec.qd0_radps.empty() ? 0.0 : spec.qd0_radps[static_cast<std::size_t>(j)];
-  }
-  controller_->step(0.0, q0, qd0);
+  Eigen::VectorXd q0(nq_);
+  for (int j = 0; j < nq_; ++j) q0(j) = spec.q0_rad[static_cast<std::size_t>(j)];
+  // Every path of the step once (cold code and first-touched memory would
+  // otherwise make the first real step the slowest), then a fresh start.
+  controller_->warm_up();
   controller_->model_gravity(q0, gravity_);
-  controller_->reset();
   command_.encode(command_buffer_.data(), 0, static_cast<int>(command_buffer_.size()));
   status_.encode(status_buffer_.data(), 0, static_cast<int>(status_buffer_.size()));
   (void)arm_state_t::getHash();  // its function-local static, before the loop

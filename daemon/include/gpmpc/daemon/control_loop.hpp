@@ -133,9 +133,9 @@ class ControlLoop {
   ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core::SkillController> controller, MessageSink& sink,
               const Clock& clock, const LoopOptions& options, LogRing* log = nullptr, CycleTimingLog* timing = nullptr);
 
-  // One controller step at the start state and a full encode, so that every
-  // lazy initialisation happens before the loop; then the controller is
-  // reset. Nothing is published.
+  // The controller's warm-up (SkillController::warm_up: every path of the
+  // step from the start state, then reset) and a full encode, so that every
+  // lazy initialisation happens before the loop. Nothing is published.
   void warm_up();
 
   // A raw payload from the state channel, received now. Allocation-free.
