@@ -76,19 +76,21 @@ TEST_CASE("the whole cycle over LCM allocates nothing: receive, validate, step, 
   gpmpc::core::LatencyHistogram wake_lateness;
 
   // First messages outside the count: LCM builds its per-channel handler
-  // lists when a channel is first seen.
+  // lists when a channel is first seen (the loop's own command and status
+  // come back to it too). The loop runs past the sender's end into the
+  // hold, so that the counted run also resumes from a hold.
   std::thread warm_sender(send_states, 0, 20, std::chrono::microseconds(2000));
   RunLimits warm_limits;
-  warm_limits.max_wall_ns = 2'000'000'000;
-  warm_limits.max_steps = 10;
+  warm_limits.max_wall_ns = 300'000'000;
   run_state_triggered(loop, port, clock, warm_limits, wake_lateness);
   warm_sender.join();
-  port.drain();
-  const std::int64_t steps_before = loop.counters().controller_steps;
-  REQUIRE(steps_before >= 5);
+  const LoopCounters before = loop.counters();
+  REQUIRE(before.controller_steps >= 5);
+  REQUIRE(loop.mode() == DaemonMode::kSafeHold);
 
-  // 200 states at 2 ms; the runner answers each and then, after the
-  // sender stops, holds (the watchdog's timed wake-ups).
+  // 200 states at 2 ms; the runner answers each (or, when two came while it
+  // was busy, the newer) and then, after the sender stops, holds (the
+  // watchdog's timed wake-ups).
   std::thread sender(send_states, 1000, 200, std::chrono::microseconds(2000));
   RunLimits limits;
   limits.max_wall_ns = 1'500'000'000;
@@ -100,17 +102,20 @@ TEST_CASE("the whole cycle over LCM allocates nothing: receive, validate, step, 
   }
   sender.join();
   const LoopCounters& c = loop.counters();
+  const std::int64_t answered = c.controller_steps - before.controller_steps;
+  const std::int64_t superseded = c.superseded_states - before.superseded_states;
+  CAPTURE(answered, superseded, c.hold_steps, c.watchdog_trips, c.sessions);
   CHECK(allocations == 0);
-  // The counter sees LCM's C heap: a publish outside the loop, counted.
+  // The counter sees LCM's C heap: opening LCM outside the loop, counted.
   if (!gpmpc::test::kUnderAddressSanitizer) {
     gpmpc::test::NoAllocationGuard guard;
     lcm::LCM other(kUrl);
     CHECK(guard.stop() > 0);
   }
-  // Nearly every state was answered by its own step (a loaded machine may
-  // let one replace another, never more than a few).
-  CHECK(c.controller_steps - steps_before + c.superseded_states >= 190);
-  CHECK(c.superseded_states <= 20);
+  // Every state was stepped on or replaced by a newer one; most were
+  // answered by their own step.
+  CHECK(answered + superseded == 200);
+  CHECK(answered >= 100);
   CHECK(loop.last_command().state_seq == 1199);
   CHECK(loop.mode() == DaemonMode::kSafeHold);
   CHECK(c.hold_steps > 0);
