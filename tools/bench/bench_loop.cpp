@@ -21,6 +21,8 @@
 //                                wake-up p99 over cyclictest's p99
 //   command_delay_substeps       after how many 1 kHz substeps of its state's
 //                                publish each command acted
+//   daemon_first_step            the first controller step (after the
+//                                daemon's warm-up) against the median step
 // and the daemon's and the simulator's counters (deadline misses, late
 // commands, holds).
 //
@@ -51,7 +53,6 @@
 
 #include "gpmpc/lcm/protocol.hpp"
 #include <gpmpc/arm_command_t.hpp>
-#include <gpmpc/arm_state_t.hpp>
 
 namespace {
 
@@ -210,21 +211,17 @@ nlohmann::json read_cyclictest_histogram(const fs::path& path) {
   return d;
 }
 
-struct Observer {
+// Listens only until the first command (both processes are up): every
+// LCM socket on the group receives every message, and a listener during the
+// measurement would add its delivery to each publish.
+struct StartWatcher {
   bool measuring = false;
   std::int64_t window_start_ns = 0;
-  std::int64_t states = 0, commands = 0;
 
-  void on_state(const lcm::ReceiveBuffer*, const std::string&, const gpmpc::arm_state_t*) {
-    if (measuring) ++states;
-  }
   void on_command(const lcm::ReceiveBuffer*, const std::string&, const gpmpc::arm_command_t*) {
-    if (!measuring) {
-      measuring = true;  // the first command: both processes are up
-      window_start_ns = monotonic_ns();
-      return;
-    }
-    ++commands;
+    if (measuring) return;
+    measuring = true;
+    window_start_ns = monotonic_ns();
   }
 };
 
@@ -285,6 +282,21 @@ nlohmann::json join_timings(const fs::path& sim_csv, const fs::path& daemon_csv,
     encode.push_back(us(stepped[r], encoded[r]));
     publish.push_back(us(encoded[r], published_cmd[r]));
   }
+  // The daemon's first controller step (before the window: it answers the
+  // first state) against the median of every controller step.
+  std::vector<double> all_steps;
+  std::optional<double> first_step;
+  for (std::size_t i = 0; i < state_seq.size(); ++i) {
+    if (state_seq[i] < 0) continue;
+    all_steps.push_back(us(step_start[i], stepped[i]));
+    if (!first_step) first_step = all_steps.back();
+  }
+  nlohmann::json first = nlohmann::json::object();
+  if (first_step) {
+    std::sort(all_steps.begin(), all_steps.end());
+    const double median = percentile(all_steps, 50);
+    first = {{"first_step_us", *first_step}, {"median_step_us", median}, {"ratio", *first_step / median}};
+  }
   nlohmann::json delays = nlohmann::json::object();
   for (const auto& [substeps, count] : delay_counts) delays[std::to_string(substeps)] = count;
   return {{"states", states},
@@ -300,6 +312,7 @@ nlohmann::json join_timings(const fs::path& sim_csv, const fs::path& daemon_csv,
             {"encode_us", distribution(encode)},
             {"publish_us", distribution(publish)}}},
           {"command_delay_substeps", delays},
+          {"daemon_first_step", first},
           {"substep_us", substep_us}};
 }
 
@@ -328,14 +341,14 @@ int run(const Settings& s) {
   const fs::path work = work_template;
   const std::string url = "udpm://239.255.76.67:7667?ttl=0";
 
-  lcm::LCM lcm(url);
-  if (!lcm.good()) {
+  std::optional<lcm::LCM> lcm;
+  lcm.emplace(url);
+  if (!lcm->good()) {
     std::fprintf(stderr, "gpmpc-bench-loop: cannot open LCM at %s\n", url.c_str());
     return 1;
   }
-  Observer observer;
-  lcm.subscribe(gpmpc::protocol::kStateChannel, &Observer::on_state, &observer);
-  lcm.subscribe(gpmpc::protocol::kCommandChannel, &Observer::on_command, &observer);
+  StartWatcher observer;
+  lcm->subscribe(gpmpc::protocol::kCommandChannel, &StartWatcher::on_command, &observer);
 
   std::vector<std::string> configuration = {"--builtin", s.builtin};
   if (!s.config_file.empty()) configuration = {"--config", fs::absolute(s.config_file).string()};
@@ -348,9 +361,11 @@ int run(const Settings& s) {
   for (auto* args : {&sim_args, &daemon_args})
     args->insert(args->begin() + 1, configuration.begin(), configuration.end());
   if (s.realtime) {
-    const std::string priority = std::to_string(s.priority);
-    sim_args.insert(sim_args.end(), {"--realtime", "--priority", priority});
-    daemon_args.insert(daemon_args.end(), {"--realtime", "--priority", priority});
+    // The simulator one below the daemon, as run-over-lcm runs them: the
+    // daemon's threads, woken by a state, need not wait for the
+    // simulator's to finish.
+    sim_args.insert(sim_args.end(), {"--realtime", "--priority", std::to_string(s.priority - 1)});
+    daemon_args.insert(daemon_args.end(), {"--realtime", "--priority", std::to_string(s.priority)});
   }
   if (s.clocked) daemon_args.emplace_back("--clocked");
   const pid_t sim_pid = spawn(sim_args, work / "sim-summary.txt", work / "sim.log");
@@ -367,7 +382,12 @@ int run(const Settings& s) {
   bool failed = false;
   std::optional<pid_t> cyclictest_pid;
   while (true) {
-    lcm.handleTimeout(50);
+    if (lcm) {
+      lcm->handleTimeout(50);
+      if (observer.measuring) lcm.reset();
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
     const std::int64_t now = monotonic_ns();
     if (!observer.measuring && now - start_ns > 60'000'000'000) {
       std::fprintf(stderr, "gpmpc-bench-loop: no command within 60 s of start\n");
@@ -405,14 +425,10 @@ int run(const Settings& s) {
   const int cyclictest_exit = cyclictest_pid ? wait_for_exit(*cyclictest_pid, 15.0) : -1;
   if (failed) return 1;
 
-  nlohmann::json result = {{"configuration", what},
-                           {"trigger", s.clocked ? "clock" : "state"},
-                           {"realtime", s.realtime},
-                           {"seconds", static_cast<double>(window_end_ns - observer.window_start_ns) * 1e-9},
-                           {"daemon_exit", daemon_exit},
-                           {"sim_exit", sim_exit},
-                           {"states_observed", observer.states},
-                           {"commands_observed", observer.commands}};
+  nlohmann::json result = {
+      {"configuration", what},      {"trigger", s.clocked ? "clock" : "state"},
+      {"realtime", s.realtime},     {"seconds", static_cast<double>(window_end_ns - observer.window_start_ns) * 1e-9},
+      {"daemon_exit", daemon_exit}, {"sim_exit", sim_exit}};
   const nlohmann::json sim_summary = read_key_values(work / "sim-summary.txt");
   double substep_us = 1000.0;
   if (const auto sub = number_at(sim_summary, {"substep_us"})) substep_us = *sub;
@@ -494,8 +510,8 @@ int main(int argc, char** argv) {
   app.add_option("--out", s.out_file, "also write the JSON to this file");
   app.add_option("--bin", s.bin_dir, "folder of gpmpc-sim and gpmpc-daemon")->capture_default_str();
   app.add_flag("!--no-realtime", s.realtime, "run both processes without --realtime (SCHED_FIFO, mlockall)");
-  app.add_option("--priority", s.priority, "SCHED_FIFO priority of both processes and cyclictest")
-      ->check(CLI::Range(1, 90))
+  app.add_option("--priority", s.priority, "SCHED_FIFO priority of the daemon and cyclictest (the simulator: one less)")
+      ->check(CLI::Range(2, 90))
       ->capture_default_str();
   app.add_flag("--clocked", s.clocked, "run the daemon --clocked (its own 100 Hz clock) instead of state-triggered");
   app.add_flag("!--no-cyclictest", s.cyclictest, "do not run cyclictest beside the loop");

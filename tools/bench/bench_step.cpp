@@ -226,16 +226,16 @@ bool later(const timespec& a, const timespec& b) noexcept {
 
 // How the controller is prepared before its first real state.
 enum class WarmUp {
-  kNone,    // first real step on a fresh controller
-  kDaemon,  // one step at the start state, then reset() (ControlLoop::warm_up)
-  kCore,    // SkillController::warm_up(): every path of the step, then reset
+  kNone,     // first real step on a fresh controller
+  kOneStep,  // one step at the start state, then reset()
+  kFull,     // SkillController::warm_up(): every path of the step, then reset (ControlLoop::warm_up)
 };
 
 const char* to_string(WarmUp w) {
   switch (w) {
     case WarmUp::kNone: return "none";
-    case WarmUp::kDaemon: return "daemon";
-    case WarmUp::kCore: return "core";
+    case WarmUp::kOneStep: return "one-step";
+    case WarmUp::kFull: return "full";
   }
   return "unknown";
 }
@@ -249,7 +249,7 @@ struct StepSample {
 
 struct PacedRun {
   std::vector<StepSample> steps;
-  StepSample warm_up;  // the warm-up step (kDaemon)
+  StepSample warm_up;  // the warm-up step (kOneStep)
   double warm_up_us = 0.0;
   long warm_up_faults = 0;
   int missed_deadlines = 0;
@@ -261,7 +261,7 @@ struct PaceOptions {
   bool periodic = true;               // false: back to back
   CacheThrasher* thrasher = nullptr;  // a pass between steps when set
   int steps = 300;
-  WarmUp warm_up = WarmUp::kDaemon;
+  WarmUp warm_up = WarmUp::kFull;
   bool touch_schedule = false;  // read the step's schedule window just before it (untimed)
 };
 
@@ -311,14 +311,14 @@ PacedRun run_paced(const ex::Experiment& e, const PaceOptions& o) {
   PacedRun run;
   const long faults_before_warm_up = minor_faults();
   const double warm_up_start = now_us();
-  if (o.warm_up == WarmUp::kDaemon) {
+  if (o.warm_up == WarmUp::kOneStep) {
     for (int j = 0; j < nq; ++j) {
       q(j) = q0[static_cast<std::size_t>(j)];
       qd(j) = qd0[static_cast<std::size_t>(j)];
     }
     run.warm_up = to_sample(controller->step(0.0, q, qd), 0);
     controller->reset();
-  } else if (o.warm_up == WarmUp::kCore) {
+  } else if (o.warm_up == WarmUp::kFull) {
     controller->warm_up();
   }
   run.warm_up_us = now_us() - warm_up_start;
@@ -405,7 +405,7 @@ struct PacedOptions {
   int warmup = 10;
   int first_steps = 5;
   std::size_t thrash_bytes = 0;  // 0: no periodic_thrash mode
-  WarmUp warm_up = WarmUp::kDaemon;
+  WarmUp warm_up = WarmUp::kFull;
   bool touch_schedule = false;
 };
 
@@ -500,12 +500,12 @@ int main(int argc, char** argv) {
   app.add_option("--first-steps", paced.first_steps, "first real steps reported per mode")
       ->capture_default_str()
       ->check(CLI::Range(0, 100));
-  std::string warm_up = "daemon";
+  std::string warm_up = "full";
   app.add_option("--warm-up", warm_up,
-                 "before the first real step: none, daemon (one step at the start state, then reset) or "
-                 "core (SkillController::warm_up)")
+                 "before the first real step: none, one-step (one step at the start state, then reset) or "
+                 "full (SkillController::warm_up, as the daemon does)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"none", "daemon", "core"}));
+      ->check(CLI::IsMember({"none", "one-step", "full"}));
   app.add_flag("--touch-schedule", paced.touch_schedule,
                "periodic modes: read each step's GP schedule window just before the step, untimed");
   int cpu = -1;
@@ -517,7 +517,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"planar-joint", "planar-task", "wam-task"}));
   CLI11_PARSE(app, argc, argv);
   paced.warmup = warmup;
-  paced.warm_up = warm_up == "none" ? WarmUp::kNone : warm_up == "core" ? WarmUp::kCore : WarmUp::kDaemon;
+  paced.warm_up = warm_up == "none" ? WarmUp::kNone : warm_up == "one-step" ? WarmUp::kOneStep : WarmUp::kFull;
   paced.thrash_bytes = static_cast<std::size_t>(thrash_mib * static_cast<double>(kMiB));
   try {
     if (cpu >= 0) {
