@@ -43,6 +43,7 @@ struct Options {
   std::optional<std::string> lcm_url, state_channel, command_channel, status_channel;
   bool realtime = false;
   int priority = 80;
+  int cpu = -1;
   bool lockstep = false;
   bool clocked = false;
   double answer_deadline_us = 1000.0;
@@ -180,6 +181,13 @@ int run(const Options& o) {
   LogRing ring;
   LogWriter writer(ring);
   bool realtime = false;
+  if (o.cpu >= 0) {
+    const std::string failed = pin_to_cpu(o.cpu);
+    if (failed.empty())
+      spdlog::info("--cpu: pinned to CPU {}", o.cpu);
+    else
+      spdlog::warn("--cpu: {}; not pinned", failed);
+  }
   if (o.realtime) {
     const int priority = std::clamp(o.priority, 1, 90);
     if (priority != o.priority) spdlog::warn("--priority {} clamped to {}", o.priority, priority);
@@ -199,6 +207,7 @@ int run(const Options& o) {
   loop_options.status_every = o.status_every;
   loop_options.repeat_after_s = o.repeat_after_s;
   loop_options.realtime = realtime;
+  loop_options.defer_status = !o.clocked;  // the runner publishes it once the command has left
   // Reserved now, so that recording never allocates.
   CycleTimingLog timing(o.timing_csv.empty() ? 0 : static_cast<std::size_t>(o.timing_capacity));
   ControlLoop loop(config, std::move(controller), port, clock, loop_options, &ring,
@@ -251,6 +260,10 @@ int main(int argc, char** argv) {
   app.add_option("--status-channel", o.status_channel, "controller_status_t channel");
   app.add_flag("--realtime", o.realtime, "mlockall and SCHED_FIFO (warns and goes on when not permitted)");
   app.add_option("--priority", o.priority, "SCHED_FIFO priority under --realtime, clamped to [1, 90]")
+      ->capture_default_str();
+  app.add_option("--cpu", o.cpu,
+                 "pin the loop and LCM's receive thread to this CPU (the simulator's, on one machine); -1: not pinned")
+      ->check(CLI::Range(-1, 1023))
       ->capture_default_str();
   auto* lockstep = app.add_flag("--lockstep", o.lockstep,
                                 "the sender waits for each answer (gpmpc-sim --mode lockstep): answer its re-sends "

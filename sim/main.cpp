@@ -239,6 +239,7 @@ struct Options {
   bool verbose = false;
   bool realtime = false;
   int priority = 80;
+  int cpu = -1;
 };
 
 struct LoopResult {
@@ -436,6 +437,9 @@ int main(int argc, char** argv) {
                "mlockall and SCHED_FIFO, as an arm driver runs (warns and goes on when not permitted)");
   app.add_option("--priority", o.priority, "SCHED_FIFO priority under --realtime, clamped to [1, 90]")
       ->capture_default_str();
+  app.add_option("--cpu", o.cpu, "pin the simulator and LCM's receive thread to this CPU; -1: not pinned")
+      ->check(CLI::Range(-1, 1023))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   o.mode = mode_name == "lockstep" ? sim::SimMode::kLockstep : sim::SimMode::kRealtime;
 
@@ -453,8 +457,15 @@ int main(int argc, char** argv) {
     settings.hold_damping_nms = o.hold_damping_nms >= 0.0 ? o.hold_damping_nms : config.run.hold_damping_nms;
     settings.recent_states = o.recent_states;
 
-    // Before LCM: its receive thread inherits SCHED_FIFO, so that a command
-    // is read as soon as it arrives.
+    // Before LCM: its receive thread inherits the CPU and SCHED_FIFO, so
+    // that a command is read as soon as it arrives.
+    if (o.cpu >= 0) {
+      const std::string failed = gpmpc::setup::pin_to_cpu(o.cpu);
+      if (failed.empty())
+        spdlog::info("--cpu: pinned to CPU {}", o.cpu);
+      else
+        spdlog::warn("--cpu: {}; not pinned", failed);
+    }
     if (o.realtime) {
       const int priority = std::clamp(o.priority, 1, 90);
       const gpmpc::setup::RealtimeResult entered = gpmpc::setup::enter_realtime(priority);

@@ -377,11 +377,23 @@ void ControlLoop::publish_status(std::int64_t start_ns, bool commanded) noexcept
   status_countdown_ = options_.status_every;
   fill_status(start_ns, commanded ? compute_us_ : 0.0, commanded);
   const int size = status_.encode(status_buffer_.data(), 0, static_cast<int>(status_buffer_.size()));
-  if (size > 0) sink_.publish(status_channel_, status_buffer_.data(), size);
   ++counters_.statuses;
+  if (size <= 0) return;
+  if (options_.defer_status && commanded) {
+    deferred_status_size_ = size;
+    return;
+  }
+  sink_.publish(status_channel_, status_buffer_.data(), size);
+}
+
+void ControlLoop::publish_deferred_status() noexcept {
+  if (deferred_status_size_ == 0) return;
+  sink_.publish(status_channel_, status_buffer_.data(), deferred_status_size_);
+  deferred_status_size_ = 0;
 }
 
 void ControlLoop::step() noexcept {
+  publish_deferred_status();  // never two statuses for one, never out of order
   const std::int64_t start_ns = clock_.now_ns();
   ++counters_.steps;
   output_ = nullptr;

@@ -31,6 +31,10 @@ class StopCheck {
   std::int64_t start_ns_;
 };
 
+// How long the state trigger waits after a command before it publishes the
+// step's status (LoopOptions::defer_status).
+constexpr std::int64_t kStatusPauseNs = 100'000;
+
 timespec duration_timespec(std::int64_t ns) noexcept {
   timespec t{};
   ns = std::max<std::int64_t>(0, ns);
@@ -49,16 +53,21 @@ void run_state_triggered(ControlLoop& loop, LcmPort& port, const MonotonicClock&
   fd.events = POLLIN;
   while (!should_stop()) {
     const std::int64_t due_ns = loop.next_watchdog_ns();
-    const timespec timeout = duration_timespec(due_ns - clock.now_ns());
+    // A state taken in during the status pause is answered without waiting.
+    const timespec timeout = duration_timespec(loop.has_new_state() ? 0 : due_ns - clock.now_ns());
     if (ppoll(&fd, 1, &timeout, nullptr) > 0) port.drain();
-    if (loop.has_new_state()) {
-      loop.step();
-      continue;
-    }
-    const std::int64_t now = clock.now_ns();
-    if (now >= due_ns) {
+    if (!loop.has_new_state()) {
+      const std::int64_t now = clock.now_ns();
+      if (now < due_ns) continue;  // woken by a message that was not a new state
       wake_lateness.record(static_cast<double>(now - due_ns) * 1e-3);
-      loop.step();
+    }
+    loop.step();
+    if (loop.has_deferred_status()) {
+      // Block for a moment, so that the command is delivered first, then
+      // the status (at once if a message comes).
+      const timespec pause = duration_timespec(kStatusPauseNs);
+      if (ppoll(&fd, 1, &pause, nullptr) > 0) port.drain();
+      loop.publish_deferred_status();
     }
   }
 }

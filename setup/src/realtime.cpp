@@ -37,4 +37,14 @@ RealtimeResult enter_realtime(int priority) {
   return result;
 }
 
+std::string pin_to_cpu(int cpu) {
+  if (cpu < 0 || cpu >= CPU_SETSIZE) return "CPU " + std::to_string(cpu) + " is out of range";
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  if (sched_setaffinity(0, sizeof set, &set) != 0)
+    return "cannot pin to CPU " + std::to_string(cpu) + " (" + std::strerror(errno) + ")";
+  return {};
+}
+
 }  // namespace gpmpc::setup

@@ -866,3 +866,27 @@ TEST_CASE("lock-step needs the state trigger", "[daemon]") {
                               loop_options(true, -1.0, Trigger::kClock)),
                   std::invalid_argument);
 }
+
+TEST_CASE("deferred status: a commanded step's status waits for publish_deferred_status or the next step", "[daemon]") {
+  LoopOptions options;
+  options.defer_status = true;
+  LoopFixture f(LoopFixture::config(), options);
+  f.loop->step();  // waiting: nothing commanded, the status goes at once
+  CHECK(f.sink.statuses() == 1);
+  f.period_with_state(0);
+  CHECK(f.sink.commands() == 1);
+  CHECK(f.sink.statuses() == 1);
+  REQUIRE(f.loop->has_deferred_status());
+  f.loop->publish_deferred_status();
+  CHECK(f.sink.statuses() == 2);
+  CHECK(f.sink.status().state_seq == 0);
+  CHECK_FALSE(f.loop->has_deferred_status());
+  f.loop->publish_deferred_status();  // nothing waits: nothing sent
+  CHECK(f.sink.statuses() == 2);
+  // Not published by the runner: the next step sends it first, in order.
+  f.period_with_state(1);
+  f.period_with_state(2);
+  CHECK(f.sink.statuses() == 3);
+  CHECK(f.sink.status().state_seq == 1);
+  CHECK(f.loop->counters().statuses == 4);
+}

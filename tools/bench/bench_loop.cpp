@@ -236,6 +236,9 @@ struct Settings {
   bool cyclictest = true;
   int priority = 80;
   int cyclictest_interval_us = 10000;  // the skills' 10 ms period
+  // Both processes (and cyclictest) on one CPU: a state and its answer then
+  // wake threads without an inter-processor interrupt.
+  int cpu = 1;
 };
 
 // The per-state figures from both processes' timing files, for the states
@@ -368,6 +371,8 @@ int run(const Settings& s) {
     daemon_args.insert(daemon_args.end(), {"--realtime", "--priority", std::to_string(s.priority)});
   }
   if (s.clocked) daemon_args.emplace_back("--clocked");
+  if (s.cpu >= 0)
+    for (auto* args : {&sim_args, &daemon_args}) args->insert(args->end(), {"--cpu", std::to_string(s.cpu)});
   const pid_t sim_pid = spawn(sim_args, work / "sim-summary.txt", work / "sim.log");
   const pid_t daemon_pid = spawn(daemon_args, work / "daemon.out", work / "daemon.log");
   const std::string what = s.config_file.empty() ? s.builtin : s.config_file;
@@ -398,10 +403,20 @@ int run(const Settings& s) {
       if (s.cyclictest && !cyclictest_pid) {
         // The same priority and period as the daemon, for the same time.
         const auto period_us = std::to_string(s.cyclictest_interval_us);
-        cyclictest_pid = spawn(
-            {"cyclictest", "-m", "-q", "-p", std::to_string(s.priority), "-i", period_us, "-D",
-             std::to_string(static_cast<int>(std::ceil(s.seconds))), "-h", "20000", "--histfile=" + histogram.string()},
-            work / "cyclictest.out", work / "cyclictest.log");
+        std::vector<std::string> args = {"cyclictest",
+                                         "-m",
+                                         "-q",
+                                         "-p",
+                                         std::to_string(s.priority),
+                                         "-i",
+                                         period_us,
+                                         "-D",
+                                         std::to_string(static_cast<int>(std::ceil(s.seconds))),
+                                         "-h",
+                                         "20000",
+                                         "--histfile=" + histogram.string()};
+        if (s.cpu >= 0) args.insert(args.end(), {"-a", std::to_string(s.cpu)});
+        cyclictest_pid = spawn(args, work / "cyclictest.out", work / "cyclictest.log");
       }
       const double elapsed = static_cast<double>(now - observer.window_start_ns) * 1e-9;
       if (elapsed >= s.seconds) {
@@ -425,10 +440,13 @@ int run(const Settings& s) {
   const int cyclictest_exit = cyclictest_pid ? wait_for_exit(*cyclictest_pid, 15.0) : -1;
   if (failed) return 1;
 
-  nlohmann::json result = {
-      {"configuration", what},      {"trigger", s.clocked ? "clock" : "state"},
-      {"realtime", s.realtime},     {"seconds", static_cast<double>(window_end_ns - observer.window_start_ns) * 1e-9},
-      {"daemon_exit", daemon_exit}, {"sim_exit", sim_exit}};
+  nlohmann::json result = {{"configuration", what},
+                           {"trigger", s.clocked ? "clock" : "state"},
+                           {"realtime", s.realtime},
+                           {"cpu", s.cpu},
+                           {"seconds", static_cast<double>(window_end_ns - observer.window_start_ns) * 1e-9},
+                           {"daemon_exit", daemon_exit},
+                           {"sim_exit", sim_exit}};
   const nlohmann::json sim_summary = read_key_values(work / "sim-summary.txt");
   double substep_us = 1000.0;
   if (const auto sub = number_at(sim_summary, {"substep_us"})) substep_us = *sub;
@@ -466,8 +484,6 @@ int run(const Settings& s) {
         ratio["receive_lateness_p99"] = *r / *floor_p99;
       if (const auto w = number_at(sim_summary, {"wake_lateness_p99_us"}))
         ratio["sim_wake_lateness_p99"] = *w / *floor_p99;
-      if (const auto w = number_at(result, {"daemon", "wake_lateness_us", "p99"}))
-        ratio["daemon_wake_lateness_p99"] = *w / *floor_p99;
     }
     result["floor_ratio"] = ratio;
     if (cyclictest_exit != 0)
@@ -515,6 +531,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--clocked", s.clocked, "run the daemon --clocked (its own 100 Hz clock) instead of state-triggered");
   app.add_flag("!--no-cyclictest", s.cyclictest, "do not run cyclictest beside the loop");
+  app.add_option("--cpu", s.cpu, "the CPU of the simulator, the daemon and cyclictest; -1: not pinned")
+      ->check(CLI::Range(-1, 1023))
+      ->capture_default_str();
   app.add_option("--cyclictest-interval", s.cyclictest_interval_us, "cyclictest's period, us (the control period)")
       ->check(CLI::Range(100, 1000000))
       ->capture_default_str();

@@ -103,6 +103,11 @@ struct LoopOptions {
   // One simulator substep: a later answer acts a substep later than the
   // delay model assumes (sim/README.md).
   double answer_deadline_s = 1e-3;
+  // The status of a commanded step is encoded at once but published by
+  // publish_deferred_status() (or the next step()): with the loop and the
+  // simulator on one CPU, a message published right after the command
+  // delays the command's delivery (measured: 62 against 36 us, p50).
+  bool defer_status = false;
   // >= 0: the skill starts again from its beginning this long (skill time)
   // after it ends, from wherever the arm is, forever (soak runs); < 0: it
   // ends in its final pose.
@@ -154,6 +159,11 @@ class ControlLoop {
 
   // Whether the loop runs SCHED_FIFO with memory locked (FLAG_REALTIME).
   void set_realtime(bool on) noexcept { options_.realtime = on; }
+
+  // LoopOptions::defer_status: publishes the status the last step encoded,
+  // if it is still waiting. Allocation-free.
+  void publish_deferred_status() noexcept;
+  bool has_deferred_status() const noexcept { return deferred_status_size_ > 0; }
 
   // The timer's missed release points, reported in the status.
   void add_missed_release_points(std::int64_t n) noexcept;
@@ -249,6 +259,7 @@ class ControlLoop {
   controller_status_t status_{};
   std::vector<unsigned char> command_buffer_, status_buffer_;  // sized once
   int command_size_ = 0;
+  int deferred_status_size_ = 0;
 
   ComputeStatistics compute_;
   core::LatencyHistogram compute_histogram_;

@@ -20,4 +20,11 @@ struct RealtimeResult {
 
 RealtimeResult enter_realtime(int priority);
 
+// Pins the calling thread, and every thread it creates afterwards (LCM's
+// receive thread), to one CPU (sched_setaffinity). Returns an empty string,
+// or why it failed. A state and its answer then wake threads on the same
+// CPU, without an inter-processor interrupt; on a virtual machine that
+// halves the state-to-command latency (daemon/README.md).
+std::string pin_to_cpu(int cpu);
+
 }  // namespace gpmpc::setup
