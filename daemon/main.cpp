@@ -180,23 +180,11 @@ int run(const Options& o) {
   // of normal priority to be scheduled before the loop hears of it.
   LogRing ring;
   LogWriter writer(ring);
-  bool realtime = false;
-  if (o.cpu >= 0) {
-    const std::string failed = pin_to_cpu(o.cpu);
-    if (failed.empty())
-      spdlog::info("--cpu: pinned to CPU {}", o.cpu);
-    else
-      spdlog::warn("--cpu: {}; not pinned", failed);
-  }
-  if (o.realtime) {
-    const int priority = std::clamp(o.priority, 1, 90);
-    if (priority != o.priority) spdlog::warn("--priority {} clamped to {}", o.priority, priority);
-    const RealtimeResult entered = enter_realtime(priority);
-    for (const std::string& w : entered.warnings) spdlog::warn("--realtime: {}", w);
-    if (entered.fifo_scheduling) spdlog::info("--realtime: SCHED_FIFO priority {}", priority);
-    // FLAG_REALTIME is reported only when both mlockall and SCHED_FIFO took.
-    realtime = entered.ok();
-  }
+  const RealtimeResult entered = enter_realtime({o.realtime, o.priority, o.cpu});
+  for (const std::string& w : entered.warnings) spdlog::warn("--realtime/--cpu: {}", w);
+  for (const std::string& n : entered.notes) spdlog::info("--realtime/--cpu: {}", n);
+  // FLAG_REALTIME is reported only when both mlockall and SCHED_FIFO took.
+  const bool realtime = entered.ok();
 
   LcmPort port(config.run.lcm_url);
   MonotonicClock clock;

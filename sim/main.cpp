@@ -459,19 +459,9 @@ int main(int argc, char** argv) {
 
     // Before LCM: its receive thread inherits the CPU and SCHED_FIFO, so
     // that a command is read as soon as it arrives.
-    if (o.cpu >= 0) {
-      const std::string failed = gpmpc::setup::pin_to_cpu(o.cpu);
-      if (failed.empty())
-        spdlog::info("--cpu: pinned to CPU {}", o.cpu);
-      else
-        spdlog::warn("--cpu: {}; not pinned", failed);
-    }
-    if (o.realtime) {
-      const int priority = std::clamp(o.priority, 1, 90);
-      const gpmpc::setup::RealtimeResult entered = gpmpc::setup::enter_realtime(priority);
-      for (const std::string& w : entered.warnings) spdlog::warn("--realtime: {}", w);
-      if (entered.fifo_scheduling) spdlog::info("--realtime: SCHED_FIFO priority {}", priority);
-    }
+    const gpmpc::setup::RealtimeResult entered = gpmpc::setup::enter_realtime({o.realtime, o.priority, o.cpu});
+    for (const std::string& w : entered.warnings) spdlog::warn("--realtime/--cpu: {}", w);
+    for (const std::string& n : entered.notes) spdlog::info("--realtime/--cpu: {}", n);
     lcm::LCM lcm(lcm_url);
     if (!lcm.good()) throw gpmpc::core::SetupError("LCM could not start on " + lcm_url);
     LcmStatePublisher publisher(lcm, state_channel);

@@ -97,6 +97,9 @@ struct SpyState {
   bool relaxed = false;
   bool torque_clipped = false;
   gpmpc::core::MpcFallback fallback = gpmpc::core::MpcFallback::kNone;
+  // When set, each step takes step_cost_ns of this clock (a slow controller).
+  ManualClock* clock = nullptr;
+  std::int64_t step_cost_ns = 0;
 };
 
 // A real controller underneath; counts reset() calls and can override the
@@ -108,6 +111,7 @@ class SpyController final : public gpmpc::core::SkillController {
 
   const gpmpc::core::SkillStepOutput& step(double t_s, const Eigen::Ref<const Eigen::VectorXd>& q,
                                            const Eigen::Ref<const Eigen::VectorXd>& qd) noexcept override {
+    if (state_.clock != nullptr) state_.clock->advance_ns(state_.step_cost_ns);
     const gpmpc::core::SkillStepOutput& real = inner_->step(t_s, q, qd);
     state_.last = &real;
     if (!state_.edit) return real;
@@ -790,54 +794,32 @@ TEST_CASE("state trigger: the watchdog's limit is 2.5 periods after the last sta
 
 TEST_CASE("state trigger: an answer past the deadline is counted, the compute time runs from the state's arrival",
           "[daemon]") {
-  // A controller that takes 2 ms of the loop's (manual) clock per step.
-  class SlowController final : public gpmpc::core::SkillController {
-   public:
-    SlowController(std::unique_ptr<gpmpc::core::SkillController> inner, ManualClock& clock, std::int64_t& cost_ns)
-        : SkillController(inner->spec()), inner_(std::move(inner)), clock_(clock), cost_ns_(cost_ns) {}
-    const gpmpc::core::SkillStepOutput& step(double t_s, const Eigen::Ref<const Eigen::VectorXd>& q,
-                                             const Eigen::Ref<const Eigen::VectorXd>& qd) noexcept override {
-      clock_.advance_ns(cost_ns_);
-      return inner_->step(t_s, q, qd);
-    }
-    void reset() noexcept override { inner_->reset(); }
-    void set_hold_damping(double d) noexcept override { inner_->set_hold_damping(d); }
-    void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q,
-                       Eigen::Ref<Eigen::VectorXd> tau) const noexcept override {
-      inner_->model_gravity(q, tau);
-    }
-    const gpmpc::core::TimeGp& gp(int output) const override { return inner_->gp(output); }
-    const gpmpc::core::HorizonScheduleData& schedule(int output) const override { return inner_->schedule(output); }
-
-   private:
-    std::unique_ptr<gpmpc::core::SkillController> inner_;
-    ManualClock& clock_;
-    std::int64_t& cost_ns_;
-  };
-  const SystemConfig& c = LoopFixture::config();
-  ManualClock clock(1'000'000'000);
-  std::int64_t cost_ns = 0;
-  RecordingSink sink;
+  SpyState spy;
+  LoopFixture f(LoopFixture::config(), LoopOptions{}, &spy);
   CycleTimingLog timing(8);
-  ControlLoop loop(c, std::make_unique<SlowController>(gpmpc::core::make_skill_controller(c.skill), clock, cost_ns),
-                   sink, clock, LoopOptions{}, nullptr, &timing);
+  // A loop of its own, with the timing log, on the fixture's clock and sink.
+  ControlLoop loop(
+      LoopFixture::config(),
+      std::make_unique<SpyController>(gpmpc::core::make_skill_controller(LoopFixture::config().skill), spy), f.sink,
+      f.clock, LoopOptions{}, nullptr, &timing);
   loop.warm_up();
+  spy.clock = &f.clock;  // from here on, each step takes step_cost_ns
   const auto feed_and_step = [&](std::int64_t seq) {
-    clock.advance_ns(kPeriodNs);
+    f.clock.advance_ns(kPeriodNs);
     const StateBytes b = encode(planar_state(seq, seq * 10'000));
     loop.on_state_message(b.bytes.data(), b.size);
-    clock.advance_ns(300'000);  // the state waited 0.3 ms for its step
+    f.clock.advance_ns(300'000);  // the state waited 0.3 ms for its step
     loop.step();
   };
-  cost_ns = 500'000;
+  spy.step_cost_ns = 500'000;
   feed_and_step(0);
   CHECK(loop.counters().late_answers == 0);
   CHECK(loop.compute_histogram().max_us() == Approx(800.0));
   CHECK(loop.step_histogram().max_us() == Approx(500.0));
-  cost_ns = 2'000'000;
+  spy.step_cost_ns = 2'000'000;
   feed_and_step(1);
   CHECK(loop.counters().late_answers == 1);
-  CHECK(sink.status().deadline_misses == 1);
+  CHECK(f.sink.status().deadline_misses == 1);
   REQUIRE(timing.rows().size() == 2);
   const CycleTiming& row = timing.rows()[1];
   CHECK(row.state_seq == 1);
@@ -847,14 +829,15 @@ TEST_CASE("state trigger: an answer past the deadline is counted, the compute ti
   CHECK(row.encoded_ns >= row.stepped_ns);
 
   SECTION("lock-step has no answer deadline") {
-    ManualClock lock_clock(1'000'000'000);
     ControlLoop lockstep_loop(
-        c, std::make_unique<SlowController>(gpmpc::core::make_skill_controller(c.skill), lock_clock, cost_ns), sink,
-        lock_clock, loop_options(true, -1.0));
+        LoopFixture::config(),
+        std::make_unique<SpyController>(gpmpc::core::make_skill_controller(LoopFixture::config().skill), spy), f.sink,
+        f.clock, loop_options(true, -1.0));
     const StateBytes b = encode(planar_state(0, 0));
     lockstep_loop.on_state_message(b.bytes.data(), b.size);
     lockstep_loop.step();
     CHECK(lockstep_loop.counters().late_answers == 0);
+    CHECK(lockstep_loop.counters().controller_steps == 1);
   }
 }
 
