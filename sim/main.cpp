@@ -47,11 +47,7 @@ std::int64_t monotonic_ns() noexcept {
   return static_cast<std::int64_t>(t.tv_sec) * 1000000000 + t.tv_nsec;
 }
 
-double monotonic_s() noexcept {
-  timespec t{};
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
+double monotonic_s() noexcept { return 1e-9 * static_cast<double>(monotonic_ns()); }
 
 timespec add_ns(timespec t, std::int64_t ns) noexcept {
   constexpr std::int64_t kBillion = 1000000000;

@@ -3,7 +3,6 @@
 #include <poll.h>
 
 #include <algorithm>
-#include <cmath>
 #include <ctime>
 
 #include "gpmpc/daemon/release_schedule.hpp"
@@ -20,7 +19,6 @@ class StopCheck {
   bool operator()() const noexcept {
     if (setup::stop_signal() != 0) return true;
     if (limits_.exit_after_s >= 0.0 && loop_.skill_time_s() >= loop_.duration_s() + limits_.exit_after_s) return true;
-    if (limits_.max_steps >= 0 && loop_.counters().steps >= limits_.max_steps) return true;
     return limits_.max_wall_ns >= 0 && clock_.now_ns() - start_ns_ >= limits_.max_wall_ns;
   }
 
@@ -35,13 +33,7 @@ class StopCheck {
 // step's status (LoopOptions::defer_status).
 constexpr std::int64_t kStatusPauseNs = 100'000;
 
-timespec duration_timespec(std::int64_t ns) noexcept {
-  timespec t{};
-  ns = std::max<std::int64_t>(0, ns);
-  t.tv_sec = static_cast<time_t>(ns / 1000000000);
-  t.tv_nsec = static_cast<long>(ns % 1000000000);
-  return t;
-}
+timespec duration_timespec(std::int64_t ns) noexcept { return timespec_of_ns(std::max<std::int64_t>(0, ns)); }
 
 }  // namespace
 
@@ -75,8 +67,7 @@ void run_state_triggered(ControlLoop& loop, LcmPort& port, const MonotonicClock&
 void run_clocked(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock, const RunLimits& limits,
                  core::LatencyHistogram& wake_lateness) {
   const StopCheck should_stop(loop, clock, limits);
-  const auto period_ns = static_cast<std::int64_t>(std::llround(loop.period_s() * 1e9));
-  ReleaseSchedule schedule(period_ns, clock.now_ns() + period_ns);
+  ReleaseSchedule schedule(loop.period_ns(), clock.now_ns() + loop.period_ns());
   while (!should_stop()) {
     if (!sleep_until_ns(schedule.next_release_ns())) continue;  // a signal: check it
     wake_lateness.record(static_cast<double>(clock.now_ns() - schedule.next_release_ns()) * 1e-3);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <ctime>
 
 namespace gpmpc::daemon {
 
@@ -18,6 +19,10 @@ class MonotonicClock final : public Clock {
  public:
   std::int64_t now_ns() const noexcept override;
 };
+
+// ns (of CLOCK_MONOTONIC, or a duration) as a timespec, for the sleeps
+// and waits that take one.
+timespec timespec_of_ns(std::int64_t ns) noexcept;
 
 // A clock that moves only when told to (tests, replays).
 class ManualClock final : public Clock {

@@ -157,9 +157,6 @@ class ControlLoop {
   // period after the last step (waiting, safe hold).
   std::int64_t next_watchdog_ns() const noexcept;
 
-  // Whether the loop runs SCHED_FIFO with memory locked (FLAG_REALTIME).
-  void set_realtime(bool on) noexcept { options_.realtime = on; }
-
   // LoopOptions::defer_status: publishes the status the last step encoded,
   // if it is still waiting. Allocation-free.
   void publish_deferred_status() noexcept;
@@ -172,6 +169,7 @@ class ControlLoop {
   double skill_time_s() const noexcept { return skill_time_s_; }
   double duration_s() const noexcept { return controller_->spec().duration_s; }
   double period_s() const noexcept { return period_s_; }
+  std::int64_t period_ns() const noexcept { return period_ns_; }
   const arm_command_t& last_command() const noexcept { return command_; }
   const controller_status_t& last_status() const noexcept { return status_; }
   const StateValidator& validator() const noexcept { return validator_; }

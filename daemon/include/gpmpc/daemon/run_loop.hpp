@@ -14,7 +14,6 @@ namespace gpmpc::daemon {
 
 struct RunLimits {
   double exit_after_s = -1.0;     // >= 0: stop at skill time duration + this
-  std::int64_t max_steps = -1;    // >= 0: stop after this many step() calls (tests)
   std::int64_t max_wall_ns = -1;  // >= 0: stop after this long on the clock (tests)
 };
 
