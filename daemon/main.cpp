@@ -47,6 +47,7 @@ struct Options {
   bool lockstep = false;
   bool clocked = false;
   double answer_deadline_us = 1000.0;
+  double lockstep_timeout_s = 2.0;
   double exit_after_s = -1.0;
   bool print_config = false;
   int status_every = 1;
@@ -192,6 +193,7 @@ int run(const Options& o) {
   loop_options.trigger = o.clocked ? Trigger::kClock : Trigger::kState;
   loop_options.lockstep = o.lockstep;
   loop_options.answer_deadline_s = o.answer_deadline_us * 1e-6;
+  loop_options.lockstep_timeout_s = o.lockstep_timeout_s;
   loop_options.status_every = o.status_every;
   loop_options.repeat_after_s = o.repeat_after_s;
   loop_options.realtime = realtime;
@@ -260,6 +262,11 @@ int main(int argc, char** argv) {
                "step on the daemon's own clock every period, on the newest state (a sender faster than the "
                "control rate), instead of answering each state as it arrives")
       ->excludes(lockstep);
+  app.add_option("--lockstep-timeout", o.lockstep_timeout_s,
+                 "lock-step: safe hold after this many wall seconds without a state (the sender has gone)")
+      ->check(CLI::PositiveNumber)
+      ->needs(lockstep)
+      ->capture_default_str();
   app.add_option("--answer-deadline", o.answer_deadline_us,
                  "state trigger: an answer later than this after its state's arrival is a missed deadline, us")
       ->check(CLI::PositiveNumber)

@@ -65,6 +65,8 @@ ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core
   if (options_.lockstep && options_.trigger != Trigger::kState)
     throw std::invalid_argument("control loop: lock-step needs the state trigger");
   if (!(options_.answer_deadline_s > 0.0)) throw std::invalid_argument("control loop: answer_deadline_s must be > 0");
+  if (!(options_.lockstep_timeout_s > 0.0) || !std::isfinite(options_.lockstep_timeout_s))
+    throw std::invalid_argument("control loop: lockstep_timeout_s must be finite and > 0");
   nq_ = controller_->num_joints();
   ny_ = controller_->num_outputs();
   if (nq_ > kMessageJoints || ny_ > kMessageTracked)
@@ -78,7 +80,9 @@ ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core
   // trips at step N. State trigger: the loop wakes at that limit, so the
   // hold comes N - 1/2 periods after the last state, within N whatever the
   // wake-up jitter below half a period.
-  timeout_ns_ = static_cast<std::int64_t>(std::llround((run_.state_timeout_periods - 0.5) * period_s_ * 1e9));
+  const double timeout_s =
+      options_.lockstep ? options_.lockstep_timeout_s : (run_.state_timeout_periods - 0.5) * period_s_;
+  timeout_ns_ = static_cast<std::int64_t>(std::llround(timeout_s * 1e9));
   answer_deadline_ns_ = static_cast<std::int64_t>(std::llround(options_.answer_deadline_s * 1e9));
   tau_min_ = Eigen::Map<const Eigen::VectorXd>(spec.torque_min_nm.data(), nq_);
   tau_max_ = Eigen::Map<const Eigen::VectorXd>(spec.torque_max_nm.data(), nq_);

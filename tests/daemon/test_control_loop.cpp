@@ -557,7 +557,7 @@ TEST_CASE("lock-step: one step per new state, skill time from utime, re-publish 
     CHECK(f.sink.command().mode == controller_status_t::MODE_HOLDING_FINAL_POSE);
   }
   SECTION("a restarted sender continues the skill clock") {
-    f.clock.advance_ns(5 * kPeriodNs);
+    f.clock.advance_ns(2'000'000'000);  // the lock-step limit, LoopOptions::lockstep_timeout_s
     f.loop->step();
     REQUIRE(f.loop->mode() == DaemonMode::kSafeHold);
     f.feed(planar_state(0, 0));
@@ -838,6 +838,43 @@ TEST_CASE("state trigger: an answer past the deadline is counted, the compute ti
     lockstep_loop.step();
     CHECK(lockstep_loop.counters().late_answers == 0);
     CHECK(lockstep_loop.counters().controller_steps == 1);
+  }
+}
+
+TEST_CASE("lock-step: a sender slowed by a busy machine is waited for, one that has gone is held", "[daemon]") {
+  LoopOptions options = loop_options(true, -1.0);
+  options.lockstep_timeout_s = 0.5;
+  LoopFixture f(LoopFixture::config(), options);
+  f.feed(planar_state(0, 0));
+  f.loop->step();
+  const std::int64_t last_state_ns = f.clock.now_ns();
+  CHECK(f.loop->next_watchdog_ns() - last_state_ns == 500'000'000);
+  // Forty periods of wall time without a state: no arm time has passed, so
+  // no hold, and the next state is stepped as the in-process run would.
+  f.clock.advance_ns(40 * kPeriodNs);
+  f.loop->step();
+  CHECK(f.loop->mode() == DaemonMode::kRunningSkill);
+  CHECK(f.loop->counters().watchdog_trips == 0);
+  f.feed(planar_state(1, 10'000));
+  f.loop->step();
+  CHECK(f.loop->counters().controller_steps == 2);
+  CHECK(f.loop->skill_time_s() == Approx(0.01));
+  // Gone for the limit: the hold.
+  f.clock.advance_ns(500'000'000);
+  f.loop->step();
+  CHECK(f.loop->mode() == DaemonMode::kSafeHold);
+  CHECK(f.loop->counters().watchdog_trips == 1);
+}
+
+TEST_CASE("lock-step: the watchdog's limit must be a positive number of seconds", "[daemon]") {
+  RecordingSink sink;
+  ManualClock clock;
+  const SystemConfig& c = LoopFixture::config();
+  for (const double bad : {0.0, -1.0, std::numeric_limits<double>::infinity(), std::nan("")}) {
+    LoopOptions options = loop_options(true, -1.0);
+    options.lockstep_timeout_s = bad;
+    CHECK_THROWS_AS(ControlLoop(c, gpmpc::core::make_skill_controller(c.skill), sink, clock, options),
+                    std::invalid_argument);
   }
 }
 

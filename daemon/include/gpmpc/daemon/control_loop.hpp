@@ -32,7 +32,8 @@
 //                    clock. With lockstep set (a sender that waits for each
 //                    answer), a re-published copy of the last state is
 //                    answered again with the last command, without
-//                    stepping, and no answer deadline applies.
+//                    stepping, no answer deadline applies, and the state
+//                    is stale after lockstep_timeout_s of wall time.
 //   clock            a controller step every call (a periodic timer) on the
 //                    newest accepted state; skill time is the loop clock's
 //                    elapsed time, counted only while running or holding
@@ -96,6 +97,12 @@ const char* to_string(Trigger trigger) noexcept;
 struct LoopOptions {
   Trigger trigger = Trigger::kState;
   bool lockstep = false;  // a lock-step sender (requires the state trigger)
+  // Lock-step: the watchdog's limit, wall seconds since the last accepted
+  // state. No arm time passes while a lock-step sender waits for its
+  // answer, so state_timeout_periods would only measure how busy the
+  // machine is: a starved simulator would get holds where the in-process
+  // run has none. This limit only tells a sender that has gone.
+  double lockstep_timeout_s = 2.0;
   int status_every = 1;   // publish status every N steps (N >= 1)
   bool realtime = false;  // reported in FLAG_REALTIME
   // State trigger, not lock-step: an answer published later than this after
