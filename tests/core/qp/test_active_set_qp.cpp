@@ -4,6 +4,8 @@
 #include <cmath>
 #include <memory>
 #include <random>
+#include <utility>
+#include <vector>
 
 #include <Eigen/QR>
 #include <catch2/catch.hpp>
@@ -527,4 +529,87 @@ TEST_CASE("A warm start with more constraints than free dimensions is kept and s
   require_kkt(p, warm);
   REQUIRE_FALSE(warm.warm_start_dropped);  // the preview is skipped for such a set
   REQUIRE(std::abs(warm.objective - cold.objective) <= 1e-9 * std::max(1.0, std::abs(cold.objective)));
+}
+
+TEST_CASE("Rows zero outside a span: the same optimum, whatever the spans of the problem before", "[qp]") {
+  // MPC rows touch only some columns (a torque row one horizon step's, a
+  // state row those up to its step), and the solver works on each row's
+  // span. A row-major A is read in place; one solver object takes the
+  // problems in turn, so stale entries outside a narrower span would show.
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const int n = 40, m = 90;
+  auto reused = std::make_unique<Solver>();
+  for (unsigned seed = 1; seed <= 6; ++seed) {
+    CAPTURE(seed);
+    std::mt19937 rng(seed);
+    auto p = random_qp(rng, options_for(n, m));
+    // Odd seeds: lower-triangular spans [0, e) and one-block spans, like
+    // the controller's; even seeds: whole rows.
+    if (seed % 2 == 1) {
+      std::uniform_int_distribution<int> column(1, n);
+      for (int i = 0; i < m; ++i) {
+        const int a = column(rng), b = column(rng);
+        const int begin = i % 3 == 0 ? std::min(a, b) - 1 : 0;
+        const int end = i % 3 == 0 ? std::min(begin + 4, n) : std::max(a, b);
+        for (int j = 0; j < n; ++j)
+          if (j < begin || j >= end) p.A(i, j) = 0.0;
+      }
+      // Bounds around 0 stay feasible for x = 0 whatever the rows: keep
+      // the problem feasible after zeroing.
+      for (int i = 0; i < m; ++i) {
+        p.lbA[i] = std::min(p.lbA[i], -0.1);
+        p.ubA[i] = std::max(p.ubA[i], 0.1);
+      }
+      for (int j = 0; j < n; ++j) {
+        p.lb[j] = std::min(p.lb[j], -0.1);
+        p.ub[j] = std::max(p.ub[j], 0.1);
+      }
+    }
+    const RowMajor rows = p.A;
+    REQUIRE(reused->set_matrices(p.H, rows) == QpError::kNone);
+    REQUIRE(reused->set_vectors(p.g, p.lb, p.ub, p.lbA, p.ubA) == QpError::kNone);
+    reused->cold_start();
+    const auto again = reused->solve();
+    require_kkt(p, again);
+
+    auto fresh = std::make_unique<Solver>();
+    load(*fresh, p);  // column-major: copied, then normalised
+    fresh->cold_start();
+    const auto& first = fresh->solve();
+    require_kkt(p, first);
+    CHECK((again.x - first.x).lpNorm<Eigen::Infinity>() <= 1e-12 * (1.0 + first.x.lpNorm<Eigen::Infinity>()));
+    CHECK(again.iterations == first.iterations);
+
+    // The caller's spans (here: the whole row where it is not known to be
+    // narrower, the nonzero columns' range otherwise) give the same.
+    std::vector<int> begin(m, 0), end(m, n);
+    for (int i = 0; i < m; ++i) {
+      while (begin[i] < n && rows(i, begin[i]) == 0.0) ++begin[i];
+      while (end[i] > begin[i] && rows(i, end[i] - 1) == 0.0) --end[i];
+    }
+    auto told = std::make_unique<Solver>();
+    REQUIRE(told->set_matrices(p.H, rows, begin.data(), end.data()) == QpError::kNone);
+    REQUIRE(told->set_vectors(p.g, p.lb, p.ub, p.lbA, p.ubA) == QpError::kNone);
+    told->cold_start();
+    const auto& given = told->solve();
+    require_kkt(p, given);
+    CHECK((given.x - first.x).lpNorm<Eigen::Infinity>() <= 1e-12 * (1.0 + first.x.lpNorm<Eigen::Infinity>()));
+  }
+}
+
+TEST_CASE("Row spans outside the columns are refused", "[qp]") {
+  std::mt19937 rng(5);
+  const auto p = random_qp(rng, options_for(6, 4));
+  auto solver = std::make_unique<Solver>();
+  std::vector<int> begin(4, 0), end(4, 6);
+  for (const auto& [b, e] : std::vector<std::pair<int, int>>{{-1, 6}, {3, 2}, {0, 7}}) {
+    CAPTURE(b, e);
+    begin[2] = b;
+    end[2] = e;
+    CHECK(solver->set_matrices(p.H, p.A, begin.data(), end.data()) == QpError::kBadDimension);
+  }
+  CHECK(solver->set_matrices(p.H, p.A, begin.data(), nullptr) == QpError::kBadDimension);
+  begin[2] = 0;
+  end[2] = 6;
+  CHECK(solver->set_matrices(p.H, p.A, begin.data(), end.data()) == QpError::kNone);
 }

@@ -75,12 +75,22 @@ TEST_CASE("the lower solve works on a trailing block with the full leading dimen
   }
 }
 
-TEST_CASE("dot products of listed rows match Eigen's", "[qp][kernels]") {
+TEST_CASE("dot products of listed rows over their spans match Eigen's", "[qp][kernels]") {
   std::mt19937 rng(13);
   for (int n : {1, 3, 4, 5, 8, 11, 40}) {
     const int m = 23;
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> A(m, n);
-    for (int i = 0; i < m; ++i) A.row(i) = random_vector(n, rng).transpose();
+    // Each row zero outside a random span (some empty, some whole).
+    std::vector<int> begin(m), end(m);
+    for (int i = 0; i < m; ++i) {
+      A.row(i) = random_vector(n, rng).transpose();
+      std::uniform_int_distribution<int> column(0, n);
+      const int a = column(rng), b = column(rng);
+      begin[i] = i % 5 == 0 ? 0 : std::min(a, b);
+      end[i] = i % 5 == 0 ? n : std::max(a, b);
+      for (int j = 0; j < n; ++j)
+        if (j < begin[i] || j >= end[i]) A(i, j) = 0.0;
+    }
     const Eigen::VectorXd x = random_vector(n, rng);
     for (int count : {0, 1, 3, 4, 5, 9, 23}) {
       CAPTURE(n, count);
@@ -88,7 +98,7 @@ TEST_CASE("dot products of listed rows match Eigen's", "[qp][kernels]") {
       std::uniform_int_distribution<int> pick(0, m - 1);
       for (auto& r : rows) r = pick(rng);
       std::vector<double> out(static_cast<std::size_t>(count) + 1, -7.0);  // one guard element
-      gpmpc::core::qp_detail::dot_rows(A.data(), n, rows.data(), count, x.data(), out.data());
+      gpmpc::core::qp_detail::dot_rows(A.data(), n, begin.data(), end.data(), rows.data(), count, x.data(), out.data());
       for (int k = 0; k < count; ++k) {
         const double reference = A.row(rows[static_cast<std::size_t>(k)]).dot(x);
         CHECK(std::abs(out[static_cast<std::size_t>(k)] - reference) <= 1e-12 * (1.0 + std::abs(reference)));

@@ -62,6 +62,13 @@ class ActiveSetQp {
   // rows of A. The vectors stay valid if n and m are unchanged.
   template <typename DerivedH, typename DerivedA>
   QpError set_matrices(const Eigen::MatrixBase<DerivedH>& H, const Eigen::MatrixBase<DerivedA>& A) noexcept;
+  // The same, for a caller that knows where its rows are zero: row i is
+  // zero outside the columns [row_begin[i], row_end[i]) (0 <= begin <= end
+  // <= n, else kBadDimension), and those entries are not read. Without
+  // spans the solver finds them itself, reading every entry.
+  template <typename DerivedH, typename DerivedA>
+  QpError set_matrices(const Eigen::MatrixBase<DerivedH>& H, const Eigen::MatrixBase<DerivedA>& A, const int* row_begin,
+                       const int* row_end) noexcept;
 
   // Loads g (n), lb, ub (n) and lbA, ubA (m); +-inf marks an absent bound.
   template <typename DerivedG, typename DerivedLb, typename DerivedUb, typename DerivedLbA, typename DerivedUbA>
@@ -129,6 +136,8 @@ class ActiveSetQp {
   Scalar signed_bound(int c, Scalar sign) const noexcept { return sign > 0.0 ? lower_of(c) : -upper_of(c); }
   // n_c' x for the normalised (unsigned) normal of c.
   Scalar normal_dot(int c, const VectorN& v) const noexcept;
+  // out = (normalised A) x, each row over its span only.
+  void multiply_rows(const VectorN& x, VectorM& out) const noexcept;
 
   // Sets n_ and m_ and gives the problem vectors those sizes (their
   // capacity is inline: nothing is allocated). Only when they change, so
@@ -138,10 +147,10 @@ class ActiveSetQp {
   // place (and 1 / diag(L)), prefetching A's coefficients meanwhile.
   template <typename DerivedH>
   QpError factorize(const Eigen::MatrixBase<DerivedH>& H, qp_detail::ByteSpan prefetch) noexcept;
-  // The rows of A scaled to unit norm, into the row-major storage, and
-  // their norms.
+  // The rows of A scaled to unit norm, into the row-major storage, their
+  // norms and spans.
   template <typename DerivedA>
-  QpError load_rows(const Eigen::MatrixBase<DerivedA>& A) noexcept;
+  QpError load_rows(const Eigen::MatrixBase<DerivedA>& A, const int* row_begin, const int* row_end) noexcept;
   bool prepare_problem() noexcept;
   void reset_working_set() noexcept;
   void add_equalities() noexcept;
@@ -260,7 +269,13 @@ class ActiveSetQp {
   VectorM row_margin_;
   VectorN x_scan_;                      // n: x at the last full scan
   std::array<int, kMaxM> scan_rows_{};  // the rows a partial scan evaluates
-  Scalar x_scan_norm_ = 0.0;            // |x_scan_|
+  // Row i of A is zero outside the columns [row_begin_[i], row_end_[i]):
+  // an MPC's rows are (a torque row touches one horizon step's columns, a
+  // state row those up to its step), and products, norms and solves with a
+  // row need only its span. The storage is kept zero outside it.
+  std::array<int, kMaxM> row_begin_{};
+  std::array<int, kMaxM> row_end_{};
+  Scalar x_scan_norm_ = 0.0;  // |x_scan_|
   bool scan_reference_valid_ = false;
   // The iterate is y_ = L'x; x_ = L^-T y_ only when x_current_.
   bool x_current_ = false;

@@ -72,7 +72,7 @@ int ActiveSetQp<kMaxN, kMaxM>::most_violated(Scalar* sign) noexcept {
     rows_scanned_ += to_evaluate;
     if (2 * to_evaluate > m_) {
       rows_scanned_ += m_ - to_evaluate;
-      row_values_.noalias() = rows() * x_;
+      multiply_rows(x_, row_values_);
       for (int i = 0; i < m_; ++i) {
         consider(n_ + i, row_values_[i], row_lb_[i], row_ub_[i]);
         row_margin_[i] = distance_to_bounds(row_values_[i], row_lb_[i], row_ub_[i]);
@@ -81,7 +81,8 @@ int ActiveSetQp<kMaxN, kMaxM>::most_violated(Scalar* sign) noexcept {
       x_scan_norm_ = x_.norm();
       scan_reference_valid_ = true;
     } else {
-      qp_detail::dot_rows(a_storage_.data(), n_, scan_rows_.data(), to_evaluate, x_.data(), row_values_.data());
+      qp_detail::dot_rows(a_storage_.data(), n_, row_begin_.data(), row_end_.data(), scan_rows_.data(), to_evaluate,
+                          x_.data(), row_values_.data());
       for (int k = 0; k < to_evaluate; ++k) {
         const int i = scan_rows_[static_cast<std::size_t>(k)];
         const Scalar value = row_values_[k];
@@ -106,7 +107,7 @@ typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::max_scaled
   };
   for (int j = 0; j < n_; ++j) consider(x[j], lb_[j], ub_[j]);
   if (m_ > 0) {
-    row_values_.noalias() = rows() * x;
+    multiply_rows(x, row_values_);
     for (int i = 0; i < m_; ++i) consider(row_values_[i], row_lb_[i], row_ub_[i]);
   }
   return worst;

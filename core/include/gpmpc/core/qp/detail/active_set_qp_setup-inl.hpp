@@ -3,11 +3,13 @@
 // scaling of A) and set_vectors().
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <initializer_list>
 
 #include "gpmpc/core/memory/prefault.hpp"
 #include "gpmpc/core/qp/active_set_qp.hpp"
+#include "gpmpc/core/qp/detail/cholesky.hpp"
 #include "gpmpc/core/qp/detail/kernels.hpp"
 
 namespace gpmpc::core {
@@ -24,6 +26,11 @@ inline bool settings_valid(const QpSettings& s) noexcept {
 
 // From this size on Eigen's blocked Cholesky beats the left-looking one.
 constexpr int kBlockedCholeskyFrom = 128;
+// From this size on the AVX2 kernel (detail/cholesky.hpp), where the
+// processor has it, beats the left-looking one (the shared sequences,
+// --repeat 5, warm: n = 40 7.2 against 10.1 us a solve, n = 90 45 against
+// 50 us; README.md, Cost per problem).
+constexpr int kVectorCholeskyFrom = 64;
 
 // Sum of squares of a contiguous array, four lanes at a time: Eigen's
 // reduction of a short dynamic row spends more on set-up than on the sum.
@@ -89,11 +96,28 @@ template <int kMaxN, int kMaxM>
 template <typename DerivedH, typename DerivedA>
 QpError ActiveSetQp<kMaxN, kMaxM>::set_matrices(const Eigen::MatrixBase<DerivedH>& H,
                                                 const Eigen::MatrixBase<DerivedA>& A) noexcept {
+  return set_matrices(H, A, nullptr, nullptr);
+}
+
+template <int kMaxN, int kMaxM>
+template <typename DerivedH, typename DerivedA>
+QpError ActiveSetQp<kMaxN, kMaxM>::set_matrices(const Eigen::MatrixBase<DerivedH>& H,
+                                                const Eigen::MatrixBase<DerivedA>& A, const int* row_begin,
+                                                const int* row_end) noexcept {
   const Eigen::Index n = H.rows();
   const Eigen::Index m = A.rows();
-  if (n < 1 || n > kMaxN || H.cols() != n || m > kMaxM || (m > 0 && A.cols() != n)) {
+  if (n < 1 || n > kMaxN || H.cols() != n || m > kMaxM || (m > 0 && A.cols() != n) ||
+      (row_begin == nullptr) != (row_end == nullptr)) {
     matrices_set_ = false;
     return QpError::kBadDimension;
+  }
+  if (row_begin != nullptr) {
+    for (Eigen::Index i = 0; i < m; ++i) {
+      if (row_begin[i] < 0 || row_begin[i] > row_end[i] || row_end[i] > n) {
+        matrices_set_ = false;
+        return QpError::kBadDimension;
+      }
+    }
   }
   if (n != n_ || m != m_) {
     vectors_set_ = false;
@@ -104,7 +128,7 @@ QpError ActiveSetQp<kMaxN, kMaxM>::set_matrices(const Eigen::MatrixBase<DerivedH
 
   const QpError factor_error = factorize(H, qp_detail::coefficient_span(A));
   if (factor_error != QpError::kNone) return factor_error;
-  const QpError rows_error = load_rows(A);
+  const QpError rows_error = load_rows(A, row_begin, row_end);
   if (rows_error != QpError::kNone) return rows_error;
   if (!vectors_set_) {
     g_.setZero();
@@ -128,6 +152,10 @@ void ActiveSetQp<kMaxN, kMaxM>::set_dimensions(int n, int m) noexcept {
   for (VectorM* v : {&lba_, &uba_, &row_norm_, &row_inverse_norm_, &row_lb_, &row_ub_, &row_values_, &row_margin_}) {
     v->resize(m);
   }
+  // The row storage's stride changed: zero, with empty spans.
+  a_storage_.head(static_cast<Eigen::Index>(m) * n).setZero();
+  std::fill(row_begin_.begin(), row_begin_.end(), 0);
+  std::fill(row_end_.begin(), row_end_.end(), 0);
 }
 
 template <int kMaxN, int kMaxM>
@@ -143,7 +171,10 @@ QpError ActiveSetQp<kMaxN, kMaxM>::factorize(const Eigen::MatrixBase<DerivedH>& 
   // lines are requested from memory meanwhile, a share per column.
   const Eigen::Index lines_per_column = (prefetch.bytes / qp_detail::kCacheLine + n_) / n_;
   bool factored = false;
-  if (n_ < qp_detail::kBlockedCholeskyFrom) {
+  if (n_ >= qp_detail::kVectorCholeskyFrom && qp_detail::vector_cholesky_available()) {
+    // AVX2 and FMA (detail/cholesky.hpp).
+    factored = qp_detail::cholesky_lower_in_place(L.data(), n_, static_cast<int>(L.outerStride())) == n_;
+  } else if (n_ < qp_detail::kBlockedCholeskyFrom) {
     // Left-looking, one matrix-vector product per column: faster than the
     // blocked factorisation below this size (README.md, Cost per problem).
     factored = true;
@@ -177,9 +208,36 @@ QpError ActiveSetQp<kMaxN, kMaxM>::factorize(const Eigen::MatrixBase<DerivedH>& 
   return QpError::kNone;
 }
 
+namespace qp_detail {
+
+// The first index in [begin, end) whose value is not zero (end if none),
+// four at a time; a NaN is not zero.
+inline int first_nonzero(const double* values, int begin, int end) noexcept {
+  int j = begin;
+  for (; j + 4 <= end; j += 4) {
+    if (!(Eigen::Map<const Eigen::Array4d>(values + j) == 0.0).all()) break;
+  }
+  while (j < end && values[j] == 0.0) ++j;
+  return j;
+}
+
+// One past the last index in [begin, end) whose value is not zero (begin if
+// none), four at a time from the end.
+inline int end_of_nonzeros(const double* values, int begin, int end) noexcept {
+  int j = end;
+  for (; j - 4 >= begin; j -= 4) {
+    if (!(Eigen::Map<const Eigen::Array4d>(values + j - 4) == 0.0).all()) break;
+  }
+  while (j > begin && values[j - 1] == 0.0) --j;
+  return j;
+}
+
+}  // namespace qp_detail
+
 template <int kMaxN, int kMaxM>
 template <typename DerivedA>
-QpError ActiveSetQp<kMaxN, kMaxM>::load_rows(const Eigen::MatrixBase<DerivedA>& A) noexcept {
+QpError ActiveSetQp<kMaxN, kMaxM>::load_rows(const Eigen::MatrixBase<DerivedA>& A, const int* row_begin,
+                                             const int* row_end) noexcept {
   // Rows get unit 2-norm so that one tolerance fits position rows (entries
   // ~1e-4) and torque rows alike. Contiguous rows are read in place;
   // anything else is first copied into the row-major storage and
@@ -197,11 +255,31 @@ QpError ActiveSetQp<kMaxN, kMaxM>::load_rows(const Eigen::MatrixBase<DerivedA>& 
   for (int i = 0; i < m_; ++i) {
     const Scalar* row = source + static_cast<Eigen::Index>(i) * source_stride;
     Scalar* scaled = a_storage_.data() + static_cast<Eigen::Index>(i) * n_;
-    const Scalar norm = std::sqrt(qp_detail::squared_norm(row, n_));
+    // The span: the caller's, or from the first to the last entry that is
+    // not zero (a NaN is not zero, so it is inside and reaches the norm).
+    int begin = 0;
+    int end = n_;
+    if (row_begin != nullptr) {
+      begin = row_begin[i];
+      end = row_end[i];
+    } else {
+      begin = qp_detail::first_nonzero(row, 0, n_);
+      end = qp_detail::end_of_nonzeros(row, begin, n_);
+    }
+    const Scalar norm = std::sqrt(qp_detail::squared_norm(row + begin, end - begin));
     if (!std::isfinite(norm)) return QpError::kNotFinite;
     row_norm_[i] = norm;
     row_inverse_norm_[i] = norm > 0.0 ? 1.0 / norm : 0.0;
-    qp_detail::scale(row, row_inverse_norm_[i], n_, scaled);
+    // Outside the new span, zero what the last span left.
+    const int old_begin = row_begin_[static_cast<std::size_t>(i)];
+    const int old_end = row_end_[static_cast<std::size_t>(i)];
+    if (source != a_storage_.data()) {
+      for (int j = old_begin; j < std::min(old_end, begin); ++j) scaled[j] = 0.0;
+      for (int j = std::max(old_begin, end); j < old_end; ++j) scaled[j] = 0.0;
+    }
+    row_begin_[static_cast<std::size_t>(i)] = begin;
+    row_end_[static_cast<std::size_t>(i)] = end;
+    qp_detail::scale(row + begin, row_inverse_norm_[i], end - begin, scaled + begin);
   }
   return QpError::kNone;
 }

@@ -84,7 +84,7 @@ void ActiveSetQp<kMaxN, kMaxM>::list_warm_start_candidates() noexcept {
       add_side(j, ActiveSide::kUpper);
     }
   }
-  if (m_ > 0) row_values_.noalias() = rows() * primal_guess_;
+  if (m_ > 0) multiply_rows(primal_guess_, row_values_);
   for (int i = 0; i < m_; ++i) {
     if (row_norm_[i] <= 0.0) continue;
     if (near(row_values_[i], row_lb_[i])) {

@@ -26,7 +26,18 @@ template <int kMaxN, int kMaxM>
 typename ActiveSetQp<kMaxN, kMaxM>::Scalar ActiveSetQp<kMaxN, kMaxM>::normal_dot(int c,
                                                                                  const VectorN& v) const noexcept {
   if (is_bound(c)) return v[c];
-  return rows().row(c - n_).dot(v);
+  const auto i = static_cast<std::size_t>(c - n_);
+  const Scalar* row = a_storage_.data() + static_cast<Eigen::Index>(c - n_) * n_;
+  return qp_detail::dot(row, v.data(), row_begin_[i], row_end_[i]);
+}
+
+template <int kMaxN, int kMaxM>
+void ActiveSetQp<kMaxN, kMaxM>::multiply_rows(const VectorN& x, VectorM& out) const noexcept {
+  for (int i = 0; i < m_; ++i) {
+    const Scalar* row = a_storage_.data() + static_cast<Eigen::Index>(i) * n_;
+    out[i] =
+        qp_detail::dot(row, x.data(), row_begin_[static_cast<std::size_t>(i)], row_end_[static_cast<std::size_t>(i)]);
+  }
 }
 
 template <int kMaxN, int kMaxM>
@@ -46,8 +57,19 @@ void ActiveSetQp<kMaxN, kMaxM>::transform_normal(int c, Scalar sign) noexcept {
     qp_detail::solve_lower_in_place(factor_storage_.data() + corner, n_, inverse_diagonal_.data() + c, tail,
                                     w_.data() + c);
   } else {
-    w_ = rows().row(c - n_).transpose() * sign;
-    solve_with_factor(w_);
+    // The row is zero before its span's first column, and so is L^-1 of
+    // it: solve only the trailing block from there.
+    const auto i = static_cast<std::size_t>(c - n_);
+    const int begin = row_begin_[i];
+    const int end = row_end_[i];
+    const Scalar* row = a_storage_.data() + static_cast<Eigen::Index>(c - n_) * n_;
+    w_.setZero();
+    for (int j = begin; j < end; ++j) w_[j] = sign * row[j];
+    if (begin < n_) {
+      const Eigen::Index corner = static_cast<Eigen::Index>(begin) * n_ + begin;
+      qp_detail::solve_lower_in_place(factor_storage_.data() + corner, n_, inverse_diagonal_.data() + begin, n_ - begin,
+                                      w_.data() + begin);
+    }
   }
 }
 
@@ -177,7 +199,8 @@ void ActiveSetQp<kMaxN, kMaxM>::update_x() noexcept {
   for (int k = 0; k < size; ++k) {
     if (!is_bound(active_id_[k])) scan_rows_[static_cast<std::size_t>(active_rows++)] = active_id_[k] - n_;
   }
-  qp_detail::dot_rows(a_storage_.data(), n_, scan_rows_.data(), active_rows, x_.data(), work_n_.data());
+  qp_detail::dot_rows(a_storage_.data(), n_, row_begin_.data(), row_end_.data(), scan_rows_.data(), active_rows,
+                      x_.data(), work_n_.data());
   Scalar worst = 0.0;
   for (int k = 0, row = 0; k < size; ++k) {
     const int c = active_id_[k];

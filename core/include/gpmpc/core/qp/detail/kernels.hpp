@@ -54,6 +54,18 @@ inline void four_dot_products(const double* v0, const double* v1, const double* 
   sums[3] = s3;
 }
 
+// a[begin..end) . x[begin..end), four lanes at a time.
+inline double dot(const double* a, const double* x, int begin, int end) noexcept {
+  using Lanes = Eigen::Array4d;
+  using ConstLanes = Eigen::Map<const Lanes>;
+  Lanes lanes = Lanes::Zero();
+  int j = begin;
+  for (; j + 4 <= end; j += 4) lanes += ConstLanes(a + j) * ConstLanes(x + j);
+  double sum = lanes.sum();
+  for (; j < end; ++j) sum += a[j] * x[j];
+  return sum;
+}
+
 // Solves L x = b in place (x holds b on entry). L is n x n lower
 // triangular, column-major with leading dimension ld; inverse_diagonal[j]
 // is 1 / L(j, j).
@@ -116,30 +128,22 @@ inline void solve_lower_transpose_in_place(const double* L, Eigen::Index ld, con
   }
 }
 
-// out[k] = A.row(rows[k]) . x for k < count, A row-major with n columns:
+// out[k] = A.row(rows[k]) . x for k < count, A row-major with n columns and
+// row i zero outside the columns [row_begin[i], row_end[i]):
 // four rows at a time, sharing each load of x (the violation scan
 // evaluates a scattered subset of the rows).
-inline void dot_rows(const double* A, int n, const int* rows, int count, const double* x, double* out) noexcept {
-  using Lanes = Eigen::Array4d;
-  using ConstLanes = Eigen::Map<const Lanes>;
+inline void dot_rows(const double* A, int n, const int* row_begin, const int* row_end, const int* rows, int count,
+                     const double* x, double* out) noexcept {
   const auto row = [A, n](int i) { return A + static_cast<Eigen::Index>(i) * n; };
   int k = 0;
   for (; k + 4 <= count; k += 4) {
-    const double* r0 = row(rows[k]);
-    const double* r1 = row(rows[k + 1]);
-    const double* r2 = row(rows[k + 2]);
-    const double* r3 = row(rows[k + 3]);
-    four_dot_products(r0, r1, r2, r3, x, 0, n, out + k);
+    const int* r = rows + k;
+    // The four rows over the union of their spans (zero outside each).
+    const int begin = std::min(std::min(row_begin[r[0]], row_begin[r[1]]), std::min(row_begin[r[2]], row_begin[r[3]]));
+    const int end = std::max(std::max(row_end[r[0]], row_end[r[1]]), std::max(row_end[r[2]], row_end[r[3]]));
+    four_dot_products(row(r[0]), row(r[1]), row(r[2]), row(r[3]), x, begin, end, out + k);
   }
-  for (; k < count; ++k) {
-    const double* r = row(rows[k]);
-    Lanes a = Lanes::Zero();
-    int j = 0;
-    for (; j + 4 <= n; j += 4) a += ConstLanes(r + j) * ConstLanes(x + j);
-    double sum = a.sum();
-    for (; j < n; ++j) sum += r[j] * x[j];
-    out[k] = sum;
-  }
+  for (; k < count; ++k) out[k] = dot(row(rows[k]), x, row_begin[rows[k]], row_end[rows[k]]);
 }
 
 // Removes column k of the size x size upper triangle R (ld any), leaving
