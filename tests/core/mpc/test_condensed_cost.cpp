@@ -2,6 +2,7 @@
 
 #include <memory>
 #include <random>
+#include <vector>
 
 #include "gpmpc/core/mpc/condensed_cost.hpp"
 #include "support/allocation_counter.hpp"
@@ -26,6 +27,7 @@ template <int N, int Ny>
 struct RandomTargets {
   std::array<Eigen::Matrix<double, N, 1>, Ny> position_mean, velocity_mean;
   std::array<Eigen::Matrix<double, N, N>, Ny> position_precision, velocity_precision;
+  std::array<std::vector<double>, Ny> time_matrices;
   HorizonTargets<N, Ny> view;
 
   explicit RandomTargets(std::mt19937& rng) {
@@ -43,6 +45,17 @@ struct RandomTargets {
       view.position_precision[i] = position_precision[i].data();
       view.velocity_precision[i] = velocity_precision[i].data();
       view.position_offset[i] = 0.3 * i;
+    }
+  }
+
+  // The time matrices of these targets for cost's weights (as GpMpc forms
+  // them at construction).
+  template <int Nq>
+  void form_time_matrices(gpmpc::core::CondensedCost<Nq, N, Ny>& cost, const EffortWeights<Nq>& w, bool joint_space) {
+    for (int i = 0; i < Ny; ++i) {
+      time_matrices[i].assign(static_cast<std::size_t>(gpmpc::core::PackedTimeMatrices<N>::size(joint_space)), 0.0);
+      cost.form_time_matrices(view, i, w, joint_space, time_matrices[i].data());
+      view.time_matrices[i] = time_matrices[i].data();
     }
   }
 };
@@ -120,10 +133,11 @@ void check_condensed_equals_rollout(bool joint_space, unsigned seed) {
 
   auto targets = std::make_unique<RandomTargets<N, Ny>>(rng);
   auto cost = std::make_unique<CondensedCost<Nq, N, Ny>>(dt);
+  targets->form_time_matrices(*cost, w, joint_space);
   cost->build(out, targets->view, qd0, M, V, w);
 
-  const Eigen::MatrixXd& H = cost->H();
-  CHECK((H - H.transpose()).cwiseAbs().maxCoeff() == 0.0);
+  // Only the lower triangle is kept (CondensedCost::H).
+  const Eigen::MatrixXd H = cost->H().template selfadjointView<Eigen::Lower>();
   for (int trial = 0; trial < 5; ++trial) {
     Eigen::VectorXd U(Nq * N);
     for (int i = 0; i < U.size(); ++i) U(i) = 10.0 * normal(rng);
@@ -161,6 +175,7 @@ TEST_CASE("forming the condensed cost allocates nothing", "[mpc][alloc]") {
   const Eigen::Matrix<double, 4, 4> M = Eigen::Matrix<double, 4, 4>::Identity();
   const Eigen::Matrix<double, 4, 1> V = Eigen::Matrix<double, 4, 1>::Ones();
   const EffortWeights<4> w;
+  targets->form_time_matrices(*cost, w, false);
   gpmpc::test::NoAllocationGuard guard;
   cost->build(*out, targets->view, V, M, V, w);
   const auto allocations = guard.stop();

@@ -186,6 +186,120 @@ TEST_CASE("task-space GP-MPC tracks a circle within torque and task limits", "[m
   CHECK(std::hypot(tip(1) - task_reference(0, 6.0), tip(2) - task_reference(1, 6.0)) < 0.02);
 }
 
+TEST_CASE("the x100 rule raises the velocity weight exactly where the schedule says, in the stored time matrices",
+          "[mpc][condense]") {
+  // The time matrices are formed for every schedule step at construction.
+  // A controller under the rule must build, on each step, the QP of one
+  // whose velocity weight is 100 times larger on the raised steps and the
+  // same elsewhere: the stored matrices belong to the step being run.
+  Skill skill(task_reference, 3.0, 0.01, 0.5, 0.3);
+  core::MpcSettings<2, 2> ruled = task_settings();
+  ruled.output_max(0) = 0.62;  // the mean leaves it on the +y side
+  ruled.velocity_weight_outside_limits = 100.0;
+  core::MpcSettings<2, 2> plain = ruled;
+  plain.velocity_weight_outside_limits = 1.0;
+  core::MpcSettings<2, 2> heavy = plain;
+  heavy.weights.velocity_weight *= 100.0;
+  auto with_rule = std::make_unique<PlanarMpc>(controller_model(), skill.pointers, ruled);
+  auto without = std::make_unique<PlanarMpc>(controller_model(), skill.pointers, plain);
+  auto weighted = std::make_unique<PlanarMpc>(controller_model(), skill.pointers, heavy);
+  const Vec2 q(0.2, 1.4), qd(0.3, -0.2);
+  int raised = 0, not_raised = 0;
+  // Every step, and past the end (the last step's matrices).
+  for (int k = 0; k <= 330; ++k) {
+    const double t = k * kDt;
+    const bool up = with_rule->step(t, q, qd).velocity_weight_raised;
+    const PlanarMpc& same = up ? *weighted : *without;
+    (up ? weighted : without)->step(t, q, qd);
+    up ? ++raised : ++not_raised;
+    CAPTURE(t, up);
+    const double scale = same.qp_hessian().cwiseAbs().maxCoeff();
+    CHECK((with_rule->qp_hessian() - same.qp_hessian()).cwiseAbs().maxCoeff() <= 1e-12 * scale);
+    CHECK((with_rule->qp_gradient() - same.qp_gradient()).cwiseAbs().maxCoeff() <=
+          1e-12 * std::max(1.0, same.qp_gradient().cwiseAbs().maxCoeff()));
+    with_rule->reset();
+    without->reset();
+    weighted->reset();
+  }
+  // Both kinds of step were met.
+  CHECK(raised > 0);
+  CHECK(not_raised > 0);
+}
+
+TEST_CASE("each step's QP is the condensed cost of that step's own schedule window", "[mpc][condense]") {
+  // Joint space, where the linearisation is y = q, J = I: the QP must be
+  // that of a cost formed here from the schedule's window of the step the
+  // controller runs (round(t / Δt), the last one past the end).
+  Skill skill(joint_reference, 2.0, 0.02, 2.0, 0.3);
+  const core::MpcSettings<2, 2> s = joint_settings();
+  auto mpc = std::make_unique<PlanarMpc>(controller_model(), skill.pointers, s);
+  auto cost = std::make_unique<core::CondensedCost<2, kN, 2>>(kDt);
+  const PlanarTwoLinkArm model = controller_model();
+  const Vec2 q(-0.9, 1.3), qd(0.4, -0.1);
+  core::TrackedOutputs<2, 2> out;
+  out.joint_space = true;
+  out.y = q;
+  out.ydot = qd;
+  out.J.setIdentity();
+  out.Jdot.setZero();
+  out.Jdot_qd.setZero();
+  std::array<std::vector<double>, 2> packed;
+  for (auto& p : packed) p.resize(static_cast<std::size_t>(core::PackedTimeMatrices<kN>::size(true)));
+  for (int k = 0; k <= 230; k += 7) {
+    CAPTURE(k);
+    mpc->step(k * kDt, q, qd);
+    const int step = std::min(k, skill.schedules[0]->data().num_steps() - 1);
+    core::HorizonTargets<kN, 2> targets;
+    for (std::size_t i = 0; i < 2; ++i) {
+      const core::HorizonScheduleData& data = skill.schedules[i]->data();
+      targets.position_mean[i] = data.position_mean(step);
+      targets.position_precision[i] = data.position_precision(step);
+      targets.velocity_mean[i] = data.velocity_mean(step);
+      targets.velocity_precision[i] = data.velocity_precision(step);
+    }
+    for (std::size_t i = 0; i < 2; ++i) {
+      cost->form_time_matrices(targets, static_cast<int>(i), s.weights, true, packed[i].data());
+      targets.time_matrices[i] = packed[i].data();
+    }
+    cost->build(out, targets, qd, model.mass_matrix(q), model.bias_forces(q, qd), s.weights);
+    CHECK((mpc->qp_hessian() - cost->H()).cwiseAbs().maxCoeff() == 0.0);
+    CHECK((mpc->qp_gradient() - cost->g()).cwiseAbs().maxCoeff() == 0.0);
+    mpc->reset();
+  }
+}
+
+TEST_CASE("the rows the controller gives the QP are zero outside the spans it states", "[mpc]") {
+  // ActiveSetQp reads each row only inside its span: a span too narrow
+  // would drop coefficients. Task space, with joint and output limits, so
+  // that every kind of row is there.
+  Skill skill(task_reference, 2.0, 0.01, 0.5, 0.3);
+  core::MpcSettings<2, 2> s = task_settings();
+  s.joint_min_rad = Vec2(-3.0, -3.0);
+  s.joint_max_rad = Vec2(3.0, 3.0);
+  s.output_max(0) = 0.62;
+  s.output_min(1) = 0.1;
+  auto mpc = std::make_unique<PlanarMpc>(controller_model(), skill.pointers, s);
+  REQUIRE(mpc->num_hard_rows() == 2 * kN + 2 * kN + 2 * kN);
+  for (const double t : {0.0, 0.7, 1.9}) {
+    mpc->step(t, Vec2(0.2, 1.4), Vec2(0.5, -0.3));
+    const auto& A = mpc->qp_rows();
+    int outside = 0, inside = 0;
+    for (int r = 0; r < mpc->num_hard_rows(); ++r) {
+      REQUIRE(0 <= mpc->qp_row_begin()[r]);
+      REQUIRE(mpc->qp_row_begin()[r] <= mpc->qp_row_end()[r]);
+      REQUIRE(mpc->qp_row_end()[r] <= PlanarMpc::kNu);
+      for (int c = 0; c < PlanarMpc::kNu; ++c) {
+        const bool in = c >= mpc->qp_row_begin()[r] && c < mpc->qp_row_end()[r];
+        if (!in && A(r, c) != 0.0) ++outside;
+        if (in && A(r, c) != 0.0) ++inside;
+      }
+    }
+    CAPTURE(t);
+    CHECK(outside == 0);
+    CHECK(inside > 0);
+  }
+}
+
 TEST_CASE("the task-space prediction agrees with a rollout of the true kinematics", "[mpc]") {
   // Integrate the joints' double integrator for a plan, evaluate the tip's
   // forward kinematics along it, and compare with the condensed prediction:

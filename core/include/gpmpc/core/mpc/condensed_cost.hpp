@@ -21,9 +21,16 @@
 // arm drifts along it, and with zero torque cost H is singular without it
 // (or ε).
 //
-// Forming H uses the running-sum structure of the prediction: O(N²) per
-// tracked variable for the N×N products, plus O(N² Nq²) to scatter them, and
-// no heap allocation after construction.
+// Structure. Each tracked output i adds to H the Kronecker sum
+//   Σ_{p,q ∈ {c,ċ}} Ψ_i,pq ⊗ r_p r_qᵀ,   Ψ_i,pq = Σ_{pos,vel} A_pᵀ W A_q,
+// with r_c, r_ċ its rows of J and J̇, and A the prediction's Toeplitz
+// matrices (horizon_prediction.hpp). The N×N time matrices Ψ depend on the
+// GP window and the weights alone, not on the state: form_time_matrices()
+// makes them once per schedule step (GpMpc does it at construction, with
+// the running-sum structure, O(N²) each), and build() only combines them
+// with this state's joint factors, block by block, in one pass over H:
+// O(N² Nq² Ny). The gradient needs W e for this state's free-response
+// error e: O(N²) per output. No heap allocation after construction.
 #pragma once
 
 #include <array>
@@ -64,6 +71,21 @@ struct HorizonTargets {
   // Per horizon step and output, a multiplier of the velocity weight (the
   // paper's ×100 where the mean leaves a task-space limit); 1 otherwise.
   Eigen::Matrix<double, N, Ny> velocity_weight_scale = Eigen::Matrix<double, N, Ny>::Ones();
+  // The packed time matrices of these precisions, scales and weights
+  // (CondensedCost::form_time_matrices), per output.
+  std::array<const double*, Ny> time_matrices{};
+};
+
+// The layout of one output's time matrices: the pairs l ≥ m of horizon
+// steps in column order (m = 0 … N−1, then l = m … N−1), each pair
+// [Ψ_cc(l,m), Ψ_cċ(l,m), Ψ_cċ(m,l), Ψ_ċċ(l,m)] in task space and Ψ_cc(l,m)
+// alone in joint space (J = I, J̇ = 0). The order is the order in which
+// build() fills H's lower block triangle, so it reads them as one stream.
+template <int N>
+struct PackedTimeMatrices {
+  static constexpr int kPairs = N * (N + 1) / 2;
+  static constexpr int kTaskValuesPerPair = 4;
+  static constexpr int size(bool joint_space) noexcept { return joint_space ? kPairs : kTaskValuesPerPair * kPairs; }
 };
 
 template <int Nq>
@@ -94,10 +116,21 @@ class CondensedCost {
     prefault(g_);
   }
 
-  // Forms H, g and c for the current state. Allocation-free.
+  // Forms H, g and c for the current state from targets, whose
+  // time_matrices must be those of its precisions, scales and weights.
+  // Allocation-free.
   void build(const TrackedOutputs<Nq, Ny>& out, const HorizonTargets<N, Ny>& targets, const JointVec& qd,
              const JointMat& M, const JointVec& V, const EffortWeights<Nq>& w) noexcept;
 
+  // Output `output`'s time matrices of targets (its precisions and velocity
+  // weight scales, w's position and velocity weights) into packed,
+  // PackedTimeMatrices<N>::size(joint_space) values. Allocation-free.
+  void form_time_matrices(const HorizonTargets<N, Ny>& targets, int output, const EffortWeights<Nq>& w,
+                          bool joint_space, double* packed) noexcept;
+
+  // H is symmetric and only its lower triangle is kept (what ActiveSetQp
+  // reads): read it as H().selfadjointView<Eigen::Lower>(). Above the
+  // diagonal blocks it holds zeros, inside them their upper halves.
   const HMatrix& H() const noexcept { return H_; }
   const UVector& g() const noexcept { return g_; }
   double c() const noexcept { return c_; }
@@ -148,9 +181,13 @@ class CondensedCost {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 
  private:
-  // Accumulates Aᵀ_p W A_q for (p, q) in {c, d}² and Aᵀ_p W e for p in {c, d}.
-  void accumulate(const Square& w, const Horizon& e, const RunningSumPolynomial& pc, const RunningSumPolynomial& pd,
-                  bool with_drift) noexcept;
+  // Accumulates Aᵀ_p W A_q for (p, q) in {c, d}².
+  void accumulate_time_matrices(const Square& w, const RunningSumPolynomial& pc, const RunningSumPolynomial& pd,
+                                bool with_drift) noexcept;
+  // Adds block (l, m) of the Kronecker sums, l >= m, to B; pair is (l, m)'s
+  // index in the packed layout.
+  void add_tracking_block(const TrackedOutputs<Nq, Ny>& out, const HorizonTargets<N, Ny>& targets, int pair,
+                          JointMat& B) const noexcept;
 
   double dt_;
   HorizonPolynomials polynomials_;
@@ -158,10 +195,12 @@ class CondensedCost {
   UVector g_;
   double c_ = 0.0;
 
-  // Scratch, per tracked output: Ψ_pq and the gradient parts.
+  // Scratch of form_time_matrices().
   Square w_, wa_c_, wa_d_, scratch_, product_;
   Square psi_cc_, psi_cd_, psi_dd_;
-  Horizon grad_c_, grad_d_, we_, tmp_;
+  // Scratch of build(): per output, the gradient's parts along c and ċ.
+  Eigen::Matrix<double, N, Ny> grad_c_, grad_d_;
+  Horizon we_, tmp_;
   Eigen::Matrix<double, N, Ny> free_position_, free_velocity_;
 };
 

@@ -3,7 +3,9 @@
 // among the other components, under "Components").
 //
 // Each step:
-//   1. read the GP schedule's window for this step (means, precisions);
+//   1. read the GP schedule's window for this step (means, precisions) and
+//      the condensed cost's time matrices of that window, formed for every
+//      schedule step at construction (condensed_cost.hpp, "Structure");
 //   2. linearise at the measured state: M, V from the controller's model,
 //      and the tracked outputs y with J, J̇ (task space) or y = q (joint
 //      space);
@@ -158,6 +160,8 @@ class GpMpc {
   using Settings = MpcSettings<kNq, Ny>;
   using Result = MpcStepResult<kNq, N, Ny>;
   using Schedules = std::array<const HorizonSchedule<N>*, Ny>;
+  // The QP's rows, row-major: ActiveSetQp reads them in place.
+  using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
   // schedules[i] is the GP schedule of output i (joint i, or task row i);
   // they must outlive the controller. Throws SetupError on bad settings.
@@ -188,10 +192,14 @@ class GpMpc {
   const Model& model() const noexcept { return model_; }
   int num_hard_rows() const noexcept { return hard_rows_; }
 
-  // The last QP as loaded (for recording and benchmarks).
+  // The last QP as loaded (for recording and benchmarks); of the Hessian,
+  // the lower triangle (CondensedCost::H).
   const Eigen::MatrixXd& qp_hessian() const noexcept { return cost_.H(); }
   const Eigen::VectorXd& qp_gradient() const noexcept { return cost_.g(); }
-  const Eigen::MatrixXd& qp_rows() const noexcept { return a_hard_; }
+  const RowMatrix& qp_rows() const noexcept { return a_hard_; }
+  // Row r of qp_rows() is zero outside the columns [qp_row_begin()[r], qp_row_end()[r]).
+  const int* qp_row_begin() const noexcept { return row_begin_.data(); }
+  const int* qp_row_end() const noexcept { return row_end_.data(); }
   const Eigen::VectorXd& qp_row_lower() const noexcept { return lba_hard_; }
   const Eigen::VectorXd& qp_row_upper() const noexcept { return uba_hard_; }
 
@@ -201,6 +209,13 @@ class GpMpc {
   void linearise(const JointVec& q, const JointVec& qd) noexcept;
   void read_targets(int step, const JointVec& q) noexcept;
   bool gp_mean_leaves_limits(int step) const noexcept;
+  bool velocity_weight_raised(int step) const noexcept;
+  // Start-up: the condensed cost's time matrices of every schedule step.
+  void form_time_matrices();
+  std::size_t time_matrix_size() const noexcept {
+    return static_cast<std::size_t>(PackedTimeMatrices<N>::size(settings_.space == TrackingSpace::kJoint));
+  }
+  void build_constant_rows() noexcept;
   void build_rows() noexcept;
   bool state_violates_limits(const JointVec& q) const noexcept;
   bool solve_hard() noexcept;
@@ -217,6 +232,9 @@ class GpMpc {
   // (empty when the rule is off).
   std::vector<bool> velocity_raised_at_step_;
   CondensedCost<kNq, N, Ny> cost_;
+  // Per output, the time matrices of each schedule step (PackedTimeMatrices
+  // layout): they depend on the schedule step and the weights alone.
+  std::array<std::vector<double>, Ny> time_matrices_;
 
   ActiveSetQp<kNu, kMaxHardRows> hard_qp_;
   ActiveSetQp<kNu + N, kMaxSoftRows> soft_qp_;
@@ -228,13 +246,17 @@ class GpMpc {
   HorizonTargets<N, Ny> targets_;
   JointMat M_;
   JointVec V_;
-  Eigen::MatrixXd a_hard_;  // hard_rows × kNu
+  // hard_rows × kNu. The joint-limit rows and the zeros of every row do
+  // not change: set at construction; build_rows() writes the rest.
+  RowMatrix a_hard_;
+  std::array<int, kMaxHardRows> row_begin_{}, row_end_{};  // the span of each row (build_constant_rows)
   Eigen::VectorXd lba_hard_, uba_hard_;
   Eigen::VectorXd lb_u_, ub_u_;  // ±inf: U has no bounds of its own
   // State rows: which horizon step each belongs to (for the slacks).
   std::array<int, kMaxStateRows> state_row_step_{};
   int first_state_row_ = 0;
-  Eigen::MatrixXd h_soft_, a_soft_;
+  Eigen::MatrixXd h_soft_;
+  RowMatrix a_soft_;
   Eigen::VectorXd g_soft_, lb_soft_, ub_soft_, lba_soft_, uba_soft_;
   Eigen::VectorXd plan_, previous_plan_, disturbance_plan_;
   bool have_previous_plan_ = false;

@@ -88,6 +88,7 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
     velocity_raised_at_step_.resize(static_cast<std::size_t>(steps));
     for (int k = 0; k < steps; ++k) velocity_raised_at_step_[static_cast<std::size_t>(k)] = gp_mean_leaves_limits(k);
   }
+  form_time_matrices();
 
   // Row layout: torque rows (step l, joint k) at l·Nq + k; then the state
   // rows, joint limits first, each N long (one per horizon step).
@@ -104,6 +105,7 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
   soft_rows_ = kNq * N + 2 * state_rows;
 
   a_hard_.setZero(hard_rows_, kNu);
+  build_constant_rows();
   lba_hard_.setZero(hard_rows_);
   uba_hard_.setZero(hard_rows_);
   lb_u_.setConstant(kNu, -std::numeric_limits<double>::infinity());
@@ -124,7 +126,9 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
   shifted_.clear(kNu, hard_rows_);
   // Zeroed is not mapped (memory/prefault.hpp). The soft problem's memory
   // is first used by the first relaxed step, which may come at any time.
-  for (auto* m : {&a_hard_, &h_soft_, &a_soft_}) prefault(*m);
+  prefault(a_hard_);
+  prefault(h_soft_);
+  prefault(a_soft_);
   for (auto* v : {&lba_hard_, &uba_hard_, &lb_u_, &ub_u_, &g_soft_, &lb_soft_, &ub_soft_, &lba_soft_, &uba_soft_,
                   &plan_, &previous_plan_, &disturbance_plan_})
     prefault(*v);
@@ -221,11 +225,40 @@ void GpMpc<Model, N, Ny>::read_targets(int step, const JointVec& q) noexcept {
     result_.tracking_error(i) =
         (s.space == TrackingSpace::kJoint && s.wrap_angle[idx]) ? mpc_detail::wrap_to_pi(error) : error;
   }
-  targets_.velocity_weight_scale.setOnes();
+  result_.velocity_weight_raised = velocity_weight_raised(step);
+  targets_.velocity_weight_scale.setConstant(result_.velocity_weight_raised ? s.velocity_weight_outside_limits : 1.0);
+  for (int i = 0; i < Ny; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    const std::size_t at = static_cast<std::size_t>(schedules_[idx]->data().clamp_step(step)) * time_matrix_size();
+    targets_.time_matrices[idx] = time_matrices_[idx].data() + at;
+  }
+}
+
+template <class Model, int N, int Ny>
+bool GpMpc<Model, N, Ny>::velocity_weight_raised(int step) const noexcept {
   const auto raised_steps = static_cast<int>(velocity_raised_at_step_.size());
-  result_.velocity_weight_raised =
-      raised_steps > 0 && velocity_raised_at_step_[static_cast<std::size_t>(std::clamp(step, 0, raised_steps - 1))];
-  if (result_.velocity_weight_raised) targets_.velocity_weight_scale.setConstant(s.velocity_weight_outside_limits);
+  return raised_steps > 0 && velocity_raised_at_step_[static_cast<std::size_t>(std::clamp(step, 0, raised_steps - 1))];
+}
+
+template <class Model, int N, int Ny>
+void GpMpc<Model, N, Ny>::form_time_matrices() {
+  const Settings& s = settings_;
+  const bool joint_space = s.space == TrackingSpace::kJoint;
+  for (int i = 0; i < Ny; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    const HorizonScheduleData& data = schedules_[idx]->data();
+    std::vector<double>& packed = time_matrices_[idx];
+    packed.resize(static_cast<std::size_t>(data.num_steps()) * time_matrix_size());
+    for (int k = 0; k < data.num_steps(); ++k) {
+      targets_.position_precision[idx] = data.position_precision(k);
+      targets_.velocity_precision[idx] = data.velocity_precision(k);
+      targets_.velocity_weight_scale.col(i).setConstant(velocity_weight_raised(k) ? s.velocity_weight_outside_limits
+                                                                                  : 1.0);
+      cost_.form_time_matrices(targets_, i, s.weights, joint_space,
+                               packed.data() + static_cast<std::size_t>(k) * time_matrix_size());
+    }
+  }
+  targets_ = HorizonTargets<N, Ny>{};
 }
 
 template <class Model, int N, int Ny>
@@ -245,11 +278,41 @@ bool GpMpc<Model, N, Ny>::gp_mean_leaves_limits(int step) const noexcept {
   return false;
 }
 
+// Joint-limit row (joint k, horizon step j): q_k at step j+1 is the free
+// response plus Σ_{i≤j} α_{j−i} u_i,k, whatever the state.
+// With each row's span (row_begin_, row_end_): a torque row touches its
+// horizon step's columns, a state row of step j those of steps 0 … j.
+template <class Model, int N, int Ny>
+void GpMpc<Model, N, Ny>::build_constant_rows() noexcept {
+  const Settings& s = settings_;
+  const HorizonPolynomials& p = cost_.polynomials();
+  for (int l = 0; l < N; ++l) {
+    for (int k = 0; k < kNq; ++k) {
+      row_begin_[static_cast<std::size_t>(l * kNq + k)] = l * kNq;
+      row_end_[static_cast<std::size_t>(l * kNq + k)] = (l + 1) * kNq;
+    }
+  }
+  int row = first_state_row_;
+  for (int k = 0; k < kNq; ++k) {
+    const bool wrapped = s.space == TrackingSpace::kJoint && s.wrap_angle[static_cast<std::size_t>(k)];
+    if (wrapped || (!std::isfinite(s.joint_min_rad(k)) && !std::isfinite(s.joint_max_rad(k)))) continue;
+    for (int j = 0; j < N; ++j, ++row) {
+      for (int i = 0; i <= j; ++i) a_hard_(row, i * kNq + k) = p.position_from_u.entry(j - i);
+      row_begin_[static_cast<std::size_t>(row)] = k;
+      row_end_[static_cast<std::size_t>(row)] = j * kNq + k + 1;
+    }
+  }
+  for (; row < hard_rows_; ++row) {  // task rows: step j of an output
+    const int j = (row - first_state_row_) % N;
+    row_begin_[static_cast<std::size_t>(row)] = 0;
+    row_end_[static_cast<std::size_t>(row)] = (j + 1) * kNq;
+  }
+}
+
 template <class Model, int N, int Ny>
 void GpMpc<Model, N, Ny>::build_rows() noexcept {
   const Settings& s = settings_;
   const HorizonPolynomials& p = cost_.polynomials();
-  a_hard_.setZero();
   // Torque rows: τ_min − V ≤ M q̈_l ≤ τ_max − V.
   for (int l = 0; l < N; ++l) {
     a_hard_.template block<kNq, kNq>(l * kNq, l * kNq) = M_;
@@ -266,7 +329,6 @@ void GpMpc<Model, N, Ny>::build_rows() noexcept {
     for (int j = 0; j < N; ++j, ++row) {
       const double t = (j + 1) * dt;
       const double free = q_now_(k) + t * qd_now_(k) + 0.5 * t * t * disturbance_(k);
-      for (int i = 0; i <= j; ++i) a_hard_(row, i * kNq + k) = p.position_from_u.entry(j - i);
       lba_hard_(row) = s.joint_min_rad(k) - free;
       uba_hard_(row) = s.joint_max_rad(k) - free;
       state_row_step_[static_cast<std::size_t>(row - first_state_row_)] = j;
@@ -319,7 +381,7 @@ void GpMpc<Model, N, Ny>::shift_working_set() noexcept {
 
 template <class Model, int N, int Ny>
 bool GpMpc<Model, N, Ny>::solve_hard() noexcept {
-  if (hard_qp_.set_matrices(cost_.H(), a_hard_) != QpError::kNone) return false;
+  if (hard_qp_.set_matrices(cost_.H(), a_hard_, row_begin_.data(), row_end_.data()) != QpError::kNone) return false;
   if (hard_qp_.set_vectors(cost_.g(), lb_u_, ub_u_, lba_hard_, uba_hard_) != QpError::kNone) return false;
   if (settings_.shift_warm_start && have_previous_plan_) shift_working_set();
   const auto& r = hard_qp_.solve();
