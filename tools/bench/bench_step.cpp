@@ -28,9 +28,11 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -281,6 +283,32 @@ double touch_schedule(const core::SkillController& c, double t_s) {
     }
   }
   return sum;
+}
+
+// Eigen's LLT of an n × n symmetric positive definite matrix, the size of
+// the configuration's QP (n = joints × horizon), timed `count` times: the
+// floor of a dense solver that factorises H every step. The work of a
+// Cholesky factorisation depends on n alone, not on the values.
+json llt_floor(int n, int count) {
+  std::mt19937 rng(2024);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd B(n, n);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) B(i, j) = normal(rng);
+  const Eigen::MatrixXd H = B * B.transpose() / n + Eigen::MatrixXd::Identity(n, n);
+  Eigen::LLT<Eigen::MatrixXd> llt(n);
+  std::vector<double> times_us;
+  times_us.reserve(static_cast<std::size_t>(count));
+  for (int k = 0; k < count; ++k) {
+    const double start = now_us();
+    llt.compute(H);
+    times_us.push_back(now_us() - start);
+  }
+  json floor = timing(times_us);
+  floor["n"] = n;
+  floor["factorisations"] = count;
+  floor["note"] = "Eigen::LLT<MatrixXd>::compute of an SPD matrix of the QP's size, back to back";
+  return floor;
 }
 
 // The skill from its start state, as the daemon and the simulator run it:
@@ -545,6 +573,11 @@ int main(int argc, char** argv) {
       json paced_result;
       if (paced.steps > 0) paced_result = bench_paced(e, paced, thrasher.get());
       json r = repeats > 0 ? bench(e, repeats, warmup) : json{{"configuration", e.name}};
+      const int qp_size = core::joint_count(e.spec.model.kind) * e.spec.horizon;
+      r["llt_floor_us"] = llt_floor(qp_size, 400);
+      if (r.contains("qp_us")) {
+        r["qp_median_over_llt_floor"] = r["qp_us"]["median"].get<double>() / r["llt_floor_us"]["median"].get<double>();
+      }
       if (paced.steps > 0) {
         r["period_s"] = e.spec.period_s;
         r["modes"] = paced_result["modes"];

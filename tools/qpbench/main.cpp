@@ -2,7 +2,9 @@
 // and warm (each problem from the previous one's working set) and reports
 // the time a controller pays per problem (loading H, A and the vectors, the
 // factorisation and the solve; not file I/O), iterations, failures and the
-// accuracy against the file's reference optimum.
+// accuracy against the file's reference optimum. It also times Eigen's
+// LLT of each H alone, the same way: the floor a dense solver that
+// factorises H pays, and each mode's median as a multiple of it.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -13,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -146,6 +149,32 @@ ModeStats run_mode(const std::string& name, bool warm, int shift, int repeat,
   return stats;
 }
 
+// Eigen's LLT of each problem's H, timed like a solve (the fastest of
+// `repeat`), into a ModeStats of times alone.
+ModeStats llt_floor(int repeat, const std::vector<gpmpc::qpseq::QpProblem>& problems) {
+  ModeStats stats;
+  stats.name = "llt";
+  std::vector<double> times_us;
+  times_us.reserve(problems.size());
+  Eigen::LLT<Eigen::MatrixXd> llt(kMaxN);
+  for (const auto& p : problems) {
+    double fastest_us = std::numeric_limits<double>::infinity();
+    for (int r = 0; r < repeat; ++r) {
+      const auto start = std::chrono::steady_clock::now();
+      llt.compute(p.H);
+      const auto stop = std::chrono::steady_clock::now();
+      fastest_us = std::min(fastest_us, std::chrono::duration<double, std::micro>(stop - start).count());
+    }
+    if (llt.info() != Eigen::Success) ++stats.failures;
+    times_us.push_back(fastest_us);
+  }
+  stats.problems = static_cast<int>(problems.size());
+  stats.median_us = percentile(times_us, 0.5);
+  stats.p99_us = percentile(times_us, 0.99);
+  stats.max_us = times_us.empty() ? 0.0 : *std::max_element(times_us.begin(), times_us.end());
+  return stats;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -228,6 +257,12 @@ int main(int argc, char** argv) {
     }
   }
 
+  std::cerr << "timing Eigen's LLT of each H alone\n";
+  const ModeStats floor = llt_floor(repeat, problems);
+  const auto floor_ratio = [&floor](double median_us) {
+    return floor.median_us > 0.0 ? median_us / floor.median_us : 0.0;
+  };
+
   if (!csv_path.empty()) {
     std::FILE* csv = std::fopen(csv_path.c_str(), "w");
     if (csv == nullptr) {
@@ -264,20 +299,28 @@ int main(int argc, char** argv) {
                               {"failures", s.failures},
                               {"checked_against_reference", s.checked},
                               {"max_relative_objective_error", s.max_objective_error},
-                              {"max_scaled_violation", s.max_violation}};
+                              {"max_scaled_violation", s.max_violation},
+                              {"median_over_llt_floor", floor_ratio(s.median_us)}};
     }
+    out["llt_floor"] = {{"median_us", floor.median_us},
+                        {"p99_us", floor.p99_us},
+                        {"max_us", floor.max_us},
+                        {"note", "Eigen::LLT<MatrixXd>::compute(H) alone, timed like a solve"}};
     std::cout << out.dump(2) << "\n";
   } else {
     std::printf("%s: %zu problems, n <= %d, m <= %d\n", path.c_str(), problems.size(), n_max, m_max);
-    std::printf("%-5s %10s %10s %10s %9s %8s %8s %11s %11s\n", "mode", "median_us", "p99_us", "max_us", "mean_it",
-                "max_it", "failures", "max_obj_err", "max_viol");
+    std::printf("%-5s %10s %10s %10s %9s %8s %8s %11s %11s %9s\n", "mode", "median_us", "p99_us", "max_us", "mean_it",
+                "max_it", "failures", "max_obj_err", "max_viol", "x_floor");
     for (const auto& s : results) {
-      std::printf("%-5s %10.1f %10.1f %10.1f %9.2f %8d %8d %11.2e %11.2e\n", s.name.c_str(), s.median_us, s.p99_us,
-                  s.max_us, s.mean_iterations, s.max_iterations, s.failures, s.max_objective_error, s.max_violation);
+      std::printf("%-5s %10.1f %10.1f %10.1f %9.2f %8d %8d %11.2e %11.2e %9.2f\n", s.name.c_str(), s.median_us,
+                  s.p99_us, s.max_us, s.mean_iterations, s.max_iterations, s.failures, s.max_objective_error,
+                  s.max_violation, floor_ratio(s.median_us));
     }
+    std::printf("%-5s %10.1f %10.1f %10.1f   (Eigen's LLT of H alone: the floor)\n", floor.name.c_str(),
+                floor.median_us, floor.p99_us, floor.max_us);
     std::printf(
         "objective error: |f - f_ref| / max(1, |f_ref|) against the file's x; violation: per\n"
-        "normalised row, / max(1, |normalised bound|)\n");
+        "normalised row, / max(1, |normalised bound|); x_floor: median / the LLT floor's median\n");
   }
   int failures = 0;
   for (const auto& s : results) failures += s.failures;
