@@ -8,7 +8,7 @@
 //      masked loads and stores, the diagonal tile storing only i >= j;
 //   2. the 4 × 4 diagonal block factorised column by column, each column
 //      below it scaled by its reciprocal pivot.
-// Step 1 holds n³/3 of the n³/3 + O(n²) multiply-adds.
+// Step 1 does all but O(n²) of the n³/6 multiply-adds.
 #include "gpmpc/core/qp/detail/cholesky.hpp"
 
 #include <cmath>
