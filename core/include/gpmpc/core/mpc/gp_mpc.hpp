@@ -210,6 +210,8 @@ class GpMpc {
   void read_targets(int step, const JointVec& q) noexcept;
   bool gp_mean_leaves_limits(int step) const noexcept;
   bool velocity_weight_raised(int step) const noexcept;
+  // The multiplier of the velocity weight at a schedule step (1 unless raised).
+  double velocity_weight_scale(int step) const noexcept;
   // Start-up: the condensed cost's time matrices of every schedule step.
   void form_time_matrices();
   std::size_t time_matrix_size() const noexcept {

@@ -226,7 +226,7 @@ void GpMpc<Model, N, Ny>::read_targets(int step, const JointVec& q) noexcept {
         (s.space == TrackingSpace::kJoint && s.wrap_angle[idx]) ? mpc_detail::wrap_to_pi(error) : error;
   }
   result_.velocity_weight_raised = velocity_weight_raised(step);
-  targets_.velocity_weight_scale.setConstant(result_.velocity_weight_raised ? s.velocity_weight_outside_limits : 1.0);
+  targets_.velocity_weight_scale.setConstant(velocity_weight_scale(step));
   for (int i = 0; i < Ny; ++i) {
     const auto idx = static_cast<std::size_t>(i);
     const std::size_t at = static_cast<std::size_t>(schedules_[idx]->data().clamp_step(step)) * time_matrix_size();
@@ -241,6 +241,11 @@ bool GpMpc<Model, N, Ny>::velocity_weight_raised(int step) const noexcept {
 }
 
 template <class Model, int N, int Ny>
+double GpMpc<Model, N, Ny>::velocity_weight_scale(int step) const noexcept {
+  return velocity_weight_raised(step) ? settings_.velocity_weight_outside_limits : 1.0;
+}
+
+template <class Model, int N, int Ny>
 void GpMpc<Model, N, Ny>::form_time_matrices() {
   const Settings& s = settings_;
   const bool joint_space = s.space == TrackingSpace::kJoint;
@@ -252,8 +257,7 @@ void GpMpc<Model, N, Ny>::form_time_matrices() {
     for (int k = 0; k < data.num_steps(); ++k) {
       targets_.position_precision[idx] = data.position_precision(k);
       targets_.velocity_precision[idx] = data.velocity_precision(k);
-      targets_.velocity_weight_scale.col(i).setConstant(velocity_weight_raised(k) ? s.velocity_weight_outside_limits
-                                                                                  : 1.0);
+      targets_.velocity_weight_scale.col(i).setConstant(velocity_weight_scale(k));
       cost_.form_time_matrices(targets_, i, s.weights, joint_space,
                                packed.data() + static_cast<std::size_t>(k) * time_matrix_size());
     }

@@ -48,29 +48,23 @@ void ActiveSetQp<kMaxN, kMaxM>::reset_working_set() noexcept {
 
 template <int kMaxN, int kMaxM>
 void ActiveSetQp<kMaxN, kMaxM>::transform_normal(int c, Scalar sign) noexcept {
+  // The normal is zero before its first column (a bound's e_c before c, a
+  // row before its span), and so is L^-1 of it: solve only the trailing
+  // block from there.
+  w_.setZero();
+  int first = c;
   if (is_bound(c)) {
-    // L^-1 e_c vanishes above c: solve only the trailing block.
-    const int tail = n_ - c;
-    w_.setZero();
     w_[c] = sign;
-    const Eigen::Index corner = static_cast<Eigen::Index>(c) * n_ + c;
-    qp_detail::solve_lower_in_place(factor_storage_.data() + corner, n_, inverse_diagonal_.data() + c, tail,
-                                    w_.data() + c);
   } else {
-    // The row is zero before its span's first column, and so is L^-1 of
-    // it: solve only the trailing block from there.
     const auto i = static_cast<std::size_t>(c - n_);
-    const int begin = row_begin_[i];
-    const int end = row_end_[i];
     const Scalar* row = a_storage_.data() + static_cast<Eigen::Index>(c - n_) * n_;
-    w_.setZero();
-    for (int j = begin; j < end; ++j) w_[j] = sign * row[j];
-    if (begin < n_) {
-      const Eigen::Index corner = static_cast<Eigen::Index>(begin) * n_ + begin;
-      qp_detail::solve_lower_in_place(factor_storage_.data() + corner, n_, inverse_diagonal_.data() + begin, n_ - begin,
-                                      w_.data() + begin);
-    }
+    first = row_begin_[i];
+    for (int j = first; j < row_end_[i]; ++j) w_[j] = sign * row[j];
   }
+  if (first >= n_) return;
+  const Eigen::Index corner = static_cast<Eigen::Index>(first) * n_ + first;
+  qp_detail::solve_lower_in_place(factor_storage_.data() + corner, n_, inverse_diagonal_.data() + first, n_ - first,
+                                  w_.data() + first);
 }
 
 template <int kMaxN, int kMaxM>
