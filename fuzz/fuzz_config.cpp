@@ -10,6 +10,7 @@
 // read a name it spells), and never reaches the rest of the filesystem.
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -49,10 +50,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const gpmpc::setup::ConfigError&) {
     return 0;
   }
-  // to_toml promises text that reads back as the same configuration.
+  // to_toml promises text that reads back as the same configuration. The
+  // written text and the reader's complaint go to stderr beside the input
+  // libFuzzer saves, which is all a finding's reader needs.
+  const std::string written = gpmpc::setup::to_toml(config);
   try {
-    gpmpc::setup::parse_config(gpmpc::setup::to_toml(config), source);
-  } catch (const gpmpc::setup::ConfigError&) {
+    gpmpc::setup::parse_config(written, source);
+  } catch (const gpmpc::setup::ConfigError& e) {
+    std::fprintf(stderr, "to_toml wrote text that does not read back: %s\n--- written text ---\n%s--- end ---\n",
+                 e.what(), written.c_str());
     __builtin_trap();
   }
   return 0;

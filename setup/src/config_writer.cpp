@@ -31,21 +31,47 @@ std::string format_double(double v) {
 
 namespace {
 
+// TOML forbids the control characters but tab, and DEL, raw in a string
+// and in a comment.
+bool must_escape(char c) {
+  const auto u = static_cast<unsigned char>(c);
+  return (u < 0x20 && c != '\t') || u == 0x7f;
+}
+
+std::string unicode_escape(char c) {
+  char buffer[8];
+  std::snprintf(buffer, sizeof buffer, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
+  return buffer;
+}
+
 std::string quote(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
     if (c == '"' || c == '\\') {
       out += '\\';
       out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buffer[8];
-      std::snprintf(buffer, sizeof buffer, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
-      out += buffer;
+    } else if (must_escape(c)) {
+      out += unicode_escape(c);
     } else {
       out += c;
     }
   }
   return out + "\"";
+}
+
+// Text for a comment (a file name, an output's name): what TOML forbids
+// there is shown as its escape, so the comment stays on its line.
+std::string comment_text(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '\n')
+      out += "\\n";
+    else if (must_escape(c))
+      out += unicode_escape(c);
+    else
+      out += c;
+  }
+  return out;
 }
 
 std::string format_array(const std::vector<double>& v) {
@@ -62,14 +88,14 @@ std::string to_toml(const SystemConfig& config) {
   std::ostringstream out;
   auto line = [&](const char* key, const std::string& value, const char* comment = nullptr) {
     out << key << " = " << value;
-    if (comment) out << "  # " << comment;
+    if (comment) out << "  # " << comment_text(comment);
     out << "\n";
   };
   auto number = [&](const char* key, double v, const char* comment = nullptr) { line(key, format_double(v), comment); };
   auto boolean = [](bool b) { return std::string(b ? "true" : "false"); };
 
-  out << "# Effective configuration (source: " << config.source << ")\n";
-  for (const std::string& w : config.warnings) out << "# warning: " << w << "\n";
+  out << "# Effective configuration (source: " << comment_text(config.source) << ")\n";
+  for (const std::string& w : config.warnings) out << "# warning: " << comment_text(w) << "\n";
   line("config_version", std::to_string(kConfigVersion));
 
   out << "\n[skill]\n";
@@ -117,7 +143,7 @@ std::string to_toml(const SystemConfig& config) {
     }
 
     out << "\n[skill.outputs]  # one entry per output:";
-    for (const auto& o : s.outputs) out << " " << o.name;
+    for (const auto& o : s.outputs) out << " " << comment_text(o.name);
     out << "\n";
     std::string wrap = "[", min, max;
     std::vector<double> mins, maxs;

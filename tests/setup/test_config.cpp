@@ -19,6 +19,7 @@
 
 namespace fs = std::filesystem;
 using Catch::Matchers::Contains;
+using Catch::Matchers::StartsWith;
 using gpmpc::setup::ConfigError;
 using gpmpc::setup::load_config;
 using gpmpc::setup::parse_config;
@@ -135,6 +136,25 @@ TEST_CASE("to_toml reads back as the same configuration", "[daemon][config]") {
   CHECK(again.run.state_timeout_periods == 5);
   const auto strip_source = [](std::string s) { return s.substr(s.find('\n')); };
   CHECK(strip_source(to_toml(again)) == strip_source(text));
+}
+
+TEST_CASE("to_toml escapes the characters TOML forbids raw, in strings and in comments", "[daemon][config]") {
+  // TOML allows neither DEL nor the control characters but tab unescaped,
+  // in a string or a comment; a name read from "\u007f" must print back as
+  // an escape, and a source named with a newline must not end its comment.
+  auto config = gpmpc::setup::parse_config(
+      "config_version = 1\n[skill]\nbase = \"planar-joint\"\nname = \"a\\u007fb\\u0001c\\td\"\n"
+      "[run]\nstatus_channel = \"S\\u007f\"\n",
+      "odd.toml");
+  CHECK(config.skill.name == "a\177b\001c\td");
+  config.source = "two\nlines\x7f";
+  const std::string text = to_toml(config);
+  CHECK(text.find('\x7f') == std::string::npos);
+  CHECK(text.find('\x01') == std::string::npos);
+  const auto again = parse_config(text, "printed.toml");
+  CHECK(again.skill.name == config.skill.name);
+  CHECK(again.run.status_channel == "S\x7f");
+  CHECK_THAT(text, StartsWith("# Effective configuration (source: two\\nlines\\u007f)\n"));
 }
 
 TEST_CASE("a skill learned from demonstrations: built from a CSV file beside the configuration", "[daemon][config]") {
