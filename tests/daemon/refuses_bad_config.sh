@@ -54,7 +54,7 @@ check missing-demonstrations "no-such-demos.csv" 'config_version = 1
 base = "lasa-wam4"
 [demonstrations]
 file = "no-such-demos.csv"'
-check unbuilt-horizon "N = 30 and 2 outputs; built: planar2: N = 20 or 45" 'config_version = 1
+check unbuilt-horizon "N = 30 and 2 outputs; built: planar2: N = 20, 45 or 90" 'config_version = 1
 [skill]
 base = "planar-task"
 horizon = 30'
@@ -63,7 +63,7 @@ horizon = 30'
 status=0
 "$daemon" --config "$work_dir/unbuilt-horizon.toml" --print-config > "$work_dir/out" 2>&1 || status=$?
 [ "$status" = 2 ] || { cat "$work_dir/out" >&2; fail "unbuilt-horizon: --print-config exited with $status, not 2"; }
-grep -qF "unbuilt-horizon.toml:4: skill.horizon" "$work_dir/out" && grep -qF "N = 20 or 45" "$work_dir/out" ||
+grep -qF "unbuilt-horizon.toml:4: skill.horizon" "$work_dir/out" && grep -qF "N = 20, 45 or 90" "$work_dir/out" ||
   { cat "$work_dir/out" >&2; fail "unbuilt-horizon: --print-config does not name file:line, key and the built shapes"; }
 ! grep -q '^\[skill\]' "$work_dir/out" || { cat "$work_dir/out" >&2; fail "unbuilt-horizon: --print-config printed a configuration"; }
 echo "ok --print-config refuses an unbuilt horizon"

@@ -50,7 +50,8 @@ bool controller_shape_built(ArmKind arm, int horizon, int outputs) {
 
 std::string supported_controller_shapes() {
   // Output counts that share their horizons are said together:
-  // "planar2: N = 20 or 45 with 2 outputs; wam4: N = 45 with 3 or 4 outputs".
+  // "planar2: N = 20, 45 or 90 with 2 outputs; wam4: N = 20, 45 or 90 with 3
+  // outputs, N = 45 with 4 outputs".
   const auto join = [](const std::vector<int>& v) {
     std::string out;
     for (std::size_t i = 0; i < v.size(); ++i)

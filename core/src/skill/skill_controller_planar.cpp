@@ -3,7 +3,7 @@
 
 namespace gpmpc::core::skill_detail {
 namespace {
-using PlanarShapes = ShapeList<Shape<20, 2>, Shape<45, 2>>;
+using PlanarShapes = ShapeList<Shape<20, 2>, Shape<45, 2>, Shape<90, 2>>;
 }  // namespace
 
 std::unique_ptr<SkillController> make_planar_controller(const SkillSpec& spec) {

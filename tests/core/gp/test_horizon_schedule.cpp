@@ -208,7 +208,8 @@ TEST_CASE("a grid that does not fit is rejected with a message", "[gp]") {
                     Contains("before the first training time"));
   CHECK_THROWS_WITH(HorizonSchedule<64>(gp, grid_with([](auto& g) { g.num_steps = 10'000'000; })), Contains("MiB"));
   CHECK_THROWS_WITH(gpmpc::core::HorizonScheduleData(gp, planar_grid(), 0, {}), Contains("horizon must be in"));
-  CHECK_THROWS_WITH(gpmpc::core::HorizonScheduleData(gp, planar_grid(), 65, {}), Contains("horizon must be in"));
+  CHECK_THROWS_WITH(gpmpc::core::HorizonScheduleData(gp, planar_grid(), gpmpc::core::kMaxHorizon + 1, {}),
+                    Contains("horizon must be in"));
 }
 
 TEST_CASE("the allocation guard sees an allocation", "[gp][alloc]") {

@@ -38,7 +38,7 @@
 
 namespace gpmpc::core {
 
-inline constexpr int kMaxHorizon = 64;
+inline constexpr int kMaxHorizon = 100;
 
 enum class HorizonCovariance { kFull, kDiagonal };
 
