@@ -37,6 +37,7 @@
 #include <nlohmann/json.hpp>
 
 #include "gpmpc/experiment/closed_loop.hpp"
+#include "gpmpc/core/gp/horizon_schedule.hpp"
 #include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/core/skill/skill_controller.hpp"
@@ -543,6 +544,12 @@ int main(int argc, char** argv) {
   std::vector<std::string> only;
   app.add_option("--configuration", only, "run only these configurations (planar-joint, planar-task, wam-task)")
       ->check(CLI::IsMember({"planar-joint", "planar-task", "wam-task"}));
+  int horizon = 0;
+  app.add_option("--horizon", horizon,
+                 "run every configuration with this horizon N instead of its own (0: its own); a shape that is "
+                 "not built is refused, naming the built ones")
+      ->capture_default_str()
+      ->check(CLI::Range(0, gpmpc::core::kMaxHorizon));
   CLI11_PARSE(app, argc, argv);
   paced.warmup = warmup;
   paced.warm_up = warm_up == "none" ? WarmUp::kNone : warm_up == "one-step" ? WarmUp::kOneStep : WarmUp::kFull;
@@ -567,6 +574,11 @@ int main(int argc, char** argv) {
     if (wanted("planar-joint")) experiments.push_back(ex::planar_joint_experiment(false));
     if (wanted("planar-task")) experiments.push_back(ex::planar_task_experiment(1.0, false));
     if (wanted("wam-task")) experiments.push_back(wam_task_experiment());
+    for (ex::Experiment& e : experiments) {
+      if (horizon == 0) continue;
+      e.spec.horizon = horizon;
+      core::validate(e.spec);  // a shape that is not built is refused here, naming the built ones
+    }
     json results = json::array();
     for (const ex::Experiment& e : experiments) {
       // The periodic modes first, while the configuration is new to the process, as in the daemon.
