@@ -428,42 +428,77 @@ TEST_CASE("an unsolved step applies the previous plan one step on, or the hold w
   CHECK((held.torque_nm - hold).cwiseAbs().maxCoeff() <= 1e-9);
 }
 
-// The shifted warm start, on by default: each step's QP starts from the last
-// step's working set moved one horizon step (GpMpc's row layout: torque rows
-// l·Nq + k, then blocks of N per-step state rows). A replay of the loaded
-// QPs with a solver of its own, warm-started that way, must take exactly
-// the controller's iterations and find its plan.
-TEST_CASE("each step's QP starts from the last working set moved one horizon step", "[mpc]") {
+// The warm start, adaptive by default: each step's QP starts from the last
+// step's working set, moved one horizon step (GpMpc's row layout: torque
+// rows l·Nq + k, then blocks of N per-step state rows) where that move
+// would have turned the set before it into the last one with no more
+// differing rows than keeping it, else kept as it is. A replay of the loaded
+// QPs with a solver of its own, started by that rule, must take exactly the
+// controller's iterations and find its plan, and controllers set to always
+// move or always keep must take what the replays of those starts take. On
+// this loop (the circle cut by a limit: the active rows travel along the
+// horizon as the limit comes closer, then sit while the path rides it)
+// the rule must beat always moving, the start it replaced; keeping alone
+// does better here, which is reported, not asserted (core/mpc/README.md
+// has the rule against both on the controller's skills).
+TEST_CASE("each step's QP starts from the last working set, moved one horizon step or kept", "[mpc]") {
   constexpr int kNq = 2;
-  CHECK(core::MpcSettings<2, 2>{}.shift_warm_start);
+  CHECK(core::MpcSettings<2, 2>{}.warm_start_shift == core::WarmStartShift::kAdaptive);
   Skill skill(task_reference, 6.0, 0.01, 0.5, 0.3);
   core::MpcSettings<2, 2> s = task_settings();
   s.output_max(0) = 0.62;  // the circle is cut: limit rows enter and leave the working set
   // The true model: no step starts outside the limit, so every step solves
   // the hard QP that the controller exposes.
   auto mpc = std::make_unique<PlanarMpc>(PlanarTwoLinkArm{}, skill.pointers, s);
-  const auto shifted = [&](const HardQp::Working& w) {
+  core::MpcSettings<2, 2> moving = s, keeping = s;
+  moving.warm_start_shift = core::WarmStartShift::kShifted;
+  keeping.warm_start_shift = core::WarmStartShift::kUnshifted;
+  auto moving_mpc = std::make_unique<PlanarMpc>(PlanarTwoLinkArm{}, skill.pointers, moving);
+  auto keeping_mpc = std::make_unique<PlanarMpc>(PlanarTwoLinkArm{}, skill.pointers, keeping);
+  // Row i of `w` moved `shift` horizon steps (0 or 1), the last step empty.
+  const auto moved = [&](const HardQp::Working& w, int shift) {
     HardQp::Working out(w.n(), w.m());
     for (int l = 0; l + 1 < kN; ++l)
-      for (int k = 0; k < kNq; ++k) out.set_row(l * kNq + k, w.row((l + 1) * kNq + k));
+      for (int k = 0; k < kNq; ++k) out.set_row(l * kNq + k, w.row((l + shift) * kNq + k));
     for (int start = kNq * kN; start < w.m(); start += kN)
-      for (int j = 0; j + 1 < kN; ++j) out.set_row(start + j, w.row(start + j + 1));
+      for (int j = 0; j + 1 < kN; ++j) out.set_row(start + j, w.row(start + j + shift));
     return out;
   };
+  const auto differing = [&](const HardQp::Working& a, const HardQp::Working& b) {
+    int count = 0;
+    for (int i = 0; i < a.m(); ++i) {
+      const bool last_step = i < kNq * kN ? i / kNq == kN - 1 : (i - kNq * kN) % kN == kN - 1;
+      if (!last_step && a.row(i) != b.row(i)) ++count;
+    }
+    return count;
+  };
   auto replay = std::make_unique<HardQp>(s.qp);
-  // The same QPs from the unshifted set and from none, for the record.
-  auto unshifted = std::make_unique<HardQp>(s.qp);
+  // The same QPs from each start alone, and from none, for the comparison.
+  auto always_moved = std::make_unique<HardQp>(s.qp);
+  auto always_kept = std::make_unique<HardQp>(s.qp);
   auto cold = std::make_unique<HardQp>(s.qp);
   Integrator arm(PlanarTwoLinkArm{}, {});
   start_at_rest(arm, 0.6, task_reference(1, 0.0));
-  long controller_iterations = 0, unshifted_iterations = 0, cold_iterations = 0;
-  int mismatched = 0, active_steps = 0;
+  long controller_iterations = 0, moved_iterations = 0, kept_iterations = 0, cold_iterations = 0;
+  long moving_controller_iterations = 0, keeping_controller_iterations = 0;
+  int mismatched = 0, active_steps = 0, moves = 0, keeps = 0;
+  HardQp::Working before_last;
   for (int k = 0; k < 600; ++k) {
     const auto& r = mpc->step(k * kDt, arm.q(), arm.qd());
     REQUIRE_FALSE(r.relaxed);  // the hard QP is the one exposed
     REQUIRE(r.qp_status == core::QpStatus::kOptimal);
-    for (HardQp* qp : {replay.get(), unshifted.get(), cold.get()}) REQUIRE(load_last_qp(*qp, *mpc));
-    if (k > 0) replay->warm_start(shifted(replay->result().working_set));
+    moving_controller_iterations += moving_mpc->step(k * kDt, arm.q(), arm.qd()).qp_iterations;
+    keeping_controller_iterations += keeping_mpc->step(k * kDt, arm.q(), arm.qd()).qp_iterations;
+    if (k > 0) {
+      const HardQp::Working last = replay->result().working_set;
+      const bool move = k == 1 || differing(moved(before_last, 1), last) <= differing(moved(before_last, 0), last);
+      (move ? moves : keeps) += 1;
+      before_last = last;
+      replay->warm_start(move ? moved(last, 1) : last);
+      always_moved->warm_start(moved(always_moved->result().working_set, 1));
+    }
+    for (HardQp* qp : {replay.get(), always_moved.get(), always_kept.get(), cold.get()})
+      REQUIRE(load_last_qp(*qp, *mpc));
     cold->cold_start();
     const auto& expected = replay->solve();
     CAPTURE(k, r.qp_iterations, expected.iterations);
@@ -471,15 +506,24 @@ TEST_CASE("each step's QP starts from the last working set moved one horizon ste
     CHECK((expected.x.head(kNq) - r.planned_acceleration).cwiseAbs().maxCoeff() <= 1e-9);
     active_steps += r.active_set_size > 0 ? 1 : 0;
     controller_iterations += r.qp_iterations;
-    unshifted_iterations += unshifted->solve().iterations;
+    moved_iterations += always_moved->solve().iterations;
+    kept_iterations += always_kept->solve().iterations;
     cold_iterations += cold->solve().iterations;
     arm.step(r.torque_nm);
   }
-  INFO("iterations over 600 steps: shifted " << controller_iterations << ", unshifted " << unshifted_iterations
-                                             << ", cold " << cold_iterations);
+  INFO("iterations over 600 steps: adaptive " << controller_iterations << " (" << moves << " moved, " << keeps
+                                              << " kept), always moved " << moved_iterations << ", always kept "
+                                              << kept_iterations << ", cold " << cold_iterations);
   CHECK(mismatched == 0);
   CHECK(active_steps > 100);  // the working set is not empty most of the time: the start matters
+  CHECK(moves > 0);
+  CHECK(keeps > 0);
+  CHECK(moving_controller_iterations == moved_iterations);
+  CHECK(keeping_controller_iterations == kept_iterations);
+  CHECK(controller_iterations < moved_iterations);
   CHECK(controller_iterations < cold_iterations);
+  WARN("iterations over 600 steps: adaptive " << controller_iterations << ", always moved " << moved_iterations
+                                              << ", always kept " << kept_iterations << ", cold " << cold_iterations);
 }
 
 // The stale-warm-start rule (drop a start that would lose at least 4 and

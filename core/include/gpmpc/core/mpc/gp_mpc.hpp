@@ -15,7 +15,7 @@
 //        joint rows    q_min ≤ q_{k+1} ≤ q_max               (state rows)
 //        output rows   y_min ≤ y_{k+1} ≤ y_max (task space)  (state rows)
 //   4. solve it (ActiveSetQp, warm-started from the previous step's working
-//      set shifted one horizon step);
+//      set, moved one horizon step or kept as it is: WarmStartShift);
 //   5. τ = M q̈_0 + V, clipped to the torque limits.
 //
 // Relaxation. When the measured state already violates a state limit, or
@@ -81,8 +81,22 @@ enum class MpcFallback : std::int8_t {
   kHold,             // gravity compensation with damping
 };
 
+// Where each step's QP starts: the last step's working set moved one
+// horizon step (each block of per-step rows, row j taking the side of row
+// j + 1), or kept as it is. The move is right while the active rows travel
+// towards the start of the horizon with time (a limit ahead coming
+// closer); kept is right while they sit at the same horizon steps (a limit
+// held along the whole horizon, a torque saturating at its first steps).
+enum class WarmStartShift : std::int8_t {
+  kAdaptive,   // whichever of the two would have started the last step
+               // nearer its final working set, from the one before (ties: moved)
+  kShifted,    // always moved
+  kUnshifted,  // always kept
+};
+
 const char* to_string(TrackingSpace s) noexcept;
 const char* to_string(MpcFallback f) noexcept;
+const char* to_string(WarmStartShift w) noexcept;
 
 template <int Nq, int Ny>
 struct MpcSettings {
@@ -109,7 +123,7 @@ struct MpcSettings {
   bool disturbance_observer = false;
   double disturbance_gain = 0.5;                     // β in (0, 1]
   double hold_damping_nms = kDefaultHoldDampingNms;  // fallback hold (model/damped_hold.hpp)
-  bool shift_warm_start = true;
+  WarmStartShift warm_start_shift = WarmStartShift::kAdaptive;
   QpSettings qp;
 };
 
@@ -162,6 +176,7 @@ class GpMpc {
   using Schedules = std::array<const HorizonSchedule<N>*, Ny>;
   // The QP's rows, row-major: ActiveSetQp reads them in place.
   using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  using QpWorkingSet = typename ActiveSetQp<kNu, kMaxHardRows>::Working;
 
   // schedules[i] is the GP schedule of output i (joint i, or task row i);
   // they must outlive the controller. Throws SetupError on bad settings.
@@ -222,7 +237,10 @@ class GpMpc {
   bool state_violates_limits(const JointVec& q) const noexcept;
   bool solve_hard() noexcept;
   bool solve_soft() noexcept;
-  void shift_working_set() noexcept;
+  void choose_warm_start() noexcept;
+  // Rows on which `from`, moved `shift` horizon steps (0 or 1), differs
+  // from `to` (the last horizon step, which a move leaves empty, not counted).
+  int differing_rows(const QpWorkingSet& from, const QpWorkingSet& to, int shift) const noexcept;
   void predict(const Eigen::VectorXd& U) noexcept;
   void apply_fallback(const JointVec& q, const JointVec& qd) noexcept;
   void clear_result() noexcept;
@@ -262,7 +280,10 @@ class GpMpc {
   Eigen::VectorXd g_soft_, lb_soft_, ub_soft_, lba_soft_, uba_soft_;
   Eigen::VectorXd plan_, previous_plan_, disturbance_plan_;
   bool have_previous_plan_ = false;
-  typename ActiveSetQp<kNu, kMaxHardRows>::Working shifted_;
+  QpWorkingSet shifted_;
+  // The working set the previous step's solve ended with, against which
+  // the last step's tells whether the active rows moved (kAdaptive).
+  QpWorkingSet before_last_;
 
   // Disturbance observer memory.
   JointVec disturbance_ = JointVec::Zero();

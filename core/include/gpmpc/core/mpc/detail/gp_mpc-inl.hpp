@@ -23,6 +23,15 @@ inline const char* to_string(MpcFallback f) noexcept {
   return "unknown";
 }
 
+inline const char* to_string(WarmStartShift w) noexcept {
+  switch (w) {
+    case WarmStartShift::kAdaptive: return "adaptive";
+    case WarmStartShift::kShifted: return "shifted";
+    case WarmStartShift::kUnshifted: return "unshifted";
+  }
+  return "unknown";
+}
+
 namespace mpc_detail {
 
 template <typename... Parts>
@@ -124,6 +133,7 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
   clear_result();
   outputs_.joint_space = s.space == TrackingSpace::kJoint;
   shifted_.clear(kNu, hard_rows_);
+  before_last_.clear(0, 0);
   // Zeroed is not mapped (memory/prefault.hpp). The soft problem's memory
   // is first used by the first relaxed step, which may come at any time.
   prefault(a_hard_);
@@ -139,6 +149,7 @@ template <class Model, int N, int Ny>
 void GpMpc<Model, N, Ny>::reset() noexcept {
   have_previous_plan_ = false;
   have_previous_state_ = false;
+  before_last_.clear(0, 0);
   disturbance_.setZero();
   hard_qp_.cold_start();
   soft_qp_.cold_start();
@@ -370,12 +381,33 @@ bool GpMpc<Model, N, Ny>::state_violates_limits(const JointVec& q) const noexcep
 }
 
 template <class Model, int N, int Ny>
-void GpMpc<Model, N, Ny>::shift_working_set() noexcept {
-  // Row r of a block of N per-step rows answers horizon step r mod N; the
-  // previous step's step j+1 is this step's j. Torque rows are per step too.
-  const auto& previous = hard_qp_.result().working_set;
+int GpMpc<Model, N, Ny>::differing_rows(const QpWorkingSet& from, const QpWorkingSet& to, int shift) const noexcept {
+  // Torque rows l·Nq + k, then blocks of N state rows, row r of a block
+  // answering horizon step r mod N (build_rows()).
+  int count = 0;
+  for (int l = 0; l + 1 < N; ++l)
+    for (int k = 0; k < kNq; ++k) count += from.row((l + shift) * kNq + k) != to.row(l * kNq + k) ? 1 : 0;
+  for (int start = first_state_row_; start < hard_rows_; start += N)
+    for (int j = 0; j + 1 < N; ++j) count += from.row(start + j + shift) != to.row(start + j) ? 1 : 0;
+  return count;
+}
+
+template <class Model, int N, int Ny>
+void GpMpc<Model, N, Ny>::choose_warm_start() noexcept {
+  const QpWorkingSet& previous = hard_qp_.result().working_set;
   shifted_.clear(kNu, hard_rows_);
-  if (previous.m() != hard_rows_) return;
+  if (previous.m() != hard_rows_) return;  // nothing to start from
+  bool move = settings_.warm_start_shift != WarmStartShift::kUnshifted;
+  if (settings_.warm_start_shift == WarmStartShift::kAdaptive && before_last_.m() == hard_rows_)
+    move = differing_rows(before_last_, previous, 1) <= differing_rows(before_last_, previous, 0);
+  before_last_ = previous;
+  if (!move) {
+    shifted_ = previous;
+    hard_qp_.warm_start(shifted_);
+    return;
+  }
+  // The previous step's horizon step j + 1 is this step's j; no bound is
+  // active (U has none).
   for (int l = 0; l + 1 < N; ++l)
     for (int k = 0; k < kNq; ++k) shifted_.set_row(l * kNq + k, previous.row((l + 1) * kNq + k));
   for (int start = first_state_row_; start < hard_rows_; start += N)
@@ -387,7 +419,7 @@ template <class Model, int N, int Ny>
 bool GpMpc<Model, N, Ny>::solve_hard() noexcept {
   if (hard_qp_.set_matrices(cost_.H(), a_hard_, row_begin_.data(), row_end_.data()) != QpError::kNone) return false;
   if (hard_qp_.set_vectors(cost_.g(), lb_u_, ub_u_, lba_hard_, uba_hard_) != QpError::kNone) return false;
-  if (settings_.shift_warm_start && have_previous_plan_) shift_working_set();
+  if (have_previous_plan_) choose_warm_start();
   const auto& r = hard_qp_.solve();
   result_.qp_status = r.status;
   result_.qp_iterations = r.iterations;
