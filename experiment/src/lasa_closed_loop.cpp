@@ -177,13 +177,15 @@ LasaRunMetrics lasa_metrics(const core::World& world, const core::SkillSpec& spe
 LasaRunMetrics run_lasa_closed_loop(const core::World& world, const core::SkillSpec& spec,
                                     const core::DemonstrationStatistics& stats,
                                     const core::LasaWorkspaceMapping& mapping, std::vector<LasaTraceRow>* trace,
-                                    double hold_damping_nms) {
+                                    double hold_damping_nms, int command_delay_substeps) {
   Experiment e;
   e.name = spec.name;
   e.world = world;
   e.spec = spec;
   e.hold_damping_nms = hold_damping_nms;
-  return lasa_metrics(world, spec, stats, mapping, run_closed_loop(e).table, trace);
+  ClosedLoopOptions options;
+  options.command_delay_substeps = command_delay_substeps;
+  return lasa_metrics(world, spec, stats, mapping, run_closed_loop(e, options).table, trace);
 }
 
 }  // namespace gpmpc::experiment::lasa

@@ -165,6 +165,7 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
     s["noise_floor_std_m"] = core::kLasaNoiseFloorStdM;
     s["normal_std_m"] = mapping.normal_std_m;
     s["joint_velocity_damping"] = o.joint_velocity_damping;
+    if (o.command_delay_substeps != 0) s["command_delay_substeps"] = o.command_delay_substeps;
     for (core::LasaRun run : core::kAllLasaRuns)
       for (bool observer : {true, false}) {
         if (!observer && !o.without_observer) continue;
@@ -176,7 +177,8 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
         const core::SkillSpec spec = core::lasa_wam_skill(stats, setting, mapping, world);
         if (!s.contains("q0_rad")) s["q0_rad"] = spec.q0_rad;
         std::vector<LasaTraceRow> trace;
-        const LasaRunMetrics m = run_lasa_closed_loop(world, spec, stats, mapping, &trace);
+        const LasaRunMetrics m = run_lasa_closed_loop(world, spec, stats, mapping, &trace, core::kDefaultHoldDampingNms,
+                                                      o.command_delay_substeps);
         const std::string key = run_key(run, observer);
         write_trace(dir / (key + ".csv"), trace);
         r.runs[key] = m;
@@ -405,8 +407,10 @@ int run_lasa_config(const LasaConfigRun& o) {
     json summary;
     if (o.lcm_log.empty()) {
       std::cerr << "gpmpc-experiment lasa: " << shape << " " << key << " in process -> " << o.out_dir.string() << '\n';
-      m = run_lasa_closed_loop(config.world, spec, stats, mapping, &trace, config.run.hold_damping_nms);
+      m = run_lasa_closed_loop(config.world, spec, stats, mapping, &trace, config.run.hold_damping_nms,
+                               o.command_delay_substeps);
       summary["source"] = "in-process";
+      if (o.command_delay_substeps != 0) summary["command_delay_substeps"] = o.command_delay_substeps;
     } else {
       // The channels the configuration gives the daemon and the simulator.
       const LogRun run =

@@ -4,6 +4,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/core/skill/lasa_skills.hpp"
 #include "gpmpc/setup/demonstration_readers.hpp"
 #include "gpmpc/experiment/lasa_closed_loop.hpp"
@@ -188,6 +189,31 @@ TEST_CASE("GShape with torque cost and the observer ends at the goal on the true
   CHECK(m.fallback_steps == 0);
   CHECK(m.max_violation <= 1e-6);
   CHECK(m.mean_abs_tau_nm > 1.0);  // holding the arm out against gravity
+}
+
+// gpmpc-experiment lasa --command-delay-substeps: the delay model of
+// gpmpc-sim in real time reaches the LASA loop. A command that acts 3 ms
+// into its period changes the run (the first 3 substeps keep the previous
+// torque) without spoiling it; a delay of a whole period is refused.
+TEST_CASE("GShape with a command delay: the run changes, the goal is still met", "[lasa][closed-loop]") {
+  const auto gshape = gshape_statistics();
+  if (!gshape) return;
+  const core::DemonstrationStatistics& stats = *gshape;
+  const core::World world = core::lasa_wam_world();
+  core::LasaSetting setting;
+  setting.run = core::LasaRun::kTorqueCost;
+  setting.disturbance_observer = true;
+  const auto mapping = core::lasa_wam_mapping();
+  const core::SkillSpec spec = core::lasa_wam_skill(stats, setting);
+  const auto prompt = run_lasa_closed_loop(world, spec, stats, mapping);
+  const auto delayed = run_lasa_closed_loop(world, spec, stats, mapping, nullptr, core::kDefaultHoldDampingNms, 3);
+  INFO("rmse " << prompt.rmse_m << " against " << delayed.rmse_m << " m; goal " << prompt.goal_error_m << " against "
+               << delayed.goal_error_m << " m");
+  CHECK(delayed.rmse_m != prompt.rmse_m);
+  CHECK(delayed.goal_error_m < 1e-3);
+  CHECK(delayed.fallback_steps == 0);
+  CHECK_THROWS_AS(run_lasa_closed_loop(world, spec, stats, mapping, nullptr, core::kDefaultHoldDampingNms, 10),
+                  core::SetupError);
 }
 
 // The paper's method (no observer): the model error leaves an offset, mostly

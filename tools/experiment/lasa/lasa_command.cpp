@@ -26,6 +26,10 @@ void add_lasa_subcommand(CLI::App& app) {
                   "noise std of the plane's normal axis, m (the paper's \"variance of 1e-3\" read as a std)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  sub->add_option("--command-delay-substeps", options->command_delay_substeps,
+                  "each command acts from this 1 kHz substep of its period, the previous one before it "
+                  "(gpmpc-sim's realtime delay model; default 0: the whole period)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_flag("!--no-plot", options->plot, "write JSON, CSV and the table only");
   sub->add_flag("!--observer-only", options->without_observer, "skip the runs without the disturbance observer");
   auto config_run = std::make_shared<LasaConfigRun>();
@@ -42,7 +46,10 @@ void add_lasa_subcommand(CLI::App& app) {
     if (config_option->count() > 0) {
       if (!options->shapes.empty() || options->all)
         throw CLI::ValidationError("--config", "excludes --shape and --all");
+      if (options->command_delay_substeps != 0 && !config_run->lcm_log.empty())
+        throw CLI::ValidationError("--command-delay-substeps", "applies to runs in process, not to --lcm-log");
       config_run->out_dir = options->out_dir;
+      config_run->command_delay_substeps = options->command_delay_substeps;
       config_run->plot = options->plot;
       config_run->plot_script = options->plot_script;
       const int code = run_lasa_config(*config_run);

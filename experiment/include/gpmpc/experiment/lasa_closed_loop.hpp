@@ -101,12 +101,15 @@ LasaRunMetrics lasa_metrics(const core::World& world, const core::SkillSpec& spe
                             const RecordTable& table, std::vector<LasaTraceRow>* trace = nullptr);
 
 // Runs the skill once in its world (duration spec.duration_s), the
-// controller's fallback holding with hold_damping_nms ([run]); fills trace
-// when given.
+// controller's fallback holding with hold_damping_nms ([run]), each command
+// acting from substep command_delay_substeps of its period
+// (ClosedLoopOptions::command_delay_substeps, gpmpc-sim's realtime delay
+// model; 0: the whole period); fills trace when given.
 LasaRunMetrics run_lasa_closed_loop(const core::World& world, const core::SkillSpec& spec,
                                     const core::DemonstrationStatistics& stats,
                                     const core::LasaWorkspaceMapping& mapping,
                                     std::vector<LasaTraceRow>* trace = nullptr,
-                                    double hold_damping_nms = core::kDefaultHoldDampingNms);
+                                    double hold_damping_nms = core::kDefaultHoldDampingNms,
+                                    int command_delay_substeps = 0);
 
 }  // namespace gpmpc::experiment::lasa

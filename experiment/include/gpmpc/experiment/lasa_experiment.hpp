@@ -39,6 +39,7 @@ struct LasaExperimentOptions {
   bool without_observer = true;       // also run every setting without it
   double joint_velocity_damping = core::kLasaJointVelocityDamping;
   double normal_std_m = core::kLasaNormalStdM;  // the normal axis' prescribed noise std
+  int command_delay_substeps = 0;               // ClosedLoopOptions::command_delay_substeps
 };
 
 // Returns the process exit code (0, or 1 when a shape could not be run).
@@ -55,6 +56,7 @@ struct LasaConfigRun {
   std::filesystem::path out_dir = "out/lasa";
   bool plot = true;
   std::filesystem::path plot_script;  // as in LasaExperimentOptions
+  int command_delay_substeps = 0;     // in process only
 };
 int run_lasa_config(const LasaConfigRun& run);
 
