@@ -168,6 +168,14 @@ std::optional<core::DemonstrationStatistics> gshape_statistics() {
   return core::demonstration_statistics(gpmpc::setup::read_lasa_mat(file));
 }
 
+// The paper's torque-cost setting with the disturbance observer.
+core::SkillSpec torque_cost_with_observer(const core::DemonstrationStatistics& stats) {
+  core::LasaSetting setting;
+  setting.run = core::LasaRun::kTorqueCost;
+  setting.disturbance_observer = true;
+  return core::lasa_wam_skill(stats, setting);
+}
+
 }  // namespace
 
 TEST_CASE("GShape with torque cost and the observer ends at the goal on the true WAM", "[lasa][closed-loop]") {
@@ -175,11 +183,8 @@ TEST_CASE("GShape with torque cost and the observer ends at the goal on the true
   if (!gshape) return;
   const core::DemonstrationStatistics& stats = *gshape;
   const core::World world = core::lasa_wam_world();
-  core::LasaSetting setting;
-  setting.run = core::LasaRun::kTorqueCost;
-  setting.disturbance_observer = true;
   const auto mapping = core::lasa_wam_mapping();
-  const auto m = run_lasa_closed_loop(world, core::lasa_wam_skill(stats, setting), stats, mapping);
+  const auto m = run_lasa_closed_loop(world, torque_cost_with_observer(stats), stats, mapping);
   INFO("goal error " << m.goal_error_m << " m, max err/std " << m.max_err_over_std << ", rmse " << m.rmse_m
                      << " m, mean |tau| " << m.mean_abs_tau_nm);
   // The paper's "goal within 1 mm" (measured 0.04 mm).
@@ -200,11 +205,8 @@ TEST_CASE("GShape with a command delay: the run changes, the goal is still met",
   if (!gshape) return;
   const core::DemonstrationStatistics& stats = *gshape;
   const core::World world = core::lasa_wam_world();
-  core::LasaSetting setting;
-  setting.run = core::LasaRun::kTorqueCost;
-  setting.disturbance_observer = true;
   const auto mapping = core::lasa_wam_mapping();
-  const core::SkillSpec spec = core::lasa_wam_skill(stats, setting);
+  const core::SkillSpec spec = torque_cost_with_observer(stats);
   const auto prompt = run_lasa_closed_loop(world, spec, stats, mapping);
   const auto delayed = run_lasa_closed_loop(world, spec, stats, mapping, nullptr, core::kDefaultHoldDampingNms, 3);
   INFO("rmse " << prompt.rmse_m << " against " << delayed.rmse_m << " m; goal " << prompt.goal_error_m << " against "

@@ -574,11 +574,11 @@ int main(int argc, char** argv) {
     if (wanted("planar-joint")) experiments.push_back(ex::planar_joint_experiment(false));
     if (wanted("planar-task")) experiments.push_back(ex::planar_task_experiment(1.0, false));
     if (wanted("wam-task")) experiments.push_back(wam_task_experiment());
-    for (ex::Experiment& e : experiments) {
-      if (horizon == 0) continue;
-      e.spec.horizon = horizon;
-      core::validate(e.spec);  // a shape that is not built is refused here, naming the built ones
-    }
+    if (horizon > 0)
+      for (ex::Experiment& e : experiments) {
+        e.spec.horizon = horizon;
+        core::validate(e.spec);  // a shape that is not built is refused here, naming the built ones
+      }
     json results = json::array();
     for (const ex::Experiment& e : experiments) {
       // The periodic modes first, while the configuration is new to the process, as in the daemon.

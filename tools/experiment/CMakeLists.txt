@@ -3,7 +3,8 @@
 find_package(CLI11 REQUIRED)
 
 add_library(gpmpc_lasa_command STATIC ${CMAKE_CURRENT_SOURCE_DIR}/lasa/lasa_command.cpp)
-target_include_directories(gpmpc_lasa_command PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lasa)
+target_include_directories(gpmpc_lasa_command PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lasa
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(gpmpc_lasa_command PUBLIC gpmpc::experiment CLI11::CLI11)
 target_compile_definitions(gpmpc_lasa_command PRIVATE
   GPMPC_LASA_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/lasa/plot_lasa.py")

@@ -27,6 +27,7 @@
 #include "gpmpc/experiment/paper_experiments.hpp"
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
+#include "command_delay_option.hpp"
 #include "lasa/lasa_command.hpp"
 
 namespace {
@@ -164,11 +165,7 @@ int main(int argc, char** argv) {
     Common* c = commons.back().get();
     sub->add_option("--out", c->out, "output folder (created)")->required();
     sub->add_flag("!--no-plot", c->plot, "write summary.json and log.csv only");
-    if (runs_loop)
-      sub->add_option("--command-delay-substeps", c->command_delay_substeps,
-                      "each command acts from this 1 kHz substep of its period, the previous one before it "
-                      "(gpmpc-sim's realtime delay model; default 0: the whole period)")
-          ->check(CLI::NonNegativeNumber);
+    if (runs_loop) ex::add_command_delay_option(sub, c->command_delay_substeps);
     if (with_observer) {
       auto* observer =
           sub->add_flag("--observer", c->observer, "with the disturbance observer (offset-free; beyond the paper)");

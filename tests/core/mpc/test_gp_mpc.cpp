@@ -511,7 +511,7 @@ TEST_CASE("each step's QP starts from the last working set, moved one horizon st
     cold_iterations += cold->solve().iterations;
     arm.step(r.torque_nm);
   }
-  INFO("iterations over 600 steps: adaptive " << controller_iterations << " (" << moves << " moved, " << keeps
+  WARN("iterations over 600 steps: adaptive " << controller_iterations << " (" << moves << " moved, " << keeps
                                               << " kept), always moved " << moved_iterations << ", always kept "
                                               << kept_iterations << ", cold " << cold_iterations);
   CHECK(mismatched == 0);
@@ -522,8 +522,6 @@ TEST_CASE("each step's QP starts from the last working set, moved one horizon st
   CHECK(keeping_controller_iterations == kept_iterations);
   CHECK(controller_iterations < moved_iterations);
   CHECK(controller_iterations < cold_iterations);
-  WARN("iterations over 600 steps: adaptive " << controller_iterations << ", always moved " << moved_iterations
-                                              << ", always kept " << kept_iterations << ", cold " << cold_iterations);
 }
 
 // The stale-warm-start rule (drop a start that would lose at least 4 and

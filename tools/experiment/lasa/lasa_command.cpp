@@ -3,6 +3,7 @@
 #include <memory>
 #include <string>
 
+#include "command_delay_option.hpp"
 #include "gpmpc/experiment/lasa_experiment.hpp"
 
 namespace gpmpc::experiment::lasa {
@@ -26,10 +27,7 @@ void add_lasa_subcommand(CLI::App& app) {
                   "noise std of the plane's normal axis, m (the paper's \"variance of 1e-3\" read as a std)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  sub->add_option("--command-delay-substeps", options->command_delay_substeps,
-                  "each command acts from this 1 kHz substep of its period, the previous one before it "
-                  "(gpmpc-sim's realtime delay model; default 0: the whole period)")
-      ->check(CLI::NonNegativeNumber);
+  add_command_delay_option(sub, options->command_delay_substeps);
   sub->add_flag("!--no-plot", options->plot, "write JSON, CSV and the table only");
   sub->add_flag("!--observer-only", options->without_observer, "skip the runs without the disturbance observer");
   auto config_run = std::make_shared<LasaConfigRun>();
