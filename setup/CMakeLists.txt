@@ -18,6 +18,7 @@ gpmpc_add_component(setup
     ${CMAKE_CURRENT_SOURCE_DIR}/src/skill_catalogue.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/skill_from_demonstrations.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/stop_signals.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/sweep_reader.cpp
   COMPONENTS core
   PUBLIC gpmpc::lcmtypes  # protocol.hpp: the default channel names
   PRIVATE PkgConfig::TOMLPP PkgConfig::MATIO

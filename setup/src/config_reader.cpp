@@ -308,6 +308,9 @@ void read_demonstrations(TableReader& t, SystemConfig& config) {
     config.world = core::lasa_wam_world();
     config.skill = skill_from_demonstrations(d, config.world);
   } catch (const ConfigError& e) {
+    if (!fs::exists(d.resolved_file))
+      throw MissingInputError(where(t.file(), anchor) + ": " + t.key_path(shape ? "lasa_shape" : "file") + ": " +
+                              e.what());
     t.fail_at(anchor, shape ? "lasa_shape" : "file", e.what());
   }
   config.from_demonstrations = true;

@@ -8,16 +8,22 @@
 
 namespace gpmpc::setup {
 
-core::DemonstrationStatistics demonstration_statistics(const DemonstrationsConfig& d) {
+core::DemonstrationSet read_demonstration_set(const DemonstrationsConfig& d) {
   const std::filesystem::path file = d.resolved_file;
   try {
-    const bool csv = file.extension() == ".csv";
-    const core::DemonstrationSet set = csv ? read_demonstrations_csv(file, "mm") : read_lasa_mat(file);
+    return file.extension() == ".csv" ? read_demonstrations_csv(file, "mm") : read_lasa_mat(file);
+  } catch (const DemonstrationReadError& e) {
+    throw ConfigError(e.what());
+  }
+}
+
+core::DemonstrationStatistics demonstration_statistics(const DemonstrationsConfig& d) {
+  const std::filesystem::path file = d.resolved_file;
+  const core::DemonstrationSet set = read_demonstration_set(d);
+  try {
     core::DemonstrationStatisticsOptions options;
     options.alignment = d.alignment;
     return core::demonstration_statistics(set, options);
-  } catch (const DemonstrationReadError& e) {
-    throw ConfigError(e.what());
   } catch (const core::SetupError& e) {
     throw ConfigError(file.string() + ": the demonstrations give no statistics: " + e.what());
   }

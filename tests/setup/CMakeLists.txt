@@ -5,3 +5,8 @@ gpmpc_add_test(test_config LABELS setup daemon
   SOURCES test_config.cpp
   LIBRARIES gpmpc::setup)
 target_compile_definitions(test_config PRIVATE GPMPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+
+# Sweep files: their expansion into runs and their errors.
+gpmpc_add_test(test_sweep LABELS setup sweep
+  SOURCES test_sweep.cpp
+  LIBRARIES gpmpc::setup)

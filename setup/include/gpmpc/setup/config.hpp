@@ -88,6 +88,14 @@ class ConfigError : public std::runtime_error {
   explicit ConfigError(const std::string& what) : std::runtime_error(what) {}
 };
 
+// A well-formed configuration that names a file this machine does not
+// have (a demonstration file): a sweep plans such a run anyway, since the
+// file may exist where the run executes.
+class MissingInputError : public ConfigError {
+ public:
+  explicit MissingInputError(const std::string& what) : ConfigError(what) {}
+};
+
 inline constexpr int kConfigVersion = 1;
 
 // Loads a TOML file; throws ConfigError, also for a horizon the controller

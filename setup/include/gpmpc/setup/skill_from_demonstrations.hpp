@@ -12,6 +12,10 @@
 
 namespace gpmpc::setup {
 
+// The demonstrations' file read (a .csv in mm, else a LASA .mat); throws
+// ConfigError naming the file.
+core::DemonstrationSet read_demonstration_set(const DemonstrationsConfig& demonstrations);
+
 // The statistics of the demonstrations' file (read again on every call);
 // throws ConfigError naming the file.
 core::DemonstrationStatistics demonstration_statistics(const DemonstrationsConfig& demonstrations);
