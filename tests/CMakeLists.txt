@@ -1,5 +1,5 @@
 # The Catch2 test suite. Each test binary carries CTest labels per
-# component (gp, qp, model, mpc, sim, daemon, lasa, fault, alloc): `ctest -L gp`.
+# component (gp, qp, model, mpc, sim, daemon, lasa, fault, alloc, sweep): `ctest -L gp`.
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
@@ -27,14 +27,20 @@ function(gpmpc_add_test name)
   # passing empty. A case that cannot run here prints the marker of
   # support/skip.hpp and is reported as skipped.
   set_property(GLOBAL APPEND PROPERTY GPMPC_TEST_PROGRAMS ${name})
-  catch_discover_tests(${name} EXTRA_ARGS --warn NoTests PROPERTIES LABELS "${arg_LABELS}"
-    SKIP_REGULAR_EXPRESSION "GPMPC_TEST_SKIPPED")
+  catch_discover_tests(${name} EXTRA_ARGS --warn NoTests TEST_LIST ${name}_TESTS
+    PROPERTIES SKIP_REGULAR_EXPRESSION "GPMPC_TEST_SKIPPED")
+  # The labels are set when ctest has read the discovered tests: a list
+  # given to discovery's PROPERTIES keeps only its first label.
+  set(label_file "${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake")
+  file(WRITE "${label_file}"
+    "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${arg_LABELS}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${label_file}")
 endfunction()
 
 # The counter itself: it must count, also under a sanitizer's malloc.
 gpmpc_add_test(test_allocation_counter LABELS alloc SOURCES support/test_allocation_counter.cpp)
 
-foreach(room core/gp core/qp core/model core/mpc core/skill setup sim lcm daemon experiment lasa fault)
+foreach(room core/gp core/qp core/model core/mpc core/skill setup sim lcm daemon experiment lasa fault sweep)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
     add_subdirectory(${room})
   endif()
