@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -114,6 +115,130 @@ struct ShapeResult {
   core::Reachability reach;
 };
 
+// A number of a summary; null (how JSON writes NaN) or absent is NaN.
+double number(const json& j, const char* key) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_number() ? it->get<double>() : std::nan("");
+}
+int count(const json& j, const char* key) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_number() ? it->get<int>() : 0;
+}
+
+// metrics_json read back: the batch table is made from summaries alone, so
+// that one made from a sweep's runs is the serial runner's.
+LasaRunMetrics metrics_from_json(const json& j) {
+  LasaRunMetrics m;
+  m.goal_error_m = number(j, "goal_error_m");
+  m.goal_error_plane_m = number(j, "goal_error_plane_m");
+  m.goal_normal_offset_m = number(j, "goal_normal_offset_m");
+  m.goal_normal_offset_skill_end_m = number(j, "goal_normal_offset_skill_end_m");
+  m.max_err_over_std = number(j, "max_err_over_std");
+  m.max_err_over_std_time_s = number(j, "max_err_over_std_time_s");
+  if (j.contains("max_err_over_std_axis"))
+    for (std::size_t i = 0; i < m.max_err_over_std_axis.size(); ++i)
+      m.max_err_over_std_axis[i] =
+          j["max_err_over_std_axis"][i].is_number() ? j["max_err_over_std_axis"][i].get<double>() : std::nan("");
+  m.rmse_m = number(j, "rmse_m");
+  m.rmse_velocity_mps = number(j, "rmse_velocity_mps");
+  m.velocity_correlation = number(j, "velocity_correlation");
+  m.limit_active_steps = count(j, "limit_active_steps");
+  m.velocity_raised_steps = count(j, "velocity_raised_steps");
+  m.mean_abs_tau_nm = number(j, "mean_abs_tau");
+  if (j.contains("mean_abs_tau_joint"))
+    for (std::size_t i = 0; i < m.mean_abs_tau_joint_nm.size(); ++i)
+      m.mean_abs_tau_joint_nm[i] =
+          j["mean_abs_tau_joint"][i].is_number() ? j["mean_abs_tau_joint"][i].get<double>() : std::nan("");
+  m.max_violation = number(j, "max_violation");
+  m.max_joint_violation_rad = number(j, "max_joint_violation_rad");
+  m.max_task_violation_m = number(j, "max_task_violation_m");
+  m.steps = count(j, "steps");
+  m.relaxed_steps = count(j, "relaxed_steps");
+  m.fallback_steps = count(j, "fallback_steps");
+  m.non_optimal_steps = count(j, "non_optimal_steps");
+  m.torque_clipped_steps = count(j, "torque_clipped_steps");
+  const json none = json::object();
+  const json& wall = j.contains("step_us") ? j["step_us"] : none;
+  m.step_us_p50 = number(wall, "p50");
+  m.step_us_p90 = number(wall, "p90");
+  m.step_us_p99 = number(wall, "p99");
+  m.step_us_max = number(wall, "max");
+  const json& cpu = j.contains("step_cpu_us") ? j["step_cpu_us"] : none;
+  m.step_cpu_us_p50 = number(cpu, "p50");
+  m.step_cpu_us_p99 = number(cpu, "p99");
+  m.step_cpu_us_max = number(cpu, "max");
+  return m;
+}
+
+// A shape's summary (run_shape's, or merged from a sweep's runs) as the
+// batch table and the claims read it.
+ShapeResult shape_result_from_json(const json& s) {
+  ShapeResult r;
+  r.shape = s.value("shape", std::string());
+  r.ok = !s.contains("error");
+  r.error = s.value("error", std::string());
+  r.summary = s;
+  if (!r.ok) return r;
+  if (s.contains("runs"))
+    for (const auto& [key, m] : s["runs"].items()) r.runs[key] = metrics_from_json(m);
+  if (s.contains("variance_mm2")) {
+    r.variance.as_recorded = number(s["variance_mm2"], "as_recorded");
+    r.variance.normalised = number(s["variance_mm2"], "normalised");
+    r.variance.dtw = number(s["variance_mm2"], "dtw");
+  }
+  if (s.contains("reachability")) {
+    const json& reach = s["reachability"];
+    r.reach.reachable = reach.value("reachable", false);
+    r.reach.reason = reach.value("reason", std::string());
+  }
+  return r;
+}
+
+// What every summary of a shape says about its demonstrations, before the
+// runs: the statistics, the variance the time axis removes, the mapping,
+// its reachability and the constrained runs' limit.
+json shape_description(const std::string& shape, const core::DemonstrationSet& set,
+                       const core::DemonstrationStatisticsOptions& so, const core::DemonstrationStatistics& stats,
+                       const core::LasaWorkspaceMapping& mapping, double joint_velocity_damping) {
+  const core::VarianceReport variance = core::variance_report(set, so);
+  const core::Reachability reach = core::lasa_reachability(stats, mapping);
+  const core::LasaTaskLimit limit = core::lasa_task_limit(stats, mapping);
+  double shortest = 1e9, longest = 0.0;
+  for (const auto& d : set.demos) {
+    shortest = std::min(shortest, d.times_s.back() - d.times_s.front());
+    longest = std::max(longest, d.times_s.back() - d.times_s.front());
+  }
+  json s;
+  s["shape"] = shape;
+  s["demos"] = set.demos.size();
+  s["demo_duration_s"] = {{"min", shortest}, {"max", longest}, {"common", stats.duration_s}};
+  s["alignment"] = core::to_string(so.alignment);
+  s["variance_mm2"] = {{"as_recorded", variance.as_recorded},
+                       {"normalised", variance.normalised},
+                       {"dtw", variance.dtw},
+                       {"normalised_removed_fraction", variance.normalised_removed_fraction()},
+                       {"dtw_removed_fraction", variance.dtw_removed_fraction()}};
+  s["mapping"] = {{"scale_m_per_unit", mapping.scale_m_per_unit},
+                  {"origin_m", {mapping.origin_m(0), mapping.origin_m(1), mapping.origin_m(2)}},
+                  {"axis_x", {mapping.axis_x(0), mapping.axis_x(1), mapping.axis_x(2)}},
+                  {"axis_y", {mapping.axis_y(0), mapping.axis_y(1), mapping.axis_y(2)}}};
+  s["reachability"] = {{"reachable", reach.reachable},
+                       {"reason", reach.reason},
+                       {"max_ik_error_m", reach.max_ik_error_m},
+                       {"min_joint_margin_rad", reach.min_joint_margin_rad},
+                       {"min_singular_value", reach.min_singular_value},
+                       {"max_distance_from_shoulder_m", reach.max_distance_from_shoulder_m}};
+  s["constraint"] = {{"present", limit.present},
+                     {"axis", limit.axis == 0 ? "x" : "y"},
+                     {"side", limit.upper ? "max" : "min"},
+                     {"value_m", limit.value_m},
+                     {"cut_fraction", limit.cut_fraction}};
+  s["noise_floor_std_m"] = core::kLasaNoiseFloorStdM;
+  s["normal_std_m"] = mapping.normal_std_m;
+  s["joint_velocity_damping"] = joint_velocity_damping;
+  return s;
+}
+
 ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, const fs::path& lasa_dir) {
   ShapeResult r;
   r.shape = shape;
@@ -125,46 +250,12 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
     const core::DemonstrationStatistics stats = core::demonstration_statistics(set, so);
     core::LasaWorkspaceMapping mapping = core::lasa_wam_mapping();
     mapping.normal_std_m = o.normal_std_m;
-    r.variance = core::variance_report(set, so);
-    r.reach = core::lasa_reachability(stats, mapping);
-    const core::LasaTaskLimit limit = core::lasa_task_limit(stats, mapping);
     const fs::path dir = o.out_dir / shape;
     fs::create_directories(dir);
     write_demonstrations(dir / "demonstrations.csv", stats, mapping);
 
-    double shortest = 1e9, longest = 0.0;
-    for (const auto& d : set.demos) {
-      shortest = std::min(shortest, d.times_s.back() - d.times_s.front());
-      longest = std::max(longest, d.times_s.back() - d.times_s.front());
-    }
     json& s = r.summary;
-    s["shape"] = shape;
-    s["demos"] = set.demos.size();
-    s["demo_duration_s"] = {{"min", shortest}, {"max", longest}, {"common", stats.duration_s}};
-    s["alignment"] = core::to_string(o.alignment);
-    s["variance_mm2"] = {{"as_recorded", r.variance.as_recorded},
-                         {"normalised", r.variance.normalised},
-                         {"dtw", r.variance.dtw},
-                         {"normalised_removed_fraction", r.variance.normalised_removed_fraction()},
-                         {"dtw_removed_fraction", r.variance.dtw_removed_fraction()}};
-    s["mapping"] = {{"scale_m_per_unit", mapping.scale_m_per_unit},
-                    {"origin_m", {mapping.origin_m(0), mapping.origin_m(1), mapping.origin_m(2)}},
-                    {"axis_x", {mapping.axis_x(0), mapping.axis_x(1), mapping.axis_x(2)}},
-                    {"axis_y", {mapping.axis_y(0), mapping.axis_y(1), mapping.axis_y(2)}}};
-    s["reachability"] = {{"reachable", r.reach.reachable},
-                         {"reason", r.reach.reason},
-                         {"max_ik_error_m", r.reach.max_ik_error_m},
-                         {"min_joint_margin_rad", r.reach.min_joint_margin_rad},
-                         {"min_singular_value", r.reach.min_singular_value},
-                         {"max_distance_from_shoulder_m", r.reach.max_distance_from_shoulder_m}};
-    s["constraint"] = {{"present", limit.present},
-                       {"axis", limit.axis == 0 ? "x" : "y"},
-                       {"side", limit.upper ? "max" : "min"},
-                       {"value_m", limit.value_m},
-                       {"cut_fraction", limit.cut_fraction}};
-    s["noise_floor_std_m"] = core::kLasaNoiseFloorStdM;
-    s["normal_std_m"] = mapping.normal_std_m;
-    s["joint_velocity_damping"] = o.joint_velocity_damping;
+    s = shape_description(shape, set, so, stats, mapping, o.joint_velocity_damping);
     if (o.command_delay_substeps != 0) s["command_delay_substeps"] = o.command_delay_substeps;
     for (core::LasaRun run : core::kAllLasaRuns)
       for (bool observer : {true, false}) {
@@ -387,6 +478,72 @@ void write_table(const fs::path& file, const std::vector<ShapeResult>& results) 
 // them: k = 0 … steps − 1, and the state after the last one's period.
 }  // namespace
 
+void write_lasa_batch(const fs::path& out_dir, const std::vector<json>& shape_summaries) {
+  std::vector<ShapeResult> results;
+  json all;
+  all["shapes"] = json::object();
+  for (const json& s : shape_summaries) {
+    results.push_back(shape_result_from_json(s));
+    json entry = s;
+    entry["failed_claims"] = failed_claims(results.back());
+    all["shapes"][results.back().shape] = entry;
+  }
+  fs::create_directories(out_dir);
+  std::ofstream(out_dir / "summary.json") << all.dump(2) << '\n';
+  write_table(out_dir / "table.md", results);
+}
+
+json lasa_shape_description(const setup::SystemConfig& config) {
+  if (!config.from_demonstrations)
+    throw std::invalid_argument(config.source + " is not a skill learned from demonstrations");
+  const core::DemonstrationSet set = setup::read_demonstration_set(config.demonstrations);
+  core::DemonstrationStatisticsOptions so;
+  so.alignment = config.demonstrations.alignment;
+  const core::DemonstrationStatistics stats = core::demonstration_statistics(set, so);
+  const std::string shape =
+      stats.name.empty() ? fs::path(config.demonstrations.resolved_file).stem().string() : stats.name;
+  return shape_description(shape, set, so, stats, core::lasa_wam_mapping(), config.skill.joint_velocity_damping);
+}
+
+std::vector<json> shape_summaries_from_settings(const std::vector<json>& settings,
+                                                const std::function<json(std::size_t)>& describe) {
+  // What only a setting's summary has: where it came from and which it is.
+  const char* const kPerSetting[] = {"source", "config", "setting", "runs", "lcm_log"};
+  std::vector<json> shapes;
+  std::vector<json> seen;  // per shape: the first setting's summary without kPerSetting
+  std::map<std::string, std::size_t> index;
+  for (std::size_t i = 0; i < settings.size(); ++i) {
+    const json& setting = settings[i];
+    if (!setting.contains("shape") || !setting.contains("runs") || !setting["runs"].is_object() ||
+        setting["runs"].size() != 1)
+      throw std::invalid_argument("a summary that is not one LASA setting's (gpmpc-experiment lasa --config)");
+    const std::string shape = setting["shape"].get<std::string>();
+    json common = setting;
+    for (const char* key : kPerSetting) common.erase(key);
+    const auto [it, inserted] = index.emplace(shape, shapes.size());
+    if (inserted) {
+      // The setting's own keys first, then the full description over them
+      // (its demo_duration_s and mapping are the fuller ones).
+      json summary = common;
+      const json description = describe(i);
+      for (const auto& [key, value] : description.items()) summary[key] = value;
+      summary["runs"] = json::object();
+      shapes.push_back(summary);
+      seen.push_back(common);
+    } else if (seen[it->second] != common) {
+      throw std::invalid_argument("the runs of " + shape +
+                                  " differ in more than the setting and the observer (alignment, weights, start…)");
+    }
+    json& runs = shapes[it->second]["runs"];
+    const auto& [key, metrics] = *setting["runs"].items().begin();
+    if (runs.contains(key))
+      throw std::invalid_argument("two runs of " + shape + " " + key +
+                                  " (the sweep varies more than the shape, the setting and the observer)");
+    runs[key] = metrics;
+  }
+  return shapes;
+}
+
 int run_lasa_config(const LasaConfigRun& o) {
   try {
     const setup::SystemConfig config = setup::load_config(o.config_file.string());
@@ -431,6 +588,13 @@ int run_lasa_config(const LasaConfigRun& o) {
     summary["shape"] = shape;
     summary["config"] = o.config_file.string();
     summary["setting"] = key;
+    // What tells the settings of a sweep apart beyond the setting itself;
+    // the rest of the shape's description (lasa_shape_description) is
+    // the same for all of them, and computed once per shape by whoever
+    // regroups them.
+    summary["alignment"] = core::to_string(config.demonstrations.alignment);
+    summary["normal_std_m"] = mapping.normal_std_m;
+    summary["joint_velocity_damping"] = spec.joint_velocity_damping;
     summary["demo_duration_s"] = {{"common", stats.duration_s}};
     summary["mapping"] = {{"scale_m_per_unit", mapping.scale_m_per_unit},
                           {"origin_m", {mapping.origin_m(0), mapping.origin_m(1), mapping.origin_m(2)}}};
@@ -474,20 +638,15 @@ int run_lasa_experiment(const LasaExperimentOptions& options) {
     return 1;
   }
   fs::create_directories(options.out_dir);
-  std::vector<ShapeResult> results;
-  json all;
+  std::vector<json> summaries;
   int failed = 0;
   for (std::size_t i = 0; i < shapes.size(); ++i) {
     std::cerr << "[" << i + 1 << "/" << shapes.size() << "] " << shapes[i] << '\n';
-    results.push_back(run_shape(shapes[i], options, lasa_dir));
-    if (!results.back().ok) ++failed;
-    json entry =
-        results.back().ok ? results.back().summary : json{{"shape", shapes[i]}, {"error", results.back().error}};
-    entry["failed_claims"] = failed_claims(results.back());
-    all["shapes"][shapes[i]] = entry;
+    const ShapeResult r = run_shape(shapes[i], options, lasa_dir);
+    if (!r.ok) ++failed;
+    summaries.push_back(r.ok ? r.summary : json{{"shape", shapes[i]}, {"error", r.error}});
   }
-  std::ofstream(options.out_dir / "summary.json") << all.dump(2) << '\n';
-  write_table(options.out_dir / "table.md", results);
+  write_lasa_batch(options.out_dir, summaries);
   std::cerr << "wrote " << (options.out_dir / "table.md").string() << " and summary.json\n";
   return failed == 0 ? 0 : 1;
 }

@@ -21,10 +21,14 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "gpmpc/core/skill/lasa_skills.hpp"
+#include "gpmpc/setup/config.hpp"
 
 namespace gpmpc::experiment::lasa {
 
@@ -59,5 +63,30 @@ struct LasaConfigRun {
   int command_delay_substeps = 0;     // in process only
 };
 int run_lasa_config(const LasaConfigRun& run);
+
+// The batch's all-shapes summary.json (each shape's summary with its
+// failed_claims) and table.md (Table I, Fig. 5, the claims) in out_dir,
+// made from per-shape summaries alone (run_lasa_experiment's <Shape>/
+// summary.json, or those regrouped from a sweep's runs); a shape summary
+// with "error" is a shape that could not be run.
+void write_lasa_batch(const std::filesystem::path& out_dir, const std::vector<nlohmann::json>& shape_summaries);
+
+// What every per-shape summary says of a configuration's demonstrations
+// before its runs (the statistics, the variance the time axis removes, the
+// mapping, its reachability, the constrained runs' limit): the keys
+// run_lasa_experiment writes once per shape. Reads the demonstrations;
+// throws setup::ConfigError, or std::invalid_argument for a configuration
+// not learned from demonstrations.
+nlohmann::json lasa_shape_description(const setup::SystemConfig& config);
+
+// One-setting summaries (run_lasa_config's) regrouped by shape into the
+// per-shape summaries run_lasa_experiment writes: each shape's
+// description once (describe(i), called for the first summary i of each
+// shape, e.g. lasa_shape_description of its configuration), its settings
+// under runs. Throws std::invalid_argument when they do not regroup: a
+// summary of another kind, two runs of one shape and setting, or runs of
+// one shape that differ in more than the setting and the observer.
+std::vector<nlohmann::json> shape_summaries_from_settings(const std::vector<nlohmann::json>& settings,
+                                                          const std::function<nlohmann::json(std::size_t)>& describe);
 
 }  // namespace gpmpc::experiment::lasa
