@@ -11,6 +11,7 @@
 //   gpmpc-experiment summarise NAME --lcm-log LOG --out DIR   … from a daemon + sim lcm-logger log
 //   gpmpc-experiment summarise --config FILE --lcm-log LOG --out DIR   … of a run of that configuration
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -66,15 +67,17 @@ void write_summary(const nlohmann::json& summary, const fs::path& dir) {
 void print_headline(const nlohmann::json& s) {
   std::fprintf(stderr, "  %s%s: ", s["experiment"].get<std::string>().c_str(),
                s["observer"].get<bool>() ? " (observer)" : "");
+  // A region the run does not reach (a skill shorter than 8 s) has no RMSE.
+  const auto number = [](const nlohmann::json& v) { return v.is_number() ? v.get<double>() : std::nan(""); };
   if (s.contains("rmse_rad")) {
     const auto& steady = s["rmse_rad"]["low_steady"];
-    std::fprintf(stderr, "low_steady RMSE q1 %.4f q2 %.4f rad, free-swing max |tau| %.3g N m",
-                 steady["q1"].get<double>(), steady["q2"].get<double>(), s["free_swing_max_abs_tau"].get<double>());
+    std::fprintf(stderr, "low_steady RMSE q1 %.4f q2 %.4f rad, free-swing max |tau| %.3g N m", number(steady["q1"]),
+                 number(steady["q2"]), number(s["free_swing_max_abs_tau"]));
   } else {
-    std::fprintf(stderr, "RMSE pos %.4f m, vel %.4f m/s, max |tau| %.2f N m", s["rmse_pos_m"]["norm"].get<double>(),
-                 s["rmse_vel_mps"]["norm"].get<double>(), s["max_abs_tau"].get<double>());
+    std::fprintf(stderr, "RMSE pos %.4f m, vel %.4f m/s, max |tau| %.2f N m", number(s["rmse_pos_m"]["norm"]),
+                 number(s["rmse_vel_mps"]["norm"]), number(s["max_abs_tau"]));
   }
-  std::fprintf(stderr, ", step median %.0f us\n", s["step_us"]["median"].get<double>());
+  std::fprintf(stderr, ", step median %.0f us\n", number(s["step_us"]["median"]));
 }
 
 // What a summary made from an LCM log adds and leaves out: the log's
