@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Installs every Debian package gpmpc needs to build, test, plot and watch
 # itself, to fuzz itself (clang-14 with libFuzzer) and to check its layout
-# (clang-format-14), and to measure its loop against the machine (rt-tests:
-# cyclictest).
+# (clang-format-14), to measure its loop against the machine (rt-tests:
+# cyclictest) and to run sweeps on every core (GNU parallel).
 # Idempotent: packages already present are left as they are.
 set -euo pipefail
 
@@ -17,6 +17,7 @@ packages=(
   default-jdk-headless default-jre libjchart2d-java
   python3 python3-numpy python3-matplotlib
   iproute2 util-linux
+  parallel
   rt-tests
   clang-14 libclang-rt-14-dev clang-format-14
 )
