@@ -20,25 +20,7 @@ trap 'rm -rf "$work_dir"' EXIT
 fail() { echo "FAIL $*" >&2; exit 1; }
 cd "$work_dir"
 
-cat > small.toml <<'TOML'
-sweep_version = 1
-[sweep]
-base = "builtin:planar-joint"
-[set.skill]
-duration_s = 4.0
-[[axis]]
-name = "experiment"
-key = "skill.base"
-values = ["planar-joint", "planar-task"]
-[[axis]]
-name = "model_error"
-key = "skill.model_error.relative_error"
-values = [0.1, 0.3]
-[[axis]]
-name = "observer"
-key = "skill.observer.enabled"
-values = [false, true]
-TOML
+cp "$repo_dir/tests/sweep/small-planar.toml" small.toml
 
 "$bin/gpmpc-sweep" plan small.toml --out one > plan.txt
 [ "$(wc -l < plan.txt)" -eq 8 ] || fail "the plan prints $(wc -l < plan.txt) command lines, expected 8"
