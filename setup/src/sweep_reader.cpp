@@ -234,6 +234,9 @@ Sweep load_sweep(const fs::path& file) {
     if (!name->is_string() || name->as_string()->get().empty())
       fail(file, *name, "sweep.name", "expected a non-empty string");
     sweep.name = name->as_string()->get();
+    // It names the default output folder, out/sweeps/<name>.
+    if (sweep.name != sweep_label_for_id(sweep.name) || sweep.name == "." || sweep.name == "..")
+      fail(file, *name, "sweep.name", "\"" + sweep.name + "\" names a folder: letters, digits and \"_-.\" only");
   }
   sweep.base = required_string(file, header, "sweep", "base", "a configuration file or \"builtin:<skill>\"");
 

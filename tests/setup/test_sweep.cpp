@@ -164,6 +164,15 @@ TEST_CASE("sweep errors name the sweep file's line and the key", "[sweep]") {
         error_of(folder, std::string(kHeader) + "[[axis]]\nkey = \"skill.wieghts.torque\"\nvalues = [0.1]\n");
     CHECK_THAT(m, Contains("broken-sweep.toml:4") && Contains("unknown key skill.wieghts"));
   }
+  SECTION("a name that is not a folder's") {
+    const auto m = error_of(folder, "sweep_version = 1\n[sweep]\nname = \"../up\"\nbase = \"builtin:planar-joint\"\n");
+    CHECK_THAT(m, Contains("broken-sweep.toml:3") && Contains("sweep.name"));
+  }
+  SECTION("an axis name that cannot build an id") {
+    const auto m =
+        error_of(folder, std::string(kHeader) + "[[axis]]\nname = \"a=b\"\nkey = \"skill.horizon\"\nvalues = [20]\n");
+    CHECK_THAT(m, Contains("broken-sweep.toml:5") && Contains("axis[1].name"));
+  }
   SECTION("an unknown key of the sweep file") {
     const auto m = error_of(folder, std::string(kHeader) + "jobs = 2\n");
     CHECK_THAT(m, Contains("broken-sweep.toml:4") && Contains("sweep.jobs") && Contains("unknown key"));

@@ -89,6 +89,10 @@ Plan make_plan(const fs::path& sweep_file, const std::string& out_option) {
   plan.out = fs::absolute(out_option.empty() ? fs::path("out/sweeps") / plan.sweep.name : fs::path(out_option))
                  .lexically_normal();
   const fs::path experiment = programs_folder() / "gpmpc-experiment";
+  if (!fs::is_regular_file(experiment))
+    throw std::runtime_error(experiment.string() +
+                             " is missing: every run is a gpmpc-experiment beside gpmpc-sweep "
+                             "(cmake --build build)");
   // The program's bytes are in the fingerprint: a rebuild that changes
   // what a run computes must not resume on the old build's results.
   std::uint64_t hash = fingerprint(read_text(experiment), fingerprint(plan.out.string()));
@@ -341,7 +345,8 @@ int run_sweep(const Plan& plan, const RunOptions& o) {
   if (!not_run.empty() && parallel_status > 128)
     std::fprintf(stderr, "gpmpc-sweep: interrupted; the same command resumes it\n");
   if (failed.empty() && not_run.empty()) return 0;
-  return parallel_status > 128 ? parallel_status : 1;
+  // Interrupted, or parallel not started (127): its own status says which.
+  return parallel_status > 128 || parallel_status == 127 ? parallel_status : 1;
 }
 
 // ---- collect ----
