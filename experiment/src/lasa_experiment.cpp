@@ -535,7 +535,9 @@ std::vector<json> shape_summaries_from_settings(const std::vector<json>& setting
                                   " differ in more than the setting and the observer (alignment, weights, start…)");
     }
     json& runs = shapes[it->second]["runs"];
-    const auto& [key, metrics] = *setting["runs"].items().begin();
+    const json& only = setting["runs"];
+    const std::string key = only.begin().key();
+    const json& metrics = only.begin().value();
     if (runs.contains(key))
       throw std::invalid_argument("two runs of " + shape + " " + key +
                                   " (the sweep varies more than the shape, the setting and the observer)");
