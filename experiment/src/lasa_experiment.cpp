@@ -20,6 +20,7 @@
 #include "gpmpc/setup/demonstration_readers.hpp"
 #include "gpmpc/experiment/lasa_closed_loop.hpp"
 #include "gpmpc/experiment/lcm_log_records.hpp"
+#include "gpmpc/experiment/python_scripts.hpp"
 
 namespace gpmpc::experiment::lasa {
 namespace {
@@ -96,13 +97,6 @@ void write_demonstrations(const fs::path& file, const core::DemonstrationStatist
       const Eigen::Vector3d p = mapping.to_world(s.aligned_demos[d][0][k], s.aligned_demos[d][1][k]);
       out << d << ',' << s.times_s[k] << ',' << p(0) << ',' << p(1) << ',' << p(2) << '\n';
     }
-}
-
-std::string find_python() {
-  if (const char* p = std::getenv("GPMPC_PYTHON")) return p;
-  // Debian's interpreter carries python3-matplotlib; one earlier on PATH may not.
-  if (fs::exists("/usr/bin/python3")) return "/usr/bin/python3";
-  return "python3";
 }
 
 struct ShapeResult {
@@ -281,7 +275,7 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
       }
     std::ofstream(dir / "summary.json") << s.dump(2) << '\n';
     if (o.plot && !o.plot_script.empty()) {
-      const std::string command = find_python() + " \"" + o.plot_script.string() + "\" \"" + dir.string() + "\"";
+      const std::string command = python_command(o.plot_script, {dir.string()});
       if (std::system(command.c_str()) != 0) std::cerr << "  " << shape << ": plotting failed (" << command << ")\n";
     }
     r.ok = true;
@@ -610,7 +604,7 @@ int run_lasa_config(const LasaConfigRun& o) {
               << " mm, err/std " << m.max_err_over_std << ", |tau| " << m.mean_abs_tau_nm << " N.m" << std::defaultfloat
               << '\n';
     if (o.plot && !o.plot_script.empty()) {
-      const std::string command = find_python() + " \"" + o.plot_script.string() + "\" \"" + o.out_dir.string() + "\"";
+      const std::string command = python_command(o.plot_script, {o.out_dir.string()});
       if (std::system(command.c_str()) != 0) {
         std::cerr << "  plotting failed (" << command << ")\n";
         return 1;

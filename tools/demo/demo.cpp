@@ -20,6 +20,7 @@
 
 #include "gpmpc/core/gp/horizon_schedule.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
+#include "gpmpc/experiment/python_scripts.hpp"
 
 namespace {
 
@@ -30,14 +31,6 @@ constexpr int kJoints = 2;
 // The demonstrated reference, rad: the built-in planar-joint skill's, the
 // paper's eq. (26) after its start value held for 2 s.
 double reference(int joint, double t_s) { return core::planar_joint_reference(t_s)[static_cast<std::size_t>(joint)]; }
-
-std::string find_python() {
-  if (const char* p = std::getenv("GPMPC_PYTHON")) return p;
-  // Debian's interpreter carries python3-matplotlib; a python3 earlier on
-  // PATH (a virtualenv, pyenv) may not.
-  if (std::filesystem::exists("/usr/bin/python3")) return "/usr/bin/python3";
-  return "python3";
-}
 
 }  // namespace
 
@@ -134,7 +127,7 @@ int main(int argc, char** argv) {
 
   if (plot) {
     const std::string png = out_dir + "/gp_demo.png";
-    const std::string command = find_python() + " '" GPMPC_PLOT_DIR "/plot_gp_demo.py' '" + csv + "' '" + png + "'";
+    const std::string command = gpmpc::experiment::python_command(GPMPC_PLOT_DIR "/plot_gp_demo.py", {csv, png});
     if (std::system(command.c_str()) == 0) {
       std::printf("  wrote %s\n", png.c_str());
     } else {

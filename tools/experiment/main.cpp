@@ -26,6 +26,7 @@
 #include "gpmpc/experiment/closed_loop.hpp"
 #include "gpmpc/experiment/lcm_log_records.hpp"
 #include "gpmpc/experiment/paper_experiments.hpp"
+#include "gpmpc/experiment/python_scripts.hpp"
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
 #include "command_delay_option.hpp"
@@ -36,23 +37,8 @@ namespace {
 namespace ex = gpmpc::experiment;
 namespace fs = std::filesystem;
 
-std::string find_python() {
-  if (const char* p = std::getenv("GPMPC_PYTHON")) return p;
-  // Debian's interpreter carries python3-matplotlib; a python3 earlier on
-  // PATH (a virtualenv, pyenv) may not.
-  if (fs::exists("/usr/bin/python3")) return "/usr/bin/python3";
-  return "python3";
-}
-
-std::string quoted(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
 bool run_plotter(const std::vector<std::string>& arguments) {
-  std::string command = quoted(find_python()) + " " + quoted(GPMPC_EXPERIMENT_PLOT_SCRIPT);
-  for (const auto& a : arguments) command += " " + quoted(a);
+  const std::string command = ex::python_command(GPMPC_EXPERIMENT_PLOT_SCRIPT, arguments);
   const int status = std::system(command.c_str());
   if (status != 0) std::fprintf(stderr, "gpmpc-experiment: plotting failed (%s)\n", command.c_str());
   return status == 0;

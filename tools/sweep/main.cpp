@@ -35,22 +35,18 @@
 #include <nlohmann/json.hpp>
 
 #include "gpmpc/experiment/lasa_experiment.hpp"
+#include "gpmpc/experiment/python_scripts.hpp"
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/sweep.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using gpmpc::experiment::shell_quoted;
 using json = nlohmann::json;
 
 constexpr int kExitInvalid = 2;
 constexpr const char* kHugePageTunable = "glibc.malloc.hugetlb=1";
-
-std::string shell_quoted(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
 
 std::string read_text(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
@@ -404,12 +400,6 @@ std::string number_text(const json& v, int precision) {
   return buffer;
 }
 
-std::string find_python() {
-  if (const char* p = std::getenv("GPMPC_PYTHON")) return p;
-  // Debian's interpreter carries python3-matplotlib; one earlier on PATH may not.
-  return fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-}
-
 // A sweep of LASA settings also gets the serial batch runner's outputs
 // (`gpmpc-experiment lasa --all`), made by the same code from its runs'
 // summaries regrouped by shape: DIR/lasa/summary.json, table.md and
@@ -546,10 +536,10 @@ int collect(const fs::path& dir, bool plot) {
   write_lasa_batch_if_lasa(dir, plan);
 
   if (plot && ok > 0 && !headline.empty() && !axes.empty()) {
-    std::string command = shell_quoted(find_python()) + " " + shell_quoted(GPMPC_SWEEP_PLOT_SCRIPT) + " " +
-                          shell_quoted((dir / "results.csv").string()) + " " + shell_quoted((dir / "plots").string());
-    for (const auto& a : axes) command += " --axis " + shell_quoted(a);
-    for (const auto& h : headline) command += " --metric " + shell_quoted(h);
+    std::vector<std::string> arguments = {(dir / "results.csv").string(), (dir / "plots").string()};
+    for (const auto& a : axes) arguments.insert(arguments.end(), {"--axis", a});
+    for (const auto& h : headline) arguments.insert(arguments.end(), {"--metric", h});
+    const std::string command = gpmpc::experiment::python_command(GPMPC_SWEEP_PLOT_SCRIPT, arguments);
     if (std::system(command.c_str()) != 0) {
       std::fprintf(stderr, "gpmpc-sweep collect: plotting failed (%s)\n", command.c_str());
       return 1;
