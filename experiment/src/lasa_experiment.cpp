@@ -114,6 +114,15 @@ double number(const json& j, const char* key) {
   const auto it = j.find(key);
   return it != j.end() && it->is_number() ? it->get<double>() : std::nan("");
 }
+// An array of numbers into out, entry by entry as number() reads one;
+// left as it is when absent.
+template <std::size_t N>
+void numbers(const json& j, const char* key, std::array<double, N>& out) {
+  const auto it = j.find(key);
+  if (it == j.end()) return;
+  for (std::size_t i = 0; i < N; ++i)
+    out[i] = i < it->size() && (*it)[i].is_number() ? (*it)[i].get<double>() : std::nan("");
+}
 int count(const json& j, const char* key) {
   const auto it = j.find(key);
   return it != j.end() && it->is_number() ? it->get<int>() : 0;
@@ -129,20 +138,14 @@ LasaRunMetrics metrics_from_json(const json& j) {
   m.goal_normal_offset_skill_end_m = number(j, "goal_normal_offset_skill_end_m");
   m.max_err_over_std = number(j, "max_err_over_std");
   m.max_err_over_std_time_s = number(j, "max_err_over_std_time_s");
-  if (j.contains("max_err_over_std_axis"))
-    for (std::size_t i = 0; i < m.max_err_over_std_axis.size(); ++i)
-      m.max_err_over_std_axis[i] =
-          j["max_err_over_std_axis"][i].is_number() ? j["max_err_over_std_axis"][i].get<double>() : std::nan("");
+  numbers(j, "max_err_over_std_axis", m.max_err_over_std_axis);
   m.rmse_m = number(j, "rmse_m");
   m.rmse_velocity_mps = number(j, "rmse_velocity_mps");
   m.velocity_correlation = number(j, "velocity_correlation");
   m.limit_active_steps = count(j, "limit_active_steps");
   m.velocity_raised_steps = count(j, "velocity_raised_steps");
   m.mean_abs_tau_nm = number(j, "mean_abs_tau");
-  if (j.contains("mean_abs_tau_joint"))
-    for (std::size_t i = 0; i < m.mean_abs_tau_joint_nm.size(); ++i)
-      m.mean_abs_tau_joint_nm[i] =
-          j["mean_abs_tau_joint"][i].is_number() ? j["mean_abs_tau_joint"][i].get<double>() : std::nan("");
+  numbers(j, "mean_abs_tau_joint", m.mean_abs_tau_joint_nm);
   m.max_violation = number(j, "max_violation");
   m.max_joint_violation_rad = number(j, "max_joint_violation_rad");
   m.max_task_violation_m = number(j, "max_task_violation_m");
