@@ -258,9 +258,7 @@ Sweep load_sweep(const fs::path& file) {
   }
   if (const toml::node* set = root.get("set")) {
     if (!set->is_table()) fail(file, *set, "set", "expected a table [set] of configuration keys");
-    toml::table overrides = *set->as_table();
-    anchor_demonstration_file(overrides, folder);
-    merge(base, overrides);
+    merge(base, *set->as_table());
   }
 
   std::vector<AxisValues> axes;
@@ -285,20 +283,15 @@ Sweep load_sweep(const fs::path& file) {
     toml::table doc = base;
     for (std::size_t i = 0; i < axes.size(); ++i) {
       const AxisValues& a = axes[i];
-      toml::node_view<const toml::node> value = a.values[pick[i]];
-      if (a.axis.key == "demonstrations.file" && value.is_string()) {
-        toml::table holder;
-        holder.insert("demonstrations", toml::table{{"file", *value.value<std::string>()}});
-        anchor_demonstration_file(holder, folder);
-        assign(doc, a.axis.key, *holder.at_path("demonstrations.file").node(), file, *a.anchor);
-      } else {
-        assign(doc, a.axis.key, *value.node(), file, *a.anchor);
-      }
+      assign(doc, a.axis.key, *a.values[pick[i]].node(), file, *a.anchor);
       const std::string& label = a.axis.labels[pick[i]];
       run.axis_labels.emplace_back(a.axis.name, label);
       run.id += (i ? "+" : "") + a.axis.name + "-" + sweep_label_for_id(label);
     }
     if (axes.empty()) run.id = "base";
+    // The base's file is absolute already; one [set] or an axis wrote is
+    // relative to the sweep file.
+    anchor_demonstration_file(doc, folder);
     std::ostringstream text;
     text << "# " << sweep.name << ", run " << run.id << ": the configuration of " << sweep.base
          << " with the sweep's values (" << file.filename().string() << ")\n";
