@@ -110,11 +110,12 @@ Plan make_plan(const fs::path& sweep_file, const std::string& out_option) {
 
 std::string slurm_script(const Plan& plan) {
   const std::string n = std::to_string(plan.sweep.runs.size());
-  const std::string commands = shell_quoted((plan.out / "commands.txt").string());
+  const std::string jobs = shell_quoted((plan.out / "jobs.tsv").string());
   std::ostringstream s;
   s << "#!/bin/bash\n"
-    << "# The " << n << " runs of sweep " << plan.sweep.name << " as a Slurm job array: task K runs line K of\n"
-    << "# commands.txt. Submit with `sbatch " << (plan.out / "slurm.sh").string() << "`; cap the tasks running\n"
+    << "# The " << n << " runs of sweep " << plan.sweep.name << " as a Slurm job array: task K runs the K-th\n"
+    << "# run (line K of jobs.tsv: its folder, id and command, line K of commands.txt). Submit with `sbatch "
+    << (plan.out / "slurm.sh").string() << "`; cap the tasks running\n"
     << "# at once with `sbatch --array=1-" << n << "%16 …`. A task whose run already has its\n"
     << "# summary.json returns at once, so resubmitting the array finishes an interrupted sweep.\n"
     << "#SBATCH --job-name=gpmpc-" << gpmpc::setup::sweep_label_for_id(plan.sweep.name) << '\n'
@@ -125,13 +126,12 @@ std::string slurm_script(const Plan& plan) {
     << ": \"${SLURM_ARRAY_TASK_ID:?run by sbatch, or with SLURM_ARRAY_TASK_ID=K for one run}\"\n"
     << "# Huge pages for the run's large allocations, as gpmpc-sweep run gives them (tools/sweep/README.md).\n"
     << "export GLIBC_TUNABLES=\"${GLIBC_TUNABLES-" << kHugePageTunable << "}\"\n"
-    << "line=$(sed -n \"${SLURM_ARRAY_TASK_ID}p\" " << commands << ")\n"
-    << "[ -n \"$line\" ] || { echo \"no run $SLURM_ARRAY_TASK_ID in " << n << "\" >&2; exit 2; }\n"
-    << "dir=$(printf '%s\\n' \"$line\" | sed -n \"s/^cd '\\([^']*\\)'.*/\\1/p\")\n"
+    << "IFS=$'\\t' read -r dir id line < <(sed -n \"${SLURM_ARRAY_TASK_ID}p\" " << jobs << ")\n"
+    << "[ -n \"${line:-}\" ] || { echo \"no run $SLURM_ARRAY_TASK_ID in " << n << "\" >&2; exit 2; }\n"
     << "if [ -f \"$dir/summary.json\" ]; then echo \"$dir: finished before\"; exit 0; fi\n"
     << "eval \"$line\"\n"
     << "status=$?\n"
-    << "[ $status -eq 0 ] || { echo \"$dir: exit $status\" >&2; tail -n 20 \"$dir/run.log\" >&2; }\n"
+    << "[ $status -eq 0 ] || { echo \"$id: exit $status\" >&2; tail -n 20 \"$dir/run.log\" >&2; }\n"
     << "exit $status\n";
   return s.str();
 }
