@@ -4,16 +4,7 @@
 # others complete, and gpmpc-sweep run (exit 1) and collect both report it
 # with the experiment's own error.
 # Usage: sweep_failing_run.sh BIN_DIR
-set -euo pipefail
-repo_dir="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-bin="$1"
-python="${GPMPC_PYTHON:-/usr/bin/python3}"
-[ -x "$python" ] || python=python3
-
-work_dir="$(mktemp -d)"
-trap 'rm -rf "$work_dir"' EXIT
-fail() { echo "FAIL $*" >&2; exit 1; }
-cd "$work_dir"
+source "$(dirname "${BASH_SOURCE[0]}")/sweep_test_support.sh" "$@"
 
 # Three demos of a small arc in the dataset's units, ending at the goal.
 "$python" - > arc.csv <<'PY'
@@ -71,7 +62,7 @@ for id in demos-arc.csv+observer-true demos-arc.csv+observer-false demos-arc-cop
 done
 [ ! -f "sweep/runs/demos-missing.csv+observer-true/summary.json" ] || fail "the failed run has a summary"
 # The copies of one file give one result.
-"$python" "$repo_dir/tools/experiment/compare_summaries.py" --abs 0 --rel 0 --skip config \
+"$python" "$compare" --abs 0 --rel 0 --skip config \
   "sweep/runs/demos-arc.csv+observer-true/summary.json" "sweep/runs/demos-arc-copy.csv+observer-true/summary.json" \
   > cmp.txt || { cat cmp.txt; fail "the same demonstrations gave different runs"; }
 

@@ -8,17 +8,7 @@
 # file the configuration's reader refuses ends the plan with exit 2 and
 # the sweep file's line.
 # Usage: sweep_jobs_identical.sh BIN_DIR
-set -euo pipefail
-repo_dir="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-bin="$1"
-python="${GPMPC_PYTHON:-/usr/bin/python3}"
-[ -x "$python" ] || python=python3
-compare="$repo_dir/tools/experiment/compare_summaries.py"
-
-work_dir="$(mktemp -d)"
-trap 'rm -rf "$work_dir"' EXIT
-fail() { echo "FAIL $*" >&2; exit 1; }
-cd "$work_dir"
+source "$(dirname "${BASH_SOURCE[0]}")/sweep_test_support.sh" "$@"
 
 cp "$repo_dir/tests/sweep/small-planar.toml" small.toml
 
@@ -73,7 +63,7 @@ cp "one/runs/$id/config.toml" by-hand/config.toml
 # The Slurm array script, without Slurm: task 3 runs line 3, then skips it.
 "$bin/gpmpc-sweep" plan small.toml --out slurm > /dev/null 2>&1
 SLURM_ARRAY_TASK_ID=3 bash slurm/slurm.sh > task.log 2>&1 || { cat task.log; fail "slurm.sh task 3"; }
-third="$(sed -n 3p slurm/commands.txt | sed -n "s/^cd '\([^']*\)'.*/\1/p")"
+third="$(run_folder slurm 3)"
 [ -f "$third/summary.json" ] || fail "slurm.sh task 3 wrote no summary in $third"
 [ "$(find slurm/runs -name summary.json | wc -l)" -eq 1 ] || fail "slurm.sh task 3 ran more than its run"
 SLURM_ARRAY_TASK_ID=3 bash slurm/slurm.sh > again.log 2>&1

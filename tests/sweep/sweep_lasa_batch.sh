@@ -7,21 +7,12 @@
 # Skipped (exit 77) without the dataset.
 # Usage: sweep_lasa_batch.sh BIN_DIR LASA_DIR
 set -euo pipefail
-repo_dir="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-bin="$1"
 export GPMPC_LASA_DIR="$2"
-python="${GPMPC_PYTHON:-/usr/bin/python3}"
-[ -x "$python" ] || python=python3
-compare="$repo_dir/tools/experiment/compare_summaries.py"
 shapes=(Angle GShape)
 for s in "${shapes[@]}"; do
   [ -f "$GPMPC_LASA_DIR/$s.mat" ] || { echo "SKIP: the LASA dataset is not at $GPMPC_LASA_DIR"; exit 77; }
 done
-
-work_dir="$(mktemp -d)"
-trap 'rm -rf "$work_dir"' EXIT
-fail() { echo "FAIL $*" >&2; exit 1; }
-cd "$work_dir"
+source "$(dirname "${BASH_SOURCE[0]}")/sweep_test_support.sh" "$@"
 
 cat > two-shapes.toml <<TOML
 sweep_version = 1

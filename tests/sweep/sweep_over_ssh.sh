@@ -9,8 +9,6 @@
 # or rsync (Debian packages openssh-server, openssh-client, rsync).
 # Usage: sweep_over_ssh.sh BIN_DIR
 set -euo pipefail
-repo_dir="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-bin="$1"
 skip() { echo "SKIP: $*"; exit 77; }
 [ "$(id -u)" -eq 0 ] || skip "needs root (a mount namespace and an sshd of its own)"
 for tool in /usr/sbin/sshd ssh ssh-keygen rsync unshare; do
@@ -18,20 +16,10 @@ for tool in /usr/sbin/sshd ssh ssh-keygen rsync unshare; do
 done
 # Loopback only: the sshd and every connection stay inside the namespace.
 if [ "${GPMPC_IN_LCM_NETNS:-0}" != 1 ]; then
-  exec "$repo_dir/tools/lcm-netns" "$0" "$@"
+  exec "$(dirname "${BASH_SOURCE[0]}")/../../tools/lcm-netns" "$0" "$@"
 fi
-python="${GPMPC_PYTHON:-/usr/bin/python3}"
-[ -x "$python" ] || python=python3
-
-work_dir="$(mktemp -d)"
-sshd_pid=""
-cleanup() {
-  [ -n "$sshd_pid" ] && kill "$sshd_pid" 2>/dev/null
-  rm -rf "$work_dir"
-}
-trap cleanup EXIT
+source "$(dirname "${BASH_SOURCE[0]}")/sweep_test_support.sh" "$@"
 fail() { echo "FAIL $*" >&2; [ -f "$work_dir/sshd.log" ] && tail -20 "$work_dir/sshd.log" >&2; exit 1; }
-cd "$work_dir"
 
 # Keys and configurations of the test's own; nothing of ~/.ssh is used.
 ssh-keygen -q -t ed25519 -N "" -f host_key
@@ -66,7 +54,7 @@ mkdir -p sweep
 unshare --mount --propagation private bash -c \
   "mount -t tmpfs none '$work_dir/sweep' && exec /usr/sbin/sshd -D -e -f '$work_dir/sshd_config'" \
   > sshd.log 2>&1 &
-sshd_pid=$!
+pids+=("$!")
 export PARALLEL_SSH="ssh -F $work_dir/ssh_config"
 for _ in $(seq 100); do
   $PARALLEL_SSH elsewhere true 2> /dev/null && break
@@ -90,7 +78,7 @@ for run in local/runs/*/; do
   id="$(basename "$run")"
   [ -f "sweep/runs/$id/summary.json" ] || fail "$id: its summary did not come back"
   [ -f "sweep/runs/$id/run.log" ] || fail "$id: its log did not come back"
-  "$python" "$repo_dir/tools/experiment/compare_summaries.py" "$run/summary.json" "sweep/runs/$id/summary.json" \
+  "$python" "$compare" "$run/summary.json" "sweep/runs/$id/summary.json" \
     --abs 0 --rel 0 > cmp.txt || { cat cmp.txt; fail "$id: the other host's summary differs from the local one"; }
   count=$((count + 1))
 done

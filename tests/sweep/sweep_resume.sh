@@ -5,15 +5,7 @@
 # joblog holds each of them once, and their summaries are the files they
 # wrote before the kill. The folder then refuses another plan.
 # Usage: sweep_resume.sh BIN_DIR
-set -euo pipefail
-bin="$1"
-python="${GPMPC_PYTHON:-/usr/bin/python3}"
-[ -x "$python" ] || python=python3
-
-work_dir="$(mktemp -d)"
-trap 'rm -rf "$work_dir"' EXIT
-fail() { echo "FAIL $*" >&2; exit 1; }
-cd "$work_dir"
+source "$(dirname "${BASH_SOURCE[0]}")/sweep_test_support.sh" "$@"
 
 # 16 runs of about 0.3 s each, one at a time: 5 s in all.
 cat > resume.toml <<'TOML'
@@ -45,7 +37,7 @@ finished_before="$(tail -n +2 sweep/joblog | awk -F'\t' '$7 == 0' | wc -l)"
 # The summaries written before the kill, with their times.
 tail -n +2 sweep/joblog | awk -F'\t' '$7 == 0 {print $1}' | sort -n > seq-before.txt
 for seq in $(cat seq-before.txt); do
-  dir="$(sed -n "${seq}p" sweep/commands.txt | sed -n "s/^cd '\([^']*\)'.*/\1/p")"
+  dir="$(run_folder sweep "$seq")"
   stat -c '%n %.9Y' "$dir/summary.json" >> stamps-before.txt
 done
 
@@ -63,7 +55,7 @@ again = [s for s in before if ok[s] != 1]
 assert not again, f"ran again: {again}"
 PY
 for seq in $(cat seq-before.txt); do
-  dir="$(sed -n "${seq}p" sweep/commands.txt | sed -n "s/^cd '\([^']*\)'.*/\1/p")"
+  dir="$(run_folder sweep "$seq")"
   stat -c '%n %.9Y' "$dir/summary.json" >> stamps-after.txt
 done
 cmp -s stamps-before.txt stamps-after.txt || fail "a summary written before the kill was written again"
