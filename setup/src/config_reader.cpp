@@ -536,6 +536,9 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
   if (auto q = t.table("qp")) read_qp(*q, s);
   if (auto sim = t.table("sim")) read_sim(*sim, s, config.world);
   t.finish();
+  // A period below the default integrator step (a file that sets period_s
+  // and not step_s) integrates once per period rather than overshooting it.
+  if (config.world.sim_step_s > s.period_s) config.world.sim_step_s = s.period_s;
   // The controller models the world as the file left it (its model error).
   s.model = core::controller_arm_model(config.world);
 }

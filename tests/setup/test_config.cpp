@@ -157,6 +157,26 @@ TEST_CASE("to_toml escapes the characters TOML forbids raw, in strings and in co
   CHECK_THAT(text, StartsWith("# Effective configuration (source: two\\nlines\\u007f)\n"));
 }
 
+TEST_CASE("a control period below the default integrator step integrates once per period", "[daemon][config]") {
+  // Only period_s is set: the default 1 ms step would exceed the period,
+  // which a written step_s may not, so the step follows the period and the
+  // printed file reads back.
+  const auto config =
+      parse_config("config_version = 1\n[skill]\nbase = \"planar-joint\"\nperiod_s = 0.0002\n", "fast.toml");
+  CHECK(config.world.sim_step_s == 0.0002);
+  const auto again = parse_config(to_toml(config), "printed.toml");
+  CHECK(again.world.sim_step_s == 0.0002);
+  CHECK(again.skill.period_s == 0.0002);
+  // A step the file gives is still held to the period.
+  REQUIRE_THROWS_WITH(parse_config("config_version = 1\n[skill]\nbase = \"planar-joint\"\nperiod_s = 0.0002\n"
+                                   "[skill.sim]\nstep_s = 0.001\n",
+                                   "fast.toml"),
+                      Contains("skill.sim.step_s") && Contains("at most the control period"));
+  // A period above the default keeps the default step.
+  CHECK(parse_config("config_version = 1\n[skill]\nbase = \"planar-joint\"\nperiod_s = 0.02\n", "slow.toml")
+            .world.sim_step_s == 0.001);
+}
+
 TEST_CASE("a skill learned from demonstrations: built from a CSV file beside the configuration", "[daemon][config]") {
   // Three demos of a small arc in the dataset's units (0.004 m each after
   // the mapping), ending at the goal (0, 0) like every LASA shape.
