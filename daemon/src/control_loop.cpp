@@ -410,6 +410,9 @@ void ControlLoop::step() noexcept {
   if (cause == WatchdogCause::kNoState) {
     watchdog_cause_ = cause;
     set_mode(DaemonMode::kWaitingForState, start_ns);
+    // Nothing to answer: keep the first real step's code and data warm, as
+    // a running loop keeps them (warm_up() ran once, long before).
+    controller_->rehearse_first_step();
   } else if (cause != WatchdogCause::kNone) {
     safe_hold_step(cause, start_ns);
     commanded = true;

@@ -121,6 +121,9 @@ class SkillControllerImpl final : public SkillController {
   void warm_up() noexcept override {
     mpc_->warm_up(joint_vector<kNq>(spec_.q0_rad, 0.0), joint_vector<kNq>(spec_.qd0_radps, 0.0));
   }
+  void rehearse_first_step() noexcept override {
+    mpc_->rehearse_first_step(joint_vector<kNq>(spec_.q0_rad, 0.0), joint_vector<kNq>(spec_.qd0_radps, 0.0));
+  }
   void set_hold_damping(double damping_nms) noexcept override { mpc_->set_hold_damping(damping_nms); }
 
   void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q,

@@ -116,4 +116,13 @@ TEST_CASE("a warmed-up controller answers as a fresh one does", "[mpc]") {
   warmed->warm_up();
   const auto another = core::make_skill_controller(spec);
   CHECK(follow_plan(*warmed, q, qd, 50).values == follow_plan(*another, q, qd, 50).values);
+  // So is one that rehearsed its first step while waiting for a state,
+  // before a run or after one.
+  const auto rehearsed = core::make_skill_controller(spec);
+  rehearsed->warm_up();
+  for (int k = 0; k < 3; ++k) rehearsed->rehearse_first_step();
+  CHECK(follow_plan(*rehearsed, q, qd, 200).values == expected.values);
+  rehearsed->rehearse_first_step();
+  const auto again = core::make_skill_controller(spec);
+  CHECK(follow_plan(*rehearsed, q, qd, 50).values == follow_plan(*again, q, qd, 50).values);
 }

@@ -200,6 +200,12 @@ class GpMpc {
   // then reset() and the result cleared: the controller then answers as a
   // fresh one does. Allocation-free, noexcept.
   void warm_up(const JointVec& q, const JointVec& qd) noexcept;
+  // While no state has come: the first step a real state will take (from
+  // (q, qd) at the skill's start), then forgotten as by warm_up(). Run once
+  // a period, it keeps that step's code and data in the caches as a running
+  // loop keeps them, so the first real step costs what any step does.
+  // Allocation-free, noexcept; one step's time.
+  void rehearse_first_step(const JointVec& q, const JointVec& qd) noexcept;
 
   const Settings& settings() const noexcept { return settings_; }
   // K_d of the fallback's damped hold ([run] hold_damping_nms); start-up.
@@ -244,6 +250,9 @@ class GpMpc {
   void predict(const Eigen::VectorXd& U) noexcept;
   void apply_fallback(const JointVec& q, const JointVec& qd) noexcept;
   void clear_result() noexcept;
+  // reset(), and the plans, the previous velocity and the result cleared:
+  // the controller then answers as a fresh one does.
+  void forget_everything() noexcept;
 
   Model model_;
   Schedules schedules_;

@@ -70,6 +70,12 @@ class SkillController {
   // This default, for other implementations: one step at the start state,
   // then reset().
   virtual void warm_up();
+  // While the loop waits for its first state, once a period: the first real
+  // step (the start state at the skill's start), then forgotten
+  // (GpMpc::rehearse_first_step), so that the first real step finds the
+  // caches as a running loop leaves them. Allocation-free. This default,
+  // for other implementations, does nothing.
+  virtual void rehearse_first_step() noexcept {}
   // K_d of the fallback's damped hold (model/damped_hold.hpp), start-up.
   virtual void set_hold_damping(double damping_nms) noexcept = 0;
 

@@ -180,6 +180,17 @@ void GpMpc<Model, N, Ny>::warm_up(const JointVec& q, const JointVec& qd) noexcep
     step(t_s + settings_.period_s, q, qd);
   }
   if (hard_rows_ > first_state_row_) solve_soft();
+  forget_everything();
+}
+
+template <class Model, int N, int Ny>
+void GpMpc<Model, N, Ny>::rehearse_first_step(const JointVec& q, const JointVec& qd) noexcept {
+  step(schedules_[0]->data().grid().start_s, q, qd);
+  forget_everything();
+}
+
+template <class Model, int N, int Ny>
+void GpMpc<Model, N, Ny>::forget_everything() noexcept {
   reset();
   plan_.setZero();
   previous_plan_.setZero();
