@@ -46,6 +46,7 @@ struct Options {
   int cpu = -1;
   bool lockstep = false;
   bool clocked = false;
+  bool lcm_receive = false;
   double answer_deadline_us = 1000.0;
   double lockstep_timeout_s = 2.0;
   double exit_after_s = -1.0;
@@ -66,7 +67,22 @@ SystemConfig effective_config(const Options& o) {
   return config;
 }
 
-void log_summary(const ControlLoop& loop, const LogRing& ring) {
+// What the own socket read besides states: the loop's own command and
+// status come back to it, and everything else on the group.
+nlohmann::json socket_json(const LcmPort& port) {
+  nlohmann::json j = {{"path", to_string(port.receive_path())}};
+  if (const UdpmReceiverCounters* c = port.socket_counters()) {
+    j["datagrams"] = c->datagrams;
+    j["states"] = c->states;
+    j["other_channels"] = c->other_channels;
+    j["fragments_dropped"] = c->fragments;
+    j["not_lcm"] = c->not_lcm;
+    j["kernel_buffer_bytes"] = port.socket()->receive_buffer_bytes();
+  }
+  return j;
+}
+
+void log_summary(const ControlLoop& loop, const LogRing& ring, const LcmPort& port) {
   const LoopCounters& c = loop.counters();
   const ComputeStatistics& s = loop.compute_statistics();
   spdlog::info(
@@ -84,11 +100,15 @@ void log_summary(const ControlLoop& loop, const LogRing& ring) {
   spdlog::info(
       "states rejected: {}; re-published {} (answered {}); sessions {}, watchdog trips {}; log records dropped {}",
       rejected, loop.validator().republished(), c.republished_answers, c.sessions, c.watchdog_trips, ring.dropped());
+  if (const UdpmReceiverCounters* r = port.socket_counters())
+    spdlog::info("state socket: {} datagrams, {} states, {} on other channels, {} fragments dropped, {} not LCM",
+                 r->datagrams, r->states, r->other_channels, r->fragments, r->not_lcm);
 }
 
 // The loop's whole-run timing and counters as JSON (benchmarks, scripts).
 void write_stats_json(const std::string& path, const ControlLoop& loop, const LatencyHistogram& wake_lateness,
-                      const LogRing& ring, const LoopOptions& options, std::int64_t timing_rows_dropped) {
+                      const LogRing& ring, const LoopOptions& options, std::int64_t timing_rows_dropped,
+                      const LcmPort& port) {
   const auto distribution = [](const LatencyHistogram& h) {
     nlohmann::json d = {{"count", h.count()}};
     if (h.count() == 0) return d;
@@ -132,6 +152,7 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
       {"republished_answers", c.republished_answers},
       {"log_records_dropped", ring.dropped()},
       {"states_rejected", states_rejected},
+      {"state_receive", socket_json(port)},
   };
   if (options.trigger == Trigger::kState)
     stats["wake_lateness_us"]["note"] = "state trigger: only the watchdog's timed wake-ups (no state came)";
@@ -143,10 +164,10 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
 // One row per commanded cycle (cycle_timing.hpp), CLOCK_MONOTONIC ns.
 void write_timing_csv(const std::string& path, const CycleTimingLog& timing) {
   std::ofstream out(path);
-  out << "state_seq,received_ns,decoded_ns,step_start_ns,stepped_ns,encoded_ns,published_ns\n";
+  out << "state_seq,kernel_received_ns,received_ns,decoded_ns,step_start_ns,stepped_ns,encoded_ns,published_ns\n";
   for (const CycleTiming& r : timing.rows())
-    out << r.state_seq << ',' << r.received_ns << ',' << r.decoded_ns << ',' << r.step_start_ns << ',' << r.stepped_ns
-        << ',' << r.encoded_ns << ',' << r.published_ns << '\n';
+    out << r.state_seq << ',' << r.kernel_received_ns << ',' << r.received_ns << ',' << r.decoded_ns << ','
+        << r.step_start_ns << ',' << r.stepped_ns << ',' << r.encoded_ns << ',' << r.published_ns << '\n';
   if (!out) spdlog::error("--timing-csv: cannot write {}", path);
   if (timing.dropped() > 0)
     spdlog::warn("--timing-csv: {} cycles past --timing-capacity were not recorded", timing.dropped());
@@ -177,8 +198,9 @@ int run(const Options& o) {
                config.skill.duration_s, setup_s);
 
   // The log thread first: it must not inherit SCHED_FIFO. LCM's receive
-  // thread after --realtime: it must, or each state would wait for a thread
-  // of normal priority to be scheduled before the loop hears of it.
+  // thread (--lcm-receive, memq://) after --realtime: it must, or each
+  // state would wait for a thread of normal priority to be scheduled before
+  // the loop hears of it.
   LogRing ring;
   LogWriter writer(ring);
   const RealtimeResult entered = enter_realtime({o.realtime, o.priority, o.cpu});
@@ -187,7 +209,7 @@ int run(const Options& o) {
   // FLAG_REALTIME is reported only when both mlockall and SCHED_FIFO took.
   const bool realtime = entered.ok();
 
-  LcmPort port(config.run.lcm_url);
+  LcmPort port(config.run.lcm_url, o.lcm_receive ? StateReceivePath::kLcm : StateReceivePath::kOwnSocket);
   MonotonicClock clock;
   LoopOptions loop_options;
   loop_options.trigger = o.clocked ? Trigger::kClock : Trigger::kState;
@@ -204,8 +226,11 @@ int run(const Options& o) {
                    o.timing_csv.empty() ? nullptr : &timing);
   port.subscribe_states(config.run.state_channel, loop);
   loop.warm_up();
-  spdlog::info("LCM {}: states on {}, commands on {}, status on {}; {} at {:.0f} Hz", config.run.lcm_url,
-               config.run.state_channel, config.run.command_channel, config.run.status_channel,
+  spdlog::info("LCM {}: states on {} ({}), commands on {}, status on {}; {} at {:.0f} Hz", config.run.lcm_url,
+               config.run.state_channel,
+               port.receive_path() == StateReceivePath::kOwnSocket ? "read by the loop from its own socket"
+                                                                   : "through LCM's receive thread",
+               config.run.command_channel, config.run.status_channel,
                o.lockstep  ? "lock-step"
                : o.clocked ? "real time, clock-triggered"
                            : "real time, state-triggered",
@@ -222,12 +247,13 @@ int run(const Options& o) {
 
   writer.stop();
   spdlog::info("gpmpc-daemon: stopping ({})", stop_signal() != 0 ? stop_signal_name() : "--exit-after");
-  log_summary(loop, ring);
+  log_summary(loop, ring, port);
   if (wake_lateness.count() > 0)
     spdlog::info("wake-up lateness over {} {}: p50 {:.0f} us, p99 {:.0f} us, max {:.1f} us", wake_lateness.count(),
                  o.clocked ? "release points" : "timed wake-ups", wake_lateness.percentile_us(50),
                  wake_lateness.percentile_us(99), wake_lateness.max_us());
-  if (!o.stats_json.empty()) write_stats_json(o.stats_json, loop, wake_lateness, ring, loop_options, timing.dropped());
+  if (!o.stats_json.empty())
+    write_stats_json(o.stats_json, loop, wake_lateness, ring, loop_options, timing.dropped(), port);
   if (!o.timing_csv.empty()) write_timing_csv(o.timing_csv, timing);
   return 0;
 }
@@ -252,7 +278,8 @@ int main(int argc, char** argv) {
   app.add_option("--priority", o.priority, "SCHED_FIFO priority under --realtime, clamped to [1, 90]")
       ->capture_default_str();
   app.add_option("--cpu", o.cpu,
-                 "pin the loop and LCM's receive thread to this CPU (the simulator's, on one machine); -1: not pinned")
+                 "pin the loop (and, under --lcm-receive, LCM's receive thread) to this CPU (the simulator's, on one "
+                 "machine); -1: not pinned")
       ->check(CLI::Range(-1, 1023))
       ->capture_default_str();
   auto* lockstep = app.add_flag("--lockstep", o.lockstep,
@@ -262,6 +289,9 @@ int main(int argc, char** argv) {
                "step on the daemon's own clock every period, on the newest state (a sender faster than the "
                "control rate), instead of answering each state as it arrives")
       ->excludes(lockstep);
+  app.add_flag("--lcm-receive", o.lcm_receive,
+               "take states through LCM's receive thread instead of the loop's own socket on a udpm URL (one more "
+               "wake-up per state; for comparison)");
   app.add_option("--lockstep-timeout", o.lockstep_timeout_s,
                  "lock-step: safe hold after this many wall seconds without a state (the sender has gone)")
       ->check(CLI::PositiveNumber)

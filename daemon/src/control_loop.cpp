@@ -134,7 +134,7 @@ void ControlLoop::log(LogEvent event, std::int64_t a, std::int64_t b, double x) 
   log_->push(r);
 }
 
-void ControlLoop::on_state_message(const void* data, int size) noexcept {
+void ControlLoop::on_state_message(const void* data, int size, std::int64_t kernel_receive_ns) noexcept {
   const std::int64_t now = clock_.now_ns();
   const std::int64_t previous_seq = state().seq;
   arm_state_t& decoded = incoming();
@@ -144,6 +144,7 @@ void ControlLoop::on_state_message(const void* data, int size) noexcept {
       if (new_state_) ++counters_.superseded_states;  // the newest wins
       accepted_slot_ = 1 - accepted_slot_;
       state_receive_ns_ = now;
+      state_kernel_receive_ns_ = kernel_receive_ns;
       state_decoded_ns_ = clock_.now_ns();
       new_state_ = true;
       bad_state_pending_ = false;
@@ -369,6 +370,7 @@ void ControlLoop::record_compute_time(std::int64_t start_ns, bool answered_state
   }
   if (timing_ != nullptr) {
     cycle_.state_seq = answered_state ? state().seq : -1;
+    cycle_.kernel_received_ns = answered_state ? state_kernel_receive_ns_ : 0;
     cycle_.received_ns = answered_state ? state_receive_ns_ : start_ns;
     cycle_.decoded_ns = answered_state ? state_decoded_ns_ : start_ns;
     cycle_.step_start_ns = start_ns;

@@ -56,9 +56,16 @@ void run_state_triggered(ControlLoop& loop, LcmPort& port, const MonotonicClock&
     loop.step();
     if (loop.has_deferred_status()) {
       // Block for a moment, so that the command is delivered first, then
-      // the status (at once if a message comes).
-      const timespec pause = duration_timespec(kStatusPauseNs);
-      if (ppoll(&fd, 1, &pause, nullptr) > 0) port.drain();
+      // the status (at once if a state comes). The own socket also hears
+      // the loop's own command come back: that does not end the pause.
+      const std::int64_t pause_end_ns = clock.now_ns() + kStatusPauseNs;
+      while (!loop.has_new_state()) {
+        const std::int64_t left_ns = pause_end_ns - clock.now_ns();
+        if (left_ns <= 0) break;
+        const timespec pause = duration_timespec(left_ns);
+        if (ppoll(&fd, 1, &pause, nullptr) <= 0) break;
+        port.drain();
+      }
       loop.publish_deferred_status();
     }
   }

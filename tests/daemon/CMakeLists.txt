@@ -1,6 +1,6 @@
 # Tests of daemon/: the control loop, its parts and its LCM side.
 gpmpc_add_test(test_control_loop LABELS daemon
-  SOURCES test_control_loop.cpp test_loop_parts.cpp test_lcm_port.cpp
+  SOURCES test_control_loop.cpp test_loop_parts.cpp test_lcm_port.cpp test_udpm_receiver.cpp
   LIBRARIES gpmpc::daemon)
 gpmpc_lcm_subscriber(test_control_loop)
 

@@ -1,17 +1,20 @@
 // The daemon's whole cycle on real LCM UDP multicast, inside tools/lcm-netns
 // (CMake runs this program there): a sender thread publishes states, the
 // state-triggered runner receives, validates, steps, encodes and publishes
-// the command and the status. Allocations, operator new and the C heap
+// the command and the status, on both state receive paths (the loop's own
+// socket, and LCM's). Allocations, operator new and the C heap
 // (support/c_heap_counter.cpp; only operator new under AddressSanitizer),
-// are counted on the loop's thread only: LCM's own receive thread is not
-// the control loop's.
+// are counted on the loop's thread only: LCM's own receive thread, on its
+// path, is not the control loop's.
 #include <catch2/catch.hpp>
 
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <thread>
+#include <vector>
 
 #include <lcm/lcm-cpp.hpp>
 
@@ -59,7 +62,75 @@ void send_states(std::int64_t first_seq, int count, std::chrono::microseconds in
   }
 }
 
+// The threads of this process (/proc/self/task).
+int thread_count() {
+  int n = 0;
+  for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator("/proc/self/task")) ++n;
+  return n;
+}
+
+struct Received {
+  std::vector<std::uint8_t> payload;
+  std::int64_t kernel_receive_ns = 0;
+  int calls = 0;
+};
+
+void on_received(void* user, const std::uint8_t* payload, int size, std::int64_t kernel_receive_ns) {
+  auto* r = static_cast<Received*>(user);
+  r->payload.assign(payload, payload + size);
+  r->kernel_receive_ns = kernel_receive_ns;
+  ++r->calls;
+}
+
 }  // namespace
+
+TEST_CASE("the own socket hears what LCM publishes, byte for byte, with the kernel's stamp on the loop's clock",
+          "[daemon]") {
+  if (!in_private_network_namespace()) {
+    gpmpc::test::skip_test("needs a private network namespace (tools/lcm-netns)");
+    return;
+  }
+  const auto address = parse_udpm_url(kUrl);
+  REQUIRE(address);
+  Received received;
+  UdpmReceiver receiver(*address, "ARM_STATE", &on_received, &received);
+  // A listener of LCM's own on the same group and port still hears
+  // everything (SO_REUSEADDR on both).
+  lcm::LCM listener(kUrl);
+  int heard_by_lcm = 0;
+  listener.subscribeFunction(
+      "ARM_STATE", +[](const lcm::ReceiveBuffer*, const std::string&, int* n) { ++*n; }, &heard_by_lcm);
+
+  lcm::LCM sender(kUrl);
+  gpmpc::arm_state_t s{};
+  s.seq = 42;
+  s.num_joints = 2;
+  s.q[0] = 0.5;
+  std::vector<std::uint8_t> encoded(static_cast<std::size_t>(s.getEncodedSize()));
+  s.encode(encoded.data(), 0, static_cast<int>(encoded.size()));
+  const std::int64_t before_ns = MonotonicClock().now_ns();
+  sender.publish("OTHER", &s);
+  sender.publish("ARM_STATE", &s);
+  // Besides the two, the socket hears LCM's self-test message, which a
+  // new receiving LCM instance (the listener's) publishes.
+  const auto& counters = receiver.counters();
+  for (int attempt = 0; attempt < 200 && (received.calls < 1 || counters.other_channels < 1); ++attempt)
+    if (receiver.drain(10) == 0) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  const std::int64_t after_ns = MonotonicClock().now_ns();
+  CHECK(counters.states == 1);
+  CHECK(counters.other_channels >= 1);
+  CHECK(counters.datagrams == counters.states + counters.other_channels);
+  CHECK(counters.not_lcm == 0);
+  REQUIRE(received.calls == 1);
+  CHECK(received.payload == encoded);
+  // CLOCK_REALTIME's stamp, moved to CLOCK_MONOTONIC, falls between the
+  // publish and the read (a little slack for the two clocks' reads).
+  CHECK(received.kernel_receive_ns >= before_ns - 1'000'000);
+  CHECK(received.kernel_receive_ns <= after_ns + 1'000'000);
+  CHECK(receiver.receive_buffer_bytes() > 0);
+  for (int attempt = 0; attempt < 100 && heard_by_lcm == 0; ++attempt) listener.handleTimeout(10);
+  CHECK(heard_by_lcm == 1);
+}
 
 TEST_CASE("the whole cycle over LCM allocates nothing: receive, validate, step, encode, publish, status",
           "[daemon][alloc]") {
@@ -67,12 +138,20 @@ TEST_CASE("the whole cycle over LCM allocates nothing: receive, validate, step, 
     gpmpc::test::skip_test("needs a private network namespace (tools/lcm-netns)");
     return;
   }
+  const StateReceivePath path = GENERATE(StateReceivePath::kOwnSocket, StateReceivePath::kLcm);
+  CAPTURE(to_string(path));
   const gpmpc::setup::SystemConfig config = gpmpc::setup::builtin_config("planar-joint");
-  LcmPort port(kUrl);
+  LcmPort port(kUrl, path);
+  REQUIRE(port.receive_path() == path);
   MonotonicClock clock;
   ControlLoop loop(config, gpmpc::core::make_skill_controller(config.skill), port, clock, LoopOptions{});
+  const int threads_before = thread_count();
   port.subscribe_states(config.run.state_channel, loop);
   loop.warm_up();
+  (void)port.file_descriptor();
+  // The own socket is read by the loop's thread: LCM starts no receive
+  // thread (its states would otherwise cost two wake-ups); LCM's path does.
+  CHECK(thread_count() - threads_before == (path == StateReceivePath::kOwnSocket ? 0 : 1));
   gpmpc::core::LatencyHistogram wake_lateness;
 
   // First messages outside the count: LCM builds its per-channel handler
@@ -119,4 +198,11 @@ TEST_CASE("the whole cycle over LCM allocates nothing: receive, validate, step, 
   CHECK(loop.last_command().state_seq == 1199);
   CHECK(loop.mode() == DaemonMode::kSafeHold);
   CHECK(c.hold_steps > 0);
+  if (path == StateReceivePath::kOwnSocket) {
+    // The loop's own command and status come back to its socket too.
+    const UdpmReceiverCounters& r = *port.socket_counters();
+    CHECK(r.states >= 220);
+    CHECK(r.other_channels > 0);
+    CHECK(r.not_lcm == 0);
+  }
 }

@@ -150,8 +150,10 @@ class ControlLoop {
   // lazy initialisation happens before the loop. Nothing is published.
   void warm_up();
 
-  // A raw payload from the state channel, received now. Allocation-free.
-  void on_state_message(const void* data, int size) noexcept;
+  // A raw payload from the state channel, received now; kernel_receive_ns
+  // is the socket's receive stamp on the loop's clock, when the receive
+  // path has one (0: none). Allocation-free.
+  void on_state_message(const void* data, int size, std::int64_t kernel_receive_ns = 0) noexcept;
 
   // One control step (see the header comment). Allocation-free, noexcept.
   void step() noexcept;
@@ -237,7 +239,8 @@ class ControlLoop {
   const arm_state_t& state() const noexcept { return states_[static_cast<std::size_t>(accepted_slot_)]; }
   std::int64_t state_receive_ns_ = 0;  // of the last accepted state, its handler's entry
   std::int64_t state_decoded_ns_ = 0;
-  bool have_state_ = false;  // a state has ever been accepted
+  std::int64_t state_kernel_receive_ns_ = 0;  // its datagram's kernel stamp (0: none)
+  bool have_state_ = false;                   // a state has ever been accepted
   bool new_state_ = false;
   bool bad_state_pending_ = false;  // newest message a content rejection
 

@@ -12,13 +12,14 @@
 namespace gpmpc::daemon {
 
 struct CycleTiming {
-  std::int64_t state_seq = -1;     // the state answered (-1: none, a hold without a state)
-  std::int64_t received_ns = 0;    // its message handler began (after the wake-up)
-  std::int64_t decoded_ns = 0;     // decoded and validated
-  std::int64_t step_start_ns = 0;  // the cycle's step began
-  std::int64_t stepped_ns = 0;     // the controller (or the hold law) returned
-  std::int64_t encoded_ns = 0;     // the command was encoded
-  std::int64_t published_ns = 0;   // LCM's publish returned
+  std::int64_t state_seq = -1;          // the state answered (-1: none, a hold without a state)
+  std::int64_t kernel_received_ns = 0;  // the kernel received its datagram (0: not known, LCM's receive path)
+  std::int64_t received_ns = 0;         // its message handler began (after the wake-up)
+  std::int64_t decoded_ns = 0;          // decoded and validated
+  std::int64_t step_start_ns = 0;       // the cycle's step began
+  std::int64_t stepped_ns = 0;          // the controller (or the hold law) returned
+  std::int64_t encoded_ns = 0;          // the command was encoded
+  std::int64_t published_ns = 0;        // LCM's publish returned
 };
 
 class CycleTimingLog {
