@@ -10,8 +10,11 @@
 //   state_to_command_latency_us  at the simulator: a state's publish to the
 //                                arrival of the command that answers it
 //   receive_lateness_us          the state's publish to the start of the
-//                                daemon's handler (LCM's delivery and the
-//                                daemon's wake-up)
+//                                daemon's handler (the delivery and the
+//                                daemon's wake-up), and its two parts where
+//                                the daemon reads the socket itself:
+//   receive_publish_to_kernel_us   the publish to the kernel's receive stamp
+//   receive_kernel_to_handler_us   that stamp to the handler (the wake-up)
 //   daemon_compute_us            the handler's start to the command's publish,
 //                                and its parts decode_us, wait_us (decoded
 //                                to the step's start), step_us, encode_us,
@@ -33,6 +36,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -118,6 +122,37 @@ int stop(pid_t pid, double timeout_s) {
 bool exited(pid_t pid) {
   int status = 0;
   return waitpid(pid, &status, WNOHANG) == pid;
+}
+
+// The kernel's DAMON monitors that are running (sysfs), with their
+// sampling interval. A DAMON monitor of physical memory clears the
+// accessed bits of sampled pages every sample interval; in a virtual
+// machine the next touch of such a page can cost a fault the guest does
+// not see, and a loop that touches more pages per wake-up than cyclictest
+// pays more of it (daemon/README.md, "Measured").
+nlohmann::json running_damon_monitors() {
+  nlohmann::json monitors = nlohmann::json::array();
+  const fs::path root = "/sys/kernel/mm/damon/admin/kdamonds";
+  std::error_code error;
+  if (!fs::is_directory(root, error)) return monitors;
+  const auto text_of = [](const fs::path& p) {
+    std::ifstream in(p);
+    std::string word;
+    in >> word;
+    return word;
+  };
+  for (const auto& kdamond : fs::directory_iterator(root, error)) {
+    if (!kdamond.is_directory() || text_of(kdamond.path() / "state") != "on") continue;
+    nlohmann::json m = {{"kdamond", kdamond.path().filename().string()}};
+    const fs::path context = kdamond.path() / "contexts" / "0";
+    m["operations"] = text_of(context / "operations");
+    const std::string sample = text_of(context / "monitoring_attrs" / "intervals" / "sample_us");
+    long long sample_us = 0;
+    if (std::from_chars(sample.data(), sample.data() + sample.size(), sample_us).ec == std::errc())
+      m["sample_us"] = sample_us;
+    monitors.push_back(m);
+  }
+  return monitors;
 }
 
 // "key: value" lines (gpmpc-sim's summary) into JSON numbers or strings.
@@ -233,6 +268,8 @@ struct Settings {
   std::string bin_dir;
   bool realtime = true;
   bool clocked = false;
+  bool lcm_receive = false;
+  bool keep_work = false;
   bool cyclictest = true;
   int priority = 80;
   int cyclictest_interval_us = 10000;  // the skills' 10 ms period
@@ -251,6 +288,7 @@ nlohmann::json join_timings(const fs::path& sim_csv, const fs::path& daemon_csv,
              answered = column(sim, "first_answer_ns", sim_csv), applied = column(sim, "applied_substep", sim_csv);
   std::map<std::int64_t, std::size_t> daemon_row;  // state seq → row
   const auto state_seq = column(daemon, "state_seq", daemon_csv), received = column(daemon, "received_ns", daemon_csv),
+             kernel_received = column(daemon, "kernel_received_ns", daemon_csv),
              decoded = column(daemon, "decoded_ns", daemon_csv),
              step_start = column(daemon, "step_start_ns", daemon_csv),
              stepped = column(daemon, "stepped_ns", daemon_csv), encoded = column(daemon, "encoded_ns", daemon_csv),
@@ -258,7 +296,7 @@ nlohmann::json join_timings(const fs::path& sim_csv, const fs::path& daemon_csv,
   for (std::size_t i = 0; i < state_seq.size(); ++i)
     if (state_seq[i] >= 0) daemon_row.emplace(state_seq[i], i);
 
-  std::vector<double> latency, receive, compute, decode, wait, step, encode, publish;
+  std::vector<double> latency, receive, to_kernel, kernel_to_handler, compute, decode, wait, step, encode, publish;
   std::map<std::int64_t, std::int64_t> delay_counts;
   std::int64_t states = 0, unanswered = 0, not_stepped = 0;
   const auto us = [](std::int64_t a, std::int64_t b) { return static_cast<double>(b - a) * 1e-3; };
@@ -278,6 +316,10 @@ nlohmann::json join_timings(const fs::path& sim_csv, const fs::path& daemon_csv,
     }
     const std::size_t r = row->second;
     receive.push_back(us(published[i], received[r]));
+    if (kernel_received[r] > 0) {
+      to_kernel.push_back(us(published[i], kernel_received[r]));
+      kernel_to_handler.push_back(us(kernel_received[r], received[r]));
+    }
     compute.push_back(us(received[r], published_cmd[r]));
     decode.push_back(us(received[r], decoded[r]));
     wait.push_back(us(decoded[r], step_start[r]));
@@ -307,6 +349,8 @@ nlohmann::json join_timings(const fs::path& sim_csv, const fs::path& daemon_csv,
           {"states_not_stepped_by_the_daemon", not_stepped},
           {"state_to_command_latency_us", distribution(latency)},
           {"receive_lateness_us", distribution(receive)},
+          {"receive_publish_to_kernel_us", distribution(to_kernel)},
+          {"receive_kernel_to_handler_us", distribution(kernel_to_handler)},
           {"daemon_compute_us",
            {{"total", distribution(compute)},
             {"decode_us", distribution(decode)},
@@ -371,6 +415,7 @@ int run(const Settings& s) {
     daemon_args.insert(daemon_args.end(), {"--realtime", "--priority", std::to_string(s.priority)});
   }
   if (s.clocked) daemon_args.emplace_back("--clocked");
+  if (s.lcm_receive) daemon_args.emplace_back("--lcm-receive");
   if (s.cpu >= 0)
     for (auto* args : {&sim_args, &daemon_args}) args->insert(args->end(), {"--cpu", std::to_string(s.cpu)});
   const pid_t sim_pid = spawn(sim_args, work / "sim-summary.txt", work / "sim.log");
@@ -442,6 +487,7 @@ int run(const Settings& s) {
 
   nlohmann::json result = {{"configuration", what},
                            {"trigger", s.clocked ? "clock" : "state"},
+                           {"state_receive", s.lcm_receive ? "LCM" : "own socket"},
                            {"realtime", s.realtime},
                            {"cpu", s.cpu},
                            {"seconds", static_cast<double>(window_end_ns - observer.window_start_ns) * 1e-9},
@@ -472,6 +518,11 @@ int run(const Settings& s) {
   for (auto it = sim_summary.begin(); it != sim_summary.end(); ++it)
     if (it.key() != "mode" && it.key() != "stopped_by") sim_part[it.key()] = it.value();
   result["sim"] = sim_part;
+  result["damon_monitors_running"] = running_damon_monitors();
+  if (!result["damon_monitors_running"].empty())
+    std::fprintf(stderr,
+                 "gpmpc-bench-loop: a DAMON monitor ran during the measurement (damon_monitors_running): expect a "
+                 "tail of late states once per sample interval (daemon/README.md)\n");
 
   if (cyclictest_pid) {
     result["cyclictest_exit"] = cyclictest_exit;
@@ -500,8 +551,12 @@ int run(const Settings& s) {
       return 1;
     }
   }
-  std::error_code ignored;
-  fs::remove_all(work, ignored);
+  if (s.keep_work) {
+    std::fprintf(stderr, "gpmpc-bench-loop: the timing files and logs stay in %s\n", work.c_str());
+  } else {
+    std::error_code ignored;
+    fs::remove_all(work, ignored);
+  }
   return daemon_exit == 0 && sim_exit == 0 ? 0 : 1;
 }
 
@@ -530,6 +585,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(2, 90))
       ->capture_default_str();
   app.add_flag("--clocked", s.clocked, "run the daemon --clocked (its own 100 Hz clock) instead of state-triggered");
+  app.add_flag("--lcm-receive", s.lcm_receive,
+               "run the daemon --lcm-receive (states through LCM's receive thread) instead of its own socket");
+  app.add_flag("--keep", s.keep_work,
+               "keep the work folder (both processes' per-state timing CSVs, their logs, cyclictest's histogram)");
   app.add_flag("!--no-cyclictest", s.cyclictest, "do not run cyclictest beside the loop");
   app.add_option("--cpu", s.cpu, "the CPU of the simulator, the daemon and cyclictest; -1: not pinned")
       ->check(CLI::Range(-1, 1023))
