@@ -60,7 +60,11 @@ struct Options {
 
 SystemConfig effective_config(const Options& o) {
   SystemConfig config = o.config_file.empty() ? builtin_config(o.builtin) : load_config(o.config_file);
-  if (o.lcm_url) config.run.lcm_url = *o.lcm_url;
+  if (o.lcm_url) {
+    if (const std::string problem = control_lcm_url_problem(*o.lcm_url); !problem.empty())
+      throw ConfigError("--lcm-url: " + problem);
+    config.run.lcm_url = *o.lcm_url;
+  }
   if (o.state_channel) config.run.state_channel = *o.state_channel;
   if (o.command_channel) config.run.command_channel = *o.command_channel;
   if (o.status_channel) config.run.status_channel = *o.status_channel;
@@ -294,12 +298,12 @@ int main(int argc, char** argv) {
                "wake-up per state; for comparison)");
   app.add_option("--lockstep-timeout", o.lockstep_timeout_s,
                  "lock-step: safe hold after this many wall seconds without a state (the sender has gone)")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(1e-3, 60.0))
       ->needs(lockstep)
       ->capture_default_str();
   app.add_option("--answer-deadline", o.answer_deadline_us,
                  "state trigger: an answer later than this after its state's arrival is a missed deadline, us")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(1.0, 1e6))
       ->capture_default_str();
   app.add_option("--exit-after", o.exit_after_s, "stop this many seconds (skill time) after the skill ends")
       ->check(CLI::NonNegativeNumber);

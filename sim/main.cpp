@@ -37,6 +37,7 @@ namespace sim = gpmpc::sim;
 constexpr double kRepublishInterval_s = 0.02;  // lockstep: re-send the waiting state
 constexpr int kMaxMessagesPerDrain = 1000;     // bounds one drain of the socket
 constexpr int kExitSetupError = 1;
+constexpr int kExitConfigError = 2;  // as gpmpc-daemon's
 constexpr int kExitGaveUpWaiting = 3;
 constexpr int kWakeLatenessRange_us = 100000;  // longer wake-ups share the histogram's overflow bin
 constexpr double kMaxReceiveAge_s = 1.0;       // an older kernel timestamp means the wall clock was stepped
@@ -405,8 +406,9 @@ int main(int argc, char** argv) {
   app.add_option("--state-channel", o.state_channel, "ARM_STATE channel (default: the configuration's)");
   app.add_option("--command-channel", o.command_channel, "ARM_COMMAND channel (default: the configuration's)");
   app.add_option("--rate", o.rate_hz, "state rate, Hz (default: 1 / the skill's period_s)")->check(CLI::PositiveNumber);
+  // Counted in µs: bounded so that the count fits (about 116 days).
   app.add_option("--duration", o.duration_s, "stop after this many simulated seconds (default: run until a signal)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 1e7));
   app.add_option("--max-wait", o.max_wait_s, "lockstep: give up after this many wall seconds without a command")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
@@ -415,7 +417,7 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--command-timeout", o.command_timeout_s,
                  "realtime: damped hold after this long without a command, s (default: the configuration's)")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1e-6, gpmpc::setup::kMaxTimeoutS));
   app.add_option("--hold-damping", o.hold_damping_nms,
                  "K_d of the damped hold, N·m·s/rad (default: the configuration's)")
       ->check(CLI::NonNegativeNumber);
@@ -443,6 +445,8 @@ int main(int argc, char** argv) {
     const gpmpc::setup::SystemConfig config =
         o.config_file.empty() ? gpmpc::setup::builtin_config(o.builtin) : gpmpc::setup::load_config(o.config_file);
     const std::string lcm_url = o.lcm_url.empty() ? config.run.lcm_url : o.lcm_url;
+    if (const std::string problem = gpmpc::setup::control_lcm_url_problem(lcm_url); !problem.empty())
+      throw gpmpc::setup::ConfigError("--lcm-url: " + problem);
     const std::string state_channel = o.state_channel.empty() ? config.run.state_channel : o.state_channel;
     const std::string command_channel = o.command_channel.empty() ? config.run.command_channel : o.command_channel;
 
@@ -497,6 +501,9 @@ int main(int argc, char** argv) {
       return kExitGaveUpWaiting;
     }
     return 0;
+  } catch (const gpmpc::setup::ConfigError& e) {
+    spdlog::error("{}", e.what());
+    return kExitConfigError;
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return kExitSetupError;

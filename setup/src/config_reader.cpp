@@ -375,9 +375,29 @@ void read_weights(TableReader& w, core::SkillSpec& s) {
   w.finish();
 }
 
+// Torque limits beyond the arm's actuators would let the controller plan
+// torques the arm cannot give: the file's are refused unless it says it
+// means them (a base's are within).
+void check_actuator_limits(TableReader& l, const core::SkillSpec& s, bool beyond_actuator_limits) {
+  if (beyond_actuator_limits) return;
+  const std::vector<double> actuator = core::actuator_torque_limit_nm(s.model.kind);
+  const std::pair<const char*, const std::vector<double>*> given[] = {{"torque_min_nm", &s.torque_min_nm},
+                                                                      {"torque_max_nm", &s.torque_max_nm}};
+  for (const auto& [key, values] : given) {
+    if (!l.find(key)) continue;
+    const std::vector<double>& limits = *values;
+    for (std::size_t j = 0; j < actuator.size() && j < limits.size(); ++j)
+      if (std::abs(limits[j]) > actuator[j])
+        Check{l, key}.fail("joint " + std::to_string(j) + ": " + Check::format(limits[j]) + " N m is beyond the " +
+                           core::to_string(s.model.kind) + " actuator's " + Check::format(actuator[j]) +
+                           " N m; set beyond_actuator_limits = true to mean it");
+  }
+}
+
 // [skill.limits]
-void read_limits(TableReader& l, core::SkillSpec& s) {
+void read_limits(TableReader& l, core::SkillSpec& s, bool& beyond_actuator_limits) {
   const int nq = core::joint_count(s.model.kind);
+  if (auto v = l.boolean("beyond_actuator_limits")) beyond_actuator_limits = *v;
   if (auto v = l.numbers("torque_min_nm", nq, "per joint, N m"))
     s.torque_min_nm = Check{l, "torque_min_nm"}.all_finite(*v, "N m");
   if (auto v = l.numbers("torque_max_nm", nq, "per joint, N m"))
@@ -520,16 +540,29 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
                                " outputs; built: " + core::supported_controller_shapes());
     s.horizon = static_cast<int>(*v);
   }
-  if (auto v = t.number("period_s", "control period, s")) s.period_s = Check{t, "period_s"}.positive_finite(*v, "s");
+  if (auto v = t.number("period_s", "control period, s")) {
+    s.period_s = Check{t, "period_s"}.positive_finite(*v, "s");
+    if (s.period_s > core::kMaxControlPeriodS)
+      Check{t, "period_s"}.fail("expected at most " + Check::format(core::kMaxControlPeriodS) + " s, got " +
+                                Check::format(s.period_s));
+  }
   if (auto v = t.number("duration_s", "skill length, s"))
     s.duration_s = Check{t, "duration_s"}.positive_finite(*v, "s");
+  // Before any step count is rounded to an int.
+  if (!(s.duration_s / s.period_s <= core::kMaxSkillSteps))
+    Check{t, t.find("duration_s") ? "duration_s" : "period_s"}.fail(
+        "duration_s / period_s is " + Check::format(s.duration_s / s.period_s) + " control periods; expected at most " +
+        Check::format(core::kMaxSkillSteps));
   if (auto v = t.choice("covariance", kCovarianceNames))
     s.covariance = *v == 0 ? core::HorizonCovariance::kFull : core::HorizonCovariance::kDiagonal;
 
   if (auto g = t.table("gp")) read_gp(*g, s);
   if (auto o = t.table("outputs")) read_outputs(*o, s);
   if (auto w = t.table("weights")) read_weights(*w, s);
-  if (auto l = t.table("limits")) read_limits(*l, s);
+  if (auto l = t.table("limits")) {
+    read_limits(*l, s, config.beyond_actuator_limits);
+    check_actuator_limits(*l, s, config.beyond_actuator_limits);
+  }
   if (auto st = t.table("start")) read_start(*st, s);
   if (auto m = t.table("model_error")) read_model_error(*m, config.world);
   if (auto o = t.table("observer")) read_observer(*o, s);
@@ -543,7 +576,16 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
   s.model = core::controller_arm_model(config.world);
 }
 
-void read_run(TableReader& t, RunConfig& run) {
+// A timeout in seconds, capped: a link dead for longer than kMaxTimeoutS
+// must not go unnoticed.
+double capped_timeout_s(TableReader& t, const char* key, double v) {
+  const double s = Check{t, key}.positive_finite(v, "s");
+  if (s > kMaxTimeoutS)
+    Check{t, key}.fail("expected at most " + Check::format(kMaxTimeoutS) + " s, got " + Check::format(s));
+  return s;
+}
+
+void read_run(TableReader& t, RunConfig& run, double period_s) {
   auto text = [&](const char* key, std::string& field, const char* expected) {
     if (auto v = t.string(key, expected)) {
       if (v->empty()) Check{t, key}.fail(std::string("expected ") + expected + ", got an empty string");
@@ -551,15 +593,22 @@ void read_run(TableReader& t, RunConfig& run) {
     }
   };
   text("lcm_url", run.lcm_url, "an LCM URL such as \"udpm://239.255.76.67:7667?ttl=0\"");
+  if (t.find("lcm_url")) {
+    const std::string problem = control_lcm_url_problem(run.lcm_url);
+    if (!problem.empty()) Check{t, "lcm_url"}.fail(problem);
+  }
   text("state_channel", run.state_channel, "a channel name");
   text("command_channel", run.command_channel, "a channel name");
   text("status_channel", run.status_channel, "a channel name");
-  if (auto v = t.number("command_timeout_s", "s"))
-    run.command_timeout_s = Check{t, "command_timeout_s"}.positive_finite(*v, "s");
+  if (auto v = t.number("command_timeout_s", "s")) run.command_timeout_s = capped_timeout_s(t, "command_timeout_s", *v);
   if (auto v = t.number("state_timeout_periods", "control periods")) {
     if (!(*v >= 1.0) || !std::isfinite(*v))
       Check{t, "state_timeout_periods"}.fail("expected a finite number >= 1 (control periods), got " +
                                              Check::format(*v));
+    if (*v * period_s > kMaxTimeoutS)
+      Check{t, "state_timeout_periods"}.fail("expected at most " + Check::format(kMaxTimeoutS) + " s (" +
+                                             Check::format(kMaxTimeoutS / period_s) + " periods of " +
+                                             Check::format(period_s) + " s), got " + Check::format(*v) + " periods");
     run.state_timeout_periods = *v;
   }
   if (auto v = t.number("hold_damping_nms", "N m s/rad"))
@@ -568,8 +617,7 @@ void read_run(TableReader& t, RunConfig& run) {
     run.max_abs_position_rad = Check{t, "max_abs_position_rad"}.positive_finite(*v, "rad");
   if (auto v = t.number("max_abs_velocity_radps", "rad/s"))
     run.max_abs_velocity_radps = Check{t, "max_abs_velocity_radps"}.positive_finite(*v, "rad/s");
-  if (auto v = t.number("max_time_jump_s", "s"))
-    run.max_time_jump_s = Check{t, "max_time_jump_s"}.positive_finite(*v, "s");
+  if (auto v = t.number("max_time_jump_s", "s")) run.max_time_jump_s = capped_timeout_s(t, "max_time_jump_s", *v);
   t.finish();
 }
 
@@ -590,7 +638,7 @@ SystemConfig read_document(const toml::table& root, const std::string& file) {
   if (!skill) top.fail_missing("skill", "a table [skill] with base = \"planar-joint\"");
   read_skill(*skill, config, demonstrations ? &*demonstrations : nullptr);
 
-  if (auto run = top.table("run")) read_run(*run, config.run);
+  if (auto run = top.table("run")) read_run(*run, config.run, config.skill.period_s);
   top.finish();
 
   try {
@@ -615,6 +663,13 @@ SystemConfig parse_text(const std::string& text, const std::string& source_name)
 }
 
 }  // namespace
+
+std::string control_lcm_url_problem(const std::string& url) {
+  for (const char* scheme : {"udpm://", "memq://"})
+    if (url.rfind(scheme, 0) == 0) return {};
+  return "expected a udpm:// or memq:// URL, got \"" + url +
+         "\" (the arm is driven over UDP multicast, or in process; replay a log with lcm-logplayer)";
+}
 
 SystemConfig parse_config(const std::string& toml_text, const std::string& source_name) {
   return parse_text(toml_text, source_name);

@@ -170,6 +170,7 @@ std::string to_toml(const SystemConfig& config) {
   out << "\n[skill.limits]\n";
   line("torque_min_nm", format_array(s.torque_min_nm));
   line("torque_max_nm", format_array(s.torque_max_nm));
+  line("beyond_actuator_limits", boolean(config.beyond_actuator_limits));
   if (!s.joint_min_rad.empty()) line("joint_min_rad", format_array(s.joint_min_rad));
   if (!s.joint_max_rad.empty()) line("joint_max_rad", format_array(s.joint_max_rad));
 

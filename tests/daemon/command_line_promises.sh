@@ -231,7 +231,7 @@ check_stats "$work_dir/realtime-stats.json" realtime \
 echo "ok --stats-json: the documented keys, values that fit a lock-step and a real-time run"
 
 # --- 4. LCM that cannot start: exit code 1 ---------------------------------------
-for bad_url in 'udpm://300.1.1.1:7667' 'nosuchprovider://x'; do
+for bad_url in 'udpm://300.1.1.1:7667'; do
   for program in daemon sim; do
     binary=$daemon
     [ "$program" = sim ] && binary=$sim
@@ -239,7 +239,7 @@ for bad_url in 'udpm://300.1.1.1:7667' 'nosuchprovider://x'; do
     timeout 60 "$binary" --lcm-url "$bad_url" > "$work_dir/bad.out" 2> "$work_dir/bad.err" || status=$?
     [ "$status" = 1 ] || fail "gpmpc-$program --lcm-url $bad_url: exit code $status, expected 1"
     # LCM's own reason is on stderr (the address, the provider).
-    grep -qE 'Bad multicast IP address "300.1.1.1"|LCM provider "nosuchprovider" not found' "$work_dir/bad.err" ||
+    grep -qF 'Bad multicast IP address "300.1.1.1"' "$work_dir/bad.err" ||
       fail "gpmpc-$program --lcm-url $bad_url: no reason on stderr ($(cat "$work_dir/bad.err"))"
     # The program's own error names the URL (the daemon logs it on
     # stdout, the sim on stderr), and no loop started.
@@ -251,3 +251,20 @@ for bad_url in 'udpm://300.1.1.1:7667' 'nosuchprovider://x'; do
   done
 done
 echo "ok an LCM URL that cannot be set up: both programs exit 1 at start-up, naming it"
+
+# --- 5. A transport the arm is not driven over: exit code 2 ----------------------
+# Only udpm:// and memq:// serve control; file:// (which would write a log
+# file in place of the bus) and unknown providers are refused before LCM.
+for bad_url in 'nosuchprovider://x' "file://$work_dir/overwritten.log?mode=w"; do
+  for program in daemon sim; do
+    binary=$daemon
+    [ "$program" = sim ] && binary=$sim
+    status=0
+    timeout 60 "$binary" --lcm-url "$bad_url" > "$work_dir/bad.out" 2> "$work_dir/bad.err" || status=$?
+    [ "$status" = 2 ] || fail "gpmpc-$program --lcm-url $bad_url: exit code $status, expected 2"
+    cat "$work_dir/bad.out" "$work_dir/bad.err" | grep -F "[error]" | grep -F -- "--lcm-url" |
+      grep -qF "expected a udpm:// or memq:// URL" || fail "gpmpc-$program --lcm-url $bad_url: no error saying why"
+    [ ! -e "$work_dir/overwritten.log" ] || fail "gpmpc-$program --lcm-url $bad_url: wrote the log file"
+  done
+done
+echo "ok a transport other than udpm:// or memq://: both programs exit 2 before opening it"

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # gpmpc-daemon and gpmpc-sim refuse an invalid configuration file as
-# programs: exit code 2 (daemon) / 1 (sim) within a few seconds, one error
+# programs: exit code 2 within a few seconds, one error
 # naming the file, the line and the key, and nothing of a start: no effective
 # configuration, no trained skill, no LCM. The URL is memq:// so that a
 # program that wrongly went on would still send nothing off the process.
@@ -19,7 +19,7 @@ check() {
   printf '%s\n' "$contents" > "$file"
   for program in daemon sim; do
     local binary=$daemon want=2
-    [ "$program" = sim ] && binary=$sim want=1
+    [ "$program" = sim ] && binary=$sim
     local status=0
     timeout 20 "$binary" --config "$file" --lcm-url memq:// > "$work_dir/out" 2>&1 || status=$?
     [ "$status" = "$want" ] || { cat "$work_dir/out" >&2; fail "$name: gpmpc-$program exited with $status, not $want"; }

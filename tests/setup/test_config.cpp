@@ -157,6 +157,64 @@ TEST_CASE("to_toml escapes the characters TOML forbids raw, in strings and in co
   CHECK_THAT(text, StartsWith("# Effective configuration (source: two\\nlines\\u007f)\n"));
 }
 
+TEST_CASE("limits that conversions and the arm need: counts, timeouts, transports, actuator torques",
+          "[daemon][config]") {
+  SECTION("a skill too long to count in periods") {
+    // 42949673.95 s at 10 ms wrapped the step count to a 1 s schedule.
+    const auto m = error_of(std::string(kHeader) + "duration_s = 42949673.95\n");
+    CHECK_THAT(m, Contains("broken.toml:4") && Contains("skill.duration_s") && Contains("control periods") &&
+                      Contains("at most 1000000"));
+    CHECK_THAT(error_of(std::string(kHeader) + "period_s = 1e-300\n"), Contains("skill.period_s"));
+    CHECK_THAT(error_of(std::string(kHeader) + "period_s = 2.0\n"),
+               Contains("skill.period_s") && Contains("at most 1"));
+  }
+  SECTION("a state timeout beyond 10 s") {
+    // 1e300 periods overflowed the conversion to nanoseconds.
+    const auto m = error_of(std::string(kHeader) + "[run]\nstate_timeout_periods = 1e300\n");
+    CHECK_THAT(m, Contains("broken.toml:5") && Contains("run.state_timeout_periods") && Contains("at most 10 s"));
+    CHECK_THAT(error_of(std::string(kHeader) + "[run]\nstate_timeout_periods = 1001\n"),
+               Contains("run.state_timeout_periods"));
+    CHECK(parse_config(std::string(kHeader) + "[run]\nstate_timeout_periods = 1000\n", "ok.toml")
+              .run.state_timeout_periods == 1000);
+  }
+  SECTION("other timeouts beyond 10 s") {
+    CHECK_THAT(error_of(std::string(kHeader) + "[run]\ncommand_timeout_s = 11\n"),
+               Contains("run.command_timeout_s") && Contains("at most 10 s"));
+    CHECK_THAT(error_of(std::string(kHeader) + "[run]\nmax_time_jump_s = 1e12\n"), Contains("run.max_time_jump_s"));
+  }
+  SECTION("a transport the arm is not driven over") {
+    // A file:// URL with mode=w would overwrite the file in place of a bus.
+    const auto m = error_of(std::string(kHeader) + "[run]\nlcm_url = \"file:///tmp/x.log?mode=w\"\n");
+    CHECK_THAT(m, Contains("broken.toml:5") && Contains("run.lcm_url") && Contains("udpm:// or memq://"));
+    CHECK_THAT(error_of(std::string(kHeader) + "[run]\nlcm_url = \"tcpq://localhost:7700\"\n"),
+               Contains("run.lcm_url"));
+    CHECK(parse_config(std::string(kHeader) + "[run]\nlcm_url = \"memq://\"\n", "ok.toml").run.lcm_url == "memq://");
+    CHECK(gpmpc::setup::control_lcm_url_problem("udpm://239.255.76.67:7667?ttl=0").empty());
+  }
+  SECTION("torque limits beyond the arm's actuators") {
+    const std::string limits = std::string(kHeader) + "[skill.limits]\ntorque_min_nm = [-1e308, -40]\n";
+    const auto m = error_of(limits);
+    CHECK_THAT(m, Contains("broken.toml:5") && Contains("skill.limits.torque_min_nm") && Contains("joint 0") &&
+                      Contains("planar2 actuator's 40") && Contains("beyond_actuator_limits = true"));
+    CHECK_THAT(error_of(std::string(kHeader) + "[skill.limits]\ntorque_max_nm = [40, 40.5]\n"),
+               Contains("torque_max_nm") && Contains("joint 1"));
+    // Said explicitly, they are meant; the flag prints and reads back.
+    const auto meant = parse_config(limits + "beyond_actuator_limits = true\n", "meant.toml");
+    CHECK(meant.beyond_actuator_limits);
+    CHECK(meant.skill.torque_min_nm[0] == -1e308);
+    const auto again = parse_config(to_toml(meant), "printed.toml");
+    CHECK(again.beyond_actuator_limits);
+    CHECK(again.skill.torque_min_nm == meant.skill.torque_min_nm);
+    // Every built-in skill is within its arm's actuators.
+    for (const auto& name : gpmpc::setup::builtin_config_names()) {
+      CAPTURE(name);
+      const auto config = gpmpc::setup::builtin_config(name);
+      CHECK_FALSE(config.beyond_actuator_limits);
+      CHECK_NOTHROW(parse_config(to_toml(config), "printed.toml"));
+    }
+  }
+}
+
 TEST_CASE("a control period below the default integrator step integrates once per period", "[daemon][config]") {
   // Only period_s is set: the default 1 ms step would exceed the period,
   // which a written step_s may not, so the step follows the period and the

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "gpmpc/core/setup_error.hpp"
+#include "gpmpc/core/skill/skill_spec.hpp"
 
 namespace gpmpc::core {
 namespace {
@@ -259,6 +260,10 @@ DemonstrationStatistics demonstration_statistics(const DemonstrationSet& set,
   s.alignment = options.alignment;
   s.num_demos = static_cast<int>(set.demos.size());
   s.duration_s = common_duration(set, options.output_period_s);
+  // Before the sample count is rounded to an int.
+  if (!(s.duration_s / options.output_period_s <= kMaxSkillSteps))
+    fail("the demonstrations last ", s.duration_s, " s: more than ", kMaxSkillSteps, " samples of ",
+         options.output_period_s, " s");
   const int samples = static_cast<int>(std::lround(s.duration_s / options.output_period_s)) + 1;
   s.times_s = uniform_grid(s.duration_s, samples);
   if (options.alignment == TimeAlignment::kNormalised) {

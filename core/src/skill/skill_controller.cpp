@@ -21,6 +21,11 @@ const char* to_string(ArmKind arm) noexcept {
 
 int joint_count(ArmKind arm) noexcept { return arm == ArmKind::kPlanar2 ? 2 : kWam4Joints; }
 
+std::vector<double> actuator_torque_limit_nm(ArmKind arm) {
+  if (arm == ArmKind::kPlanar2) return {40.0, 40.0};
+  return {77.3, 160.6, 95.6, 29.4};
+}
+
 const std::vector<ControllerShape>& built_controller_shapes() {
   static const std::vector<ControllerShape> shapes = [] {
     std::vector<ControllerShape> all = skill_detail::planar_controller_shapes();
@@ -102,6 +107,11 @@ void validate(const SkillSpec& s) {
          " outputs; supported: ", supported_controller_shapes());
   if (!(s.period_s > 0.0) || !std::isfinite(s.period_s)) fail("period_s must be positive, got ", s.period_s);
   if (!(s.duration_s > 0.0) || !std::isfinite(s.duration_s)) fail("duration_s must be positive, got ", s.duration_s);
+  if (s.period_s > kMaxControlPeriodS) fail("period_s must be at most ", kMaxControlPeriodS, " s, got ", s.period_s);
+  // Before any step count is rounded to an int.
+  if (!(s.duration_s / s.period_s <= kMaxSkillSteps))
+    fail("duration_s / period_s must be at most ", kMaxSkillSteps, " control periods, got ", s.duration_s / s.period_s,
+         " (duration_s ", s.duration_s, " s, period_s ", s.period_s, " s)");
   check_size(s.torque_weight, nq, "torque_weight", true);
   check_size(s.torque_min_nm, nq, "torque_min_nm", false);
   check_size(s.torque_max_nm, nq, "torque_max_nm", false);

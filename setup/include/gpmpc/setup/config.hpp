@@ -26,6 +26,16 @@
 namespace gpmpc::setup {
 
 // Process-level settings, not the skill.
+// The longest timeout or time allowance a configuration may set, s
+// ([run] command_timeout_s, state_timeout_periods in seconds,
+// max_time_jump_s): a link dead for longer must not go unnoticed.
+inline constexpr double kMaxTimeoutS = 10.0;
+
+// Why an LCM URL is not one the project drives an arm over, or empty when
+// it is: udpm:// and memq:// only (a file:// log cannot answer states;
+// replay one with lcm-logplayer, which publishes on udpm).
+std::string control_lcm_url_problem(const std::string& url);
+
 struct RunConfig {
   std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
   std::string state_channel = protocol::kStateChannel;
@@ -67,6 +77,9 @@ struct SystemConfig {
   std::string source = "builtin:planar-joint";  // "builtin:<name>" or the file path
   std::string skill_base = "planar-joint";      // the built-in skill the file started from
   bool from_demonstrations = false;             // skill_base is kLasaWamBase
+  // [skill.limits] beyond_actuator_limits: torque limits above the arm's
+  // actuators (core::actuator_torque_limit_nm) are meant.
+  bool beyond_actuator_limits = false;
   DemonstrationsConfig demonstrations;
   // planar-task bases ([skill.placement]): where the printed path and its
   // limits are put relative to the arm's base; the skill is built with it.

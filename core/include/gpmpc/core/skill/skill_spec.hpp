@@ -26,6 +26,12 @@ enum class ArmKind { kPlanar2, kWam4 };
 
 const char* to_string(ArmKind arm) noexcept;
 int joint_count(ArmKind arm) noexcept;
+// The most torque each joint's actuator gives, N·m: a configuration's
+// torque limits may not exceed it without saying so. The planar arm: the
+// 40 N·m of the paper's experiments (shared/reference/planar2.md names no
+// actuator); the WAM: the peak torques of OpenRAVE's model (wam4.md,
+// "Velocity and torque limits"), above its continuous ratings.
+std::vector<double> actuator_torque_limit_nm(ArmKind arm);
 
 // One tracked output (a joint angle, or a task coordinate of the tool point):
 // its demonstration statistics and GP.
@@ -77,10 +83,18 @@ struct SkillSpec {
   std::vector<double> q0_rad, qd0_radps;
 };
 
+// The longest schedule a skill may have, in control periods (duration_s /
+// period_s): 10^6, 2.8 hours at 100 Hz. Every count derived from the two
+// then fits an int with room to spare.
+inline constexpr double kMaxSkillSteps = 1e6;
+// The slowest control period, s.
+inline constexpr double kMaxControlPeriodS = 1.0;
+
 // Throws SetupError naming the first problem: sizes that disagree with the
 // arm or each other, a horizon or output count the controller is not built
-// for, non-finite or out-of-order limits, and so on. GP and schedule
-// validation happen when they are built.
+// for, non-finite or out-of-order limits, a period above
+// kMaxControlPeriodS, a skill of more than kMaxSkillSteps periods, and so
+// on. GP and schedule validation happen when they are built.
 void validate(const SkillSpec& spec);
 
 // The (N, outputs) combinations compiled in, per arm, as text for errors.
