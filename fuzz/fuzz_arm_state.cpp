@@ -45,6 +45,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const StateLimits limits = fuzz_limits();
   StateValidator validator(limits);
   gpmpc::arm_state_t state{};
+  std::int64_t receive_ns = 0;
   gpmpc::fuzz::for_each_frame(data, size, [&](const std::uint8_t* payload, int payload_size) {
     if (payload_size == 0) {
       validator.rearm();
@@ -52,7 +53,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     const bool had_baseline = validator.has_accepted();
     const std::int64_t previous_seq = validator.last_seq();
-    if (validator.check(payload, payload_size, state) == StateVerdict::kAccepted)
+    // Each frame 10 ms after the last, as states come at 100 Hz.
+    receive_ns += 10'000'000;
+    if (validator.check(payload, payload_size, state, receive_ns) == StateVerdict::kAccepted)
       check_accepted(state, limits, had_baseline, previous_seq);
   });
   return 0;

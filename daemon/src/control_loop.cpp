@@ -136,9 +136,12 @@ void ControlLoop::log(LogEvent event, std::int64_t a, std::int64_t b, double x) 
 
 void ControlLoop::on_state_message(const void* data, int size, std::int64_t kernel_receive_ns) noexcept {
   const std::int64_t now = clock_.now_ns();
+  // When the transport received it, if it says (the time-jump allowance
+  // runs on the time that really passed between arrivals).
+  const std::int64_t arrival = kernel_receive_ns > 0 && kernel_receive_ns <= now ? kernel_receive_ns : now;
   const std::int64_t previous_seq = state().seq;
   arm_state_t& decoded = incoming();
-  const StateVerdict verdict = validator_.check(data, size, decoded);
+  const StateVerdict verdict = validator_.check(data, size, decoded, arrival);
   switch (verdict) {
     case StateVerdict::kAccepted:
       if (new_state_) ++counters_.superseded_states;  // the newest wins
@@ -318,7 +321,9 @@ void ControlLoop::advance_skill_time(std::int64_t start_ns) noexcept {
     skill_started_ = true;
     skill_time_s_ = 0.0;
   } else if (state_triggered()) {
-    skill_time_s_ = session_start_skill_s_ + static_cast<double>(state().utime - session_first_utime_) * 1e-6;
+    // Saturated: the difference of two sender-chosen int64 values can overflow.
+    skill_time_s_ =
+        session_start_skill_s_ + static_cast<double>(saturating_difference(state().utime, session_first_utime_)) * 1e-6;
   } else if (clock_running_) {
     skill_time_s_ += static_cast<double>(start_ns - last_step_ns_) * 1e-9;
   }

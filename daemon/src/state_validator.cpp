@@ -1,5 +1,6 @@
 #include "gpmpc/daemon/state_validator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -37,7 +38,7 @@ StateVerdict StateValidator::reject(RejectCause cause) noexcept {
   return StateVerdict::kRejected;
 }
 
-StateVerdict StateValidator::check(const void* data, int size, arm_state_t& state) noexcept {
+StateVerdict StateValidator::check(const void* data, int size, arm_state_t& state, std::int64_t receive_ns) noexcept {
   // A payload with trailing bytes is as suspect as a short one.
   if (data == nullptr || size <= 0 || size > kMaxPayloadBytes) return reject(RejectCause::kDecodeFailure);
   if (state.decode(data, 0, size) != size) return reject(RejectCause::kDecodeFailure);
@@ -63,9 +64,12 @@ StateVerdict StateValidator::check(const void* data, int size, arm_state_t& stat
       const double behind = static_cast<double>(last_seq_) - static_cast<double>(state.seq);
       return reject(behind <= static_cast<double>(kReorderWindow) ? RejectCause::kSeqStale : RejectCause::kSeqReplayed);
     }
-    const double seq_step = static_cast<double>(state.seq) - static_cast<double>(last_seq_);
-    const double ahead_us = static_cast<double>(state.utime) - static_cast<double>(last_utime_);
-    const double allowed_us = seq_step * limits_.period_s * 1e6 + limits_.max_time_jump_s * 1e6;
+    // Saturated: utime and seq are the sender's and may be anything.
+    const auto seq_step = static_cast<double>(saturating_difference(state.seq, last_seq_));
+    const auto ahead_us = static_cast<double>(saturating_difference(state.utime, last_utime_));
+    const double elapsed_us = (static_cast<double>(receive_ns) - static_cast<double>(last_receive_ns_)) * 1e-3;
+    const double allowed_us =
+        std::min(seq_step * limits_.period_s * 1e6, std::max(0.0, elapsed_us)) + limits_.max_time_jump_s * 1e6;
     if (ahead_us < 0.0 || ahead_us > allowed_us) return reject(RejectCause::kTimeJump);
   }
 
@@ -73,6 +77,7 @@ StateVerdict StateValidator::check(const void* data, int size, arm_state_t& stat
   has_accepted_ = true;
   last_seq_ = state.seq;
   last_utime_ = state.utime;
+  last_receive_ns_ = receive_ns;
   last_size_ = size;
   std::memcpy(last_payload_.data(), data, static_cast<std::size_t>(size));
   return StateVerdict::kAccepted;

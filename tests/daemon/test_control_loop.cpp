@@ -342,16 +342,19 @@ TEST_CASE("each rejection cause is counted under its index", "[daemon]") {
     f.feed(planar_state(10, 100'000));       // one behind: late
     f.feed(planar_state(11, 110'000, 0.3));  // same seq, other contents
     f.feed(planar_state(11, 110'000));       // byte-identical: a re-publish
-    f.period_with_state(500);                // seq may skip ahead (lost messages)
-    f.feed(planar_state(0, 0));              // far behind: an old sender or a log
+    f.clock.advance_ns(489 * kPeriodNs);
+    f.period_with_state(500);    // seq may skip ahead (lost messages, the time they took)
+    f.feed(planar_state(0, 0));  // far behind: an old sender or a log
     CHECK(rejected()[C::REJECT_SEQ_STALE] == 1);
     CHECK(rejected()[C::REJECT_SEQ_DUPLICATE] == 1);
     CHECK(rejected()[C::REJECT_SEQ_REPLAYED] == 1);
     CHECK(f.loop->validator().republished() == 1);
   }
   SECTION("time jumps") {
-    f.feed(planar_state(11, 99'000));               // backwards
-    f.feed(planar_state(11, 110'000 + 1'000'001));  // 1 s beyond one period
+    f.feed(planar_state(11, 99'000));  // backwards
+    f.clock.advance_ns(kPeriodNs);
+    f.feed(planar_state(11, 110'000 + 1'000'001));  // 1 s beyond the period that passed
+    f.clock.advance_ns(kPeriodNs);
     f.feed(planar_state(12, 120'000 + 1'000'000));  // within the allowance
     CHECK(rejected()[C::REJECT_TIME_JUMP] == 2);
     CHECK(f.loop->validator().last_seq() == 12);
@@ -361,6 +364,54 @@ TEST_CASE("each rejection cause is counted under its index", "[daemon]") {
   const auto status = f.sink.status();
   for (int i = 0; i < 8; ++i) CHECK(status.rejected[i] == rejected()[static_cast<std::size_t>(i)]);
   CHECK(status.rejected[7] == 0);
+}
+
+TEST_CASE("time jumps: a sender's seq cannot stretch the allowance beyond the time that passed", "[daemon]") {
+  LoopFixture f;
+  for (int k = 0; k < 10; ++k) f.period_with_state(k);
+  REQUIRE(f.loop->mode() == DaemonMode::kRunningSkill);
+  const auto rejected = [&] { return f.loop->validator().rejected(RejectCause::kTimeJump); };
+  // One packet with seq + 10^6 and utime + 10^10 us: its seq step would
+  // allow 10^4 s, but only a period passed.
+  f.clock.advance_ns(kPeriodNs);
+  f.feed(planar_state(9 + 1'000'000, 90'000 + 10'000'000'000));
+  CHECK(rejected() == 1);
+  CHECK(f.loop->validator().last_seq() == 9);
+  // Lost messages: seq + 6 after six periods is taken.
+  f.clock.advance_ns(5 * kPeriodNs);
+  f.feed(planar_state(15, 150'000));
+  CHECK(f.loop->validator().last_seq() == 15);
+  // max_time_jump_s (1 s) beyond the time passed, and no more.
+  f.clock.advance_ns(kPeriodNs);
+  f.feed(planar_state(1015, 150'000 + 10'000 + 1'000'001));
+  CHECK(rejected() == 2);
+  f.feed(planar_state(1015, 150'000 + 10'000 + 1'000'000));
+  CHECK(f.loop->validator().last_seq() == 1015);
+}
+
+TEST_CASE("utime arithmetic near the ends of int64 is exact and defined", "[daemon]") {
+  // A session that starts at the lowest utime: the skill clock is the
+  // difference, computed without overflow (UBSan checks the build).
+  LoopFixture f;
+  const std::int64_t first = std::numeric_limits<std::int64_t>::min() + 1;
+  for (int k = 0; k < 3; ++k) {
+    f.clock.advance_ns(kPeriodNs);
+    f.feed(planar_state(k, first + k * 10'000));
+    f.loop->step();
+  }
+  CHECK(f.loop->skill_time_s() == Approx(0.02));
+  // And one at the highest: a later utime can only be higher, or rejected.
+  LoopFixture g;
+  const std::int64_t last = std::numeric_limits<std::int64_t>::max() - 20'000;
+  for (int k = 0; k < 3; ++k) {
+    g.clock.advance_ns(kPeriodNs);
+    g.feed(planar_state(k, last + k * 10'000));
+    g.loop->step();
+  }
+  CHECK(g.loop->skill_time_s() == Approx(0.02));
+  g.clock.advance_ns(kPeriodNs);
+  g.feed(planar_state(3, std::numeric_limits<std::int64_t>::min()));
+  CHECK(g.loop->validator().rejected(RejectCause::kTimeJump) == 1);
 }
 
 TEST_CASE("watchdog, clock trigger: a silent sender means safe hold within 3 periods, valid states resume the skill",
@@ -550,8 +601,12 @@ TEST_CASE("lock-step: one step per new state, skill time from utime, re-publish 
   CHECK(f.sink.command().state_seq == 30);
 
   SECTION("past the duration: holding the final pose, still stepping the controller") {
-    f.feed(planar_state(830, 5'000'000 + 8'300'000));
-    f.loop->step();
+    // State by state: one state 8 s ahead would be a time jump, however
+    // far its seq skipped (no wall time passes in these steps).
+    for (int k = 31; k <= 830; ++k) {
+      f.feed(planar_state(k, 5'000'000 + k * 10'000));
+      f.loop->step();
+    }
     CHECK(f.loop->mode() == DaemonMode::kHoldingFinalPose);
     CHECK(f.sink.status().qp_status == controller_status_t::QP_OPTIMAL);
     CHECK(f.sink.command().mode == controller_status_t::MODE_HOLDING_FINAL_POSE);

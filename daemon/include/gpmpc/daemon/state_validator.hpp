@@ -13,8 +13,13 @@
 //                   (a byte-identical copy is a re-publish: see below)
 //   seq replayed    seq below the last accepted by more than kReorderWindow:
 //                   a sender restarted, or an old log played back
-//   time jump       utime below the last accepted, or ahead of
-//                   last utime + Δseq · period + max_time_jump_s
+//   time jump       utime below the last accepted, or ahead of the last
+//                   accepted utime by more than max_time_jump_s plus the
+//                   lesser of Δseq · period and the receiver's own time
+//                   since that state arrived: a sender that skips seq
+//                   values cannot stretch the allowance beyond the time
+//                   that really passed (a lock-step sender, faster than
+//                   real time, still has max_time_jump_s per state)
 //
 // Re-publish. A lock-step simulator sends its newest state again, byte for
 // byte, while it waits for the answer. Such a copy is neither new nor bad:
@@ -28,6 +33,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 
 #include <gpmpc/arm_state_t.hpp>
 
@@ -66,6 +72,15 @@ constexpr bool is_content_rejection(RejectCause c) noexcept {
   return c == RejectCause::kNonFinite || c == RejectCause::kJointCount || c == RejectCause::kDecodeFailure;
 }
 
+// a − b, saturated at the ends of int64: sender-chosen utime and seq
+// values are anything, and their difference must still be defined (and
+// exact wherever it fits).
+constexpr std::int64_t saturating_difference(std::int64_t a, std::int64_t b) noexcept {
+  std::int64_t d = 0;
+  if (!__builtin_sub_overflow(a, b, &d)) return d;
+  return b < 0 ? std::numeric_limits<std::int64_t>::max() : std::numeric_limits<std::int64_t>::min();
+}
+
 struct StateLimits {
   int num_joints = 2;
   double max_abs_position_rad = 100.0;
@@ -82,8 +97,9 @@ class StateValidator {
   explicit StateValidator(const StateLimits& limits) noexcept : limits_(limits) {}
 
   // Decodes and checks one payload into `state` (which then holds the
-  // decoded message, valid only if accepted). Allocation-free, noexcept.
-  StateVerdict check(const void* data, int size, arm_state_t& state) noexcept;
+  // decoded message, valid only if accepted), received at receive_ns on
+  // the receiver's monotonic clock. Allocation-free, noexcept.
+  StateVerdict check(const void* data, int size, arm_state_t& state, std::int64_t receive_ns) noexcept;
 
   // The cause of the last kRejected verdict.
   RejectCause last_cause() const noexcept { return last_cause_; }
@@ -111,6 +127,7 @@ class StateValidator {
   bool started_session_ = false;
   std::int64_t last_seq_ = -1;
   std::int64_t last_utime_ = -1;
+  std::int64_t last_receive_ns_ = 0;
   int last_size_ = 0;
   std::array<unsigned char, kMaxPayloadBytes> last_payload_{};
   RejectCause last_cause_ = RejectCause::kDecodeFailure;
