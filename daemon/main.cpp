@@ -75,13 +75,14 @@ SystemConfig effective_config(const Options& o) {
 // status come back to it, and everything else on the group.
 nlohmann::json socket_json(const LcmPort& port) {
   nlohmann::json j = {{"path", to_string(port.receive_path())}};
-  if (const UdpmReceiverCounters* c = port.socket_counters()) {
-    j["datagrams"] = c->datagrams;
-    j["states"] = c->states;
-    j["other_channels"] = c->other_channels;
-    j["fragments_dropped"] = c->fragments;
-    j["not_lcm"] = c->not_lcm;
-    j["kernel_buffer_bytes"] = port.socket()->receive_buffer_bytes();
+  if (const UdpmReceiver* socket = port.socket()) {
+    const UdpmReceiverCounters& c = socket->counters();
+    j["datagrams"] = c.datagrams;
+    j["states"] = c.states;
+    j["other_channels"] = c.other_channels;
+    j["fragments_dropped"] = c.fragments;
+    j["not_lcm"] = c.not_lcm;
+    j["kernel_buffer_bytes"] = socket->receive_buffer_bytes();
   }
   return j;
 }
@@ -104,9 +105,11 @@ void log_summary(const ControlLoop& loop, const LogRing& ring, const LcmPort& po
   spdlog::info(
       "states rejected: {}; re-published {} (answered {}); sessions {}, watchdog trips {}; log records dropped {}",
       rejected, loop.validator().republished(), c.republished_answers, c.sessions, c.watchdog_trips, ring.dropped());
-  if (const UdpmReceiverCounters* r = port.socket_counters())
+  if (const UdpmReceiver* socket = port.socket()) {
+    const UdpmReceiverCounters& r = socket->counters();
     spdlog::info("state socket: {} datagrams, {} states, {} on other channels, {} fragments dropped, {} not LCM",
-                 r->datagrams, r->states, r->other_channels, r->fragments, r->not_lcm);
+                 r.datagrams, r.states, r.other_channels, r.fragments, r.not_lcm);
+  }
 }
 
 // The loop's whole-run timing and counters as JSON (benchmarks, scripts).

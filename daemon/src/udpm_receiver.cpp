@@ -126,7 +126,6 @@ UdpmReceiver::UdpmReceiver(const UdpmAddress& address, std::string channel, Stat
     ::close(socket_);
     throw;
   }
-  buffer_.fill(0);
 }
 
 UdpmReceiver::~UdpmReceiver() { ::close(socket_); }

@@ -230,25 +230,30 @@ check_stats "$work_dir/realtime-stats.json" realtime \
   fail "--stats-json after the real-time run"
 echo "ok --stats-json: the documented keys, values that fit a lock-step and a real-time run"
 
+# run_with_lcm_url PROGRAM URL: gpmpc-PROGRAM (daemon or sim) --lcm-url URL;
+# its output in bad.out and bad.err, its exit code in $status.
+run_with_lcm_url() {
+  local binary=$daemon
+  [ "$1" = sim ] && binary=$sim
+  status=0
+  timeout 60 "$binary" --lcm-url "$2" > "$work_dir/bad.out" 2> "$work_dir/bad.err" || status=$?
+}
+
 # --- 4. LCM that cannot start: exit code 1 ---------------------------------------
-for bad_url in 'udpm://300.1.1.1:7667'; do
-  for program in daemon sim; do
-    binary=$daemon
-    [ "$program" = sim ] && binary=$sim
-    status=0
-    timeout 60 "$binary" --lcm-url "$bad_url" > "$work_dir/bad.out" 2> "$work_dir/bad.err" || status=$?
-    [ "$status" = 1 ] || fail "gpmpc-$program --lcm-url $bad_url: exit code $status, expected 1"
-    # LCM's own reason is on stderr (the address, the provider).
-    grep -qF 'Bad multicast IP address "300.1.1.1"' "$work_dir/bad.err" ||
-      fail "gpmpc-$program --lcm-url $bad_url: no reason on stderr ($(cat "$work_dir/bad.err"))"
-    # The program's own error names the URL (the daemon logs it on
-    # stdout, the sim on stderr), and no loop started.
-    cat "$work_dir/bad.out" "$work_dir/bad.err" | grep -F "$bad_url" | grep -qF "[error]" ||
-      fail "gpmpc-$program --lcm-url $bad_url: no error naming the URL"
-    if grep -qE 'status on|realtime mode|lockstep mode' "$work_dir/bad.out" "$work_dir/bad.err"; then
-      fail "gpmpc-$program --lcm-url $bad_url: went on after the LCM failure"
-    fi
-  done
+bad_url='udpm://300.1.1.1:7667'
+for program in daemon sim; do
+  run_with_lcm_url "$program" "$bad_url"
+  [ "$status" = 1 ] || fail "gpmpc-$program --lcm-url $bad_url: exit code $status, expected 1"
+  # LCM's own reason is on stderr (the address).
+  grep -qF 'Bad multicast IP address "300.1.1.1"' "$work_dir/bad.err" ||
+    fail "gpmpc-$program --lcm-url $bad_url: no reason on stderr ($(cat "$work_dir/bad.err"))"
+  # The program's own error names the URL (the daemon logs it on
+  # stdout, the sim on stderr), and no loop started.
+  cat "$work_dir/bad.out" "$work_dir/bad.err" | grep -F "$bad_url" | grep -qF "[error]" ||
+    fail "gpmpc-$program --lcm-url $bad_url: no error naming the URL"
+  if grep -qE 'status on|realtime mode|lockstep mode' "$work_dir/bad.out" "$work_dir/bad.err"; then
+    fail "gpmpc-$program --lcm-url $bad_url: went on after the LCM failure"
+  fi
 done
 echo "ok an LCM URL that cannot be set up: both programs exit 1 at start-up, naming it"
 
@@ -257,10 +262,7 @@ echo "ok an LCM URL that cannot be set up: both programs exit 1 at start-up, nam
 # file in place of the bus) and unknown providers are refused before LCM.
 for bad_url in 'nosuchprovider://x' "file://$work_dir/overwritten.log?mode=w"; do
   for program in daemon sim; do
-    binary=$daemon
-    [ "$program" = sim ] && binary=$sim
-    status=0
-    timeout 60 "$binary" --lcm-url "$bad_url" > "$work_dir/bad.out" 2> "$work_dir/bad.err" || status=$?
+    run_with_lcm_url "$program" "$bad_url"
     [ "$status" = 2 ] || fail "gpmpc-$program --lcm-url $bad_url: exit code $status, expected 2"
     cat "$work_dir/bad.out" "$work_dir/bad.err" | grep -F "[error]" | grep -F -- "--lcm-url" |
       grep -qF "expected a udpm:// or memq:// URL" || fail "gpmpc-$program --lcm-url $bad_url: no error saying why"

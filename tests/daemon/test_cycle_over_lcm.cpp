@@ -200,7 +200,8 @@ TEST_CASE("the whole cycle over LCM allocates nothing: receive, validate, step, 
   CHECK(c.hold_steps > 0);
   if (path == StateReceivePath::kOwnSocket) {
     // The loop's own command and status come back to its socket too.
-    const UdpmReceiverCounters& r = *port.socket_counters();
+    REQUIRE(port.socket() != nullptr);
+    const UdpmReceiverCounters& r = port.socket()->counters();
     CHECK(r.states >= 220);
     CHECK(r.other_channels > 0);
     CHECK(r.not_lcm == 0);

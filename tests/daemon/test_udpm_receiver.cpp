@@ -111,5 +111,5 @@ TEST_CASE("LCM datagrams: fragments, other magics, short and unterminated ones a
 TEST_CASE("LcmPort takes states through LCM on a URL that is not udpm, whatever is asked", "[daemon]") {
   gpmpc::daemon::LcmPort memq("memq://", gpmpc::daemon::StateReceivePath::kOwnSocket);
   CHECK(memq.receive_path() == gpmpc::daemon::StateReceivePath::kLcm);
-  CHECK(memq.socket_counters() == nullptr);
+  CHECK(memq.socket() == nullptr);
 }

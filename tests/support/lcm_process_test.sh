@@ -8,14 +8,7 @@ if [ "${GPMPC_IN_LCM_NETNS:-0}" != 1 ]; then
 fi
 url="udpm://239.255.76.67:7667?ttl=0"
 
-work_dir="$(mktemp -d)"
-pids=()
-cleanup() {
-  for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
-  rm -rf "$work_dir"
-}
-trap cleanup EXIT
-fail() { echo "FAIL $*" >&2; exit 1; }
+source "$repo_dir/tests/support/test_work_folder.sh"
 # summary_value FILE KEY: the value printed as "  KEY: value".
 summary_value() { awk -v key="$2:" '$1 == key { print $2 }' "$1"; }
 # wait_for_status FILE SECONDS AWK_CONDITION: polls FILE, the lines that

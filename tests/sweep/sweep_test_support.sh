@@ -9,14 +9,7 @@ python="${GPMPC_PYTHON:-/usr/bin/python3}"
 [ -x "$python" ] || python=python3
 compare="$repo_dir/tools/experiment/compare_summaries.py"
 
-work_dir="$(mktemp -d)"
-pids=()
-cleanup() {
-  for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
-  rm -rf "$work_dir"
-}
-trap cleanup EXIT
-fail() { echo "FAIL $*" >&2; exit 1; }
+source "$repo_dir/tests/support/test_work_folder.sh"
 # run_folder SWEEP_DIR K: the folder of the plan's K-th run (jobs.tsv's first column).
 run_folder() { sed -n "${2}p" "$1/jobs.tsv" | cut -f1; }
 cd "$work_dir"

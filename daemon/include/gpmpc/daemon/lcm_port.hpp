@@ -51,8 +51,7 @@ class LcmPort final : public MessageSink {
   lcm::LCM& lcm() noexcept { return lcm_; }
 
   StateReceivePath receive_path() const noexcept { return path_; }
-  // The own socket's counters; null on LCM's path.
-  const UdpmReceiverCounters* socket_counters() const noexcept { return receiver_ ? &receiver_->counters() : nullptr; }
+  // The own socket (its counters, its buffer); null on LCM's path.
   const UdpmReceiver* socket() const noexcept { return receiver_.get(); }
 
  private:

@@ -90,8 +90,8 @@ class UdpmReceiver {
   void* user_;
   UdpmReceiverCounters counters_;
   int receive_buffer_bytes_ = 0;
-  // The largest UDP payload fits; filled at construction, so that its pages
-  // are resident before the loop runs.
+  // The largest UDP payload fits; zeroed at construction (value-initialised),
+  // so that its pages are resident before the loop runs.
   std::array<std::uint8_t, 65536> buffer_{};
 };
 
