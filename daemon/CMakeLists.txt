@@ -16,7 +16,7 @@ gpmpc_add_component(daemon
     ${CMAKE_CURRENT_SOURCE_DIR}/src/state_validator.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/udpm_receiver.cpp
   COMPONENTS core setup
-  PUBLIC gpmpc::lcmtypes
+  PUBLIC gpmpc::lcmtypes gpmpc::message_auth
   PRIVATE spdlog::spdlog)
 
 add_executable(gpmpc-daemon main.cpp)

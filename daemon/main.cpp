@@ -21,6 +21,7 @@
 #include "gpmpc/core/skill/skill_controller.hpp"
 #include "gpmpc/daemon/clock.hpp"
 #include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/message_key.hpp"
 #include "gpmpc/setup/realtime.hpp"
 #include "gpmpc/setup/stop_signals.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
@@ -40,7 +41,7 @@ using gpmpc::core::LatencyHistogram;
 struct Options {
   std::string config_file;
   std::string builtin = kDefaultBuiltinConfig;
-  std::optional<std::string> lcm_url, state_channel, command_channel, status_channel;
+  std::optional<std::string> lcm_url, state_channel, command_channel, status_channel, key_file;
   bool realtime = false;
   int priority = 80;
   int cpu = -1;
@@ -68,6 +69,7 @@ SystemConfig effective_config(const Options& o) {
   if (o.state_channel) config.run.state_channel = *o.state_channel;
   if (o.command_channel) config.run.command_channel = *o.command_channel;
   if (o.status_channel) config.run.status_channel = *o.status_channel;
+  if (o.key_file) config.run.key_file = config.run.resolved_key_file = *o.key_file;
   return config;
 }
 
@@ -91,8 +93,12 @@ void log_summary(const ControlLoop& loop, const LogRing& ring, const LcmPort& po
   const LoopCounters& c = loop.counters();
   const ComputeStatistics& s = loop.compute_statistics();
   spdlog::info(
-      "loop: {} steps ({} controller, {} safe hold), {} commands, {} statuses, final mode: {}, skill time {:.3f} s",
-      c.steps, c.controller_steps, c.hold_steps, c.commands, c.statuses, to_string(loop.mode()), loop.skill_time_s());
+      "loop: {} steps ({} controller, {} safe hold, {} without the lease), {} commands, {} statuses, final mode: {}, "
+      "skill time {:.3f} s",
+      c.steps, c.controller_steps, c.hold_steps, c.no_lease_steps, c.commands, c.statuses, to_string(loop.mode()),
+      loop.skill_time_s());
+  if (const std::int64_t holder = loop.lease_holder_elsewhere(); holder != 0)
+    spdlog::warn("the arm is leased to controller session {:016x}: this daemon did not command it", holder);
   spdlog::info(
       "compute (state in to command out) over {} steps: min {:.1f} us, mean {:.1f} us, max {:.1f} us, stdev {:.1f} us",
       s.count(), s.min_us(), s.mean_us(), s.max_us(), s.stdev_us());
@@ -155,6 +161,10 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
       {"repetitions", c.repetitions},
       {"watchdog_trips", c.watchdog_trips},
       {"sessions", c.sessions},
+      {"no_lease_steps", c.no_lease_steps},
+      {"states_leased_elsewhere", c.states_leased_elsewhere},
+      {"lease_released", c.lease_releases > 0},
+      {"authenticated", options.authenticator.has_key()},
       {"states_republished", loop.validator().republished()},
       {"republished_answers", c.republished_answers},
       {"log_records_dropped", ring.dropped()},
@@ -227,6 +237,7 @@ int run(const Options& o) {
   loop_options.repeat_after_s = o.repeat_after_s;
   loop_options.realtime = realtime;
   loop_options.defer_status = !o.clocked;  // the runner publishes it once the command has left
+  loop_options.authenticator = bus_authenticator(config.run.resolved_key_file);
   // Reserved now, so that recording never allocates.
   CycleTimingLog timing(o.timing_csv.empty() ? 0 : static_cast<std::size_t>(o.timing_capacity));
   ControlLoop loop(config, std::move(controller), port, clock, loop_options, &ring,
@@ -242,6 +253,11 @@ int run(const Options& o) {
                : o.clocked ? "real time, clock-triggered"
                            : "real time, state-triggered",
                1.0 / loop.period_s());
+  if (config.run.resolved_key_file.empty())
+    spdlog::warn("no bus key ([run] key_file, --key-file): the bus is trusted, any process on it may send states");
+  else
+    spdlog::info("messages authenticated with the key in {}", config.run.resolved_key_file);
+  spdlog::info("controller session {:016x}", loop.session_id());
   install_stop_signal_handlers();
 
   LatencyHistogram wake_lateness;
@@ -252,6 +268,7 @@ int run(const Options& o) {
   else
     run_state_triggered(loop, port, clock, limits, wake_lateness);
 
+  loop.release_lease();
   writer.stop();
   spdlog::info("gpmpc-daemon: stopping ({})", stop_signal() != 0 ? stop_signal_name() : "--exit-after");
   log_summary(loop, ring, port);
@@ -281,6 +298,8 @@ int main(int argc, char** argv) {
   app.add_option("--state-channel", o.state_channel, "arm_state_t channel");
   app.add_option("--command-channel", o.command_channel, "arm_command_t channel");
   app.add_option("--status-channel", o.status_channel, "controller_status_t channel");
+  app.add_option("--key-file", o.key_file,
+                 "the bus key (gpmpc-keygen): authenticate every message (overrides [run] key_file)");
   app.add_flag("--realtime", o.realtime, "mlockall and SCHED_FIFO (warns and goes on when not permitted)");
   app.add_option("--priority", o.priority, "SCHED_FIFO priority under --realtime, clamped to [1, 90]")
       ->capture_default_str();

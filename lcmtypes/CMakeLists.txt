@@ -107,3 +107,13 @@ if(GPMPC_BUILD_JAVA_TYPES)
       OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE
       WORLD_READ WORLD_EXECUTE)
 endif()
+
+# Message authentication (include/gpmpc/lcm/message_auth.hpp): the MAC at
+# the end of every type, under the bus key, with libsodium.
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET GLOBAL libsodium)
+add_library(gpmpc_message_auth src/message_auth.cpp)
+add_library(gpmpc::message_auth ALIAS gpmpc_message_auth)
+target_include_directories(gpmpc_message_auth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(gpmpc_message_auth PRIVATE PkgConfig::SODIUM)
+target_compile_features(gpmpc_message_auth PUBLIC cxx_std_17)
+gpmpc_set_warnings(gpmpc_message_auth)

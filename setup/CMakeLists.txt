@@ -1,7 +1,8 @@
 # gpmpc::setup — what runs only at start-up and may read files, allocate
 # and throw: the configuration (read, written, warned about), the
 # catalogue of built-in skills, the demonstration readers and the skill
-# learned from them. Depends on core (and on lcmtypes' protocol constants).
+# learned from them, the bus key's file. Depends on core (and on lcmtypes'
+# protocol constants and message authentication).
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 find_package(ZLIB REQUIRED)
@@ -14,14 +15,15 @@ gpmpc_add_component(setup
     ${CMAKE_CURRENT_SOURCE_DIR}/src/config_writer.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/csv_reader.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/lasa_mat_reader.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/message_key.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/realtime.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/skill_catalogue.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/skill_from_demonstrations.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/stop_signals.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/sweep_reader.cpp
   COMPONENTS core
-  PUBLIC gpmpc::lcmtypes  # protocol.hpp: the default channel names
-  PRIVATE PkgConfig::TOMLPP PkgConfig::MATIO
+  PUBLIC gpmpc::lcmtypes gpmpc::message_auth  # protocol.hpp: the default channel names; the bus key
+  PRIVATE PkgConfig::TOMLPP PkgConfig::MATIO PkgConfig::SODIUM
   DEFINITIONS GPMPC_DEFAULT_LASA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/lasa/mat")
 
 # The reader of recorded QP sequences (.qpseq), for the QP benchmark and

@@ -10,7 +10,7 @@ gpmpc_add_component(sim
   # The ARM_COMMAND rules and the parameter files, not the integrator.
   FUZZ_GUIDED src/simulator.cpp src/wam4_parameters_io.cpp
   COMPONENTS core
-  PUBLIC gpmpc::lcmtypes
+  PUBLIC gpmpc::lcmtypes gpmpc::message_auth
   PRIVATE nlohmann_json::nlohmann_json)
 
 find_package(CLI11 REQUIRED)

@@ -25,6 +25,7 @@
 #include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/core/timing/latency_histogram.hpp"
 #include "gpmpc/setup/config.hpp"
+#include "gpmpc/setup/message_key.hpp"
 #include "gpmpc/setup/realtime.hpp"
 #include "gpmpc/setup/stop_signals.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
@@ -230,6 +231,8 @@ struct Options {
   double command_timeout_s = 0.0;  // 0: the configuration's
   double hold_damping_nms = -1.0;  // < 0: the configuration's
   int recent_states = 3;
+  double lease_timeout_s = 0.5;
+  std::string key_file;  // empty: the configuration's
   std::string log_csv;
   std::string timing_csv;
   std::int64_t timing_capacity = 360000;  // 1 h of states at 100 Hz
@@ -355,6 +358,9 @@ void print_summary(const sim::Simulator& simulator, const LoopResult& loop, cons
   std::printf("  publish_failures: %lld\n", static_cast<long long>(publisher.failures()));
   std::printf("  commands_accepted: %lld\n", static_cast<long long>(c.commands_accepted));
   std::printf("  last_accepted_state_seq: %lld\n", static_cast<long long>(simulator.last_accepted_state_seq()));
+  std::printf("  lease_grants: %lld\n", static_cast<long long>(c.lease_grants));
+  std::printf("  lease_expiries: %lld\n", static_cast<long long>(c.lease_expiries));
+  std::printf("  lease_releases: %lld\n", static_cast<long long>(c.lease_releases));
   std::printf("  commands_ignored: %lld\n", static_cast<long long>(c.ignored_total()));
   for (int i = 1; i <= sim::kIgnoreCauseCount; ++i) {
     const auto cause = static_cast<sim::CommandVerdict>(i);
@@ -424,6 +430,13 @@ int main(int argc, char** argv) {
   app.add_option("--recent-states", o.recent_states, "K: a command must answer one of the last K published states")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
+  app.add_option("--lease-timeout", o.lease_timeout_s,
+                 "a controller's lease on the arm lapses after this long without an accepted command, s")
+      ->check(CLI::Range(1e-3, gpmpc::setup::kMaxTimeoutS))
+      ->capture_default_str();
+  app.add_option(
+      "--key-file", o.key_file,
+      "the bus key (gpmpc-keygen): authenticate every message (default: the configuration's [run] key_file)");
   app.add_option("--log-csv", o.log_csv, "write one row per published state to this file");
   app.add_option("--timing-csv", o.timing_csv,
                  "at exit, write seq,publish_ns,first_answer_ns,applied_substep per published state to this file");
@@ -456,6 +469,9 @@ int main(int argc, char** argv) {
     settings.command_timeout_s = o.command_timeout_s > 0.0 ? o.command_timeout_s : config.run.command_timeout_s;
     settings.hold_damping_nms = o.hold_damping_nms >= 0.0 ? o.hold_damping_nms : config.run.hold_damping_nms;
     settings.recent_states = o.recent_states;
+    settings.lease_timeout_s = o.lease_timeout_s;
+    const std::string key_file = o.key_file.empty() ? config.run.resolved_key_file : o.key_file;
+    settings.authenticator = gpmpc::setup::bus_authenticator(key_file);
 
     // Before LCM: its receive thread inherits the CPU and SCHED_FIFO, so
     // that a command is read as soon as it arrives.
@@ -474,6 +490,11 @@ int main(int argc, char** argv) {
     spdlog::info("{} arm, {} mode, {:.1f} Hz, RK4 step {} s, from {}", gpmpc::core::to_string(config.world.arm),
                  sim::to_string(settings.mode), 1.0 / settings.control_period_s, config.world.sim_step_s,
                  config.source);
+    if (key_file.empty())
+      spdlog::warn(
+          "no bus key ([run] key_file, --key-file): the bus is trusted, any process on it may command the arm");
+    else
+      spdlog::info("messages authenticated with the key in {}; arm session {:016x}", key_file, simulator.session_id());
     if (o.verbose) {
       spdlog::info("lcm {}; states on {}, commands on {}", lcm_url, state_channel, command_channel);
       spdlog::info("command timeout {} s, hold damping {} N·m·s/rad, K = {}", settings.command_timeout_s,

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Installs every Debian package gpmpc needs to build, test, plot and watch
-# itself, to fuzz itself (clang-14 with libFuzzer) and to check its layout
-# (clang-format-14), to measure its loop against the machine (rt-tests:
-# cyclictest) and to run sweeps on every core (GNU parallel).
+# itself, to authenticate its messages (libsodium), to fuzz itself (clang-14
+# with libFuzzer) and to check its layout (clang-format-14), to measure its
+# loop against the machine (rt-tests: cyclictest) and to run sweeps on every
+# core (GNU parallel).
 # Idempotent: packages already present are left as they are.
 set -euo pipefail
 
@@ -14,6 +15,7 @@ packages=(
   catch2 libbenchmark-dev
   libtomlplusplus-dev libcli11-dev
   libmatio-dev zlib1g-dev nlohmann-json3-dev
+  libsodium-dev
   default-jdk-headless default-jre libjchart2d-java
   python3 python3-numpy python3-matplotlib
   iproute2 util-linux

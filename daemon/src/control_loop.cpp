@@ -37,6 +37,7 @@ const char* to_string(DaemonMode mode) noexcept {
     case DaemonMode::kRunningSkill: return "running skill";
     case DaemonMode::kHoldingFinalPose: return "holding final pose";
     case DaemonMode::kSafeHold: return "safe hold";
+    case DaemonMode::kNoLease: return "no lease";
   }
   return "unknown";
 }
@@ -59,7 +60,8 @@ ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core
       period_ns_(0),
       timeout_ns_(0),
       answer_deadline_ns_(0),
-      validator_(StateLimits{}) {
+      validator_(StateLimits{}),
+      session_id_(options.session_id != 0 ? options.session_id : protocol::new_session_id()) {
   if (!controller_) throw std::invalid_argument("control loop: no controller");
   if (options_.status_every < 1) throw std::invalid_argument("control loop: status_every must be >= 1");
   if (options_.lockstep && options_.trigger != Trigger::kState)
@@ -93,7 +95,7 @@ ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core
   limits.max_abs_velocity_radps = run_.max_abs_velocity_radps;
   limits.max_time_jump_s = run_.max_time_jump_s;
   limits.period_s = period_s_;
-  validator_ = StateValidator(limits);
+  validator_ = StateValidator(limits, options_.authenticator);
 
   tau_.setZero(nq_);
   gravity_.setZero(nq_);
@@ -144,13 +146,26 @@ void ControlLoop::on_state_message(const void* data, int size, std::int64_t kern
   const StateVerdict verdict = validator_.check(data, size, decoded, arrival);
   switch (verdict) {
     case StateVerdict::kAccepted:
+      if (decoded.lease_session_id != 0 && decoded.lease_session_id != session_id_) {
+        // Another controller holds the arm: not ours to answer. The session
+        // this loop may follow starts when the lease is free.
+        ++counters_.states_leased_elsewhere;
+        if (!leased_elsewhere_ || lease_holder_ != decoded.lease_session_id)
+          log(LogEvent::kLeaseHeldElsewhere, decoded.lease_session_id, decoded.seq, 0.0);
+        leased_elsewhere_ = true;
+        lease_holder_ = decoded.lease_session_id;
+        new_state_ = false;
+        validator_.rearm();
+        break;
+      }
+      if (leased_elsewhere_) log(LogEvent::kLeaseFree, lease_holder_, decoded.seq, 0.0);
+      leased_elsewhere_ = false;
       if (new_state_) ++counters_.superseded_states;  // the newest wins
       accepted_slot_ = 1 - accepted_slot_;
       state_receive_ns_ = now;
       state_kernel_receive_ns_ = kernel_receive_ns;
       state_decoded_ns_ = clock_.now_ns();
       new_state_ = true;
-      bad_state_pending_ = false;
       if (validator_.last_started_session()) {
         ++counters_.sessions;
         if (have_state_) log(LogEvent::kSenderRestart, previous_seq, decoded.seq, 0.0);
@@ -162,7 +177,7 @@ void ControlLoop::on_state_message(const void* data, int size, std::int64_t kern
     case StateVerdict::kRepublished:
       // Lock-step: the sender is still waiting for the answer to this state
       // (the command may have been lost): send it again, do not step again.
-      if (options_.lockstep && command_size_ > 0 && command_.state_seq == decoded.seq) {
+      if (options_.lockstep && !leased_elsewhere_ && command_size_ > 0 && command_.state_seq == decoded.seq) {
         sink_.publish(command_channel_, command_buffer_.data(), command_size_);
         ++counters_.republished_answers;
       }
@@ -170,11 +185,24 @@ void ControlLoop::on_state_message(const void* data, int size, std::int64_t kern
     case StateVerdict::kRejected: {
       const RejectCause cause = validator_.last_cause();
       if (is_content_rejection(cause)) bad_state_pending_ = true;
-      log(LogEvent::kStateRejected, static_cast<std::int64_t>(cause),
-          cause == RejectCause::kDecodeFailure ? -1 : decoded.seq, 0.0);
+      // The first few of each cause, then one in a thousand: a flood must
+      // not become a flood of log lines.
+      const std::int64_t count = validator_.rejected(cause);
+      if (count <= 10 || count % 1000 == 0) {
+        const bool decoded_seq = cause != RejectCause::kDecodeFailure && cause != RejectCause::kUnauthenticated;
+        log(LogEvent::kStateRejected, static_cast<std::int64_t>(cause), decoded_seq ? decoded.seq : -1,
+            static_cast<double>(count));
+      }
       break;
     }
   }
+}
+
+void ControlLoop::release_lease() noexcept {
+  if (counters_.commands == 0 || leased_elsewhere_ || !have_state_) return;
+  hold_torque();
+  output_ = nullptr;
+  publish_command(clock_.now_ns(), arm_command_t::FLAG_RELEASE_LEASE);
 }
 
 void ControlLoop::add_missed_release_points(std::int64_t n) noexcept {
@@ -184,8 +212,8 @@ void ControlLoop::add_missed_release_points(std::int64_t n) noexcept {
 }
 
 std::int64_t ControlLoop::next_watchdog_ns() const noexcept {
-  const bool fresh =
-      have_state_ && !bad_state_pending_ && mode_ != DaemonMode::kSafeHold && mode_ != DaemonMode::kWaitingForState;
+  const bool fresh = have_state_ && !bad_state_pending_ && !leased_elsewhere_ && mode_ != DaemonMode::kSafeHold &&
+                     mode_ != DaemonMode::kWaitingForState && mode_ != DaemonMode::kNoLease;
   if (fresh) return state_receive_ns_ + timeout_ns_;
   return last_step_ns_ + period_ns_;
 }
@@ -236,7 +264,7 @@ void ControlLoop::run_controller() noexcept {
   }
 }
 
-void ControlLoop::publish_command(std::int64_t now_ns) noexcept {
+void ControlLoop::publish_command(std::int64_t now_ns, std::int32_t extra_flags) noexcept {
   cycle_.stepped_ns = clock_.now_ns();
   command_.utime = now_ns / 1000;
   command_.seq = counters_.commands;
@@ -253,12 +281,19 @@ void ControlLoop::publish_command(std::int64_t now_ns) noexcept {
     flags |= arm_command_t::FLAG_FALLBACK;  // the hold torque
   }
   if (torque_clipped_) flags |= arm_command_t::FLAG_TORQUE_CLIPPED;
-  command_.flags = flags;
+  command_.flags = flags | extra_flags;
+  command_.session_id = session_id_;
+  command_.state_session_id = state().session_id;
   command_size_ = command_.encode(command_buffer_.data(), 0, static_cast<int>(command_buffer_.size()));
+  if (command_size_ > 0) options_.authenticator.sign(command_buffer_.data(), command_size_);
   cycle_.encoded_ns = clock_.now_ns();
   if (command_size_ > 0) sink_.publish(command_channel_, command_buffer_.data(), command_size_);
   cycle_.published_ns = clock_.now_ns();
-  ++counters_.commands;
+  // The release is the last message, not a command the arm applies.
+  if ((extra_flags & arm_command_t::FLAG_RELEASE_LEASE) != 0)
+    ++counters_.lease_releases;
+  else
+    ++counters_.commands;
 }
 
 void ControlLoop::fill_status(std::int64_t now_ns, double compute_us, bool commanded) noexcept {
@@ -294,6 +329,7 @@ void ControlLoop::fill_status(std::int64_t now_ns, double compute_us, bool comma
     s.gp_std[i] = set ? output_->gp_std(i) : 0.0;
   }
   s.skill_time_s = skill_time_s_;
+  s.session_id = session_id_;
 }
 
 // The watchdog fired on a stale or bad state: safe hold, commanded.
@@ -307,7 +343,8 @@ void ControlLoop::safe_hold_step(WatchdogCause cause, std::int64_t start_ns) noe
   set_mode(DaemonMode::kSafeHold, start_ns);
   // The sender is gone: whatever comes next starts a new session.
   if (cause == WatchdogCause::kStale) validator_.rearm();
-  new_state_ = false;  // the hold answers it (a bad newest message: the last good state)
+  new_state_ = false;          // the hold answers it (after a bad message: the last good state)
+  bad_state_pending_ = false;  // one hold per bad message; a valid state then resumes
   hold_torque();
   publish_command(start_ns);
   ++counters_.hold_steps;
@@ -344,7 +381,8 @@ void ControlLoop::advance_skill_time(std::int64_t start_ns) noexcept {
 bool ControlLoop::skill_step(std::int64_t start_ns) noexcept {
   watchdog_cause_ = WatchdogCause::kNone;
   if (state_triggered() && !new_state_) return false;
-  if (mode_ == DaemonMode::kSafeHold) controller_->reset();  // the warm start and estimate are stale
+  // The warm start and estimate are stale.
+  if (mode_ == DaemonMode::kSafeHold || mode_ == DaemonMode::kNoLease) controller_->reset();
   advance_skill_time(start_ns);
   set_mode(skill_time_s_ > duration_s() ? DaemonMode::kHoldingFinalPose : DaemonMode::kRunningSkill, start_ns);
   run_controller();
@@ -390,6 +428,7 @@ void ControlLoop::publish_status(std::int64_t start_ns, bool commanded) noexcept
   const int size = status_.encode(status_buffer_.data(), 0, static_cast<int>(status_buffer_.size()));
   ++counters_.statuses;
   if (size <= 0) return;
+  options_.authenticator.sign(status_buffer_.data(), size);
   if (options_.defer_status && commanded) {
     deferred_status_size_ = size;
     return;
@@ -414,7 +453,13 @@ void ControlLoop::step() noexcept {
   const bool fresh_state = new_state_;
   const WatchdogCause cause = watchdog(start_ns);
   bool answered_state = false;
-  if (cause == WatchdogCause::kNoState) {
+  if (leased_elsewhere_) {
+    // Another controller drives the arm: neither a command nor a hold.
+    watchdog_cause_ = WatchdogCause::kNone;
+    set_mode(DaemonMode::kNoLease, start_ns);
+    ++counters_.no_lease_steps;
+    bad_state_pending_ = false;
+  } else if (cause == WatchdogCause::kNoState) {
     watchdog_cause_ = cause;
     set_mode(DaemonMode::kWaitingForState, start_ns);
     // Nothing to answer: keep the first real step's code and data warm, as

@@ -31,7 +31,16 @@ void write_log_record(const LogRecord& r) {
                    to_string(static_cast<WatchdogCause>(r.a)), r.b, r.x);
       break;
     case LogEvent::kStateRejected:
-      spdlog::warn("[{:.3f}] state rejected: {} (seq {})", t_s, to_string(static_cast<RejectCause>(r.a)), r.b);
+      spdlog::warn("[{:.3f}] state rejected: {} (seq {}; {:.0f} of this cause so far)", t_s,
+                   to_string(static_cast<RejectCause>(r.a)), r.b, r.x);
+      break;
+    case LogEvent::kLeaseHeldElsewhere:
+      spdlog::warn("[{:.3f}] the arm is leased to controller session {:016x} (state {}): not commanding", t_s, r.a,
+                   r.b);
+      break;
+    case LogEvent::kLeaseFree:
+      spdlog::info("[{:.3f}] the lease of controller session {:016x} has ended (state {}): taking the arm", t_s, r.a,
+                   r.b);
       break;
     case LogEvent::kSenderRestart: spdlog::info("[{:.3f}] new state session: seq {} after {}", t_s, r.b, r.a); break;
     case LogEvent::kMissedRelease: spdlog::warn("[{:.3f}] missed {} release point(s), {} in all", t_s, r.a, r.b); break;

@@ -15,6 +15,8 @@ const char* to_string(RejectCause cause) noexcept {
     case RejectCause::kSeqReplayed: return "replayed seq";
     case RejectCause::kTimeJump: return "time jump";
     case RejectCause::kDecodeFailure: return "decode failure";
+    case RejectCause::kUnauthenticated: return "unauthenticated";
+    case RejectCause::kOtherSession: return "another arm session";
   }
   return "unknown";
 }
@@ -28,9 +30,14 @@ const char* key_of(RejectCause cause) noexcept {
     case RejectCause::kSeqReplayed: return "seq_replayed";
     case RejectCause::kTimeJump: return "time_jump";
     case RejectCause::kDecodeFailure: return "decode_failure";
+    case RejectCause::kUnauthenticated: return "unauthenticated";
+    case RejectCause::kOtherSession: return "other_session";
   }
   return "unknown";
 }
+
+StateValidator::StateValidator(const StateLimits& limits, const protocol::MessageAuthenticator& authenticator)
+    : limits_(limits), authenticator_(authenticator), encoded_size_(arm_state_t{}.getEncodedSize()) {}
 
 StateVerdict StateValidator::reject(RejectCause cause) noexcept {
   last_cause_ = cause;
@@ -40,6 +47,9 @@ StateVerdict StateValidator::reject(RejectCause cause) noexcept {
 
 StateVerdict StateValidator::check(const void* data, int size, arm_state_t& state, std::int64_t receive_ns) noexcept {
   // A payload with trailing bytes is as suspect as a short one.
+  // The MAC before anything else: a forged state costs one MAC.
+  if (authenticator_.has_key() && (size != encoded_size_ || !authenticator_.verify(data, size)))
+    return reject(RejectCause::kUnauthenticated);
   if (data == nullptr || size <= 0 || size > kMaxPayloadBytes) return reject(RejectCause::kDecodeFailure);
   if (state.decode(data, 0, size) != size) return reject(RejectCause::kDecodeFailure);
 
@@ -52,6 +62,7 @@ StateVerdict StateValidator::check(const void* data, int size, arm_state_t& stat
   if (state.num_joints != limits_.num_joints) return reject(RejectCause::kJointCount);
 
   if (has_accepted_) {
+    if (state.session_id != session_id_) return reject(RejectCause::kOtherSession);
     if (state.seq == last_seq_) {
       if (size == last_size_ && std::memcmp(data, last_payload_.data(), static_cast<std::size_t>(size)) == 0) {
         ++republished_;
@@ -75,6 +86,7 @@ StateVerdict StateValidator::check(const void* data, int size, arm_state_t& stat
 
   started_session_ = !has_accepted_;
   has_accepted_ = true;
+  session_id_ = state.session_id;
   last_seq_ = state.seq;
   last_utime_ = state.utime;
   last_receive_ns_ = receive_ns;

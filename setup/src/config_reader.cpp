@@ -618,6 +618,13 @@ void read_run(TableReader& t, RunConfig& run, double period_s) {
   if (auto v = t.number("max_abs_velocity_radps", "rad/s"))
     run.max_abs_velocity_radps = Check{t, "max_abs_velocity_radps"}.positive_finite(*v, "rad/s");
   if (auto v = t.number("max_time_jump_s", "s")) run.max_time_jump_s = capped_timeout_s(t, "max_time_jump_s", *v);
+  text("key_file", run.key_file, "the bus key's file (gpmpc-keygen writes one)");
+  if (!run.key_file.empty()) {
+    std::filesystem::path path(run.key_file);
+    if (path.is_relative() && t.file().rfind("builtin:", 0) != 0)
+      path = std::filesystem::path(t.file()).parent_path() / path;
+    run.resolved_key_file = path.lexically_normal().string();
+  }
   t.finish();
 }
 

@@ -222,6 +222,7 @@ std::string to_toml(const SystemConfig& config) {
   number("max_abs_position_rad", r.max_abs_position_rad);
   number("max_abs_velocity_radps", r.max_abs_velocity_radps);
   number("max_time_jump_s", r.max_time_jump_s);
+  if (!r.resolved_key_file.empty()) line("key_file", quote(r.resolved_key_file));  // where, never what
   return out.str();
 }
 

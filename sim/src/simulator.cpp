@@ -21,11 +21,15 @@ const char* to_string(SimMode mode) noexcept {
 const char* to_string(CommandVerdict verdict) noexcept {
   switch (verdict) {
     case CommandVerdict::kAccepted: return "accepted";
+    case CommandVerdict::kUnauthenticated: return "unauthenticated";
     case CommandVerdict::kDecodeFailure: return "decode_failure";
     case CommandVerdict::kWrongJointCount: return "wrong_joint_count";
     case CommandVerdict::kNonFiniteTorque: return "non_finite_torque";
+    case CommandVerdict::kOtherArmSession: return "other_arm_session";
+    case CommandVerdict::kNoLease: return "no_lease";
     case CommandVerdict::kDuplicate: return "duplicate";
     case CommandVerdict::kStale: return "stale";
+    case CommandVerdict::kLeaseReleased: return "lease_released";
   }
   return "unknown";
 }
@@ -69,7 +73,9 @@ namespace {
 
 Simulator::Simulator(const core::World& world, const core::SkillSpec& spec, const SimulatorSettings& settings,
                      StatePublisher& publisher)
-    : settings_(settings), publisher_(publisher) {
+    : settings_(settings),
+      publisher_(publisher),
+      session_id_(settings.session_id != 0 ? settings.session_id : protocol::new_session_id()) {
   const double period_us = settings.control_period_s * 1e6;
   if (!(std::isfinite(period_us) && period_us >= 1.0))
     fail("control_period_s must be finite and >= 1 us, got " + std::to_string(settings.control_period_s));
@@ -80,6 +86,8 @@ Simulator::Simulator(const core::World& world, const core::SkillSpec& spec, cons
     fail("command_timeout_s must be finite and > 0, got " + std::to_string(settings.command_timeout_s));
   if (!(std::isfinite(settings.hold_damping_nms) && settings.hold_damping_nms >= 0.0))
     fail("hold_damping_nms must be finite and >= 0, got " + std::to_string(settings.hold_damping_nms));
+  if (!(std::isfinite(settings.lease_timeout_s) && settings.lease_timeout_s > 0.0))
+    fail("lease_timeout_s must be finite and > 0, got " + std::to_string(settings.lease_timeout_s));
   if (settings.recent_states < 1 || settings.recent_states > kPublishTimeRing)
     fail("recent_states must be in [1, " + std::to_string(kPublishTimeRing) + "], got " +
          std::to_string(settings.recent_states));
@@ -102,8 +110,10 @@ Simulator::Simulator(const core::World& world, const core::SkillSpec& spec, cons
   arm_->reset(q0, qd0);
 
   state_.num_joints = static_cast<std::int8_t>(num_joints_);
+  state_.session_id = session_id_;
   state_size_ = state_.getEncodedSize();
   if (state_size_ > kStateBufferBytes) fail("arm_state_t does not fit the encode buffer");
+  command_size_ = command_.getEncodedSize();
 }
 
 Simulator::~Simulator() = default;
@@ -132,11 +142,32 @@ CommandVerdict Simulator::on_command(const void* data, int size, double now_s) n
     ++counters_.commands_ignored[static_cast<int>(cause) - 1];
     return cause;
   };
+  // With a key, the MAC before anything else: a forged command costs one
+  // MAC and is never decoded.
+  const protocol::MessageAuthenticator& auth = settings_.authenticator;
+  if (auth.has_key() && (size != command_size_ || !auth.verify(data, size)))
+    return ignore(CommandVerdict::kUnauthenticated);
   // A payload with trailing bytes is as suspect as a short one.
   if (size < 0 || command_.decode(data, 0, size) != size) return ignore(CommandVerdict::kDecodeFailure);
   if (command_.num_joints != num_joints_) return ignore(CommandVerdict::kWrongJointCount);
   for (int i = 0; i < num_joints_; ++i)
     if (!std::isfinite(command_.tau[i])) return ignore(CommandVerdict::kNonFiniteTorque);
+  if (command_.state_session_id != session_id_) return ignore(CommandVerdict::kOtherArmSession);
+  expire_lease(now_s);
+  const std::int64_t controller = command_.session_id;
+  if (controller == 0 || (lease_holder_ != 0 && controller != lease_holder_)) return ignore(CommandVerdict::kNoLease);
+  if ((command_.flags & gpmpc::arm_command_t::FLAG_RELEASE_LEASE) != 0) {
+    if (lease_holder_ == controller) {
+      lease_holder_ = 0;
+      ++counters_.lease_releases;
+      // Nothing to apply any more: realtime holds from the next substep,
+      // lockstep waits for the next controller.
+      has_command_ = false;
+      command_pending_ = false;
+      command_unapplied_ = false;
+    }
+    return CommandVerdict::kLeaseReleased;
+  }
 
   const std::int64_t answered = command_.state_seq;
   if (answered >= 0 && answered <= last_accepted_state_seq_) return ignore(CommandVerdict::kDuplicate);
@@ -146,6 +177,11 @@ CommandVerdict Simulator::on_command(const void* data, int size, double now_s) n
                       (!holding_ || answered >= hold_first_seq_);
   if (!recent) return ignore(CommandVerdict::kStale);
 
+  if (lease_holder_ != controller) {
+    lease_holder_ = controller;
+    ++counters_.lease_grants;
+  }
+  lease_renewed_s_ = now_s;
   for (int i = 0; i < kMaxJoints; ++i) command_tau_nm_[i] = i < num_joints_ ? command_.tau[i] : 0.0;
   has_command_ = true;
   command_pending_ = settings_.mode == SimMode::kLockstep;
@@ -159,6 +195,17 @@ CommandVerdict Simulator::on_command(const void* data, int size, double now_s) n
   if (latency_s > counters_.command_latency_max_s) counters_.command_latency_max_s = latency_s;
   command_latency_.record(latency_s * 1e6);
   return CommandVerdict::kAccepted;
+}
+
+void Simulator::expire_lease(double now_s) noexcept {
+  if (lease_holder_ != 0 && now_s - lease_renewed_s_ > settings_.lease_timeout_s) {
+    lease_holder_ = 0;
+    ++counters_.lease_expiries;
+  }
+}
+
+std::int64_t Simulator::lease_holder(double now_s) const noexcept {
+  return lease_holder_ != 0 && now_s - lease_renewed_s_ <= settings_.lease_timeout_s ? lease_holder_ : 0;
 }
 
 void Simulator::update_hold(double now_s) noexcept {
@@ -247,7 +294,10 @@ void Simulator::publish_new_state(const JointArray& applied_nm, bool saturated, 
   if (saturated) flags |= gpmpc::arm_state_t::FLAG_TORQUE_SATURATED;
   if (settings_.mode == SimMode::kLockstep) flags |= gpmpc::arm_state_t::FLAG_LOCK_STEP;
   state_.flags = flags;
+  expire_lease(now_s);
+  state_.lease_session_id = lease_holder_;
   state_size_ = state_.encode(state_buffer_.data(), 0, kStateBufferBytes);
+  settings_.authenticator.sign(state_buffer_.data(), state_size_);
   publish_time_s_[state_.seq % kPublishTimeRing] = now_s;
   publisher_.publish_state(state_buffer_.data(), state_size_);
   ++counters_.states_published;

@@ -17,6 +17,7 @@
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/daemon/control_loop.hpp"
+#include "gpmpc/lcm/message_auth.hpp"
 #include "support/allocation_counter.hpp"
 
 using namespace gpmpc::daemon;
@@ -52,6 +53,13 @@ class RecordingSink final : public MessageSink {
   }
   int commands() const { return command_.count; }
   int statuses() const { return status_.count; }
+  // Whether the last command (status) carries auth's MAC.
+  bool command_verifies(const gpmpc::protocol::MessageAuthenticator& auth) const {
+    return auth.verify(command_.bytes.data(), command_.size);
+  }
+  bool status_verifies(const gpmpc::protocol::MessageAuthenticator& auth) const {
+    return auth.verify(status_.bytes.data(), status_.size);
+  }
 
  private:
   struct Slot {
@@ -964,4 +972,172 @@ TEST_CASE("deferred status: a commanded step's status waits for publish_deferred
   CHECK(f.sink.statuses() == 3);
   CHECK(f.sink.status().state_seq == 1);
   CHECK(f.loop->counters().statuses == 4);
+}
+
+namespace {
+
+gpmpc::protocol::MessageAuthenticator test_authenticator(std::uint8_t fill) {
+  gpmpc::protocol::MessageKey key{};
+  for (std::size_t i = 0; i < key.size(); ++i) key[i] = static_cast<std::uint8_t>(fill * 3 + i);
+  return gpmpc::protocol::MessageAuthenticator(key);
+}
+
+StateBytes signed_state(const arm_state_t& s, const gpmpc::protocol::MessageAuthenticator& auth) {
+  StateBytes b = encode(s);
+  auth.sign(b.bytes.data(), b.size);
+  return b;
+}
+
+constexpr std::int64_t kLoopSession = 0x10c0;
+constexpr std::int64_t kOtherController = 0x20c0;
+
+}  // namespace
+
+TEST_CASE("authentication: with a key, only signed states count, and forged ones never hold the arm",
+          "[daemon][security]") {
+  using C = controller_status_t;
+  const auto key = test_authenticator(1), other_key = test_authenticator(2);
+  LoopOptions options;
+  options.authenticator = key;
+  options.session_id = kLoopSession;
+  LoopFixture f(LoopFixture::config(), options);
+  const auto feed = [&f](const StateBytes& b) { f.loop->on_state_message(b.bytes.data(), b.size); };
+
+  for (std::int64_t k = 0; k < 20; ++k) {
+    f.clock.advance_ns(kPeriodNs);
+    // Before each real state, what a forger without the key can send: a
+    // state steering the arm 3 rad off (unsigned, or under another key),
+    // a flipped bit, garbage, a NaN state.
+    arm_state_t forged = planar_state(k, k * 10'000, 4.05, 4.2);
+    feed(encode(forged));
+    feed(signed_state(forged, other_key));
+    StateBytes flipped = signed_state(planar_state(k, k * 10'000), key);
+    flipped.bytes[static_cast<std::size_t>(20 + k)] ^= 0x10;
+    feed(flipped);
+    StateBytes garbage;
+    garbage.size = flipped.size;
+    feed(garbage);
+    feed(encode(planar_state(k, k * 10'000, std::nan(""))));
+    feed(signed_state(planar_state(k, k * 10'000), key));
+    f.loop->step();
+    REQUIRE(f.loop->mode() == DaemonMode::kRunningSkill);
+    REQUIRE(f.sink.command().state_seq == k);
+    REQUIRE(f.sink.command_verifies(key));
+    REQUIRE_FALSE(f.sink.command_verifies(other_key));
+    REQUIRE(f.sink.status_verifies(key));
+  }
+  const auto& rejected = f.loop->validator().rejected();
+  CHECK(rejected[C::REJECT_UNAUTHENTICATED] == 20 * 5);
+  CHECK(f.loop->counters().watchdog_trips == 0);
+  CHECK(f.loop->counters().hold_steps == 0);
+  CHECK(f.loop->counters().sessions == 1);
+  CHECK(f.sink.command().session_id == kLoopSession);
+  CHECK(f.sink.status().session_id == kLoopSession);
+  CHECK(f.sink.status().rejected[C::REJECT_UNAUTHENTICATED] == 100);
+  for (int i = 0; i < 12; ++i)
+    if (i != C::REJECT_UNAUTHENTICATED) CHECK(f.sink.status().rejected[i] == 0);
+}
+
+TEST_CASE("without a key, messages are not signed and states are not authenticated", "[daemon][security]") {
+  LoopFixture f;
+  f.period_with_state(0);
+  const arm_command_t command = f.sink.command();
+  for (const std::uint8_t byte : command.mac) CHECK(byte == 0);
+  CHECK(f.sink.command_verifies(gpmpc::protocol::MessageAuthenticator{}));
+  CHECK(f.loop->validator().rejected(RejectCause::kUnauthenticated) == 0);
+}
+
+TEST_CASE("a bad state holds the arm for the step even when a valid state follows it", "[daemon]") {
+  LoopFixture f;
+  for (int k = 0; k < 5; ++k) f.period_with_state(k);
+  f.clock.advance_ns(kPeriodNs);
+  f.feed(planar_state(5, 50'000, std::nan("")));
+  f.feed(planar_state(6, 60'000));
+  f.loop->step();
+  CHECK(f.loop->mode() == DaemonMode::kSafeHold);
+  CHECK(f.sink.command().state_seq == 6);  // the hold answers the newest valid state
+  CHECK(f.loop->counters().watchdog_trips == 1);
+  f.period_with_state(7);
+  CHECK(f.loop->mode() == DaemonMode::kRunningSkill);
+  CHECK(f.sink.command().state_seq == 7);
+}
+
+TEST_CASE("states of another arm session are rejected until the followed one is declared lost", "[daemon][security]") {
+  LoopFixture f;
+  for (int k = 0; k < 3; ++k) f.period_with_state(k);  // session 0
+  f.clock.advance_ns(kPeriodNs);
+  arm_state_t other = planar_state(3, 30'000, 2.0, 2.0);
+  other.session_id = 99;
+  f.feed(other);
+  f.loop->step();
+  CHECK(f.loop->validator().rejected(RejectCause::kOtherSession) == 1);
+  CHECK(f.sink.command().state_seq == 2);
+  // Silence: the watchdog declares the sender lost; the other session is then taken.
+  for (int k = 0; k < 4; ++k) {
+    f.clock.advance_ns(kPeriodNs);
+    f.loop->step();
+  }
+  REQUIRE(f.loop->mode() == DaemonMode::kSafeHold);
+  f.clock.advance_ns(kPeriodNs);
+  other.seq = 4;
+  other.utime = 40'000;
+  f.feed(other);
+  f.loop->step();
+  CHECK(f.loop->mode() == DaemonMode::kRunningSkill);
+  CHECK(f.loop->validator().session_id() == 99);
+  CHECK(f.loop->counters().sessions == 2);
+}
+
+TEST_CASE("lease: a state naming another controller stops this loop commanding, without a fight",
+          "[daemon][security]") {
+  LoopOptions options;
+  options.session_id = kLoopSession;
+  LoopFixture f(LoopFixture::config(), options);
+  const auto state = [](std::int64_t seq, std::int64_t lease) {
+    arm_state_t s = planar_state(seq, seq * 10'000);
+    s.lease_session_id = lease;
+    return s;
+  };
+  const auto period = [&f](const arm_state_t& s) {
+    f.clock.advance_ns(kPeriodNs);
+    f.feed(s);
+    f.loop->step();
+  };
+  period(state(0, 0));  // free: this loop answers, claiming it
+  REQUIRE(f.sink.commands() == 1);
+  for (std::int64_t k = 1; k < 5; ++k) period(state(k, kLoopSession));
+  REQUIRE(f.sink.commands() == 5);
+  const double skill_time = f.loop->skill_time_s();
+
+  // Another controller took the arm (this loop stalled past the lease).
+  for (std::int64_t k = 5; k < 40; ++k) period(state(k, kOtherController));
+  CHECK(f.sink.commands() == 5);  // not one command: no fight, no hold
+  CHECK(f.loop->mode() == DaemonMode::kNoLease);
+  CHECK(f.sink.status().mode == controller_status_t::MODE_NO_LEASE);
+  CHECK(f.loop->lease_holder_elsewhere() == kOtherController);
+  CHECK(f.loop->counters().no_lease_steps == 35);
+  CHECK(f.loop->counters().states_leased_elsewhere == 35);
+  CHECK(f.loop->counters().watchdog_trips == 0);
+  f.loop->release_lease();  // not ours to release
+  CHECK(f.sink.commands() == 5);
+
+  // Free again: the next state starts a new session; the skill goes on from where it stopped.
+  period(state(40, 0));
+  CHECK(f.sink.commands() == 6);
+  CHECK(f.loop->mode() == DaemonMode::kRunningSkill);
+  CHECK(f.loop->lease_holder_elsewhere() == 0);
+  CHECK(f.loop->skill_time_s() == Approx(skill_time).margin(1e-12));
+  CHECK(f.loop->counters().sessions == 2);
+
+  SECTION("at shutdown the loop releases the lease with its last message") {
+    const std::int64_t commands = f.loop->counters().commands;
+    f.loop->release_lease();
+    CHECK(f.sink.commands() == 7);
+    const arm_command_t release = f.sink.command();
+    CHECK((release.flags & arm_command_t::FLAG_RELEASE_LEASE) != 0);
+    CHECK(release.state_seq == 40);
+    CHECK(release.session_id == kLoopSession);
+    CHECK(f.loop->counters().commands == commands);  // not a command the arm applies
+    CHECK(f.loop->counters().lease_releases == 1);
+  }
 }

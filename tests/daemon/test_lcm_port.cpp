@@ -53,8 +53,8 @@ TEST_CASE("over LCM (memq): raw state in, command and status out on the configur
   state.num_joints = 2;
   state.q[0] = 1.05;
   state.q[1] = 1.2;
-  // A payload of another type on the state channel is a decode failure
-  // (had it come last, the loop would hold: see test_control_loop).
+  // A payload of another type on the state channel is a decode failure:
+  // the step holds, though a valid state followed (see test_control_loop).
   gpmpc::arm_command_t wrong{};
   port.lcm().publish("S", &wrong);
   port.lcm().publish("S", &state);
@@ -64,7 +64,7 @@ TEST_CASE("over LCM (memq): raw state in, command and status out on the configur
   REQUIRE(listener.commands == 1);
   CHECK(listener.last_command.state_seq == 7);
   CHECK(listener.last_command.state_utime == 70'000);
-  CHECK(listener.last_command.mode == gpmpc::controller_status_t::MODE_RUNNING_SKILL);
+  CHECK(listener.last_command.mode == gpmpc::controller_status_t::MODE_SAFE_HOLD);
   REQUIRE(listener.statuses == 1);
   CHECK(listener.last_status.rejected[gpmpc::controller_status_t::REJECT_DECODE_FAILURE] == 1);
   CHECK(port.drain() == 0);

@@ -27,3 +27,8 @@ gpmpc_set_warnings(lcm_log_probe)
 add_test(NAME lcm_logger_log_decodes
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/log_roundtrip.sh $<TARGET_FILE:lcm_log_probe>)
 set_tests_properties(lcm_logger_log_decodes PROPERTIES LABELS daemon TIMEOUT 60)
+
+# Message authentication and the bus key's file.
+gpmpc_add_test(test_message_auth LABELS daemon security
+  SOURCES test_message_auth.cpp
+  LIBRARIES gpmpc::lcmtypes gpmpc::message_auth gpmpc::setup)

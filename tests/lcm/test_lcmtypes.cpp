@@ -82,9 +82,12 @@ static_assert(sizeof(gpmpc::controller_status_t::gp_std) / sizeof(double) == gpm
 
 TEST_CASE("Encoded sizes are fixed, whatever the live joint or variable count", "[lcm]") {
   // The wire layout, byte for byte: 8 bytes of fingerprint, then the fields.
-  constexpr int kArmStateBytes = 8 + 8 + 8 + 1 + 3 * 8 * 8 + 4;
-  constexpr int kArmCommandBytes = 8 + 4 * 8 + 1 + 8 * 8 + 4 + 4;
-  constexpr int kControllerStatusBytes = 8 + 4 * 8 + 5 * 4 + 8 + 8 + 4 + 3 * 8 + 8 + 8 * 8 + 1 + 3 * 8 * 8 + 8;
+  // Each ends in a session id (the state also names the lease holder) and
+  // the 32-byte MAC.
+  constexpr int kArmStateBytes = 8 + 8 + 8 + 1 + 3 * 8 * 8 + 4 + 8 + 8 + 32;
+  constexpr int kArmCommandBytes = 8 + 4 * 8 + 1 + 8 * 8 + 4 + 4 + 8 + 8 + 32;
+  constexpr int kControllerStatusBytes =
+      8 + 4 * 8 + 5 * 4 + 8 + 8 + 4 + 3 * 8 + 8 + 12 * 8 + 1 + 3 * 8 * 8 + 8 + 8 + 32;
 
   arm_state_t state = gpmpc::test::sample_arm_state();
   arm_command_t command = gpmpc::test::sample_arm_command();

@@ -10,6 +10,7 @@
 // Prints "answered: N" and "last_answered_seq: S" on exit.
 #include <poll.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdint>
@@ -35,6 +36,7 @@ struct Responder {
   std::int64_t answered = 0;
   std::int64_t last_answered_seq = -1;
   std::int64_t commands_sent = 0;
+  std::int64_t session_id = 0;  // a controller session of its own, for the arm's lease
   double last_state_s = 0.0;
   std::array<std::uint8_t, 512> buffer{};
 };
@@ -49,6 +51,8 @@ void on_state(const lcm::ReceiveBuffer* rbuf, const std::string& /*channel*/, Re
   command.seq = r->commands_sent++;
   command.state_seq = state.seq;
   command.state_utime = state.utime;
+  command.session_id = r->session_id;
+  command.state_session_id = state.session_id;  // the arm obeys answers to its own session only
   command.num_joints = state.num_joints;
   // A stiff PD toward 0.5 rad on every joint: deterministic in the state.
   for (int i = 0; i < state.num_joints && i < 8; ++i) command.tau[i] = 20.0 * (0.5 - state.q[i]) - 3.0 * state.qd[i];
@@ -75,6 +79,7 @@ int main(int argc, char** argv) {
   Responder r;
   r.lcm = &lcm;
   r.answers_left = std::strtol(argv[2], nullptr, 10);
+  r.session_id = 0x5e55'0000'0000LL + static_cast<std::int64_t>(getpid());
   const double run_s = std::strtod(argv[3], nullptr);
   lcm.subscribeFunction("ARM_STATE", &on_state, &r);
 

@@ -17,6 +17,7 @@
 #include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
 #include "gpmpc/sim/arm_integrator.hpp"
+#include "gpmpc/lcm/message_auth.hpp"
 #include "gpmpc/sim/simulator.hpp"
 #include "support/allocation_counter.hpp"
 
@@ -75,8 +76,23 @@ struct Payload {
   int size = 0;
 };
 
-Payload encode_command(std::int64_t state_seq, std::array<double, 8> tau_nm = {}, int num_joints = 2) {
+// The simulator's arm session and the controller sessions of the tests.
+constexpr std::int64_t kArmSession = 0x0a4d5e55;
+constexpr std::int64_t kController = 0x0c0a;
+constexpr std::int64_t kOtherController = 0x0c0b;
+
+struct CommandSession {
+  std::int64_t controller = kController;
+  std::int64_t arm = kArmSession;  // the session the command answers
+  std::int32_t flags = 0;
+};
+
+Payload encode_command(std::int64_t state_seq, std::array<double, 8> tau_nm = {}, int num_joints = 2,
+                       const CommandSession& session = {}) {
   arm_command_t command{};
+  command.session_id = session.controller;
+  command.state_session_id = session.arm;
+  command.flags = session.flags;
   command.utime = 1000;
   command.seq = state_seq + 7;
   command.state_seq = state_seq;
@@ -97,6 +113,7 @@ CommandVerdict send(Simulator& sim, const Payload& p, double now_s) {
 SimulatorSettings settings_for(SimMode mode) {
   SimulatorSettings s;
   s.mode = mode;
+  s.session_id = kArmSession;
   return s;
 }
 
@@ -769,4 +786,125 @@ TEST_CASE("Unusable simulator settings are refused at construction", "[sim]") {
   SECTION("negative friction") { world.viscous_friction_nms = {0.1, -0.1}; }
   SECTION("a skill made for another arm") { world.arm = gpmpc::core::ArmKind::kWam4; }
   CHECK_THROWS_AS(Simulator(world, spec, settings, out), gpmpc::core::SetupError);
+}
+
+namespace {
+
+gpmpc::protocol::MessageKey test_key(std::uint8_t fill) {
+  gpmpc::protocol::MessageKey key{};
+  for (std::size_t i = 0; i < key.size(); ++i) key[i] = static_cast<std::uint8_t>(fill + i);
+  return key;
+}
+
+Payload signed_with(Payload p, const gpmpc::protocol::MessageAuthenticator& auth) {
+  auth.sign(p.data.data(), p.size);
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("Lease: one controller session at a time, lapsing after lease_timeout_s or on release", "[sim][security]") {
+  RecordingPublisher out;
+  SimulatorSettings settings = settings_for(SimMode::kLockstep);
+  settings.lease_timeout_s = 0.5;
+  Simulator sim(planar_paper_world(), planar_joint_skill(), settings, out);
+  sim.start(0.0);
+  const auto& c = sim.counters();
+  CHECK(out.last().session_id == kArmSession);
+  CHECK(out.last().lease_session_id == 0);  // free at start
+
+  const CommandSession other{kOtherController};
+  REQUIRE(send(sim, encode_command(0), 0.00) == CommandVerdict::kAccepted);
+  CHECK(c.lease_grants == 1);
+  CHECK(send(sim, encode_command(0, {}, 2, other), 0.001) == CommandVerdict::kNoLease);
+  REQUIRE(sim.lockstep_step(0.002));
+  CHECK(out.last().lease_session_id == kController);  // every state names the holder
+
+  // The other controller is refused while the holder keeps commanding...
+  for (int k = 1; k <= 5; ++k) {
+    const double now = 0.1 * k;
+    CHECK(send(sim, encode_command(k, {}, 2, other), now) == CommandVerdict::kNoLease);
+    REQUIRE(send(sim, encode_command(k), now) == CommandVerdict::kAccepted);
+    REQUIRE(sim.lockstep_step(now));
+  }
+  CHECK(c.ignored(CommandVerdict::kNoLease) == 6);
+  // ... and gets the arm once the holder has been silent for longer than the timeout.
+  CHECK(send(sim, encode_command(6, {}, 2, other), 0.5 + 0.49) == CommandVerdict::kNoLease);
+  CHECK(sim.lease_holder(0.5 + 0.49) == kController);
+  CHECK(sim.lease_holder(0.5 + 0.51) == 0);
+  REQUIRE(send(sim, encode_command(6, {}, 2, other), 0.5 + 0.51) == CommandVerdict::kAccepted);
+  CHECK(c.lease_expiries == 1);
+  CHECK(c.lease_grants == 2);
+  REQUIRE(sim.lockstep_step(1.02));
+  CHECK(out.last().lease_session_id == kOtherController);
+  CHECK(send(sim, encode_command(7), 1.03) == CommandVerdict::kNoLease);
+
+  SECTION("a release frees the lease at once and is not applied") {
+    const std::int64_t states = c.states_published;
+    CommandSession release = other;
+    release.flags = arm_command_t::FLAG_RELEASE_LEASE;
+    CHECK(send(sim, encode_command(7, {30.0, 30.0}, 2, release), 1.04) == CommandVerdict::kLeaseReleased);
+    CHECK(c.lease_releases == 1);
+    CHECK(sim.lease_holder(1.04) == 0);
+    CHECK_FALSE(sim.command_pending());
+    CHECK_FALSE(sim.lockstep_step(1.05));
+    CHECK(c.states_published == states);
+    CHECK(send(sim, encode_command(7), 1.06) == CommandVerdict::kAccepted);  // the first controller again
+  }
+  SECTION("a release from a session that does not hold the lease changes nothing") {
+    CommandSession release{kController};
+    release.flags = arm_command_t::FLAG_RELEASE_LEASE;
+    CHECK(send(sim, encode_command(7, {}, 2, release), 1.04) == CommandVerdict::kNoLease);
+    CHECK(sim.lease_holder(1.04) == kOtherController);
+  }
+  SECTION("a command without a session cannot hold the lease") {
+    CHECK(send(sim, encode_command(7, {}, 2, CommandSession{0}), 2.0) == CommandVerdict::kNoLease);
+  }
+}
+
+TEST_CASE("A command answering another arm session is ignored (an old recording played back)", "[sim][security]") {
+  RecordingPublisher out;
+  Simulator sim(planar_paper_world(), planar_joint_skill(), settings_for(SimMode::kLockstep), out);
+  sim.start(0.0);
+  CommandSession old_run;
+  old_run.arm = kArmSession + 1;
+  CHECK(send(sim, encode_command(0, {}, 2, old_run), 0.0) == CommandVerdict::kOtherArmSession);
+  CHECK(sim.counters().ignored(CommandVerdict::kOtherArmSession) == 1);
+  CHECK(sim.counters().lease_grants == 0);
+  CHECK(send(sim, encode_command(0), 0.0) == CommandVerdict::kAccepted);
+}
+
+TEST_CASE("With a bus key, only commands with the right MAC count, and states are signed", "[sim][security]") {
+  const gpmpc::protocol::MessageAuthenticator key(test_key(1)), other_key(test_key(2));
+  RecordingPublisher out;
+  SimulatorSettings settings = settings_for(SimMode::kLockstep);
+  settings.authenticator = key;
+  Simulator sim(planar_paper_world(), planar_joint_skill(), settings, out);
+  sim.start(0.0);
+  REQUIRE(key.verify(out.bytes.back().data(), out.last_size));
+  CHECK_FALSE(other_key.verify(out.bytes.back().data(), out.last_size));
+  const auto& c = sim.counters();
+
+  const Payload good = encode_command(0, {1.0, 2.0});
+  CHECK(send(sim, good, 0.0) == CommandVerdict::kUnauthenticated);                          // unsigned
+  CHECK(send(sim, signed_with(good, other_key), 0.0) == CommandVerdict::kUnauthenticated);  // another key
+  Payload flipped = signed_with(good, key);
+  for (int i = 0; i < flipped.size; i += 7) {
+    Payload p = flipped;
+    p.data[static_cast<std::size_t>(i)] ^= 0x01;  // any byte, MAC or content
+    CHECK(send(sim, p, 0.0) == CommandVerdict::kUnauthenticated);
+  }
+  Payload longer = flipped;
+  ++longer.size;
+  CHECK(send(sim, longer, 0.0) == CommandVerdict::kUnauthenticated);
+  Payload garbage;
+  garbage.size = 161;
+  CHECK(send(sim, garbage, 0.0) == CommandVerdict::kUnauthenticated);
+  CHECK(c.commands_accepted == 0);
+  CHECK(c.lease_grants == 0);
+
+  REQUIRE(send(sim, signed_with(good, key), 0.0) == CommandVerdict::kAccepted);
+  REQUIRE(sim.lockstep_step(0.0));
+  CHECK(key.verify(out.bytes.back().data(), out.last_size));
+  CHECK(c.ignored(CommandVerdict::kUnauthenticated) == c.ignored_total());
 }

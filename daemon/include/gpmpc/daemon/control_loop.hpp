@@ -13,12 +13,19 @@
 //                       the last accepted state, clipped to the torque
 //                       limits; FLAG_STATE_TIMEOUT when the state is stale
 //                       or missing
+//   no lease            the arm's states name another controller session as
+//                       its lease holder: status only, no command (a second
+//                       daemon does not fight the first); when the lease is
+//                       free again the next state starts a new session
 // The watchdog judges the last accepted state by its local receive time:
 // older than state_timeout_periods − ½ control periods → safe hold
-// (stale); the newest message a content rejection (decode, non-finite or
-// absurd, joint count) → safe hold (bad state). Valid states resume the
-// skill where its clock stopped, with the controller's warm start and
-// disturbance estimate reset.
+// (stale); any content rejection (decode, non-finite or absurd, joint
+// count) since the last step → safe hold (bad state) for that step, even
+// if a valid state followed it. Valid states resume the skill where its
+// clock stopped, with the controller's warm start and disturbance estimate
+// reset. With a bus key (LoopOptions::authenticator) every command and
+// status is signed, and unauthenticated states are dropped uncounted by
+// the watchdog: a forger can neither steer nor hold the arm.
 //
 // Triggers (LoopOptions::trigger):
 //   state (default)  a controller step per new accepted state, as soon as
@@ -64,6 +71,7 @@
 #include "gpmpc/core/timing/latency_histogram.hpp"
 #include "gpmpc/daemon/log_ring.hpp"
 #include "gpmpc/daemon/state_validator.hpp"
+#include "gpmpc/lcm/message_auth.hpp"
 
 namespace gpmpc::daemon {
 
@@ -79,6 +87,7 @@ enum class DaemonMode : std::int32_t {
   kRunningSkill = controller_status_t::MODE_RUNNING_SKILL,
   kHoldingFinalPose = controller_status_t::MODE_HOLDING_FINAL_POSE,
   kSafeHold = controller_status_t::MODE_SAFE_HOLD,
+  kNoLease = controller_status_t::MODE_NO_LEASE,
 };
 
 const char* to_string(DaemonMode mode) noexcept;
@@ -119,6 +128,11 @@ struct LoopOptions {
   // after it ends, from wherever the arm is, forever (soak runs); < 0: it
   // ends in its final pose.
   double repeat_after_s = -1.0;
+  // Signs every command and status and authenticates every state; no key:
+  // a trusted bus.
+  protocol::MessageAuthenticator authenticator;
+  // This controller session's id (commands and status); 0: a fresh random one.
+  std::int64_t session_id = 0;
 };
 
 // Counters for the shutdown summary.
@@ -136,7 +150,10 @@ struct LoopCounters {
   std::int64_t late_answers = 0;           // state trigger: past answer_deadline_s
   std::int64_t superseded_states = 0;      // accepted, replaced by a newer one before a step used it
   std::int64_t qp_not_optimal = 0;
-  std::int64_t repetitions = 0;  // skill restarts (LoopOptions::repeat_after_s)
+  std::int64_t repetitions = 0;              // skill restarts (LoopOptions::repeat_after_s)
+  std::int64_t no_lease_steps = 0;           // steps in no lease
+  std::int64_t states_leased_elsewhere = 0;  // valid states naming another lease holder
+  std::int64_t lease_releases = 0;           // release_lease() sent one (not in commands)
 };
 
 class ControlLoop {
@@ -174,6 +191,16 @@ class ControlLoop {
   // The timer's missed release points, reported in the status.
   void add_missed_release_points(std::int64_t n) noexcept;
 
+  // At shutdown: gives the arm's lease up (a command with
+  // FLAG_RELEASE_LEASE answering the newest state, hold torque), so that
+  // another controller may take the arm at once. Does nothing when no
+  // command was ever sent or another session holds the lease.
+  void release_lease() noexcept;
+
+  std::int64_t session_id() const noexcept { return session_id_; }
+  // The lease holder the newest state named, when it is another session; 0 otherwise.
+  std::int64_t lease_holder_elsewhere() const noexcept { return leased_elsewhere_ ? lease_holder_ : 0; }
+
   DaemonMode mode() const noexcept { return mode_; }
   double skill_time_s() const noexcept { return skill_time_s_; }
   double duration_s() const noexcept { return controller_->spec().duration_s; }
@@ -210,7 +237,7 @@ class ControlLoop {
   void publish_status(std::int64_t start_ns, bool commanded) noexcept;
   void run_controller() noexcept;
   void hold_torque() noexcept;
-  void publish_command(std::int64_t now_ns) noexcept;
+  void publish_command(std::int64_t now_ns, std::int32_t extra_flags = 0) noexcept;
   bool state_triggered() const noexcept { return options_.trigger == Trigger::kState; }
   void fill_status(std::int64_t now_ns, double compute_us, bool stepped) noexcept;
   void log(LogEvent event, std::int64_t a, std::int64_t b, double x) noexcept;
@@ -242,7 +269,11 @@ class ControlLoop {
   std::int64_t state_kernel_receive_ns_ = 0;  // its datagram's kernel stamp (0: none)
   bool have_state_ = false;                   // a state has ever been accepted
   bool new_state_ = false;
-  bool bad_state_pending_ = false;  // newest message a content rejection
+  bool bad_state_pending_ = false;  // a content rejection since the last step
+
+  std::int64_t session_id_ = 0;
+  bool leased_elsewhere_ = false;  // the newest valid state names another lease holder
+  std::int64_t lease_holder_ = 0;
 
   // Session bookkeeping for skill time from utime (state trigger).
   double session_start_skill_s_ = 0.0;

@@ -14,14 +14,17 @@
 namespace gpmpc::daemon {
 
 enum class LogEvent : std::int8_t {
-  kModeChange,     // a = old mode code, b = new mode code, x = skill time s
-  kWatchdogTrip,   // a = WatchdogCause, b = last accepted seq, x = age of that state s
-  kStateRejected,  // a = rejection index (controller_status_t::REJECT_*), b = seq (-1 if undecoded)
-  kSenderRestart,  // a = old last seq, b = new first seq
-  kMissedRelease,  // a = release points missed at once, b = total
-  kOverrun,        // a = step count, x = compute time us
-  kQpNotOptimal,   // a = QP status code, b = fallback (core::MpcFallback), x = skill time s
-  kLateAnswer,     // a = state seq, b = late answers in all, x = state arrival to publish us
+  kModeChange,          // a = old mode code, b = new mode code, x = skill time s
+  kWatchdogTrip,        // a = WatchdogCause, b = last accepted seq, x = age of that state s
+  kStateRejected,       // a = rejection index (controller_status_t::REJECT_*), b = seq (-1 if undecoded),
+                        // x = rejections of that cause so far
+  kLeaseHeldElsewhere,  // a = the lease holder's session, b = state seq
+  kLeaseFree,           // a = the former holder's session, b = state seq
+  kSenderRestart,       // a = old last seq, b = new first seq
+  kMissedRelease,       // a = release points missed at once, b = total
+  kOverrun,             // a = step count, x = compute time us
+  kQpNotOptimal,        // a = QP status code, b = fallback (core::MpcFallback), x = skill time s
+  kLateAnswer,          // a = state seq, b = late answers in all, x = state arrival to publish us
 };
 
 enum class WatchdogCause : std::int8_t { kNone, kNoState, kStale, kBadState };

@@ -1,13 +1,19 @@
 // The checks every incoming arm state passes before it may reach the
 // controller, counted per cause in the indices of
 // controller_status_t::rejected[] (lcmtypes/README.md). A message is
-// counted once, under the first check it fails; decoding comes first.
+// counted once, under the first check it fails; authentication comes
+// first, then decoding.
 //
+//   unauthenticated with a bus key: the size is not an arm_state_t's or the
+//                   MAC (its last 32 bytes) is wrong; nothing is decoded
 //   decode failure  the payload does not decode (size, fingerprint)
 //   non-finite      NaN or Inf in q, qd or tau_measured (all 8 entries), or
 //                   an absurd magnitude: |q| > max_abs_position_rad or
 //                   |qd| > max_abs_velocity_radps
 //   joint count     num_joints is not the arm's
+//   other session   session_id is not that of the arm session followed
+//                   (one whose messages were accepted since the last
+//                   rearm()): a second sender, or an old recording
 //   seq stale       seq below the last accepted, by at most kReorderWindow
 //   seq duplicate   seq equal to the last accepted with a different payload
 //                   (a byte-identical copy is a re-publish: see below)
@@ -37,6 +43,8 @@
 
 #include <gpmpc/arm_state_t.hpp>
 
+#include "gpmpc/lcm/message_auth.hpp"
+
 namespace gpmpc::daemon {
 
 enum class StateVerdict : std::int8_t {
@@ -54,11 +62,14 @@ enum class RejectCause : std::int8_t {
   kSeqReplayed = 4,
   kTimeJump = 5,
   kDecodeFailure = 6,
+  kUnauthenticated = 7,
+  kOtherSession = 8,
 };
-inline constexpr int kRejectCounters = 8;  // the size of controller_status_t::rejected
-inline constexpr std::array<RejectCause, 7> kAllRejectCauses = {
-    RejectCause::kNonFinite,   RejectCause::kJointCount, RejectCause::kSeqStale,      RejectCause::kSeqDuplicate,
-    RejectCause::kSeqReplayed, RejectCause::kTimeJump,   RejectCause::kDecodeFailure,
+inline constexpr int kRejectCounters = 12;  // the size of controller_status_t::rejected
+inline constexpr std::array<RejectCause, 9> kAllRejectCauses = {
+    RejectCause::kNonFinite,     RejectCause::kJointCount,      RejectCause::kSeqStale,
+    RejectCause::kSeqDuplicate,  RejectCause::kSeqReplayed,     RejectCause::kTimeJump,
+    RejectCause::kDecodeFailure, RejectCause::kUnauthenticated, RejectCause::kOtherSession,
 };
 
 // In words, for logs ("stale seq").
@@ -67,7 +78,9 @@ const char* to_string(RejectCause cause) noexcept;
 const char* key_of(RejectCause cause) noexcept;
 
 // A content rejection says the arm's state is unusable (hold now); an order
-// rejection only says this message is not newer than what was used.
+// rejection only says this message is not newer than what was used. An
+// unauthenticated message says nothing about the arm (anyone may send one):
+// dropping it must not be a way to make the arm hold.
 constexpr bool is_content_rejection(RejectCause c) noexcept {
   return c == RejectCause::kNonFinite || c == RejectCause::kJointCount || c == RejectCause::kDecodeFailure;
 }
@@ -92,9 +105,10 @@ struct StateLimits {
 class StateValidator {
  public:
   static constexpr std::int64_t kReorderWindow = 100;  // messages
-  static constexpr int kMaxPayloadBytes = 512;         // an encoded arm_state_t is 221
+  static constexpr int kMaxPayloadBytes = 512;         // an encoded arm_state_t is 269
 
-  explicit StateValidator(const StateLimits& limits) noexcept : limits_(limits) {}
+  // Without a key in authenticator, messages are not authenticated.
+  explicit StateValidator(const StateLimits& limits, const protocol::MessageAuthenticator& authenticator = {});
 
   // Decodes and checks one payload into `state` (which then holds the
   // decoded message, valid only if accepted), received at receive_ns on
@@ -107,6 +121,7 @@ class StateValidator {
   bool has_accepted() const noexcept { return has_accepted_; }
   std::int64_t last_seq() const noexcept { return last_seq_; }
   std::int64_t last_utime() const noexcept { return last_utime_; }
+  std::int64_t session_id() const noexcept { return session_id_; }  // of the session followed
   // True when the last accepted state started a new session (the first
   // state, or the first after rearm()).
   bool last_started_session() const noexcept { return started_session_; }
@@ -123,7 +138,10 @@ class StateValidator {
   StateVerdict reject(RejectCause cause) noexcept;
 
   StateLimits limits_;
+  protocol::MessageAuthenticator authenticator_;
+  int encoded_size_ = 0;  // of every arm_state_t (fixed arrays)
   bool has_accepted_ = false;
+  std::int64_t session_id_ = 0;
   bool started_session_ = false;
   std::int64_t last_seq_ = -1;
   std::int64_t last_utime_ = -1;

@@ -51,6 +51,11 @@ struct RunConfig {
   // Daemon: how far a state's utime may run ahead of the previous accepted
   // one's plus its seq step times the period, s (and it may never go back).
   double max_time_jump_s = 1.0;
+
+  // The bus key's file (message_key.hpp), as written and as read (relative
+  // to the configuration's folder); empty: no key, the bus is trusted.
+  std::string key_file;
+  std::string resolved_key_file;
 };
 
 // A skill learned from demonstrations ([skill] base = "lasa-wam4" with a

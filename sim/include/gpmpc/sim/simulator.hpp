@@ -9,12 +9,20 @@
 //     of the period's last integration substep (after saturation); flags
 //     DAMPED_HOLD, TORQUE_SATURATED (any substep of the period clipped),
 //     LOCK_STEP.
-//   - ARM_COMMAND is accepted only if it decodes, num_joints matches, the
-//     used tau entries are finite, its state_seq is one of the last K
-//     published seqs (and, during a hold, of a state published since the
-//     hold began), and newer than the state_seq of the last accepted
-//     command. Each ignored command is counted under the first rule it
-//     breaks, in CommandVerdict order.
+//   - ARM_COMMAND is accepted only if its MAC is right (with a bus key), it
+//     decodes, num_joints matches, the used tau entries are finite, it
+//     answers this arm session (state_session_id), its controller session
+//     holds the lease or the lease is free, its state_seq is one of the
+//     last K published seqs (and, during a hold, of a state published
+//     since the hold began), and newer than the state_seq of the last
+//     accepted command. Each ignored command is counted under the first
+//     rule it breaks, in CommandVerdict order.
+//   - Lease: the first accepted command of a controller session while the
+//     lease is free grants it that session, and each accepted command
+//     renews it. It ends when no command of the holder was accepted for
+//     lease_timeout_s, or when the holder sends FLAG_RELEASE_LEASE (not
+//     applied; the arm holds). Every state carries the holder
+//     (lease_session_id, 0: free), so a second controller sees it has none.
 //   - Lockstep: state k is published; the first accepted command (it can
 //     only answer k) is held for exactly one control period, then state k+1
 //     is published. Nothing else advances the arm, so a run is a function of
@@ -39,6 +47,8 @@
 #include <gpmpc/arm_command_t.hpp>
 #include <gpmpc/arm_state_t.hpp>
 
+#include "gpmpc/lcm/message_auth.hpp"
+
 #include "gpmpc/core/model/damped_hold.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
 #include "gpmpc/core/timing/latency_histogram.hpp"
@@ -53,14 +63,18 @@ const char* to_string(SimMode mode) noexcept;
 // for ignoring it, checked in this order.
 enum class CommandVerdict {
   kAccepted,
+  kUnauthenticated,  // a bus key is set and the size or the MAC is wrong
   kDecodeFailure,    // payload did not decode (size, fingerprint)
   kWrongJointCount,  // num_joints is not the arm's
   kNonFiniteTorque,  // NaN or Inf in tau[0, num_joints)
+  kOtherArmSession,  // answers a state of another arm session (an old recording)
+  kNoLease,          // another controller session holds the lease (or the command has none)
   kDuplicate,        // state_seq already answered by an accepted command (duplicate, replay)
   kStale,            // state_seq not among the last K published (too old, from before
                      // the hold, never published)
+  kLeaseReleased,    // not ignored: the holder gave up the lease (tau not applied)
 };
-inline constexpr int kIgnoreCauseCount = 5;
+inline constexpr int kIgnoreCauseCount = 8;  // kUnauthenticated to kStale
 const char* to_string(CommandVerdict verdict) noexcept;
 
 struct SimulatorSettings {
@@ -69,6 +83,12 @@ struct SimulatorSettings {
   double command_timeout_s = 0.05;  // realtime: no accepted command for longer → damped hold
   double hold_damping_nms = core::kDefaultHoldDampingNms;  // K_d of the hold (core/model/damped_hold.hpp)
   int recent_states = 3;                                   // K: a command must answer one of the last K states
+  // A lease lapses when its holder has had no command accepted for this
+  // long, s: longer than a loaded machine's hiccup, so that a second
+  // controller does not take over a working one.
+  double lease_timeout_s = 0.5;
+  protocol::MessageAuthenticator authenticator;  // no key: a trusted bus
+  std::int64_t session_id = 0;                   // this arm session's id; 0: a fresh random one
 };
 
 struct SimulatorCounters {
@@ -80,6 +100,9 @@ struct SimulatorCounters {
   // is applied a period later than the one it answers.
   std::int64_t late_commands = 0;
   std::array<std::int64_t, kIgnoreCauseCount> commands_ignored{};  // by cause, see ignored()
+  std::int64_t lease_grants = 0;                                   // a controller session took the free lease
+  std::int64_t lease_expiries = 0;                                 // the holder's commands stopped for lease_timeout_s
+  std::int64_t lease_releases = 0;                                 // the holder released it
   std::int64_t hold_engagements = 0;
   std::int64_t hold_substeps = 0;      // integration substeps in damped hold
   std::int64_t saturated_periods = 0;  // periods with a clipped substep
@@ -178,6 +201,9 @@ class Simulator {
   const SimulatorSettings& settings() const noexcept { return settings_; }
   bool holding() const noexcept { return holding_; }
   std::int64_t seq() const noexcept { return state_.seq; }
+  std::int64_t session_id() const noexcept { return session_id_; }
+  // The controller session holding the lease as of now_s; 0: free.
+  std::int64_t lease_holder(double now_s) const noexcept;
   // state_seq of the last accepted command; -1 before the first.
   std::int64_t last_accepted_state_seq() const noexcept { return last_accepted_state_seq_; }
   double time_s() const noexcept;  // simulated time of the current state
@@ -190,6 +216,8 @@ class Simulator {
   static constexpr int kPublishTimeRing = 64;  // >= the largest K accepted
 
   void publish_new_state(const JointArray& applied_nm, bool saturated, double now_s) noexcept;
+  // Ends a lease whose holder has been silent for lease_timeout_s.
+  void expire_lease(double now_s) noexcept;
   void update_hold(double now_s) noexcept;
   // Records the delay of the newest accepted command when the next substep
   // (or lockstep period) is its first.
@@ -197,6 +225,9 @@ class Simulator {
 
   SimulatorSettings settings_;
   StatePublisher& publisher_;
+  std::int64_t session_id_ = 0;
+  std::int64_t lease_holder_ = 0;  // 0: free
+  double lease_renewed_s_ = 0.0;
   std::unique_ptr<SimulatedArm> arm_;
   int num_joints_ = 0;
   TorqueLimits limits_;
@@ -208,6 +239,7 @@ class Simulator {
   gpmpc::arm_command_t command_{};  // decode target
   std::array<std::uint8_t, kStateBufferBytes> state_buffer_{};
   int state_size_ = 0;
+  int command_size_ = 0;                                   // of every arm_command_t (fixed arrays)
   std::array<double, kPublishTimeRing> publish_time_s_{};  // by seq % ring
 
   bool started_ = false;
