@@ -10,7 +10,13 @@
 //       [--rate 2000] [--start-after 3] --seconds S [--seed 1]
 //     publishes bad messages: random bytes, truncated and oversized
 //     messages, a wrong fingerprint, and well-formed states and commands
-//     holding NaN, absurd values, a wrong joint count, or a replayed seq.
+//     holding NaN, absurd values, a wrong joint count, or a replayed seq;
+//   gpmpc-fault-inject forge [--commands] [--states] [--torque 1e9]
+//       --seconds S
+//     an attacker on the bus without the key: answers each state it reads
+//     with a forged command of ±torque (its seq, its session), and/or
+//     sends a forged next state at once, 3 rad off, so that the real one
+//     would come as a duplicate.
 // Each prints its counts at the end (also when stopped by SIGINT or SIGTERM).
 #include <algorithm>
 #include <chrono>
@@ -220,6 +226,72 @@ int run_garbage(const std::string& url, const std::vector<std::string>& channels
   return 0;
 }
 
+struct Forger {
+  static constexpr std::int32_t kForgedFlag = 1 << 30;  // an unlisted bit: how the forger knows its own
+  lcm::LCM* lcm = nullptr;
+  bool commands = false, states = false;
+  double torque_nm = 1e9;
+  std::int64_t last_seq = -1;
+  std::int64_t forged_commands = 0, forged_states = 0, states_read = 0;
+  std::vector<std::uint8_t> buffer = std::vector<std::uint8_t>(1024);
+
+  void on_state(const lcm::ReceiveBuffer* buffer_in, const std::string& channel) {
+    gpmpc::arm_state_t state;
+    if (state.decode(buffer_in->data, 0, static_cast<int>(buffer_in->data_size)) <= 0) return;
+    if (state.seq == last_seq || (state.flags & kForgedFlag) != 0) return;  // a re-send, or its own forgery
+    ++states_read;
+    last_seq = state.seq;
+    if (commands) {
+      gpmpc::arm_command_t c{};
+      c.seq = forged_commands;
+      c.state_seq = state.seq;
+      c.state_utime = state.utime;
+      c.state_session_id = state.session_id;
+      c.session_id = 0x0bad;
+      c.num_joints = state.num_joints;
+      for (int i = 0; i < state.num_joints && i < 8; ++i) c.tau[i] = (i % 2 == 0 ? 1.0 : -1.0) * torque_nm;
+      c.mode = 2;
+      publish("ARM_COMMAND", c);
+      ++forged_commands;
+    }
+    if (states) {
+      gpmpc::arm_state_t f = state;  // the real one's MAC comes along: it no longer fits
+      for (int i = 0; i < f.num_joints && i < 8; ++i) f.q[i] += 3.0;
+      f.seq = state.seq + 1;  // ahead of the real next state, so that it is taken as a duplicate
+      f.utime = state.utime + 10000;
+      f.flags |= kForgedFlag;
+      publish(channel, f);
+      ++forged_states;
+    }
+  }
+
+  template <class Message>
+  void publish(const std::string& channel, const Message& m) {
+    const int size = m.encode(buffer.data(), 0, static_cast<int>(buffer.size()));
+    if (size > 0) lcm->publish(channel, buffer.data(), static_cast<unsigned int>(size));
+  }
+};
+
+int run_forge(const std::string& url, bool commands, bool states, double torque_nm, double seconds) {
+  lcm::LCM lcm(url);
+  if (!lcm.good()) {
+    std::fprintf(stderr, "gpmpc-fault-inject: cannot open LCM at %s\n", url.c_str());
+    return 1;
+  }
+  Forger forger;
+  forger.lcm = &lcm;
+  forger.commands = commands;
+  forger.states = states;
+  forger.torque_nm = torque_nm;
+  lcm.subscribe("ARM_STATE", &Forger::on_state, &forger);
+  const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+  while (Clock::now() < end && g_stop == 0) lcm.handleTimeout(50);
+  std::printf("states_read: %lld\nforged_commands: %lld\nforged_states: %lld\n",
+              static_cast<long long>(forger.states_read), static_cast<long long>(forger.forged_commands),
+              static_cast<long long>(forger.forged_states));
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -255,9 +327,18 @@ int main(int argc, char** argv) {
   garbage->add_option("--seconds", seconds, "burst length")->required()->check(CLI::Range(0.01, 3600.0));
   garbage->add_option("--seed", seed, "random seed")->capture_default_str();
 
+  CLI::App* forge = app.add_subcommand("forge", "forge commands and states from what the bus carries (no key)");
+  bool forge_commands = false, forge_states = false;
+  double torque_nm = 1e9;
+  forge->add_flag("--commands", forge_commands, "answer each state with a forged command");
+  forge->add_flag("--states", forge_states, "send a forged copy of each state, 3 rad off, one seq ahead");
+  forge->add_option("--torque", torque_nm, "forged torque, N m")->capture_default_str();
+  forge->add_option("--seconds", seconds, "run time")->required()->check(CLI::Range(0.1, 3600.0));
+
   CLI11_PARSE(app, argc, argv);
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
   if (relay->parsed()) return run_relay(url, maps, drop, delay, seed, seconds);
+  if (forge->parsed()) return run_forge(url, forge_commands, forge_states, torque_nm, seconds);
   return run_garbage(url, channels, rate_hz, start_after_s, seconds, seed);
 }

@@ -1,0 +1,106 @@
+#!/usr/bin/env bash
+# Attacks on gpmpc-daemon and gpmpc-sim over UDP multicast, inside a
+# private network namespace (tools/lcm-netns), with a generated bus key:
+#   1. lock-step, each against an unattacked run: an attacker that reads
+#      the bus and answers each state with a forged ±1e9 N m command; one
+#      that forges the next state 3 rad off before the real one; a blind
+#      one that sends garbage states and commands at 2 kHz. The forgers get
+#      0 accepted messages and the arm's path is byte-identical;
+#   2. a second daemon on a leased arm gets no lease, says so, and sends
+#      no command; the first keeps the arm.
+# Every process runs under `timeout`; the script kills what it started.
+# Usage: attacks_over_lcm.sh GPMPC_SIM GPMPC_DAEMON GPMPC_FAULT_INJECT GPMPC_KEYGEN
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/../support/lcm_process_test.sh"
+sim="$1"
+daemon="$2"
+inject="$3"
+keygen="$4"
+key="$work_dir/bus.key"
+"$keygen" "$key" 2> "$work_dir/keygen.log" || fail "gpmpc-keygen: $(cat "$work_dir/keygen.log")"
+stop() {  # pid: SIGINT, then wait for it; returns its exit status
+  kill -INT "$1" 2>/dev/null || true
+  local status=0
+  wait "$1" 2>/dev/null || status=$?
+  return "$status"
+}
+json_value() { python3 -c "import json, sys; s = json.load(open(sys.argv[1])); print($2)" "$1"; }
+
+# --- 1. lock-step runs, attacked and not ------------------------------------
+run_lockstep() {  # $1: tag, then the attacker's arguments (none: no attacker)
+  local tag="$1" attacker_pid=""
+  shift
+  if [ $# -gt 0 ]; then
+    timeout 120 "$inject" --lcm-url "$url" "$@" > "$work_dir/$tag.attacker" 2>&1 &
+    attacker_pid=$!
+    pids+=("$attacker_pid")
+  fi
+  timeout 120 "$daemon" --lockstep --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/$tag.stats.json" \
+    > "$work_dir/$tag.daemon" 2>&1 &
+  local daemon_pid=$!
+  pids+=("$daemon_pid")
+  timeout 120 "$sim" --mode lockstep --lcm-url "$url" --key-file "$key" --duration 2.0 --max-wait 60 \
+    --log-csv "$work_dir/$tag.csv" > "$work_dir/$tag.summary" 2> "$work_dir/$tag.log" ||
+    fail "$tag: gpmpc-sim exited with $? ($(tail -3 "$work_dir/$tag.log"))"
+  stop "$daemon_pid" || fail "$tag: gpmpc-daemon exited with $? ($(tail -3 "$work_dir/$tag.daemon"))"
+  [ -z "$attacker_pid" ] || stop "$attacker_pid" || true
+  [ "$(summary_value "$work_dir/$tag.summary" commands_accepted)" = 200 ] ||
+    fail "$tag: commands_accepted is not 200"
+  cmp -s "$work_dir/baseline.csv" "$work_dir/$tag.csv" || fail "$tag: the arm's path differs from the unattacked run"
+}
+run_lockstep baseline
+grep -q "messages authenticated with the key" "$work_dir/baseline.log" || fail "the sim did not use the key"
+[ "$(json_value "$work_dir/baseline.stats.json" 's["authenticated"]')" = True ] || fail "the daemon did not use the key"
+
+run_lockstep forged-commands forge --commands --torque 1e9 --seconds 100
+forged="$(summary_value "$work_dir/forged-commands.attacker" forged_commands)"
+[ "$forged" -ge 100 ] || fail "forged-commands: the attacker answered only $forged states"
+ignored="$(summary_value "$work_dir/forged-commands.summary" ignored_unauthenticated)"
+# The answer to the last state may come after the sim has stopped.
+[ "$((ignored + 1))" -ge "$forged" ] || fail "forged-commands: $forged forged, only $ignored ignored as unauthenticated"
+[ "$(summary_value "$work_dir/forged-commands.summary" lease_grants)" = 1 ] || fail "forged-commands: lease changed hands"
+echo "ok forged commands (bus-reading, ±1e9 N m): $forged sent, 0 accepted, path identical"
+
+run_lockstep forged-states forge --states --seconds 100
+forged="$(summary_value "$work_dir/forged-states.attacker" forged_states)"
+rejected="$(json_value "$work_dir/forged-states.stats.json" 's["states_rejected"]["unauthenticated"]')"
+[ "$forged" -ge 100 ] || fail "forged-states: the attacker forged only $forged states"
+[ "$((rejected + 1))" -ge "$forged" ] || fail "forged-states: $forged forged, only $rejected rejected as unauthenticated"
+[ "$(json_value "$work_dir/forged-states.stats.json" 's["watchdog_trips"]')" = 0 ] || fail "forged-states: a hold"
+echo "ok forged states (3 rad off, ahead of the real ones): $forged sent, 0 accepted, path identical"
+
+run_lockstep blind garbage --channel ARM_STATE --channel ARM_COMMAND --rate 2000 --seconds 100
+sent="$(summary_value "$work_dir/blind.attacker" published_ARM_COMMAND || true)"
+ignored="$(summary_value "$work_dir/blind.summary" ignored_unauthenticated)"
+rejected="$(json_value "$work_dir/blind.stats.json" 's["states_rejected"]["unauthenticated"]')"
+[ "$ignored" -gt 0 ] && [ "$rejected" -gt 0 ] || fail "blind: nothing reached the sim ($ignored) or the daemon ($rejected)"
+[ "$(json_value "$work_dir/blind.stats.json" 's["watchdog_trips"]')" = 0 ] || fail "blind: a hold"
+echo "ok blind garbage at 2 kHz per channel: $ignored commands and $rejected states dropped, path identical"
+
+# --- 2. a second daemon on a leased arm -------------------------------------
+timeout 120 "$sim" --mode realtime --lcm-url "$url" --key-file "$key" --duration 30 \
+  > "$work_dir/lease.summary" 2> "$work_dir/lease.log" &
+sim_pid=$!
+pids+=("$sim_pid")
+timeout 120 "$daemon" --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/first.stats.json" \
+  > "$work_dir/first.daemon" 2>&1 &
+first_pid=$!
+pids+=("$first_pid")
+wait_for_line "$work_dir/first.daemon" "running skill at" 60 || fail "lease: the first daemon never ran the skill"
+timeout 120 "$daemon" --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/second.stats.json" \
+  > "$work_dir/second.daemon" 2>&1 &
+second_pid=$!
+pids+=("$second_pid")
+wait_for_line "$work_dir/second.daemon" "leased to controller session" 60 ||
+  fail "lease: the second daemon did not report the lease ($(tail -3 "$work_dir/second.daemon"))"
+sleep 1
+stop "$second_pid" || fail "lease: the second daemon exited with $?"
+stop "$first_pid" || fail "lease: the first daemon exited with $?"
+stop "$sim_pid" || fail "lease: gpmpc-sim exited with $?"
+s2="$work_dir/second.stats.json"
+[ "$(json_value "$s2" 's["commands"]')" = 0 ] || fail "lease: the second daemon sent commands"
+[ "$(json_value "$s2" 's["no_lease_steps"] > 50')" = True ] || fail "lease: the second daemon's no-lease steps"
+[ "$(json_value "$work_dir/first.stats.json" 's["watchdog_trips"]')" = 0 ] || fail "lease: the first daemon held"
+[ "$(summary_value "$work_dir/lease.summary" lease_grants)" = 1 ] || fail "lease: the lease changed hands"
+[ "$(summary_value "$work_dir/lease.summary" lease_releases)" = 1 ] || fail "lease: the first daemon did not release it"
+echo "ok second daemon: no lease, $(json_value "$s2" 's["no_lease_steps"]') steps without commanding; the first kept the arm"
