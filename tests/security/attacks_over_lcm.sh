@@ -7,7 +7,10 @@
 #      one that sends garbage states and commands at 2 kHz. The forgers get
 #      0 accepted messages and the arm's path is byte-identical;
 #   2. a second daemon on a leased arm gets no lease, says so, and sends
-#      no command; the first keeps the arm.
+#      no command; the first keeps the arm;
+#   3. in real time, a flood of 10 000 garbage states a second for the
+#      whole skill: at least 99 % of the real states are answered, the
+#      skill reaches its end, and the arm never holds.
 # Every process runs under `timeout`; the script kills what it started.
 # Usage: attacks_over_lcm.sh GPMPC_SIM GPMPC_DAEMON GPMPC_FAULT_INJECT GPMPC_KEYGEN
 set -euo pipefail
@@ -104,3 +107,30 @@ s2="$work_dir/second.stats.json"
 [ "$(summary_value "$work_dir/lease.summary" lease_grants)" = 1 ] || fail "lease: the lease changed hands"
 [ "$(summary_value "$work_dir/lease.summary" lease_releases)" = 1 ] || fail "lease: the first daemon did not release it"
 echo "ok second daemon: no lease, $(json_value "$s2" 's["no_lease_steps"]') steps without commanding; the first kept the arm"
+
+# --- 3. a flood of garbage states in real time ------------------------------
+timeout 120 "$daemon" --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/flood.stats.json" \
+  > "$work_dir/flood.daemon" 2>&1 &
+daemon_pid=$!
+pids+=("$daemon_pid")
+wait_for_line "$work_dir/flood.daemon" "controller session" 60 || fail "flood: the daemon did not start"
+timeout 120 "$inject" --lcm-url "$url" garbage --channel ARM_STATE --rate 10000 --seconds 30 \
+  > "$work_dir/flood.attacker" 2>&1 &
+flood_pid=$!
+pids+=("$flood_pid")
+# The skill (8 s) and a little more, all of it under the flood.
+timeout 120 "$sim" --mode realtime --lcm-url "$url" --key-file "$key" --duration 8.3 \
+  > "$work_dir/flood.summary" 2> "$work_dir/flood.log" || fail "flood: gpmpc-sim exited with $?"
+stop "$flood_pid" || true
+stop "$daemon_pid" || fail "flood: gpmpc-daemon exited with $?"
+published="$(summary_value "$work_dir/flood.summary" states_published)"
+accepted="$(summary_value "$work_dir/flood.summary" commands_accepted)"
+garbage="$(summary_value "$work_dir/flood.attacker" published_ARM_STATE)"
+f="$work_dir/flood.stats.json"
+dropped="$(json_value "$f" 's["states_rejected"]["unauthenticated"]')"
+[ "$(python3 -c "print($accepted >= 0.99 * $published)")" = True ] ||
+  fail "flood: only $accepted of $published states answered"
+[ "$(json_value "$f" 's["skill_time_s"] >= 8.0')" = True ] || fail "flood: the skill did not reach its end"
+[ "$(json_value "$f" 's["watchdog_trips"]')" = 0 ] || fail "flood: the daemon held the arm"
+[ "$(summary_value "$work_dir/flood.summary" hold_engagements)" = 1 ] || fail "flood: the sim held the arm"
+echo "ok flood of $garbage garbage states (10 kHz): $accepted of $published real states answered, $dropped dropped unread, no hold"

@@ -19,7 +19,7 @@ gpmpc_set_warnings(gpmpc-bench-step)
 # The real system's timing: gpmpc-sim and gpmpc-daemon in real time inside
 # tools/lcm-netns, observed over LCM (wake-up lateness, compute, latency).
 add_executable(gpmpc-bench-loop bench_loop.cpp)
-target_link_libraries(gpmpc-bench-loop PRIVATE gpmpc::lcmtypes CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(gpmpc-bench-loop PRIVATE gpmpc::lcmtypes gpmpc::setup CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(gpmpc-bench-loop PRIVATE GPMPC_LCM_NETNS="${PROJECT_SOURCE_DIR}/tools/lcm-netns")
 gpmpc_set_warnings(gpmpc-bench-loop)
 gpmpc_lcm_subscriber(gpmpc-bench-loop)

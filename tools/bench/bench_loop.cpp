@@ -26,6 +26,11 @@
 //                                publish each command acted
 //   daemon_first_step            the first controller step (after the
 //                                daemon's warm-up) against the median step
+//   authentication_cost_us       the MAC of each message type, signed and
+//                                verified here (p50, p99, max over 20 000
+//                                each): what the bus key adds per message.
+//                                Both processes run with a fresh key unless
+//                                --no-key (then "authenticated": false)
 // and the daemon's and the simulator's counters (deadline misses, late
 // commands, holds).
 //
@@ -55,7 +60,13 @@
 #include <lcm/lcm-cpp.hpp>
 #include <nlohmann/json.hpp>
 
+#include <gpmpc/arm_command_t.hpp>
+#include <gpmpc/arm_state_t.hpp>
+#include <gpmpc/controller_status_t.hpp>
+
+#include "gpmpc/lcm/message_auth.hpp"
 #include "gpmpc/lcm/protocol.hpp"
+#include "gpmpc/setup/message_key.hpp"
 #include <gpmpc/arm_command_t.hpp>
 
 namespace {
@@ -271,12 +282,48 @@ struct Settings {
   bool lcm_receive = false;
   bool keep_work = false;
   bool cyclictest = true;
+  bool key = true;  // both processes authenticate with a fresh bus key
   int priority = 80;
   int cyclictest_interval_us = 10000;  // the skills' 10 ms period
   // Both processes (and cyclictest) on one CPU: a state and its answer then
   // wake threads without an inter-processor interrupt.
   int cpu = 1;
 };
+
+// Signing and verifying one encoded message of each type, µs per call.
+template <class Message>
+nlohmann::json mac_cost(const gpmpc::protocol::MessageAuthenticator& auth) {
+  constexpr int kRuns = 20000;
+  const Message message{};
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(message.getEncodedSize()));
+  const int size = message.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+  std::vector<double> sign_us, verify_us;
+  sign_us.reserve(kRuns);
+  verify_us.reserve(kRuns);
+  bool verified = true;
+  for (int k = 0; k < kRuns; ++k) {
+    bytes[16] = static_cast<std::uint8_t>(k);  // a different message each time
+    const std::int64_t t0 = monotonic_ns();
+    auth.sign(bytes.data(), size);
+    const std::int64_t t1 = monotonic_ns();
+    verified = auth.verify(bytes.data(), size) && verified;
+    const std::int64_t t2 = monotonic_ns();
+    sign_us.push_back(static_cast<double>(t1 - t0) * 1e-3);
+    verify_us.push_back(static_cast<double>(t2 - t1) * 1e-3);
+  }
+  if (!verified) throw std::runtime_error("a signed message did not verify");
+  return {{"bytes", size}, {"sign", distribution(sign_us)}, {"verify", distribution(verify_us)}};
+}
+
+nlohmann::json authentication_cost() {
+  const gpmpc::protocol::MessageAuthenticator auth(gpmpc::protocol::new_message_key());
+  return {{"arm_state_t", mac_cost<gpmpc::arm_state_t>(auth)},
+          {"arm_command_t", mac_cost<gpmpc::arm_command_t>(auth)},
+          {"controller_status_t", mac_cost<gpmpc::controller_status_t>(auth)},
+          {"note",
+           "per state answered: the daemon verifies the state and signs the command and the status, the simulator "
+           "signs the state and verifies the command"}};
+}
 
 // The per-state figures from both processes' timing files, for the states
 // published within [from_ns, to_ns].
@@ -407,6 +454,11 @@ int run(const Settings& s) {
                                           "--timing-csv",  daemon_timing.string()};
   for (auto* args : {&sim_args, &daemon_args})
     args->insert(args->begin() + 1, configuration.begin(), configuration.end());
+  if (s.key) {
+    const fs::path key = work / "bus.key";
+    gpmpc::setup::write_new_message_key(key.string());
+    for (auto* args : {&sim_args, &daemon_args}) args->insert(args->end(), {"--key-file", key.string()});
+  }
   if (s.realtime) {
     // The simulator one below the daemon, as run-over-lcm runs them: the
     // daemon's threads, woken by a state, need not wait for the
@@ -518,6 +570,8 @@ int run(const Settings& s) {
   for (auto it = sim_summary.begin(); it != sim_summary.end(); ++it)
     if (it.key() != "mode" && it.key() != "stopped_by") sim_part[it.key()] = it.value();
   result["sim"] = sim_part;
+  result["authenticated"] = s.key;
+  result["authentication_cost_us"] = authentication_cost();
   result["damon_monitors_running"] = running_damon_monitors();
   if (!result["damon_monitors_running"].empty())
     std::fprintf(stderr,
@@ -590,6 +644,7 @@ int main(int argc, char** argv) {
   app.add_flag("--keep", s.keep_work,
                "keep the work folder (both processes' per-state timing CSVs, their logs, cyclictest's histogram)");
   app.add_flag("!--no-cyclictest", s.cyclictest, "do not run cyclictest beside the loop");
+  app.add_flag("!--no-key", s.key, "run both processes without a bus key (a trusted bus), to compare");
   app.add_option("--cpu", s.cpu, "the CPU of the simulator, the daemon and cyclictest; -1: not pinned")
       ->check(CLI::Range(-1, 1023))
       ->capture_default_str();
