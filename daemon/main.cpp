@@ -38,6 +38,11 @@ using namespace gpmpc::daemon;
 using namespace gpmpc::setup;
 using gpmpc::core::LatencyHistogram;
 
+// --exit-after: how long beyond it the skill clock may stand still before
+// the daemon gives up, s (a start-up or a sender's restart takes seconds).
+constexpr double kStallGraceS = 10.0;
+constexpr int kExitStalled = 3;
+
 struct Options {
   std::string config_file;
   std::string builtin = kDefaultBuiltinConfig;
@@ -161,6 +166,7 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
       {"repetitions", c.repetitions},
       {"watchdog_trips", c.watchdog_trips},
       {"sessions", c.sessions},
+      {"envelope_hold_steps", c.envelope_hold_steps},
       {"no_lease_steps", c.no_lease_steps},
       {"states_leased_elsewhere", c.states_leased_elsewhere},
       {"lease_released", c.lease_releases > 0},
@@ -263,14 +269,22 @@ int run(const Options& o) {
   LatencyHistogram wake_lateness;
   RunLimits limits;
   limits.exit_after_s = o.exit_after_s;
-  if (o.clocked)
-    run_clocked(loop, port, clock, limits, wake_lateness);
-  else
-    run_state_triggered(loop, port, clock, limits, wake_lateness);
+  // A run meant to end (--exit-after) ends even when the arm never lets
+  // the skill finish (held outside the envelope, no lease, gone).
+  if (o.exit_after_s >= 0.0) limits.stall_ns = static_cast<std::int64_t>((o.exit_after_s + kStallGraceS) * 1e9);
+  const StopReason stopped = o.clocked ? run_clocked(loop, port, clock, limits, wake_lateness)
+                                       : run_state_triggered(loop, port, clock, limits, wake_lateness);
 
   loop.release_lease();
   writer.stop();
-  spdlog::info("gpmpc-daemon: stopping ({})", stop_signal() != 0 ? stop_signal_name() : "--exit-after");
+  if (stopped == StopReason::kStalled)
+    spdlog::error(
+        "gpmpc-daemon: the skill clock has not moved for {:.1f} s (mode: {}): giving up, the skill did not "
+        "finish",
+        o.exit_after_s + kStallGraceS, to_string(loop.mode()));
+  else
+    spdlog::info("gpmpc-daemon: stopping ({})",
+                 stopped == StopReason::kSignal ? stop_signal_name() : to_string(stopped));
   log_summary(loop, ring, port);
   if (wake_lateness.count() > 0)
     spdlog::info("wake-up lateness over {} {}: p50 {:.0f} us, p99 {:.0f} us, max {:.1f} us", wake_lateness.count(),
@@ -279,7 +293,7 @@ int run(const Options& o) {
   if (!o.stats_json.empty())
     write_stats_json(o.stats_json, loop, wake_lateness, ring, loop_options, timing.dropped(), port);
   if (!o.timing_csv.empty()) write_timing_csv(o.timing_csv, timing);
-  return 0;
+  return stopped == StopReason::kStalled ? kExitStalled : 0;
 }
 
 }  // namespace

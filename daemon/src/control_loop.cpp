@@ -95,6 +95,10 @@ ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core
   limits.max_abs_velocity_radps = run_.max_abs_velocity_radps;
   limits.max_time_jump_s = run_.max_time_jump_s;
   limits.period_s = period_s_;
+  for (std::size_t j = 0; j < run_.continuous_joints.size() && j < limits.continuous.size(); ++j) {
+    limits.continuous[j] = run_.continuous_joints[j];
+    limits.wrap_centre_rad[j] = j < spec.q0_rad.size() ? spec.q0_rad[j] : 0.0;
+  }
   validator_ = StateValidator(limits, options_.authenticator);
 
   tau_.setZero(nq_);
@@ -160,6 +164,12 @@ void ControlLoop::on_state_message(const void* data, int size, std::int64_t kern
       }
       if (leased_elsewhere_) log(LogEvent::kLeaseFree, lease_holder_, decoded.seq, 0.0);
       leased_elsewhere_ = false;
+      if (outside_pending_) {
+        // Back inside, but the state before this one was not: one hold, as
+        // for any bad state, then the skill.
+        outside_pending_ = false;
+        bad_state_pending_ = true;
+      }
       if (new_state_) ++counters_.superseded_states;  // the newest wins
       accepted_slot_ = 1 - accepted_slot_;
       state_receive_ns_ = now;
@@ -184,7 +194,14 @@ void ControlLoop::on_state_message(const void* data, int size, std::int64_t kern
       break;
     case StateVerdict::kRejected: {
       const RejectCause cause = validator_.last_cause();
-      if (is_content_rejection(cause)) bad_state_pending_ = true;
+      if (cause == RejectCause::kOutOfEnvelope) {
+        // The arm's own state, however implausible: answered with damping.
+        outside_pending_ = true;
+        outside_ = {decoded.seq, decoded.utime, decoded.session_id};
+        for (int j = 0; j < kMessageJoints; ++j) outside_qd_[static_cast<std::size_t>(j)] = decoded.qd[j];
+      } else if (is_content_rejection(cause)) {
+        bad_state_pending_ = true;
+      }
       // The first few of each cause, then one in a thousand: a flood must
       // not become a flood of log lines.
       const std::int64_t count = validator_.rejected(cause);
@@ -219,6 +236,7 @@ std::int64_t ControlLoop::next_watchdog_ns() const noexcept {
 }
 
 WatchdogCause ControlLoop::watchdog(std::int64_t now_ns) const noexcept {
+  if (outside_pending_) return WatchdogCause::kOutOfEnvelope;
   if (!have_state_) return WatchdogCause::kNoState;
   if (now_ns - state_receive_ns_ >= timeout_ns_) return WatchdogCause::kStale;
   if (bad_state_pending_) return WatchdogCause::kBadState;
@@ -264,12 +282,15 @@ void ControlLoop::run_controller() noexcept {
   }
 }
 
-void ControlLoop::publish_command(std::int64_t now_ns, std::int32_t extra_flags) noexcept {
+void ControlLoop::publish_command(std::int64_t now_ns, std::int32_t extra_flags,
+                                  const AnsweredState* answered) noexcept {
   cycle_.stepped_ns = clock_.now_ns();
+  const AnsweredState own{state().seq, state().utime, state().session_id};
+  const AnsweredState& answer = answered != nullptr ? *answered : own;
   command_.utime = now_ns / 1000;
   command_.seq = counters_.commands;
-  command_.state_seq = state().seq;
-  command_.state_utime = state().utime;
+  command_.state_seq = answer.seq;
+  command_.state_utime = answer.utime;
   command_.num_joints = static_cast<std::int8_t>(nq_);
   for (int j = 0; j < kMessageJoints; ++j) command_.tau[j] = j < nq_ ? tau_(j) : 0.0;
   command_.mode = static_cast<std::int32_t>(mode_);
@@ -283,7 +304,7 @@ void ControlLoop::publish_command(std::int64_t now_ns, std::int32_t extra_flags)
   if (torque_clipped_) flags |= arm_command_t::FLAG_TORQUE_CLIPPED;
   command_.flags = flags | extra_flags;
   command_.session_id = session_id_;
-  command_.state_session_id = state().session_id;
+  command_.state_session_id = answer.session_id;
   command_size_ = command_.encode(command_buffer_.data(), 0, static_cast<int>(command_buffer_.size()));
   if (command_size_ > 0) options_.authenticator.sign(command_buffer_.data(), command_size_);
   cycle_.encoded_ns = clock_.now_ns();
@@ -310,6 +331,7 @@ void ControlLoop::fill_status(std::int64_t now_ns, double compute_us, bool comma
   if (watchdog_cause_ == WatchdogCause::kNoState || watchdog_cause_ == WatchdogCause::kStale)
     flags |= controller_status_t::FLAG_STATE_TIMEOUT;
   if (options_.realtime) flags |= controller_status_t::FLAG_REALTIME;
+  if (watchdog_cause_ == WatchdogCause::kOutOfEnvelope) flags |= controller_status_t::FLAG_OUT_OF_ENVELOPE;
   s.flags = flags;
   s.step_count = counters_.steps;
   s.step_time_us = compute_us;
@@ -348,6 +370,30 @@ void ControlLoop::safe_hold_step(WatchdogCause cause, std::int64_t start_ns) noe
   hold_torque();
   publish_command(start_ns);
   ++counters_.hold_steps;
+  clock_running_ = false;
+}
+
+// The newest state is outside the envelope: its q cannot be trusted, so
+// no model is evaluated on it; damping its velocity, answering it, is the
+// one command that helps whatever the pose.
+void ControlLoop::envelope_hold_step(std::int64_t start_ns) noexcept {
+  if (mode_ != DaemonMode::kSafeHold || watchdog_cause_ != WatchdogCause::kOutOfEnvelope) {
+    if (mode_ != DaemonMode::kSafeHold) ++counters_.watchdog_trips;
+    log(LogEvent::kWatchdogTrip, static_cast<std::int64_t>(WatchdogCause::kOutOfEnvelope), outside_.seq, 0.0);
+  }
+  watchdog_cause_ = WatchdogCause::kOutOfEnvelope;
+  set_mode(DaemonMode::kSafeHold, start_ns);
+  outside_pending_ = false;
+  new_state_ = false;
+  torque_clipped_ = false;
+  for (int j = 0; j < nq_; ++j) {
+    const double damping = -run_.hold_damping_nms * outside_qd_[static_cast<std::size_t>(j)];
+    tau_(j) = std::clamp(damping, tau_min_(j), tau_max_(j));
+    if (tau_(j) != damping) torque_clipped_ = true;
+  }
+  publish_command(start_ns, 0, &outside_);
+  ++counters_.hold_steps;
+  ++counters_.envelope_hold_steps;
   clock_running_ = false;
 }
 
@@ -459,6 +505,9 @@ void ControlLoop::step() noexcept {
     set_mode(DaemonMode::kNoLease, start_ns);
     ++counters_.no_lease_steps;
     bad_state_pending_ = false;
+  } else if (cause == WatchdogCause::kOutOfEnvelope) {
+    envelope_hold_step(start_ns);
+    commanded = true;
   } else if (cause == WatchdogCause::kNoState) {
     watchdog_cause_ = cause;
     set_mode(DaemonMode::kWaitingForState, start_ns);

@@ -15,6 +15,7 @@ const char* to_string(WatchdogCause cause) noexcept {
     case WatchdogCause::kNoState: return "no state yet";
     case WatchdogCause::kStale: return "state stale";
     case WatchdogCause::kBadState: return "bad state";
+    case WatchdogCause::kOutOfEnvelope: return "state outside the plausibility envelope (model-free damping)";
   }
   return "unknown";
 }

@@ -14,19 +14,35 @@ namespace {
 class StopCheck {
  public:
   StopCheck(const ControlLoop& loop, const MonotonicClock& clock, const RunLimits& limits) noexcept
-      : loop_(loop), clock_(clock), limits_(limits), start_ns_(clock.now_ns()) {}
+      : loop_(loop), clock_(clock), limits_(limits), start_ns_(clock.now_ns()), skill_moved_ns_(start_ns_) {}
 
-  bool operator()() const noexcept {
-    if (setup::stop_signal() != 0) return true;
-    if (limits_.exit_after_s >= 0.0 && loop_.skill_time_s() >= loop_.duration_s() + limits_.exit_after_s) return true;
-    return limits_.max_wall_ns >= 0 && clock_.now_ns() - start_ns_ >= limits_.max_wall_ns;
+  bool operator()() noexcept {
+    if (setup::stop_signal() != 0) return stop(StopReason::kSignal);
+    if (limits_.exit_after_s >= 0.0 && loop_.skill_time_s() >= loop_.duration_s() + limits_.exit_after_s)
+      return stop(StopReason::kExitAfter);
+    const std::int64_t now = clock_.now_ns();
+    if (limits_.max_wall_ns >= 0 && now - start_ns_ >= limits_.max_wall_ns) return stop(StopReason::kWallLimit);
+    if (loop_.skill_time_s() != last_skill_time_s_) {
+      last_skill_time_s_ = loop_.skill_time_s();
+      skill_moved_ns_ = now;
+    }
+    return limits_.stall_ns >= 0 && now - skill_moved_ns_ >= limits_.stall_ns && stop(StopReason::kStalled);
   }
+  StopReason reason() const noexcept { return reason_; }
 
  private:
+  bool stop(StopReason reason) noexcept {
+    reason_ = reason;
+    return true;
+  }
+
   const ControlLoop& loop_;
   const MonotonicClock& clock_;
   RunLimits limits_;
   std::int64_t start_ns_;
+  std::int64_t skill_moved_ns_;  // when the skill clock last moved (or the start)
+  double last_skill_time_s_ = 0.0;
+  StopReason reason_ = StopReason::kSignal;
 };
 
 // How long the state trigger waits after a command before it publishes the
@@ -37,9 +53,19 @@ timespec duration_timespec(std::int64_t ns) noexcept { return timespec_of_ns(std
 
 }  // namespace
 
-void run_state_triggered(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock, const RunLimits& limits,
-                         core::LatencyHistogram& wake_lateness) {
-  const StopCheck should_stop(loop, clock, limits);
+const char* to_string(StopReason reason) noexcept {
+  switch (reason) {
+    case StopReason::kSignal: return "signal";
+    case StopReason::kExitAfter: return "--exit-after";
+    case StopReason::kWallLimit: return "wall-time limit";
+    case StopReason::kStalled: return "skill clock stalled";
+  }
+  return "unknown";
+}
+
+StopReason run_state_triggered(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock, const RunLimits& limits,
+                               core::LatencyHistogram& wake_lateness) {
+  StopCheck should_stop(loop, clock, limits);
   pollfd fd{};
   fd.fd = port.file_descriptor();
   fd.events = POLLIN;
@@ -69,11 +95,12 @@ void run_state_triggered(ControlLoop& loop, LcmPort& port, const MonotonicClock&
       loop.publish_deferred_status();
     }
   }
+  return should_stop.reason();
 }
 
-void run_clocked(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock, const RunLimits& limits,
-                 core::LatencyHistogram& wake_lateness) {
-  const StopCheck should_stop(loop, clock, limits);
+StopReason run_clocked(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock, const RunLimits& limits,
+                       core::LatencyHistogram& wake_lateness) {
+  StopCheck should_stop(loop, clock, limits);
   ReleaseSchedule schedule(loop.period_ns(), clock.now_ns() + loop.period_ns());
   while (!should_stop()) {
     if (!sleep_until_ns(schedule.next_release_ns())) continue;  // a signal: check it
@@ -82,6 +109,7 @@ void run_clocked(ControlLoop& loop, LcmPort& port, const MonotonicClock& clock, 
     loop.step();
     loop.add_missed_release_points(schedule.advance(clock.now_ns()));
   }
+  return should_stop.reason();
 }
 
 }  // namespace gpmpc::daemon

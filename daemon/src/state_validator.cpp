@@ -8,7 +8,7 @@ namespace gpmpc::daemon {
 
 const char* to_string(RejectCause cause) noexcept {
   switch (cause) {
-    case RejectCause::kNonFinite: return "non-finite or absurd values";
+    case RejectCause::kNonFinite: return "non-finite values";
     case RejectCause::kJointCount: return "wrong joint count";
     case RejectCause::kSeqStale: return "stale seq";
     case RejectCause::kSeqDuplicate: return "duplicate seq";
@@ -17,6 +17,7 @@ const char* to_string(RejectCause cause) noexcept {
     case RejectCause::kDecodeFailure: return "decode failure";
     case RejectCause::kUnauthenticated: return "unauthenticated";
     case RejectCause::kOtherSession: return "another arm session";
+    case RejectCause::kOutOfEnvelope: return "outside the plausibility envelope";
   }
   return "unknown";
 }
@@ -32,8 +33,18 @@ const char* key_of(RejectCause cause) noexcept {
     case RejectCause::kDecodeFailure: return "decode_failure";
     case RejectCause::kUnauthenticated: return "unauthenticated";
     case RejectCause::kOtherSession: return "other_session";
+    case RejectCause::kOutOfEnvelope: return "out_of_envelope";
   }
   return "unknown";
+}
+
+double wrap_angle(double angle_rad, double centre_rad) noexcept {
+  constexpr double kPi = 3.141592653589793238462643383279502884;
+  constexpr double kTurn = 2.0 * kPi;
+  // remainder() is exact; its result lies in [−π, π], and −π goes to +π.
+  double offset = std::remainder(angle_rad - centre_rad, kTurn);
+  if (offset <= -kPi) offset += kTurn;
+  return centre_rad + offset;
 }
 
 StateValidator::StateValidator(const StateLimits& limits, const protocol::MessageAuthenticator& authenticator)
@@ -53,12 +64,15 @@ StateVerdict StateValidator::check(const void* data, int size, arm_state_t& stat
   if (data == nullptr || size <= 0 || size > kMaxPayloadBytes) return reject(RejectCause::kDecodeFailure);
   if (state.decode(data, 0, size) != size) return reject(RejectCause::kDecodeFailure);
 
-  for (int j = 0; j < 8; ++j) {
-    const double q = state.q[j], qd = state.qd[j], tau = state.tau_measured[j];
-    if (!std::isfinite(q) || !std::isfinite(qd) || !std::isfinite(tau)) return reject(RejectCause::kNonFinite);
-    if (std::fabs(q) > limits_.max_abs_position_rad || std::fabs(qd) > limits_.max_abs_velocity_radps)
+  for (int j = 0; j < 8; ++j)
+    if (!std::isfinite(state.q[j]) || !std::isfinite(state.qd[j]) || !std::isfinite(state.tau_measured[j]))
       return reject(RejectCause::kNonFinite);
-  }
+  for (int j = 0; j < 8; ++j)
+    if (limits_.continuous[static_cast<std::size_t>(j)])
+      state.q[j] = wrap_angle(state.q[j], limits_.wrap_centre_rad[static_cast<std::size_t>(j)]);
+  for (int j = 0; j < 8; ++j)
+    if (std::fabs(state.q[j]) > limits_.max_abs_position_rad || std::fabs(state.qd[j]) > limits_.max_abs_velocity_radps)
+      return reject(RejectCause::kOutOfEnvelope);
   if (state.num_joints != limits_.num_joints) return reject(RejectCause::kJointCount);
 
   if (has_accepted_) {

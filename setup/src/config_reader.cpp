@@ -585,7 +585,7 @@ double capped_timeout_s(TableReader& t, const char* key, double v) {
   return s;
 }
 
-void read_run(TableReader& t, RunConfig& run, double period_s) {
+void read_run(TableReader& t, RunConfig& run, double period_s, int num_joints) {
   auto text = [&](const char* key, std::string& field, const char* expected) {
     if (auto v = t.string(key, expected)) {
       if (v->empty()) Check{t, key}.fail(std::string("expected ") + expected + ", got an empty string");
@@ -618,6 +618,7 @@ void read_run(TableReader& t, RunConfig& run, double period_s) {
   if (auto v = t.number("max_abs_velocity_radps", "rad/s"))
     run.max_abs_velocity_radps = Check{t, "max_abs_velocity_radps"}.positive_finite(*v, "rad/s");
   if (auto v = t.number("max_time_jump_s", "s")) run.max_time_jump_s = capped_timeout_s(t, "max_time_jump_s", *v);
+  if (auto v = t.booleans("continuous_joints", num_joints)) run.continuous_joints = *v;
   text("key_file", run.key_file, "the bus key's file (gpmpc-keygen writes one)");
   if (!run.key_file.empty()) {
     std::filesystem::path path(run.key_file);
@@ -645,7 +646,8 @@ SystemConfig read_document(const toml::table& root, const std::string& file) {
   if (!skill) top.fail_missing("skill", "a table [skill] with base = \"planar-joint\"");
   read_skill(*skill, config, demonstrations ? &*demonstrations : nullptr);
 
-  if (auto run = top.table("run")) read_run(*run, config.run, config.skill.period_s);
+  if (auto run = top.table("run"))
+    read_run(*run, config.run, config.skill.period_s, static_cast<int>(config.skill.q0_rad.size()));
   top.finish();
 
   try {

@@ -222,6 +222,11 @@ std::string to_toml(const SystemConfig& config) {
   number("max_abs_position_rad", r.max_abs_position_rad);
   number("max_abs_velocity_radps", r.max_abs_velocity_radps);
   number("max_time_jump_s", r.max_time_jump_s);
+  if (std::find(r.continuous_joints.begin(), r.continuous_joints.end(), true) != r.continuous_joints.end()) {
+    std::string list;
+    for (const bool c : r.continuous_joints) list += (list.empty() ? "" : ", ") + boolean(c);
+    line("continuous_joints", "[" + list + "]");
+  }
   if (!r.resolved_key_file.empty()) line("key_file", quote(r.resolved_key_file));  // where, never what
   return out.str();
 }

@@ -320,7 +320,7 @@ TEST_CASE("each rejection cause is counted under its index", "[daemon]") {
     f.loop->on_state_message(nullptr, 0);
     CHECK(rejected()[C::REJECT_DECODE_FAILURE] == 4);
   }
-  SECTION("non-finite and absurd values") {
+  SECTION("non-finite and out-of-envelope values") {
     f.feed(planar_state(11, 110'000, std::nan("")));
     f.feed(planar_state(11, 110'000, 1.0, std::numeric_limits<double>::infinity()));
     auto s = planar_state(11, 110'000);
@@ -334,7 +334,11 @@ TEST_CASE("each rejection cause is counted under its index", "[daemon]") {
     s = planar_state(11, 110'000, std::nan(""));
     s.num_joints = 4;
     f.feed(s);
-    CHECK(rejected()[C::REJECT_NON_FINITE] == 6);
+    s = planar_state(11, 110'000, 1e6);
+    s.num_joints = 4;
+    f.feed(s);
+    CHECK(rejected()[C::REJECT_NON_FINITE] == 4);
+    CHECK(rejected()[C::REJECT_OUT_OF_ENVELOPE] == 3);
     CHECK(rejected()[C::REJECT_JOINT_COUNT] == 0);
   }
   SECTION("joint count") {
@@ -1140,4 +1144,101 @@ TEST_CASE("lease: a state naming another controller stops this loop commanding, 
     CHECK(f.loop->counters().commands == commands);  // not a command the arm applies
     CHECK(f.loop->counters().lease_releases == 1);
   }
+}
+
+TEST_CASE("out of envelope: the newest state itself is answered with model-free damping, and the loop resumes",
+          "[daemon][security]") {
+  using C = controller_status_t;
+  LoopFixture f;
+  for (int k = 0; k < 5; ++k) f.period_with_state(k);
+  const double skill_time = f.loop->skill_time_s();
+  // A runaway: finite, but far past the envelope (|q| > 100 rad, |q̇| > 100 rad/s).
+  for (std::int64_t k = 5; k < 15; ++k) {
+    f.clock.advance_ns(kPeriodNs);
+    arm_state_t runaway = planar_state(k, k * 10'000, 150.0 + static_cast<double>(k), 1.2);
+    runaway.qd[0] = 972.0;
+    runaway.qd[1] = -3.0;
+    runaway.session_id = 0;
+    f.feed(runaway);
+    REQUIRE(f.loop->has_new_state());  // answered at once, not at the watchdog's next wake-up
+    f.loop->step();
+    REQUIRE(f.loop->mode() == DaemonMode::kSafeHold);
+    const arm_command_t command = f.sink.command();
+    CHECK(command.state_seq == k);  // the simulator obeys only answers to its recent states
+    CHECK(command.state_utime == k * 10'000);
+    // −K_d q̇ (K_d = 2 N m s/rad), clipped to ±40 N m: no model term on a q that cannot be trusted.
+    CHECK(command.tau[0] == -40.0);
+    CHECK(command.tau[1] == Approx(6.0));
+    CHECK((command.flags & arm_command_t::FLAG_TORQUE_CLIPPED) != 0);
+    CHECK((f.sink.status().flags & C::FLAG_OUT_OF_ENVELOPE) != 0);
+  }
+  CHECK(f.loop->validator().rejected(RejectCause::kOutOfEnvelope) == 10);
+  CHECK(f.loop->validator().rejected(RejectCause::kNonFinite) == 0);  // the cause named as it is
+  CHECK(f.loop->counters().watchdog_trips == 1);
+  CHECK(f.loop->counters().envelope_hold_steps == 10);
+  CHECK(f.loop->skill_time_s() == skill_time);  // the hold does not consume skill time
+
+  // Back inside: the skill resumes where its clock stopped.
+  f.period_with_state(15);
+  CHECK(f.loop->mode() == DaemonMode::kRunningSkill);
+  CHECK(f.sink.command().state_seq == 15);
+  CHECK((f.sink.status().flags & C::FLAG_OUT_OF_ENVELOPE) == 0);
+
+  // Outside and back inside within one period: one hold (any bad state
+  // holds its step), answering the valid state, then the skill.
+  f.clock.advance_ns(kPeriodNs);
+  f.feed(planar_state(16, 160'000, 500.0));
+  f.feed(planar_state(17, 170'000));
+  f.loop->step();
+  CHECK(f.loop->mode() == DaemonMode::kSafeHold);
+  CHECK(f.sink.command().state_seq == 17);
+  CHECK((f.sink.status().flags & C::FLAG_OUT_OF_ENVELOPE) == 0);
+  f.period_with_state(18);
+  CHECK(f.loop->mode() == DaemonMode::kRunningSkill);
+}
+
+TEST_CASE("out of envelope from the first state: answered, though no state was ever accepted", "[daemon]") {
+  LoopFixture f;
+  f.clock.advance_ns(kPeriodNs);
+  arm_state_t runaway = planar_state(0, 0, 1.05, 1.2);
+  runaway.qd[1] = 1e4;
+  f.feed(runaway);
+  f.loop->step();
+  CHECK(f.loop->mode() == DaemonMode::kSafeHold);
+  REQUIRE(f.sink.commands() == 1);
+  CHECK(f.sink.command().state_seq == 0);
+  CHECK(f.sink.command().tau[1] == -40.0);
+}
+
+TEST_CASE("continuous joints: the angle is taken modulo 2 pi around the skill's start before it is checked or used",
+          "[daemon]") {
+  CHECK(wrap_angle(1.05, 1.05) == 1.05);
+  CHECK(wrap_angle(1.05 + 16 * 2 * M_PI, 1.05) == Approx(1.05).margin(1e-12));
+  CHECK(wrap_angle(1.05 - 3 * 2 * M_PI, 1.05) == Approx(1.05).margin(1e-12));
+  CHECK(wrap_angle(1.05 + M_PI, 1.05) == Approx(1.05 + M_PI));  // the upper end is in the turn
+  CHECK(wrap_angle(1.05 - M_PI, 1.05) == Approx(1.05 + M_PI));  // the lower end is not
+  CHECK(wrap_angle(-0.5, 3.0) == Approx(-0.5 + 2 * M_PI));
+
+  SystemConfig config = LoopFixture::config();
+  config.run.continuous_joints = {true, false};
+  LoopFixture f(config, LoopOptions{});
+  LoopFixture reference;
+  for (std::int64_t k = 0; k < 10; ++k) {
+    // Joint 1 has turned 20 times: the same pose, and the same answer.
+    const arm_state_t turned = planar_state(k, k * 10'000, 1.05 + 20 * 2 * M_PI + 0.01 * static_cast<double>(k));
+    const arm_state_t plain = planar_state(k, k * 10'000, 1.05 + 0.01 * static_cast<double>(k));
+    for (LoopFixture* fixture : {&f, &reference}) fixture->clock.advance_ns(kPeriodNs);
+    f.feed(turned);
+    reference.feed(plain);
+    f.loop->step();
+    reference.loop->step();
+    REQUIRE(f.loop->mode() == DaemonMode::kRunningSkill);
+    CHECK(f.sink.command().tau[0] == Approx(reference.sink.command().tau[0]).margin(1e-9));
+    CHECK(f.sink.command().tau[1] == Approx(reference.sink.command().tau[1]).margin(1e-9));
+  }
+  // Joint 2 is not continuous: the same turns there are out of the envelope.
+  f.clock.advance_ns(kPeriodNs);
+  f.feed(planar_state(10, 100'000, 1.15, 1.2 + 20 * 2 * M_PI));
+  f.loop->step();
+  CHECK(f.loop->validator().rejected(RejectCause::kOutOfEnvelope) == 1);
 }

@@ -10,7 +10,13 @@
 #      no command; the first keeps the arm;
 #   3. in real time, a flood of 10 000 garbage states a second for the
 #      whole skill: at least 99 % of the real states are answered, the
-#      skill reaches its end, and the arm never holds.
+#      skill reaches its end, and the arm never holds;
+#   4. an arm that has run away (joint 1 thirty-two turns on, past the
+#      100 rad envelope): the daemon answers each of its states with
+#      model-free damping, which the arm applies, names the cause, and
+#      --exit-after still ends the run (exit 3, the skill clock stalled);
+#      with the joints declared continuous the same arm runs the skill on
+#      the unattacked run's path.
 # Every process runs under `timeout`; the script kills what it started.
 # Usage: attacks_over_lcm.sh GPMPC_SIM GPMPC_DAEMON GPMPC_FAULT_INJECT GPMPC_KEYGEN
 set -euo pipefail
@@ -59,8 +65,11 @@ run_lockstep forged-commands forge --commands --torque 1e9 --seconds 100
 forged="$(summary_value "$work_dir/forged-commands.attacker" forged_commands)"
 [ "$forged" -ge 100 ] || fail "forged-commands: the attacker answered only $forged states"
 ignored="$(summary_value "$work_dir/forged-commands.summary" ignored_unauthenticated)"
-# The answer to the last state may come after the sim has stopped.
-[ "$((ignored + 1))" -ge "$forged" ] || fail "forged-commands: $forged forged, only $ignored ignored as unauthenticated"
+# The forged answers to the last two states may come after the sim has
+# stopped reading (it stops as soon as the daemon's answer to 199 has
+# brought it to state 200); the lease never changing hands and the
+# identical path say that none was obeyed.
+[ "$((ignored + 2))" -ge "$forged" ] || fail "forged-commands: $forged forged, only $ignored ignored as unauthenticated"
 [ "$(summary_value "$work_dir/forged-commands.summary" lease_grants)" = 1 ] || fail "forged-commands: lease changed hands"
 echo "ok forged commands (bus-reading, ±1e9 N m): $forged sent, 0 accepted, path identical"
 
@@ -68,7 +77,7 @@ run_lockstep forged-states forge --states --seconds 100
 forged="$(summary_value "$work_dir/forged-states.attacker" forged_states)"
 rejected="$(json_value "$work_dir/forged-states.stats.json" 's["states_rejected"]["unauthenticated"]')"
 [ "$forged" -ge 100 ] || fail "forged-states: the attacker forged only $forged states"
-[ "$((rejected + 1))" -ge "$forged" ] || fail "forged-states: $forged forged, only $rejected rejected as unauthenticated"
+[ "$((rejected + 2))" -ge "$forged" ] || fail "forged-states: $forged forged, only $rejected rejected as unauthenticated"
 [ "$(json_value "$work_dir/forged-states.stats.json" 's["watchdog_trips"]')" = 0 ] || fail "forged-states: a hold"
 echo "ok forged states (3 rad off, ahead of the real ones): $forged sent, 0 accepted, path identical"
 
@@ -134,3 +143,49 @@ dropped="$(json_value "$f" 's["states_rejected"]["unauthenticated"]')"
 [ "$(json_value "$f" 's["watchdog_trips"]')" = 0 ] || fail "flood: the daemon held the arm"
 [ "$(summary_value "$work_dir/flood.summary" hold_engagements)" = 1 ] || fail "flood: the sim held the arm"
 echo "ok flood of $garbage garbage states (10 kHz): $accepted of $published real states answered, $dropped dropped unread, no hold"
+
+# --- 4. a runaway arm, outside the envelope ---------------------------------
+turned=$(python3 -c "import math; print(repr(1.0 + 64 * math.pi))")
+printf 'config_version = 1\n[skill]\nbase = "planar-joint"\n[skill.start]\nq_rad = [%s, 1.0]\n' "$turned" \
+  > "$work_dir/runaway.toml"
+printf 'config_version = 1\n[skill]\nbase = "planar-joint"\n[run]\ncontinuous_joints = [true, true]\n' \
+  > "$work_dir/continuous.toml"
+timeout 120 "$sim" --config "$work_dir/runaway.toml" --mode lockstep --lcm-url "$url" --key-file "$key" \
+  --duration 100 --max-wait 60 > "$work_dir/runaway.summary" 2> "$work_dir/runaway.log" &
+sim_pid=$!
+pids+=("$sim_pid")
+status=0
+timeout 120 "$daemon" --lockstep --lcm-url "$url" --key-file "$key" --exit-after 0.5 \
+  --stats-json "$work_dir/runaway.stats.json" > "$work_dir/runaway.daemon" 2>&1 || status=$?
+stop "$sim_pid" || true
+[ "$status" = 3 ] || fail "runaway: gpmpc-daemon exited with $status, not 3 ($(tail -3 "$work_dir/runaway.daemon"))"
+grep -q "skill clock has not moved" "$work_dir/runaway.daemon" || fail "runaway: the daemon did not say why it stopped"
+r="$work_dir/runaway.stats.json"
+[ "$(json_value "$r" 's["envelope_hold_steps"] > 0 and s["states_rejected"]["out_of_envelope"] > 0')" = True ] ||
+  fail "runaway: no envelope hold"
+[ "$(json_value "$r" 's["states_rejected"]["non_finite"]')" = 0 ] || fail "runaway: counted as non-finite"
+applied="$(summary_value "$work_dir/runaway.summary" commands_accepted)"
+[ "$applied" -gt 0 ] || fail "runaway: the arm applied none of the damping commands"
+echo "ok runaway arm: $(json_value "$r" 's["envelope_hold_steps"]') damping answers, $applied applied by the arm; --exit-after ended the run (exit 3)"
+
+timeout 120 "$daemon" --config "$work_dir/continuous.toml" --lockstep --lcm-url "$url" --key-file "$key" \
+  --stats-json "$work_dir/continuous.stats.json" > "$work_dir/continuous.daemon" 2>&1 &
+daemon_pid=$!
+pids+=("$daemon_pid")
+timeout 120 "$sim" --config "$work_dir/runaway.toml" --mode lockstep --lcm-url "$url" --key-file "$key" \
+  --duration 2.0 --max-wait 60 --log-csv "$work_dir/continuous.csv" > "$work_dir/continuous.summary" \
+  2> "$work_dir/continuous.log" || fail "continuous: gpmpc-sim exited with $?"
+stop "$daemon_pid" || fail "continuous: gpmpc-daemon exited with $?"
+[ "$(json_value "$work_dir/continuous.stats.json" 's["hold_steps"]')" = 0 ] || fail "continuous: the daemon held"
+python3 - "$work_dir/baseline.csv" "$work_dir/continuous.csv" "$turned" <<'PY' || fail "continuous: path differs"
+import csv, math, sys
+base = list(csv.DictReader(open(sys.argv[1])))
+turned = list(csv.DictReader(open(sys.argv[2])))
+offset = float(sys.argv[3]) - 1.0
+assert len(base) == len(turned) == 201, (len(base), len(turned))
+worst = max(max(abs(float(t["q1"]) - offset - float(b["q1"])), abs(float(t["q2"]) - float(b["q2"])))
+            for b, t in zip(base, turned))
+print("continuous joints: largest difference from the unattacked path %.2e rad" % worst)
+sys.exit(0 if worst < 1e-9 else 1)
+PY
+echo "ok continuous joints: the arm thirty-two turns on runs the skill on the unattacked path"

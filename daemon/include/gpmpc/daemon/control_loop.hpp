@@ -13,6 +13,12 @@
 //                       the last accepted state, clipped to the torque
 //                       limits; FLAG_STATE_TIMEOUT when the state is stale
 //                       or missing
+//                       A state outside the plausibility envelope (finite,
+//                       but |q| or |q̇| beyond the limits) is answered
+//                       itself, with a model-free damping τ = −K_d q̇ clipped
+//                       to the torque limits (FLAG_OUT_OF_ENVELOPE): the arm
+//                       applies it, and the loop resumes when states come
+//                       back inside
 //   no lease            the arm's states name another controller session as
 //                       its lease holder: status only, no command (a second
 //                       daemon does not fight the first); when the lease is
@@ -137,9 +143,10 @@ struct LoopOptions {
 
 // Counters for the shutdown summary.
 struct LoopCounters {
-  std::int64_t steps = 0;             // step() calls
-  std::int64_t controller_steps = 0;  // QP steps (running or holding the final pose)
-  std::int64_t hold_steps = 0;        // safe-hold steps
+  std::int64_t steps = 0;                // step() calls
+  std::int64_t controller_steps = 0;     // QP steps (running or holding the final pose)
+  std::int64_t hold_steps = 0;           // safe-hold steps
+  std::int64_t envelope_hold_steps = 0;  // of which answering a state outside the envelope
   std::int64_t commands = 0;
   std::int64_t statuses = 0;
   std::int64_t republished_answers = 0;
@@ -175,8 +182,9 @@ class ControlLoop {
   // One control step (see the header comment). Allocation-free, noexcept.
   void step() noexcept;
 
-  // An accepted state has arrived that no step has used yet.
-  bool has_new_state() const noexcept { return new_state_; }
+  // A state has arrived that the next step answers: an accepted one, or
+  // one outside the envelope.
+  bool has_new_state() const noexcept { return new_state_ || outside_pending_; }
 
   // State trigger: when step() must run if no new state arrives first, on
   // the loop's clock: the watchdog's limit while states come, else one
@@ -231,13 +239,19 @@ class ControlLoop {
   void set_mode(DaemonMode mode, std::int64_t now_ns) noexcept;
   // step(), by mode.
   void safe_hold_step(WatchdogCause cause, std::int64_t start_ns) noexcept;
+  void envelope_hold_step(std::int64_t start_ns) noexcept;
   bool skill_step(std::int64_t start_ns) noexcept;
   void advance_skill_time(std::int64_t start_ns) noexcept;
   void record_compute_time(std::int64_t start_ns, bool answered_state) noexcept;
   void publish_status(std::int64_t start_ns, bool commanded) noexcept;
   void run_controller() noexcept;
   void hold_torque() noexcept;
-  void publish_command(std::int64_t now_ns, std::int32_t extra_flags = 0) noexcept;
+  // Answers state() unless `answered` names another state.
+  struct AnsweredState {
+    std::int64_t seq, utime, session_id;
+  };
+  void publish_command(std::int64_t now_ns, std::int32_t extra_flags = 0,
+                       const AnsweredState* answered = nullptr) noexcept;
   bool state_triggered() const noexcept { return options_.trigger == Trigger::kState; }
   void fill_status(std::int64_t now_ns, double compute_us, bool stepped) noexcept;
   void log(LogEvent event, std::int64_t a, std::int64_t b, double x) noexcept;
@@ -270,6 +284,11 @@ class ControlLoop {
   bool have_state_ = false;                   // a state has ever been accepted
   bool new_state_ = false;
   bool bad_state_pending_ = false;  // a content rejection since the last step
+  // The newest state outside the envelope, when it arrived after the last
+  // accepted one and no step has answered it yet.
+  bool outside_pending_ = false;
+  AnsweredState outside_{};
+  std::array<double, kMessageJoints> outside_qd_{};
 
   std::int64_t session_id_ = 0;
   bool leased_elsewhere_ = false;  // the newest valid state names another lease holder

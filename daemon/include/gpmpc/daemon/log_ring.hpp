@@ -27,7 +27,7 @@ enum class LogEvent : std::int8_t {
   kLateAnswer,          // a = state seq, b = late answers in all, x = state arrival to publish us
 };
 
-enum class WatchdogCause : std::int8_t { kNone, kNoState, kStale, kBadState };
+enum class WatchdogCause : std::int8_t { kNone, kNoState, kStale, kBadState, kOutOfEnvelope };
 
 const char* to_string(WatchdogCause cause) noexcept;
 

@@ -7,9 +7,12 @@
 //   unauthenticated with a bus key: the size is not an arm_state_t's or the
 //                   MAC (its last 32 bytes) is wrong; nothing is decoded
 //   decode failure  the payload does not decode (size, fingerprint)
-//   non-finite      NaN or Inf in q, qd or tau_measured (all 8 entries), or
-//                   an absurd magnitude: |q| > max_abs_position_rad or
-//                   |qd| > max_abs_velocity_radps
+//   non-finite      NaN or Inf in q, qd or tau_measured (all 8 entries)
+//   out of envelope finite, but |q| > max_abs_position_rad or
+//                   |qd| > max_abs_velocity_radps (all 8 entries; the angle
+//                   of a continuous joint after it is taken modulo 2π into
+//                   the turn around its wrap centre, which the decoded
+//                   state then holds)
 //   joint count     num_joints is not the arm's
 //   other session   session_id is not that of the arm session followed
 //                   (one whose messages were accepted since the last
@@ -64,12 +67,13 @@ enum class RejectCause : std::int8_t {
   kDecodeFailure = 6,
   kUnauthenticated = 7,
   kOtherSession = 8,
+  kOutOfEnvelope = 9,
 };
 inline constexpr int kRejectCounters = 12;  // the size of controller_status_t::rejected
-inline constexpr std::array<RejectCause, 9> kAllRejectCauses = {
-    RejectCause::kNonFinite,     RejectCause::kJointCount,      RejectCause::kSeqStale,
-    RejectCause::kSeqDuplicate,  RejectCause::kSeqReplayed,     RejectCause::kTimeJump,
-    RejectCause::kDecodeFailure, RejectCause::kUnauthenticated, RejectCause::kOtherSession,
+inline constexpr std::array<RejectCause, 10> kAllRejectCauses = {
+    RejectCause::kNonFinite,    RejectCause::kJointCount,    RejectCause::kSeqStale,      RejectCause::kSeqDuplicate,
+    RejectCause::kSeqReplayed,  RejectCause::kTimeJump,      RejectCause::kDecodeFailure, RejectCause::kUnauthenticated,
+    RejectCause::kOtherSession, RejectCause::kOutOfEnvelope,
 };
 
 // In words, for logs ("stale seq").
@@ -82,7 +86,8 @@ const char* key_of(RejectCause cause) noexcept;
 // unauthenticated message says nothing about the arm (anyone may send one):
 // dropping it must not be a way to make the arm hold.
 constexpr bool is_content_rejection(RejectCause c) noexcept {
-  return c == RejectCause::kNonFinite || c == RejectCause::kJointCount || c == RejectCause::kDecodeFailure;
+  return c == RejectCause::kNonFinite || c == RejectCause::kJointCount || c == RejectCause::kDecodeFailure ||
+         c == RejectCause::kOutOfEnvelope;
 }
 
 // a − b, saturated at the ends of int64: sender-chosen utime and seq
@@ -100,7 +105,14 @@ struct StateLimits {
   double max_abs_velocity_radps = 100.0;
   double max_time_jump_s = 1.0;
   double period_s = 0.01;  // the expected utime step per seq step
+  // Joints without end stops, and the centre of the turn their angle is
+  // taken into, (centre − π, centre + π].
+  std::array<bool, 8> continuous{};
+  std::array<double, 8> wrap_centre_rad{};
 };
+
+// angle modulo 2π, in (centre − π, centre + π].
+double wrap_angle(double angle_rad, double centre_rad) noexcept;
 
 class StateValidator {
  public:

@@ -52,6 +52,11 @@ struct RunConfig {
   // one's plus its seq step times the period, s (and it may never go back).
   double max_time_jump_s = 1.0;
 
+  // Daemon: joints without end stops, per joint (empty: none). Their
+  // measured angle is taken modulo 2π, into the half-open turn around the
+  // skill's start angle, before it is checked or used.
+  std::vector<bool> continuous_joints;
+
   // The bus key's file (message_key.hpp), as written and as read (relative
   // to the configuration's folder); empty: no key, the bus is trusted.
   std::string key_file;
