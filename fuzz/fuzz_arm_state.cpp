@@ -18,6 +18,7 @@
 #include <cstring>
 
 #include "gpmpc/daemon/state_validator.hpp"
+#include "bus_key.hpp"
 #include "gpmpc/lcm/message_auth.hpp"
 #include "payload_frames.hpp"
 
@@ -47,21 +48,13 @@ void check_accepted(const gpmpc::arm_state_t& state, const StateLimits& limits, 
   if (had_baseline && state.seq <= previous_seq) __builtin_trap();
 }
 
-const gpmpc::protocol::MessageAuthenticator& fuzz_key() {
-  static const gpmpc::protocol::MessageAuthenticator key = [] {
-    gpmpc::protocol::MessageKey k{};
-    for (std::size_t i = 0; i < k.size(); ++i) k[i] = static_cast<std::uint8_t>(0x5a ^ i);
-    return gpmpc::protocol::MessageAuthenticator(k);
-  }();
-  return key;
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const StateLimits limits = fuzz_limits();
   StateValidator validator(limits);
-  StateValidator keyed_unsigned(limits, fuzz_key()), keyed_signed(limits, fuzz_key()), keyless_signed(limits);
+  StateValidator keyed_unsigned(limits, gpmpc::fuzz::bus_key()), keyed_signed(limits, gpmpc::fuzz::bus_key()),
+      keyless_signed(limits);
   gpmpc::arm_state_t state{}, signed_state{};
   std::array<std::uint8_t, StateValidator::kMaxPayloadBytes> copy{};
   std::int64_t receive_ns = 0;
@@ -78,7 +71,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       __builtin_trap();
     if (payload_size >= gpmpc::protocol::kMacBytes && payload_size <= static_cast<int>(copy.size())) {
       std::memcpy(copy.data(), payload, static_cast<std::size_t>(payload_size));
-      fuzz_key().sign(copy.data(), payload_size);
+      gpmpc::fuzz::bus_key().sign(copy.data(), payload_size);
       const StateVerdict with_key =
           keyed_signed.check(copy.data(), payload_size, signed_state, receive_ns + 10'000'000);
       const StateVerdict without = keyless_signed.check(copy.data(), payload_size, state, receive_ns + 10'000'000);

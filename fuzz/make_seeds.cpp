@@ -119,18 +119,22 @@ gpmpc::arm_command_t planar_command(std::int64_t state_seq) {
   m.state_seq = state_seq;
   m.state_utime = state_seq * 10'000;
   m.utime = m.state_utime + 800;
+  m.session_id = gpmpc::fuzz::kControllerSession;
+  m.state_session_id = gpmpc::fuzz::kArmSession;
   for (int j = 2; j < 8; ++j) m.tau[j] = 0.0;
   return m;
 }
 
 void arm_command_seeds(const fs::path& dir) {
-  for (const std::uint8_t mode : {std::uint8_t{0}, std::uint8_t{1}}) {
+  // Bit 0 of the mode byte: realtime; bit 1: the simulator has a bus key.
+  for (const std::uint8_t mode : {std::uint8_t{0}, std::uint8_t{1}, std::uint8_t{2}, std::uint8_t{3}}) {
     Bytes f{mode};
     for (std::int64_t k = 0; k < 6; ++k) add(f, planar_command(k));
     add(f, planar_command(5));   // duplicate
     add(f, planar_command(1));   // stale
     add(f, planar_command(99));  // never published
-    write_file(dir / (mode == 0 ? "lockstep-run" : "realtime-run"), f.data(), f.size());
+    const std::string name = (mode & 1) == 0 ? "lockstep-run" : "realtime-run";
+    write_file(dir / ((mode & 2) == 0 ? name : name + "-keyed"), f.data(), f.size());
   }
   Bytes f{0};
   add(f, gpmpc::test::sample_arm_command());  // 4 joints: wrong count
@@ -141,7 +145,19 @@ void arm_command_seeds(const fs::path& dir) {
   truncated.resize(truncated.size() - 3);
   add_raw(f, truncated);
   add(f, gpmpc::test::sample_arm_state());  // another type's fingerprint
+  gpmpc::arm_command_t old_run = planar_command(0);
+  old_run.state_session_id = gpmpc::fuzz::kArmSession + 1;
+  add(f, old_run);  // answers another arm session
+  gpmpc::arm_command_t anonymous = planar_command(0);
+  anonymous.session_id = 0;
+  add(f, anonymous);  // no controller session: no lease
   add(f, planar_command(0));
+  gpmpc::arm_command_t other = planar_command(1);
+  other.session_id = gpmpc::fuzz::kControllerSession + 1;
+  add(f, other);  // the lease is held
+  gpmpc::arm_command_t release = planar_command(1);
+  release.flags = gpmpc::arm_command_t::FLAG_RELEASE_LEASE;
+  add(f, release);
   write_file(dir / "rejections", f.data(), f.size());
 }
 

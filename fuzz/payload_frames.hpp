@@ -11,6 +11,11 @@
 
 namespace gpmpc::fuzz {
 
+// The sessions the message seeds carry: the command target's simulator
+// runs as kArmSession, so that a seed's commands answer it.
+inline constexpr std::int64_t kArmSession = 0x5eed;
+inline constexpr std::int64_t kControllerSession = 0xc0de;
+
 // Calls on_payload(data, size) for every frame of the input, in order.
 template <typename OnPayload>
 void for_each_frame(const std::uint8_t* data, std::size_t size, OnPayload&& on_payload) {
