@@ -11,12 +11,13 @@
 //     publishes bad messages: random bytes, truncated and oversized
 //     messages, a wrong fingerprint, and well-formed states and commands
 //     holding NaN, absurd values, a wrong joint count, or a replayed seq;
-//   gpmpc-fault-inject forge [--commands] [--states] [--torque 1e9]
+//   gpmpc-fault-inject forge [--commands] [--states] [--jump] [--torque 1e9]
 //       --seconds S
 //     an attacker on the bus without the key: answers each state it reads
 //     with a forged command of ±torque (its seq, its session), and/or
 //     sends a forged next state at once, 3 rad off, so that the real one
-//     would come as a duplicate.
+//     would come as a duplicate, and/or (--jump) after every fourth state
+//     one a million seqs and 10⁴ s ahead (a skill's end in one packet).
 // Each prints its counts at the end (also when stopped by SIGINT or SIGTERM).
 #include <algorithm>
 #include <chrono>
@@ -229,10 +230,10 @@ int run_garbage(const std::string& url, const std::vector<std::string>& channels
 struct Forger {
   static constexpr std::int32_t kForgedFlag = 1 << 30;  // an unlisted bit: how the forger knows its own
   lcm::LCM* lcm = nullptr;
-  bool commands = false, states = false;
+  bool commands = false, states = false, jump = false;
   double torque_nm = 1e9;
   std::int64_t last_seq = -1;
-  std::int64_t forged_commands = 0, forged_states = 0, states_read = 0;
+  std::int64_t forged_commands = 0, forged_states = 0, forged_jumps = 0, states_read = 0;
   std::vector<std::uint8_t> buffer = std::vector<std::uint8_t>(1024);
 
   void on_state(const lcm::ReceiveBuffer* buffer_in, const std::string& channel) {
@@ -263,6 +264,14 @@ struct Forger {
       publish(channel, f);
       ++forged_states;
     }
+    if (jump && states_read % 4 == 0) {
+      gpmpc::arm_state_t f = state;
+      f.seq = state.seq + 1000000;
+      f.utime = state.utime + 10'000'000'000;
+      f.flags |= kForgedFlag;
+      publish(channel, f);
+      ++forged_jumps;
+    }
   }
 
   template <class Message>
@@ -272,7 +281,7 @@ struct Forger {
   }
 };
 
-int run_forge(const std::string& url, bool commands, bool states, double torque_nm, double seconds) {
+int run_forge(const std::string& url, bool commands, bool states, bool jump, double torque_nm, double seconds) {
   lcm::LCM lcm(url);
   if (!lcm.good()) {
     std::fprintf(stderr, "gpmpc-fault-inject: cannot open LCM at %s\n", url.c_str());
@@ -282,13 +291,14 @@ int run_forge(const std::string& url, bool commands, bool states, double torque_
   forger.lcm = &lcm;
   forger.commands = commands;
   forger.states = states;
+  forger.jump = jump;
   forger.torque_nm = torque_nm;
   lcm.subscribe("ARM_STATE", &Forger::on_state, &forger);
   const auto end = Clock::now() + std::chrono::duration<double>(seconds);
   while (Clock::now() < end && g_stop == 0) lcm.handleTimeout(50);
-  std::printf("states_read: %lld\nforged_commands: %lld\nforged_states: %lld\n",
+  std::printf("states_read: %lld\nforged_commands: %lld\nforged_states: %lld\nforged_jumps: %lld\n",
               static_cast<long long>(forger.states_read), static_cast<long long>(forger.forged_commands),
-              static_cast<long long>(forger.forged_states));
+              static_cast<long long>(forger.forged_states), static_cast<long long>(forger.forged_jumps));
   return 0;
 }
 
@@ -328,10 +338,11 @@ int main(int argc, char** argv) {
   garbage->add_option("--seed", seed, "random seed")->capture_default_str();
 
   CLI::App* forge = app.add_subcommand("forge", "forge commands and states from what the bus carries (no key)");
-  bool forge_commands = false, forge_states = false;
+  bool forge_commands = false, forge_states = false, forge_jump = false;
   double torque_nm = 1e9;
   forge->add_flag("--commands", forge_commands, "answer each state with a forged command");
   forge->add_flag("--states", forge_states, "send a forged copy of each state, 3 rad off, one seq ahead");
+  forge->add_flag("--jump", forge_jump, "after every fourth state, one a million seqs and 1e4 s ahead");
   forge->add_option("--torque", torque_nm, "forged torque, N m")->capture_default_str();
   forge->add_option("--seconds", seconds, "run time")->required()->check(CLI::Range(0.1, 3600.0));
 
@@ -339,6 +350,6 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
   if (relay->parsed()) return run_relay(url, maps, drop, delay, seed, seconds);
-  if (forge->parsed()) return run_forge(url, forge_commands, forge_states, torque_nm, seconds);
+  if (forge->parsed()) return run_forge(url, forge_commands, forge_states, forge_jump, torque_nm, seconds);
   return run_garbage(url, channels, rate_hz, start_after_s, seconds, seed);
 }
