@@ -167,6 +167,7 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
       {"watchdog_trips", c.watchdog_trips},
       {"sessions", c.sessions},
       {"envelope_hold_steps", c.envelope_hold_steps},
+      {"stale_on_arrival", c.stale_on_arrival},
       {"no_lease_steps", c.no_lease_steps},
       {"states_leased_elsewhere", c.states_leased_elsewhere},
       {"lease_released", c.lease_releases > 0},

@@ -170,9 +170,34 @@ void ControlLoop::on_state_message(const void* data, int size, std::int64_t kern
         outside_pending_ = false;
         bad_state_pending_ = true;
       }
+      if (now - arrival >= timeout_ns_) {
+        // Queued for longer than the watchdog allows (the loop itself was
+        // paused): the newest state for a hold to answer, never one to
+        // control from; the watchdog judges it by when it came.
+        accepted_slot_ = 1 - accepted_slot_;
+        ++counters_.stale_on_arrival;
+        if (counters_.stale_on_arrival <= 10 || counters_.stale_on_arrival % 1000 == 0)
+          log(LogEvent::kStaleOnArrival, decoded.seq, counters_.stale_on_arrival,
+              static_cast<double>(now - arrival) * 1e-9);
+        have_state_ = true;
+        break;
+      }
       if (new_state_) ++counters_.superseded_states;  // the newest wins
+      if (have_state_ && !validator_.last_started_session() && arrival - state_arrival_ns_ >= timeout_ns_) {
+        // No usable state for longer than the watchdog allows, though no
+        // step saw it (the loop was paused): as after a trip, the skill
+        // clock goes on from where it stopped, the controller starts afresh.
+        ++counters_.watchdog_trips;
+        log(LogEvent::kWatchdogTrip, static_cast<std::int64_t>(WatchdogCause::kStale), state().seq,
+            static_cast<double>(arrival - state_arrival_ns_) * 1e-9);
+        session_start_skill_s_ = skill_time_s_;
+        session_first_utime_ = decoded.utime;
+        clock_running_ = false;
+        reset_on_resume_ = true;
+      }
       accepted_slot_ = 1 - accepted_slot_;
       state_receive_ns_ = now;
+      state_arrival_ns_ = arrival;
       state_kernel_receive_ns_ = kernel_receive_ns;
       state_decoded_ns_ = clock_.now_ns();
       new_state_ = true;
@@ -231,14 +256,14 @@ void ControlLoop::add_missed_release_points(std::int64_t n) noexcept {
 std::int64_t ControlLoop::next_watchdog_ns() const noexcept {
   const bool fresh = have_state_ && !bad_state_pending_ && !leased_elsewhere_ && mode_ != DaemonMode::kSafeHold &&
                      mode_ != DaemonMode::kWaitingForState && mode_ != DaemonMode::kNoLease;
-  if (fresh) return state_receive_ns_ + timeout_ns_;
+  if (fresh) return state_arrival_ns_ + timeout_ns_;
   return last_step_ns_ + period_ns_;
 }
 
 WatchdogCause ControlLoop::watchdog(std::int64_t now_ns) const noexcept {
   if (outside_pending_) return WatchdogCause::kOutOfEnvelope;
   if (!have_state_) return WatchdogCause::kNoState;
-  if (now_ns - state_receive_ns_ >= timeout_ns_) return WatchdogCause::kStale;
+  if (now_ns - state_arrival_ns_ >= timeout_ns_) return WatchdogCause::kStale;
   if (bad_state_pending_) return WatchdogCause::kBadState;
   return WatchdogCause::kNone;
 }
@@ -359,7 +384,7 @@ void ControlLoop::safe_hold_step(WatchdogCause cause, std::int64_t start_ns) noe
   if (mode_ != DaemonMode::kSafeHold || watchdog_cause_ != cause) {
     if (mode_ != DaemonMode::kSafeHold) ++counters_.watchdog_trips;
     log(LogEvent::kWatchdogTrip, static_cast<std::int64_t>(cause), state().seq,
-        static_cast<double>(start_ns - state_receive_ns_) * 1e-9);
+        static_cast<double>(start_ns - state_arrival_ns_) * 1e-9);
   }
   watchdog_cause_ = cause;
   set_mode(DaemonMode::kSafeHold, start_ns);
@@ -428,7 +453,8 @@ bool ControlLoop::skill_step(std::int64_t start_ns) noexcept {
   watchdog_cause_ = WatchdogCause::kNone;
   if (state_triggered() && !new_state_) return false;
   // The warm start and estimate are stale.
-  if (mode_ == DaemonMode::kSafeHold || mode_ == DaemonMode::kNoLease) controller_->reset();
+  if (mode_ == DaemonMode::kSafeHold || mode_ == DaemonMode::kNoLease || reset_on_resume_) controller_->reset();
+  reset_on_resume_ = false;
   advance_skill_time(start_ns);
   set_mode(skill_time_s_ > duration_s() ? DaemonMode::kHoldingFinalPose : DaemonMode::kRunningSkill, start_ns);
   run_controller();

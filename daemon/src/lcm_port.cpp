@@ -36,6 +36,11 @@ void LcmPort::subscribe_states(const std::string& channel, ControlLoop& loop) {
   }
   subscription_ = lcm_subscribe(lcm_.getUnderlyingLCM(), channel.c_str(), &on_lcm_state, &loop);
   if (subscription_ == nullptr) throw std::runtime_error("LCM cannot subscribe to \"" + channel + "\"");
+  // LCM's default of 30 queued messages per subscription lets a burst on
+  // the state channel (a flood of garbage, or a loop paused for a moment)
+  // push the real states out before the loop reads them.
+  if (lcm_subscription_set_queue_capacity(subscription_, kStateQueueCapacity) != 0)
+    throw std::runtime_error("LCM cannot size the queue of \"" + channel + "\"");
 }
 
 void LcmPort::publish(const std::string& channel, const void* data, int size) noexcept {

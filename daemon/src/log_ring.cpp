@@ -39,6 +39,9 @@ void write_log_record(const LogRecord& r) {
       spdlog::warn("[{:.3f}] the arm is leased to controller session {:016x} (state {}): not commanding", t_s, r.a,
                    r.b);
       break;
+    case LogEvent::kStaleOnArrival:
+      spdlog::warn("[{:.3f}] state {} was {:.3f} s old when handled: not used ({} so far)", t_s, r.a, r.x, r.b);
+      break;
     case LogEvent::kLeaseFree:
       spdlog::info("[{:.3f}] the lease of controller session {:016x} has ended (state {}): taking the arm", t_s, r.a,
                    r.b);

@@ -1242,3 +1242,60 @@ TEST_CASE("continuous joints: the angle is taken modulo 2 pi around the skill's 
   f.loop->step();
   CHECK(f.loop->validator().rejected(RejectCause::kOutOfEnvelope) == 1);
 }
+
+TEST_CASE("a pause of the loop: queued states are stale, and the skill clock does not jump over it",
+          "[daemon][security]") {
+  LoopFixture f;
+  const auto feed_at = [&f](const arm_state_t& s, std::int64_t arrived_ns) {
+    const StateBytes b = encode(s);
+    f.loop->on_state_message(b.bytes.data(), b.size, arrived_ns);
+  };
+  for (std::int64_t k = 0; k < 10; ++k) {
+    f.clock.advance_ns(kPeriodNs);
+    feed_at(planar_state(k, k * 10'000), f.clock.now_ns());
+    f.loop->step();
+  }
+  const double skill_time = f.loop->skill_time_s();
+  REQUIRE(skill_time == Approx(0.09));
+  // The loop is paused for 1 s while the arm goes on at 100 Hz; then it
+  // reads what the kernel queued: 100 states, the oldest 1 s old.
+  const std::int64_t pause_start_ns = f.clock.now_ns();
+  f.clock.advance_ns(100 * kPeriodNs);
+  for (std::int64_t k = 10; k < 110; ++k) feed_at(planar_state(k, k * 10'000), pause_start_ns + (k - 9) * kPeriodNs);
+  // Those within the watchdog's limit of now (2.5 periods: 107 to 109) are
+  // fresh; the rest were stale when handled and were never controlled from.
+  CHECK(f.loop->counters().stale_on_arrival == 97);
+  f.loop->step();
+  CHECK(f.loop->mode() == DaemonMode::kRunningSkill);
+  CHECK(f.sink.command().state_seq == 109);
+  CHECK(f.loop->counters().watchdog_trips == 1);  // the gap, seen when the first fresh state came
+  // The skill goes on from where it stopped at the first fresh state (107),
+  // not 1 s later.
+  CHECK(f.loop->skill_time_s() == Approx(skill_time + 0.02).margin(1e-9));
+
+  SECTION("the next states run on as usual") {
+    for (std::int64_t k = 110; k < 115; ++k) {
+      f.clock.advance_ns(kPeriodNs);
+      feed_at(planar_state(k, k * 10'000), f.clock.now_ns());
+      f.loop->step();
+    }
+    CHECK(f.loop->skill_time_s() == Approx(skill_time + 0.07).margin(1e-9));
+    CHECK(f.loop->counters().watchdog_trips == 1);
+  }
+  SECTION("only stale states: the watchdog holds, answering the newest") {
+    LoopFixture g;
+    for (std::int64_t k = 0; k < 3; ++k) {
+      g.clock.advance_ns(kPeriodNs);
+      const StateBytes b = encode(planar_state(k, k * 10'000));
+      g.loop->on_state_message(b.bytes.data(), b.size, g.clock.now_ns());
+      g.loop->step();
+    }
+    const std::int64_t paused_ns = g.clock.now_ns();
+    g.clock.advance_ns(50 * kPeriodNs);
+    const StateBytes late = encode(planar_state(3, 30'000));
+    g.loop->on_state_message(late.bytes.data(), late.size, paused_ns + kPeriodNs);
+    g.loop->step();
+    CHECK(g.loop->mode() == DaemonMode::kSafeHold);
+    CHECK(g.sink.command().state_seq == 3);
+  }
+}

@@ -11,7 +11,10 @@
 #      and the arm's path is byte-identical;
 #   2. a second daemon on a leased arm gets no lease, says so, and sends
 #      no command; the first keeps the arm;
-#   3. in real time, a flood of 10 000 garbage states a second for the
+#   3. in real time, an attacker reading the bus and forging commands and
+#      states: nothing of it accepted, and the arm's path within the
+#      real-time test's 1e-3 rad of an unattacked real-time run's; then a
+#      flood of 10 000 garbage states a second for the
 #      whole skill: at least 99 % of the real states are answered, the
 #      skill reaches its end (the holds are reported);
 #   4. an arm that has run away (joint 1 thirty-two turns on, past the
@@ -20,10 +23,14 @@
 #      --exit-after still ends the run (exit 3, the skill clock stalled);
 #      with the joints declared continuous the same arm runs the skill on
 #      the unattacked run's path;
-#   5. the configurations an attacker (or a slip) once got through: a
+#   5. the daemon paused for 1 s (SIGSTOP) in real time: the states
+#      queued meanwhile are stale when read, and the skill clock goes on
+#      from where it stopped instead of jumping the pause;
+#   6. the configurations an attacker (or a slip) once got through: a
 #      duration that wrapped the step count, a timeout that overflowed,
 #      an LCM URL that overwrote a file, torque limits beyond the
 #      actuators: both programs refuse each with exit 2, naming the key.
+# Last, no log, summary or statistics file of all these runs holds the key.
 # Every process runs under `timeout`; the script kills what it started.
 # Usage: attacks_over_lcm.sh GPMPC_SIM GPMPC_DAEMON GPMPC_FAULT_INJECT GPMPC_KEYGEN
 set -euo pipefail
@@ -138,7 +145,44 @@ s2="$work_dir/second.stats.json"
 [ "$(summary_value "$work_dir/lease.summary" lease_releases)" = 1 ] || fail "lease: the first daemon did not release it"
 echo "ok second daemon: no lease, $(json_value "$s2" 's["no_lease_steps"]') steps without commanding; the first kept the arm"
 
-# --- 3. a flood of garbage states in real time ------------------------------
+# --- 3. real time: forged commands and states, then a flood ------------------
+run_realtime() {  # $1: tag, then the attacker's arguments (none: no attacker)
+  local tag="$1" attacker_pid=""
+  shift
+  timeout 120 "$daemon" --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/$tag.stats.json" \
+    > "$work_dir/$tag.daemon" 2>&1 &
+  local daemon_pid=$!
+  pids+=("$daemon_pid")
+  wait_for_line "$work_dir/$tag.daemon" "controller session" 60 || fail "$tag: the daemon did not start"
+  if [ $# -gt 0 ]; then
+    timeout 120 "$inject" --lcm-url "$url" "$@" > "$work_dir/$tag.attacker" 2>&1 &
+    attacker_pid=$!
+    pids+=("$attacker_pid")
+  fi
+  timeout 120 "$sim" --mode realtime --lcm-url "$url" --key-file "$key" --duration 8.3 \
+    --log-csv "$work_dir/$tag.csv" > "$work_dir/$tag.summary" 2> "$work_dir/$tag.log" ||
+    fail "$tag: gpmpc-sim exited with $?"
+  [ -z "$attacker_pid" ] || stop "$attacker_pid" || true
+  stop "$daemon_pid" || fail "$tag: gpmpc-daemon exited with $?"
+}
+run_realtime realtime
+run_realtime realtime-forged forge --commands --states --torque 1e9 --seconds 100
+forged="$(summary_value "$work_dir/realtime-forged.attacker" forged_commands)"
+[ "$(summary_value "$work_dir/realtime-forged.summary" lease_grants)" = 1 ] || fail "realtime-forged: the lease changed hands"
+[ "$(summary_value "$work_dir/realtime-forged.summary" ignored_unauthenticated)" -gt 0 ] ||
+  fail "realtime-forged: no forged command reached the sim"
+python3 - "$work_dir/realtime.csv" "$work_dir/realtime-forged.csv" <<'PY' || fail "realtime-forged: the path moved"
+import csv, sys
+a = {r["seq"]: r for r in csv.DictReader(open(sys.argv[1]))}
+b = {r["seq"]: r for r in csv.DictReader(open(sys.argv[2]))}
+common = sorted(set(a) & set(b), key=int)
+assert len(common) >= 800, len(common)
+worst = max(abs(float(a[s][q]) - float(b[s][q])) for s in common for q in ("q1", "q2"))
+print("real time, forged commands and states: largest difference from the unattacked path %.2e rad" % worst)
+sys.exit(0 if worst <= 1e-3 else 1)
+PY
+echo "ok real time, forged commands ($forged) and states: 0 accepted, the path within 1e-3 rad of the unattacked run"
+
 timeout 120 "$daemon" --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/flood.stats.json" \
   > "$work_dir/flood.daemon" 2>&1 &
 daemon_pid=$!
@@ -165,6 +209,7 @@ trips="$(json_value "$f" 's["watchdog_trips"]')"
 holds="$(summary_value "$work_dir/flood.summary" hold_engagements)"
 echo "ok flood of $garbage garbage states (10 kHz): $accepted of $published real states answered, $dropped dropped" \
   "unread; daemon watchdog trips $trips, sim hold engagements $holds (1: the start)"
+
 
 # --- 4. a runaway arm, outside the envelope ---------------------------------
 turned=$(python3 -c "import math; print(repr(1.0 + 64 * math.pi))")
@@ -212,7 +257,35 @@ sys.exit(0 if worst < 1e-9 else 1)
 PY
 echo "ok continuous joints: the arm thirty-two turns on runs the skill on the unattacked path"
 
-# --- 5. configurations that once got through ---------------------------------
+# --- 5. a paused daemon ------------------------------------------------------
+timeout 120 "$daemon" --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/pause.stats.json" \
+  > "$work_dir/pause.daemon" 2>&1 &
+daemon_pid=$!
+pids+=("$daemon_pid")
+wait_for_line "$work_dir/pause.daemon" "controller session" 60 || fail "pause: the daemon did not start"
+timeout 120 "$sim" --mode realtime --lcm-url "$url" --key-file "$key" --duration 4 \
+  > "$work_dir/pause.summary" 2> "$work_dir/pause.log" &
+sim_pid=$!
+pids+=("$sim_pid")
+sleep 1.5
+# The daemon itself, not the `timeout` in front of it (which would not pass the signal on).
+daemon_itself="$(pgrep -P "$daemon_pid")"
+kill -STOP "$daemon_itself"
+sleep 1
+kill -CONT "$daemon_itself"
+wait "$sim_pid" || fail "pause: gpmpc-sim exited with $?"
+stop "$daemon_pid" || fail "pause: gpmpc-daemon exited with $?"
+p="$work_dir/pause.stats.json"
+sim_time="$(summary_value "$work_dir/pause.summary" simulated_time_s)"
+stale="$(json_value "$p" 's["stale_on_arrival"]')"
+[ "$stale" -gt 50 ] || fail "pause: only $stale states were stale when read"
+[ "$(json_value "$p" 's["watchdog_trips"] >= 1')" = True ] || fail "pause: no watchdog trip"
+behind="$(json_value "$p" "round($sim_time - s['skill_time_s'], 3)")"
+[ "$(python3 -c "print(0.9 <= $behind <= 1.6)")" = True ] ||
+  fail "pause: the skill clock is $behind s behind the arm's, not the pause's 1 s"
+echo "ok paused daemon (1 s): $stale queued states stale when read, the skill clock $behind s behind the arm's (no jump)"
+
+# --- 6. configurations that once got through ---------------------------------
 refused() {  # name, expected text, [run] or [skill] lines
   local file="$work_dir/$1.toml" program status
   printf 'config_version = 1\n%s\n' "$3" > "$file"
@@ -240,3 +313,9 @@ base = "planar-joint"
 [skill.limits]
 torque_min_nm = [-1e308, -1e308]
 torque_max_nm = [1e308, 1e308]'
+
+# The key's content is in no log and no printed configuration.
+key_text="$(cat "$key")"
+! grep -rqF "$key_text" "$work_dir" --exclude=bus.key || fail "the key's content appears in a log"
+! grep -rqiF "${key_text:0:16}" "$work_dir" --exclude=bus.key || fail "part of the key appears in a log"
+echo "ok the key appears in no log, summary or statistics file"

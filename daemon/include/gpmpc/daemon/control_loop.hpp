@@ -23,9 +23,12 @@
 //                       its lease holder: status only, no command (a second
 //                       daemon does not fight the first); when the lease is
 //                       free again the next state starts a new session
-// The watchdog judges the last accepted state by its local receive time:
-// older than state_timeout_periods − ½ control periods → safe hold
-// (stale); any content rejection (decode, non-finite or absurd, joint
+// The watchdog judges the last accepted state by its local receive time
+// (the kernel's stamp where the socket gives one): older than
+// state_timeout_periods − ½ control periods → safe hold (stale); a state
+// already that old when the loop handles it (queued while the loop was
+// paused) is never controlled from, and a state that comes after a longer
+// gap resumes the skill as after a trip; any content rejection (decode, non-finite or absurd, joint
 // count) since the last step → safe hold (bad state) for that step, even
 // if a valid state followed it. Valid states resume the skill where its
 // clock stopped, with the controller's warm start and disturbance estimate
@@ -161,6 +164,7 @@ struct LoopCounters {
   std::int64_t no_lease_steps = 0;           // steps in no lease
   std::int64_t states_leased_elsewhere = 0;  // valid states naming another lease holder
   std::int64_t lease_releases = 0;           // release_lease() sent one (not in commands)
+  std::int64_t stale_on_arrival = 0;         // valid states older than the watchdog's limit when handled
 };
 
 class ControlLoop {
@@ -279,6 +283,8 @@ class ControlLoop {
   arm_state_t& incoming() noexcept { return states_[static_cast<std::size_t>(1 - accepted_slot_)]; }
   const arm_state_t& state() const noexcept { return states_[static_cast<std::size_t>(accepted_slot_)]; }
   std::int64_t state_receive_ns_ = 0;  // of the last accepted state, its handler's entry
+  std::int64_t state_arrival_ns_ = 0;  // its arrival: the kernel's stamp, else the handler's entry
+  bool reset_on_resume_ = false;       // a gap the watchdog did not see: the next step resets the controller
   std::int64_t state_decoded_ns_ = 0;
   std::int64_t state_kernel_receive_ns_ = 0;  // its datagram's kernel stamp (0: none)
   bool have_state_ = false;                   // a state has ever been accepted

@@ -41,6 +41,10 @@ class LcmPort final : public MessageSink {
 
   void publish(const std::string& channel, const void* data, int size) noexcept override;
 
+  // LCM's path: messages its receive thread may queue for the loop on the
+  // state channel (a second of a 10 kHz flood).
+  static constexpr int kStateQueueCapacity = 10000;
+
   // Handles the messages already waiting, without blocking, at most
   // max_messages of them; returns how many were handled (on the own
   // socket: datagrams read, whatever their channel).

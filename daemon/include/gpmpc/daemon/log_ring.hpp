@@ -20,6 +20,7 @@ enum class LogEvent : std::int8_t {
                         // x = rejections of that cause so far
   kLeaseHeldElsewhere,  // a = the lease holder's session, b = state seq
   kLeaseFree,           // a = the former holder's session, b = state seq
+  kStaleOnArrival,      // a = state seq, b = such states so far, x = its age s
   kSenderRestart,       // a = old last seq, b = new first seq
   kMissedRelease,       // a = release points missed at once, b = total
   kOverrun,             // a = step count, x = compute time us
