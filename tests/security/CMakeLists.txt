@@ -8,3 +8,13 @@ if(TARGET gpmpc-sim AND TARGET gpmpc-daemon AND TARGET gpmpc-fault-inject AND TA
       $<TARGET_FILE:gpmpc-keygen>)
   set_tests_properties(security_attacks_over_lcm PROPERTIES LABELS "security;daemon;sim" TIMEOUT 400 RUN_SERIAL TRUE)
 endif()
+
+# The in-process cases tagged [security] of the daemon's and the
+# simulator's tests, again under this label, so that `ctest -L security`
+# runs every check of authentication, sessions, the lease and the envelope.
+foreach(program test_control_loop test_sim_process)
+  if(TARGET ${program})
+    add_test(NAME security_${program}_cases COMMAND $<TARGET_FILE:${program}> "[security]" --warn NoTests)
+    set_tests_properties(security_${program}_cases PROPERTIES LABELS security)
+  endif()
+endforeach()
