@@ -1051,7 +1051,7 @@ TEST_CASE("without a key, messages are not signed and states are not authenticat
   CHECK(f.loop->validator().rejected(RejectCause::kUnauthenticated) == 0);
 }
 
-TEST_CASE("a bad state holds the arm for the step even when a valid state follows it", "[daemon]") {
+TEST_CASE("a bad state holds the arm for the step even when a valid state follows it", "[daemon][security]") {
   LoopFixture f;
   for (int k = 0; k < 5; ++k) f.period_with_state(k);
   f.clock.advance_ns(kPeriodNs);
@@ -1197,7 +1197,7 @@ TEST_CASE("out of envelope: the newest state itself is answered with model-free 
   CHECK(f.loop->mode() == DaemonMode::kRunningSkill);
 }
 
-TEST_CASE("out of envelope from the first state: answered, though no state was ever accepted", "[daemon]") {
+TEST_CASE("out of envelope from the first state: answered, though no state was ever accepted", "[daemon][security]") {
   LoopFixture f;
   f.clock.advance_ns(kPeriodNs);
   arm_state_t runaway = planar_state(0, 0, 1.05, 1.2);
