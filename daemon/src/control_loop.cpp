@@ -179,6 +179,11 @@ void ControlLoop::on_state_message(const void* data, int size, std::int64_t kern
         if (counters_.stale_on_arrival <= 10 || counters_.stale_on_arrival % 1000 == 0)
           log(LogEvent::kStaleOnArrival, decoded.seq, counters_.stale_on_arrival,
               static_cast<double>(now - arrival) * 1e-9);
+        if (validator_.last_started_session()) {
+          ++counters_.sessions;
+          session_start_skill_s_ = skill_time_s_;
+          session_first_utime_ = decoded.utime;
+        }
         have_state_ = true;
         break;
       }
@@ -531,6 +536,7 @@ void ControlLoop::step() noexcept {
     set_mode(DaemonMode::kNoLease, start_ns);
     ++counters_.no_lease_steps;
     bad_state_pending_ = false;
+    outside_pending_ = false;  // not this loop's to answer
   } else if (cause == WatchdogCause::kOutOfEnvelope) {
     envelope_hold_step(start_ns);
     commanded = true;

@@ -1299,3 +1299,25 @@ TEST_CASE("a pause of the loop: queued states are stale, and the skill clock doe
     CHECK(g.sink.command().state_seq == 3);
   }
 }
+
+TEST_CASE("no lease: a state outside the envelope is not this loop's to answer, and is not left waiting",
+          "[daemon][security]") {
+  LoopOptions options;
+  options.session_id = kLoopSession;
+  LoopFixture f(LoopFixture::config(), options);
+  f.clock.advance_ns(kPeriodNs);
+  arm_state_t leased = planar_state(0, 0);
+  leased.lease_session_id = kOtherController;
+  f.feed(leased);
+  f.loop->step();
+  REQUIRE(f.loop->mode() == DaemonMode::kNoLease);
+  f.clock.advance_ns(kPeriodNs);
+  arm_state_t runaway = planar_state(1, 10'000, 500.0);
+  runaway.lease_session_id = kOtherController;
+  f.feed(runaway);
+  f.loop->step();
+  CHECK(f.sink.commands() == 0);
+  // Nothing is left for a step to answer: the loop sleeps until the next state or period.
+  CHECK_FALSE(f.loop->has_new_state());
+  CHECK(f.loop->next_watchdog_ns() > f.clock.now_ns());
+}
