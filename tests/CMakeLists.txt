@@ -69,7 +69,7 @@ set_tests_properties(clang_format clang_format_self_test PROPERTIES LABELS archi
 # sanitizer job (tools/ci/sanitizers.sh) builds only this.
 get_property(gpmpc_test_programs GLOBAL PROPERTY GPMPC_TEST_PROGRAMS)
 foreach(program daemon_status_probe sim_command_responder lcm_log_probe
-                gpmpc-sim gpmpc-daemon gpmpc-experiment gpmpc-fault-inject gpmpc-sweep gpmpc_lcmtypes_jar)
+                gpmpc-sim gpmpc-daemon gpmpc-experiment gpmpc-fault-inject gpmpc-keygen gpmpc-sweep gpmpc_lcmtypes_jar)
   if(TARGET ${program})
     list(APPEND gpmpc_test_programs ${program})
   endif()
