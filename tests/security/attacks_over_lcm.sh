@@ -47,6 +47,17 @@ stop() {  # pid: SIGINT, then wait for it; returns its exit status
   wait "$1" 2>/dev/null || status=$?
   return "$status"
 }
+# start_daemon TAG [OPTION...]: gpmpc-daemon in the background with the key,
+# its statistics in TAG.stats.json and its log in TAG.daemon; its pid (that
+# of the `timeout` in front of it) in daemon_pid.
+start_daemon() {
+  local tag="$1"
+  shift
+  timeout 120 "$daemon" --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/$tag.stats.json" "$@" \
+    > "$work_dir/$tag.daemon" 2>&1 &
+  daemon_pid=$!
+  pids+=("$daemon_pid")
+}
 json_value() { python3 -c "import json, sys; s = json.load(open(sys.argv[1])); print($2)" "$1"; }
 
 # --- 1. lock-step runs, attacked and not ------------------------------------
@@ -123,15 +134,11 @@ timeout 120 "$sim" --mode realtime --lcm-url "$url" --key-file "$key" --duration
   > "$work_dir/lease.summary" 2> "$work_dir/lease.log" &
 sim_pid=$!
 pids+=("$sim_pid")
-timeout 120 "$daemon" --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/first.stats.json" \
-  > "$work_dir/first.daemon" 2>&1 &
-first_pid=$!
-pids+=("$first_pid")
+start_daemon first
+first_pid=$daemon_pid
 wait_for_line "$work_dir/first.daemon" "running skill at" 60 || fail "lease: the first daemon never ran the skill"
-timeout 120 "$daemon" --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/second.stats.json" \
-  > "$work_dir/second.daemon" 2>&1 &
-second_pid=$!
-pids+=("$second_pid")
+start_daemon second
+second_pid=$daemon_pid
 wait_for_line "$work_dir/second.daemon" "leased to controller session" 60 ||
   fail "lease: the second daemon did not report the lease ($(tail -3 "$work_dir/second.daemon"))"
 sleep 1
@@ -149,10 +156,7 @@ echo "ok second daemon: no lease, $(json_value "$s2" 's["no_lease_steps"]') step
 run_realtime() {  # $1: tag, then the attacker's arguments (none: no attacker)
   local tag="$1" attacker_pid=""
   shift
-  timeout 120 "$daemon" --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/$tag.stats.json" \
-    > "$work_dir/$tag.daemon" 2>&1 &
-  local daemon_pid=$!
-  pids+=("$daemon_pid")
+  start_daemon "$tag"
   wait_for_line "$work_dir/$tag.daemon" "controller session" 60 || fail "$tag: the daemon did not start"
   if [ $# -gt 0 ]; then
     timeout 120 "$inject" --lcm-url "$url" "$@" > "$work_dir/$tag.attacker" 2>&1 &
@@ -183,10 +187,7 @@ sys.exit(0 if worst <= 1e-3 else 1)
 PY
 echo "ok real time, forged commands ($forged) and states: 0 accepted, the path within 1e-3 rad of the unattacked run"
 
-timeout 120 "$daemon" --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/flood.stats.json" \
-  > "$work_dir/flood.daemon" 2>&1 &
-daemon_pid=$!
-pids+=("$daemon_pid")
+start_daemon flood
 wait_for_line "$work_dir/flood.daemon" "controller session" 60 || fail "flood: the daemon did not start"
 timeout 120 "$inject" --lcm-url "$url" garbage --channel ARM_STATE --rate 10000 --seconds 30 \
   > "$work_dir/flood.attacker" 2>&1 &
@@ -235,10 +236,7 @@ applied="$(summary_value "$work_dir/runaway.summary" commands_accepted)"
 [ "$applied" -gt 0 ] || fail "runaway: the arm applied none of the damping commands"
 echo "ok runaway arm: $(json_value "$r" 's["envelope_hold_steps"]') damping answers, $applied applied by the arm; --exit-after ended the run (exit 3)"
 
-timeout 120 "$daemon" --config "$work_dir/continuous.toml" --lockstep --lcm-url "$url" --key-file "$key" \
-  --stats-json "$work_dir/continuous.stats.json" > "$work_dir/continuous.daemon" 2>&1 &
-daemon_pid=$!
-pids+=("$daemon_pid")
+start_daemon continuous --config "$work_dir/continuous.toml" --lockstep
 timeout 120 "$sim" --config "$work_dir/runaway.toml" --mode lockstep --lcm-url "$url" --key-file "$key" \
   --duration 2.0 --max-wait 60 --log-csv "$work_dir/continuous.csv" > "$work_dir/continuous.summary" \
   2> "$work_dir/continuous.log" || fail "continuous: gpmpc-sim exited with $?"
@@ -258,10 +256,7 @@ PY
 echo "ok continuous joints: the arm thirty-two turns on runs the skill on the unattacked path"
 
 # --- 5. a paused daemon ------------------------------------------------------
-timeout 120 "$daemon" --lcm-url "$url" --key-file "$key" --stats-json "$work_dir/pause.stats.json" \
-  > "$work_dir/pause.daemon" 2>&1 &
-daemon_pid=$!
-pids+=("$daemon_pid")
+start_daemon pause
 wait_for_line "$work_dir/pause.daemon" "controller session" 60 || fail "pause: the daemon did not start"
 timeout 120 "$sim" --mode realtime --lcm-url "$url" --key-file "$key" --duration 4 \
   > "$work_dir/pause.summary" 2> "$work_dir/pause.log" &

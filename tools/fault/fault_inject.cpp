@@ -47,6 +47,13 @@ using Clock = std::chrono::steady_clock;
 volatile std::sig_atomic_t g_stop = 0;
 extern "C" void on_stop_signal(int) { g_stop = 1; }
 
+// Says so on stderr when LCM did not open.
+bool opened(lcm::LCM& lcm, const std::string& url) {
+  if (lcm.good()) return true;
+  std::fprintf(stderr, "gpmpc-fault-inject: cannot open LCM at %s\n", url.c_str());
+  return false;
+}
+
 struct Delayed {
   Clock::time_point due;
   std::string channel;
@@ -89,10 +96,7 @@ struct Relay {
 int run_relay(const std::string& url, const std::vector<std::string>& maps, double drop, const std::string& delay,
               std::uint64_t seed, double seconds) {
   lcm::LCM lcm(url);
-  if (!lcm.good()) {
-    std::fprintf(stderr, "gpmpc-fault-inject: cannot open LCM at %s\n", url.c_str());
-    return 1;
-  }
+  if (!opened(lcm, url)) return 1;
   Relay relay;
   relay.lcm = &lcm;
   relay.drop = drop;
@@ -201,10 +205,7 @@ std::vector<std::uint8_t> bad_message(bool is_state, std::mt19937_64& random,
 int run_garbage(const std::string& url, const std::vector<std::string>& channels, double rate_hz, double start_after_s,
                 double seconds, std::uint64_t seed) {
   lcm::LCM lcm(url);
-  if (!lcm.good()) {
-    std::fprintf(stderr, "gpmpc-fault-inject: cannot open LCM at %s\n", url.c_str());
-    return 1;
-  }
+  if (!opened(lcm, url)) return 1;
   std::mt19937_64 random(seed);
   std::map<std::string, std::int64_t> kinds, per_channel;
   std::this_thread::sleep_for(std::chrono::duration<double>(start_after_s));
@@ -283,10 +284,7 @@ struct Forger {
 
 int run_forge(const std::string& url, bool commands, bool states, bool jump, double torque_nm, double seconds) {
   lcm::LCM lcm(url);
-  if (!lcm.good()) {
-    std::fprintf(stderr, "gpmpc-fault-inject: cannot open LCM at %s\n", url.c_str());
-    return 1;
-  }
+  if (!opened(lcm, url)) return 1;
   Forger forger;
   forger.lcm = &lcm;
   forger.commands = commands;
