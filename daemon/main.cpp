@@ -209,6 +209,9 @@ int run(const Options& o) {
   for (const auto& w : config.warnings) spdlog::warn("{}: {}", config.source, w);
   spdlog::info("effective configuration:\n{}", to_toml(config));
 
+  // Before the long start-up: a key file that cannot be used ends it at once.
+  const gpmpc::protocol::MessageAuthenticator authenticator = bus_authenticator(config.run.resolved_key_file);
+
   const auto t0 = std::chrono::steady_clock::now();
   std::unique_ptr<gpmpc::core::SkillController> controller;
   try {
@@ -244,7 +247,7 @@ int run(const Options& o) {
   loop_options.repeat_after_s = o.repeat_after_s;
   loop_options.realtime = realtime;
   loop_options.defer_status = !o.clocked;  // the runner publishes it once the command has left
-  loop_options.authenticator = bus_authenticator(config.run.resolved_key_file);
+  loop_options.authenticator = authenticator;
   // Reserved now, so that recording never allocates.
   CycleTimingLog timing(o.timing_csv.empty() ? 0 : static_cast<std::size_t>(o.timing_capacity));
   ControlLoop loop(config, std::move(controller), port, clock, loop_options, &ring,

@@ -181,8 +181,7 @@ void ControlLoop::on_state_message(const void* data, int size, std::int64_t kern
               static_cast<double>(now - arrival) * 1e-9);
         if (validator_.last_started_session()) {
           ++counters_.sessions;
-          session_start_skill_s_ = skill_time_s_;
-          session_first_utime_ = decoded.utime;
+          restart_skill_clock(decoded.utime);
         }
         have_state_ = true;
         break;
@@ -195,8 +194,7 @@ void ControlLoop::on_state_message(const void* data, int size, std::int64_t kern
         ++counters_.watchdog_trips;
         log(LogEvent::kWatchdogTrip, static_cast<std::int64_t>(WatchdogCause::kStale), state().seq,
             static_cast<double>(arrival - state_arrival_ns_) * 1e-9);
-        session_start_skill_s_ = skill_time_s_;
-        session_first_utime_ = decoded.utime;
+        restart_skill_clock(decoded.utime);
         clock_running_ = false;
         reset_on_resume_ = true;
       }
@@ -209,8 +207,7 @@ void ControlLoop::on_state_message(const void* data, int size, std::int64_t kern
       if (validator_.last_started_session()) {
         ++counters_.sessions;
         if (have_state_) log(LogEvent::kSenderRestart, previous_seq, decoded.seq, 0.0);
-        session_start_skill_s_ = skill_time_s_;
-        session_first_utime_ = decoded.utime;
+        restart_skill_clock(decoded.utime);
       }
       have_state_ = true;
       break;
@@ -243,6 +240,12 @@ void ControlLoop::on_state_message(const void* data, int size, std::int64_t kern
       break;
     }
   }
+}
+
+// The skill clock goes on from its current time, counted from this utime.
+void ControlLoop::restart_skill_clock(std::int64_t first_utime) noexcept {
+  session_start_skill_s_ = skill_time_s_;
+  session_first_utime_ = first_utime;
 }
 
 void ControlLoop::release_lease() noexcept {

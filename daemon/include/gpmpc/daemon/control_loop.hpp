@@ -246,6 +246,8 @@ class ControlLoop {
   void envelope_hold_step(std::int64_t start_ns) noexcept;
   bool skill_step(std::int64_t start_ns) noexcept;
   void advance_skill_time(std::int64_t start_ns) noexcept;
+  // A new session of the state trigger's skill clock (utime of its first state).
+  void restart_skill_clock(std::int64_t first_utime) noexcept;
   void record_compute_time(std::int64_t start_ns, bool answered_state) noexcept;
   void publish_status(std::int64_t start_ns, bool commanded) noexcept;
   void run_controller() noexcept;
