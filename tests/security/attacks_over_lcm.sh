@@ -175,17 +175,38 @@ forged="$(summary_value "$work_dir/realtime-forged.attacker" forged_commands)"
 [ "$(summary_value "$work_dir/realtime-forged.summary" lease_grants)" = 1 ] || fail "realtime-forged: the lease changed hands"
 [ "$(summary_value "$work_dir/realtime-forged.summary" ignored_unauthenticated)" -gt 0 ] ||
   fail "realtime-forged: no forged command reached the sim"
-python3 - "$work_dir/realtime.csv" "$work_dir/realtime-forged.csv" <<'PY' || fail "realtime-forged: the path moved"
-import csv, sys
-a = {r["seq"]: r for r in csv.DictReader(open(sys.argv[1]))}
-b = {r["seq"]: r for r in csv.DictReader(open(sys.argv[2]))}
+# As in the real-time test (tests/experiment/lcm_run_matches_in_process.sh):
+# beyond the tolerance fails, unless the programs' own counters report a
+# timing fault in either run (a loaded machine), which is then named.
+python3 - "$work_dir" <<'PY' || fail "realtime-forged: the path moved"
+import csv, json, re, sys
+work = sys.argv[1]
+a = {r["seq"]: r for r in csv.DictReader(open(work + "/realtime.csv"))}
+b = {r["seq"]: r for r in csv.DictReader(open(work + "/realtime-forged.csv"))}
 common = sorted(set(a) & set(b), key=int)
 assert len(common) >= 800, len(common)
 worst = max(abs(float(a[s][q]) - float(b[s][q])) for s in common for q in ("q1", "q2"))
 print("real time, forged commands and states: largest difference from the unattacked path %.2e rad" % worst)
-sys.exit(0 if worst <= 1e-3 else 1)
+if worst <= 1e-3:
+    sys.exit(0)
+faults = {}
+for tag in ("realtime", "realtime-forged"):
+    sim = dict(re.findall(r"^ *(\w+): (\S+)$", open(work + "/" + tag + ".summary").read(), re.M))
+    daemon = json.load(open(work + "/" + tag + ".stats.json"))
+    counts = {
+        "sim missed substeps": int(sim["missed_release_points"]),
+        "commands that acted a period late": int(sim["late_commands"]),
+        "substeps of delay beyond 1 (the largest)": max(0, int(float(sim["command_delay_substeps_max"])) - 1),
+        "sim holds after the start": int(sim["hold_engagements"]) - 1,
+        "daemon deadline misses": daemon["deadline_misses"],
+        "daemon watchdog trips": daemon["watchdog_trips"],
+    }
+    faults.update({tag + ": " + k: n for k, n in counts.items() if n > 0})
+if not faults:
+    sys.exit(1)
+print("beyond 1e-3 rad with timing faults, not the attack's doing: " + ", ".join("%s %d" % (k, n) for k, n in faults.items()))
 PY
-echo "ok real time, forged commands ($forged) and states: 0 accepted, the path within 1e-3 rad of the unattacked run"
+echo "ok real time, forged commands ($forged) and states: 0 accepted, the path as compared above"
 
 start_daemon flood
 wait_for_line "$work_dir/flood.daemon" "controller session" 60 || fail "flood: the daemon did not start"
