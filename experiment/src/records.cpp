@@ -70,7 +70,7 @@ void task_outputs(const core::PlanarTwoLinkArm& arm, const std::vector<int>& row
 
 RecordTable make_record_table(const core::SkillSpec& spec) {
   RecordTable table;
-  table.num_joints = core::joint_count(spec.model.kind);
+  table.num_joints = core::joint_count(spec.model);
   for (const auto& o : spec.outputs) table.output_names.push_back(o.name);
   return table;
 }
@@ -93,9 +93,13 @@ void fill_true_outputs(const core::World& world, const core::SkillSpec& spec, Re
   if (world.arm == core::ArmKind::kPlanar2) {
     const core::PlanarTwoLinkArm arm(world.planar);
     for (auto& r : table.rows) task_outputs(arm, spec.task_rows, r);
-  } else {
+  } else if (world.arm == core::ArmKind::kWam4) {
     const core::SerialArm<core::kWam4Joints> arm(core::wam4_parameters(world.wam4));
     for (auto& r : table.rows) task_outputs(arm, spec.task_rows, r);
+  } else {
+    core::with_serial_arm(world.chain, [&](const auto& arm) {
+      for (auto& r : table.rows) task_outputs(arm, spec.task_rows, r);
+    });
   }
 }
 

@@ -137,7 +137,7 @@ json bench(const ex::Experiment& e, int repeats, int warmup) {
   }
   if (total.empty()) throw std::runtime_error("no steps left after the warm-up");
   return json{{"configuration", e.name},
-              {"joints", core::joint_count(e.spec.model.kind)},
+              {"joints", core::joint_count(e.spec.model)},
               {"outputs", e.spec.outputs.size()},
               {"horizon", e.spec.horizon},
               {"runs", repeats},
@@ -317,7 +317,7 @@ json llt_floor(int n, int count) {
 // period on absolute CLOCK_MONOTONIC deadlines (or back to back).
 PacedRun run_paced(const ex::Experiment& e, const PaceOptions& o) {
   const core::SkillSpec& spec = e.spec;
-  const int nq = core::joint_count(spec.model.kind);
+  const int nq = core::joint_count(spec.model);
   const std::unique_ptr<core::SkillController> controller = core::make_skill_controller(spec, e.hold_damping_nms);
   const std::unique_ptr<gpmpc::sim::SimulatedArm> arm = gpmpc::sim::make_simulated_arm(e.world, spec.period_s);
   const gpmpc::sim::TorqueLimits torque_limits = gpmpc::sim::torque_limits(spec);
@@ -585,7 +585,7 @@ int main(int argc, char** argv) {
       json paced_result;
       if (paced.steps > 0) paced_result = bench_paced(e, paced, thrasher.get());
       json r = repeats > 0 ? bench(e, repeats, warmup) : json{{"configuration", e.name}};
-      const int qp_size = core::joint_count(e.spec.model.kind) * e.spec.horizon;
+      const int qp_size = core::joint_count(e.spec.model) * e.spec.horizon;
       r["llt_floor_us"] = llt_floor(qp_size, 400);
       if (r.contains("qp_us")) {
         r["qp_median_over_llt_floor"] = r["qp_us"]["median"].get<double>() / r["llt_floor_us"]["median"].get<double>();

@@ -27,4 +27,16 @@ PlanarTwoLinkParameters controller_model_parameters(const PlanarTwoLinkParameter
   return model;
 }
 
+JointChain controller_model_chain(const JointChain& truth, const ModelErrorSettings& settings) {
+  JointChain model = truth;
+  for (int i = 0; i < model.num_joints(); ++i) {
+    const Scalar factor = model_error_factor(settings, i + 1);
+    ChainJoint& joint = model.joints[static_cast<std::size_t>(i)];
+    joint.link.mass_kg *= factor;
+    joint.link.inertia_com_kgm2 *= factor;
+    joint.rotor_inertia_kgm2 *= factor;
+  }
+  return model;
+}
+
 }  // namespace gpmpc::core

@@ -15,21 +15,38 @@ const char* to_string(ArmKind arm) noexcept {
   switch (arm) {
     case ArmKind::kPlanar2: return "planar2";
     case ArmKind::kWam4: return "wam4";
+    case ArmKind::kChain: return "arm file";
   }
   return "unknown";
 }
 
-int joint_count(ArmKind arm) noexcept { return arm == ArmKind::kPlanar2 ? 2 : kWam4Joints; }
+int joint_count(const ArmModel& model) noexcept {
+  switch (model.kind) {
+    case ArmKind::kPlanar2: return 2;
+    case ArmKind::kWam4: return kWam4Joints;
+    case ArmKind::kChain: return model.chain.num_joints();
+  }
+  return 0;
+}
 
-std::vector<double> actuator_torque_limit_nm(ArmKind arm) {
-  if (arm == ArmKind::kPlanar2) return {40.0, 40.0};
-  return {77.3, 160.6, 95.6, 29.4};
+std::string describe(const ArmModel& model) {
+  if (model.kind != ArmKind::kChain) return to_string(model.kind);
+  return "arm '" + model.chain.name + "' (" + model.chain.source + ", " + std::to_string(model.chain.num_joints()) +
+         " joints)";
+}
+
+std::vector<double> actuator_torque_limit_nm(const ArmModel& model) {
+  if (model.kind == ArmKind::kPlanar2) return {40.0, 40.0};
+  if (model.kind == ArmKind::kWam4) return {77.3, 160.6, 95.6, 29.4};
+  std::vector<double> limits;
+  for (const ChainJoint& joint : model.chain.joints) limits.push_back(joint.effort_limit_nm);
+  return limits;
 }
 
 const std::vector<ControllerShape>& built_controller_shapes() {
   static const std::vector<ControllerShape> shapes = [] {
-    std::vector<ControllerShape> all = skill_detail::planar_controller_shapes();
-    for (const ControllerShape& s : skill_detail::wam4_controller_shapes()) all.push_back(s);
+    std::vector<ControllerShape> all;
+    for (const skill_detail::BuiltShape& s : skill_detail::built_shapes()) all.push_back(s.shape);
     return all;
   }();
   return shapes;
@@ -47,50 +64,40 @@ void SkillController::warm_up() {
   reset();
 }
 
-bool controller_shape_built(ArmKind arm, int horizon, int outputs) {
+bool controller_shape_built(int joints, int horizon, int outputs) {
   for (const ControllerShape& s : built_controller_shapes())
-    if (s.arm == arm && s.horizon == horizon && s.outputs == outputs) return true;
+    if (s.joints == joints && s.horizon == horizon && s.outputs == outputs) return true;
   return false;
 }
 
 std::string supported_controller_shapes() {
-  // Output counts that share their horizons are said together:
-  // "planar2: N = 20, 45 or 90 with 2 outputs; wam4: N = 20, 45 or 90 with 3
-  // outputs, N = 45 with 4 outputs".
+  // Shapes that share joints and outputs are said together: "2 joints with
+  // 2 outputs: N = 20, 45 or 90; 4 joints with 3 outputs: N = 20, 45 or 90;
+  // ...".
   const auto join = [](const std::vector<int>& v) {
     std::string out;
     for (std::size_t i = 0; i < v.size(); ++i)
       out += (i == 0 ? "" : i + 1 == v.size() ? " or " : ", ") + std::to_string(v[i]);
     return out;
   };
+  std::vector<std::pair<int, int>> groups;  // (joints, outputs), in order of first appearance
+  for (const ControllerShape& s : built_controller_shapes())
+    if (std::find(groups.begin(), groups.end(), std::make_pair(s.joints, s.outputs)) == groups.end())
+      groups.emplace_back(s.joints, s.outputs);
   std::string text;
-  for (ArmKind arm : {ArmKind::kPlanar2, ArmKind::kWam4}) {
-    std::vector<std::pair<std::vector<int>, std::vector<int>>> groups;  // (horizons, output counts)
-    std::vector<int> counts;
+  for (const auto& [joints, outputs] : groups) {
+    std::vector<int> horizons;
     for (const ControllerShape& s : built_controller_shapes())
-      if (s.arm == arm && std::find(counts.begin(), counts.end(), s.outputs) == counts.end())
-        counts.push_back(s.outputs);
-    for (int ny : counts) {
-      std::vector<int> horizons;
-      for (const ControllerShape& s : built_controller_shapes())
-        if (s.arm == arm && s.outputs == ny) horizons.push_back(s.horizon);
-      auto same = std::find_if(groups.begin(), groups.end(), [&](const auto& g) { return g.first == horizons; });
-      if (same == groups.end())
-        groups.push_back({horizons, {ny}});
-      else
-        same->second.push_back(ny);
-    }
-    if (groups.empty()) continue;
-    text += (text.empty() ? "" : "; ") + std::string(to_string(arm)) + ":";
-    for (std::size_t g = 0; g < groups.size(); ++g)
-      text += (g == 0 ? " " : ", ") + std::string("N = ") + join(groups[g].first) + " with " + join(groups[g].second) +
-              " outputs";
+      if (s.joints == joints && s.outputs == outputs) horizons.push_back(s.horizon);
+    text += (text.empty() ? "" : "; ") + std::to_string(joints) + " joints with " + std::to_string(outputs) +
+            " outputs: N = " + join(horizons);
   }
-  return text;
+  return text + " (the build option " + kControllerShapesOption + " adds shapes as \"joints:outputs:N\")";
 }
 
 void validate(const SkillSpec& s) {
-  const std::size_t nq = static_cast<std::size_t>(joint_count(s.model.kind));
+  if (s.model.kind == ArmKind::kChain) validate(s.model.chain);
+  const std::size_t nq = static_cast<std::size_t>(joint_count(s.model));
   const std::size_t ny = s.outputs.size();
   if (ny == 0) fail("no tracked outputs");
   if (s.space == TrackingSpace::kJoint && ny != nq)
@@ -102,9 +109,9 @@ void validate(const SkillSpec& s) {
         fail("task row ", i, " must be 0, 1 or 2 (x, y, z), got ", s.task_rows[i]);
   }
   // Before anything is trained: a shape that is not compiled cannot run.
-  if (!controller_shape_built(s.model.kind, s.horizon, static_cast<int>(ny)))
-    fail("no controller is built for ", to_string(s.model.kind), " with horizon N = ", s.horizon, " and ", ny,
-         " outputs; supported: ", supported_controller_shapes());
+  if (!controller_shape_built(static_cast<int>(nq), s.horizon, static_cast<int>(ny)))
+    fail("no controller is built for ", describe(s.model), " with ", nq, " joints, horizon N = ", s.horizon, " and ",
+         ny, " outputs; built: ", supported_controller_shapes());
   if (!(s.period_s > 0.0) || !std::isfinite(s.period_s)) fail("period_s must be positive, got ", s.period_s);
   if (!(s.duration_s > 0.0) || !std::isfinite(s.duration_s)) fail("duration_s must be positive, got ", s.duration_s);
   if (s.period_s > kMaxControlPeriodS) fail("period_s must be at most ", kMaxControlPeriodS, " s, got ", s.period_s);
@@ -130,16 +137,16 @@ void validate(const SkillSpec& s) {
 
 std::unique_ptr<SkillController> make_skill_controller(const SkillSpec& spec, double hold_damping_nms) {
   validate(spec);
+  const int nq = joint_count(spec.model);
   const int ny = static_cast<int>(spec.outputs.size());
-  std::unique_ptr<SkillController> controller = spec.model.kind == ArmKind::kPlanar2
-                                                    ? skill_detail::make_planar_controller(spec)
-                                                    : skill_detail::make_wam4_controller(spec);
-  if (controller) {
+  for (const skill_detail::BuiltShape& s : skill_detail::built_shapes()) {
+    if (s.shape.joints != nq || s.shape.outputs != ny || s.shape.horizon != spec.horizon) continue;
+    std::unique_ptr<SkillController> controller = s.make(spec);
     controller->set_hold_damping(hold_damping_nms);
     return controller;
   }
-  fail("no controller is built for ", to_string(spec.model.kind), " with horizon N = ", spec.horizon, " and ", ny,
-       " outputs; supported: ", supported_controller_shapes());
+  fail("no controller is built for ", describe(spec.model), " with horizon N = ", spec.horizon, " and ", ny,
+       " outputs; built: ", supported_controller_shapes());
 }
 
 }  // namespace gpmpc::core

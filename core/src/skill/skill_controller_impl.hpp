@@ -35,8 +35,8 @@ Eigen::Matrix<double, Nq, 1> joint_vector(const std::vector<double>& v, double f
   return out;
 }
 
-// The controller's model of an arm kind, from the skill's parameters. The
-// true arm is the world's (sim::make_simulated_arm).
+// The controller's model of the skill's arm. The true arm is the world's
+// (sim::make_simulated_arm).
 template <class Model>
 struct ArmModels;
 
@@ -45,9 +45,13 @@ struct ArmModels<PlanarTwoLinkArm> {
   static PlanarTwoLinkArm controller(const SkillSpec& s) { return PlanarTwoLinkArm(s.model.planar); }
 };
 
-template <>
-struct ArmModels<SerialArm<kWam4Joints>> {
-  static SerialArm<kWam4Joints> controller(const SkillSpec& s) { return SerialArm<kWam4Joints>(s.model.wam4); }
+template <int Nq>
+struct ArmModels<SerialArm<Nq>> {
+  static SerialArm<Nq> controller(const SkillSpec& s) {
+    if constexpr (Nq == kWam4Joints)
+      if (s.model.kind == ArmKind::kWam4) return SerialArm<Nq>(s.model.wam4);
+    return SerialArm<Nq>(s.model.chain);
+  }
 };
 
 template <class Model, int N, int Ny>
@@ -144,39 +148,25 @@ class SkillControllerImpl final : public SkillController {
   std::optional<SkillStepOutput> out_;  // views of *mpc_'s result, made once mpc_ is
 };
 
-// One (N, outputs) shape of an arm's controller.
-template <int N, int Ny>
-struct Shape {
-  static constexpr int kHorizon = N;
-  static constexpr int kOutputs = Ny;
+// One compiled shape: the controller for an arm of `joints` joints with
+// `outputs` outputs and horizon N. With two joints the built-in planar arm
+// takes its closed form, every other arm (the WAM, arm files) SerialArm.
+template <int Nq, int Ny, int N>
+std::unique_ptr<SkillController> make_shape_controller(const SkillSpec& spec) {
+  if constexpr (Nq == 2)
+    if (spec.model.kind == ArmKind::kPlanar2)
+      return std::make_unique<SkillControllerImpl<PlanarTwoLinkArm, N, Ny>>(spec);
+  return std::make_unique<SkillControllerImpl<SerialArm<Nq>, N, Ny>>(spec);
+}
+
+struct BuiltShape {
+  ControllerShape shape;
+  std::unique_ptr<SkillController> (*make)(const SkillSpec& spec);
 };
 
-// The shapes compiled for one arm. The list both instantiates the
-// controllers and answers which shapes exist, so the two cannot disagree.
-template <class... Shapes>
-struct ShapeList {
-  template <class Model>
-  static std::unique_ptr<SkillController> make(const SkillSpec& spec) {
-    std::unique_ptr<SkillController> out;
-    const auto try_one = [&](auto shape) {
-      using S = decltype(shape);
-      if (!out && spec.horizon == S::kHorizon && static_cast<int>(spec.outputs.size()) == S::kOutputs)
-        out = std::make_unique<SkillControllerImpl<Model, S::kHorizon, S::kOutputs>>(spec);
-    };
-    (try_one(Shapes{}), ...);
-    return out;
-  }
-  static std::vector<ControllerShape> list(ArmKind arm) {
-    return {ControllerShape{arm, Shapes::kHorizon, Shapes::kOutputs}...};
-  }
-};
-
-// One pair per arm, defined in skill_controller_<arm>.cpp: the controller,
-// or nullptr when the (N, outputs) shape is not compiled for that arm, and
-// the shapes that are.
-std::unique_ptr<SkillController> make_planar_controller(const SkillSpec& spec);
-std::unique_ptr<SkillController> make_wam4_controller(const SkillSpec& spec);
-std::vector<ControllerShape> planar_controller_shapes();
-std::vector<ControllerShape> wam4_controller_shapes();
+// The shapes of GPMPC_CONTROLLER_SHAPES, generated at configure time
+// (core/src/skill/controller_shapes.cpp.in): one translation unit per
+// shape, so that they build in parallel.
+const std::vector<BuiltShape>& built_shapes();
 
 }  // namespace gpmpc::core::skill_detail

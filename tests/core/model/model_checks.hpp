@@ -91,21 +91,23 @@ typename Model::JointVec gravity_by_differences(const Model& model, const typena
 }
 
 // M(q) = Σ m_i Jv_iᵀ Jv_i + Jw_iᵀ (R_i I_i R_iᵀ) Jw_i + diag(rotor), built in
-// the world frame from the link frames: independent of the RNEA.
+// the world frame from the link frames (link i's frame, in which joint i's
+// axis and link i's inertial are given): independent of the RNEA.
 template <int Nq>
 core::JointMatrix<Nq> mass_matrix_by_jacobians(const core::SerialArm<Nq>& arm, const core::JointVector<Nq>& q) {
   typename core::SerialArm<Nq>::LinkFrames frames;
   arm.link_frames(q, frames);
-  core::JointMatrix<Nq> mass = arm.parameters().rotor_inertia_kgm2.asDiagonal();
+  core::JointMatrix<Nq> mass = arm.rotor_inertia_kgm2().asDiagonal();
   for (int i = 0; i < Nq; ++i) {
-    const auto& link = arm.parameters().links[static_cast<std::size_t>(i)];
+    const auto& link = arm.link_inertial(i);
     const auto& frame = frames[static_cast<std::size_t>(i + 1)];
     const core::Vector3 com = frame * link.com_m;
     Eigen::Matrix<double, 3, Nq> jv = Eigen::Matrix<double, 3, Nq>::Zero();
     Eigen::Matrix<double, 3, Nq> jw = Eigen::Matrix<double, 3, Nq>::Zero();
     for (int j = 0; j <= i; ++j) {
-      const auto& joint_frame = frames[static_cast<std::size_t>(j)];
-      const core::Vector3 axis = joint_frame.linear().col(2);
+      // Joint j turns link j about its axis through link j's origin.
+      const auto& joint_frame = frames[static_cast<std::size_t>(j + 1)];
+      const core::Vector3 axis = joint_frame.linear() * arm.joint_axis(j);
       jw.col(j) = axis;
       jv.col(j) = axis.cross(com - joint_frame.translation());
     }

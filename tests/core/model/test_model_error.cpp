@@ -30,9 +30,10 @@ TEST_CASE("uniform model error is a gain of 1 + e on M, C and g", "[model]") {
   CHECK((model.bias_forces(s.q, s.qd) - 1.1 * truth.bias_forces(s.q, s.qd)).cwiseAbs().maxCoeff() < 1e-13);
   // Kinematics are not touched.
   CHECK((model.tool_position(s.q) - truth.tool_position(s.q)).norm() == 0.0);
-  for (std::size_t i = 0; i < 4; ++i) {
-    CHECK(model.parameters().links[i].com_m == truth_parameters.links[i].com_m);
-    CHECK(model.parameters().links[i].mass_kg == Approx(1.1 * truth_parameters.links[i].mass_kg).epsilon(1e-15));
+  for (int i = 0; i < 4; ++i) {
+    CHECK(model.link_inertial(i).com_m == truth.link_inertial(i).com_m);
+    CHECK(model.link_inertial(i).mass_kg ==
+          Approx(1.1 * truth_parameters.links[static_cast<std::size_t>(i)].mass_kg).epsilon(1e-15));
   }
 }
 

@@ -127,8 +127,9 @@ TEST_CASE("WAM kinematics of wam4.md", "[model][wam]") {
   const SerialArm<4> arm(gpmpc::core::wam4_parameters());
   SerialArm<4>::LinkFrames frames;
   arm.link_frames(Vec4::Zero(), frames);
-  // Straight up: elbow (frame-4 origin) at 0.55, tool at 0.90.
-  CHECK((frames[4].translation() - Vector3(0, 0, 0.55)).norm() < 1e-15);
+  // Straight up: the elbow joint (link 4's origin, DH frame 3's: a3 = 0.045
+  // out, d3 = 0.55 up) and the tool at 0.90.
+  CHECK((frames[4].translation() - Vector3(0.045, 0, 0.55)).norm() < 1e-15);
   CHECK((arm.tool_position(Vec4::Zero()) - Vector3(0, 0, 0.90)).norm() < 1e-15);
   // libbarrett's home pose.
   CHECK(max_abs(arm.tool_position(Vec4(0, -2.0, 0, 3.13)) - Vector3(-0.2215, 0, 0.0021)) < 6e-5);

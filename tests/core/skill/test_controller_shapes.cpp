@@ -2,7 +2,10 @@
 // builds from, and validate() refuses any other shape before training.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -15,24 +18,51 @@
 namespace core = gpmpc::core;
 using Catch::Matchers::Contains;
 
-TEST_CASE("the built controller shapes are listed, and only they are built", "[mpc]") {
-  const auto& shapes = core::built_controller_shapes();
-  REQUIRE(shapes.size() == 7);
-  for (int n : {20, 45, 90}) {
-    CHECK(core::controller_shape_built(core::ArmKind::kPlanar2, n, 2));
-    CHECK(core::controller_shape_built(core::ArmKind::kWam4, n, 3));
+// The shapes of the build option, "joints:outputs:N,..." (tests/core/skill/CMakeLists.txt).
+std::vector<core::ControllerShape> configured_shapes() {
+  std::vector<core::ControllerShape> shapes;
+  std::istringstream list(GPMPC_TEST_CONTROLLER_SHAPES);
+  std::string entry;
+  while (std::getline(list, entry, ',')) {
+    core::ControllerShape shape;
+    char colon1 = 0, colon2 = 0;
+    std::istringstream fields(entry);
+    fields >> shape.joints >> colon1 >> shape.outputs >> colon2 >> shape.horizon;
+    REQUIRE(colon1 == ':');
+    REQUIRE(colon2 == ':');
+    shapes.push_back(shape);
   }
-  CHECK(core::controller_shape_built(core::ArmKind::kWam4, 45, 4));
-  CHECK_FALSE(core::controller_shape_built(core::ArmKind::kPlanar2, 30, 2));
-  CHECK_FALSE(core::controller_shape_built(core::ArmKind::kPlanar2, 20, 3));
-  CHECK_FALSE(core::controller_shape_built(core::ArmKind::kWam4, 20, 4));
-  for (const auto& s : shapes) CHECK(core::controller_shape_built(s.arm, s.horizon, s.outputs));
-  CHECK(core::supported_controller_shapes() ==
-        "planar2: N = 20, 45 or 90 with 2 outputs; wam4: N = 20, 45 or 90 with 3 outputs, N = 45 with 4 outputs");
+  return shapes;
+}
+
+TEST_CASE("the built controller shapes are the build option's, and only they are built", "[mpc]") {
+  const auto& shapes = core::built_controller_shapes();
+  const std::vector<core::ControllerShape> configured = configured_shapes();
+  REQUIRE(shapes.size() == configured.size());
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    CHECK(shapes[i].joints == configured[i].joints);
+    CHECK(shapes[i].outputs == configured[i].outputs);
+    CHECK(shapes[i].horizon == configured[i].horizon);
+  }
+  for (const auto& s : shapes) CHECK(core::controller_shape_built(s.joints, s.horizon, s.outputs));
+  // Next to each listed shape, a longer horizon that is not listed is not built.
+  for (const auto& s : shapes) {
+    const bool listed = std::any_of(shapes.begin(), shapes.end(), [&](const core::ControllerShape& t) {
+      return t.joints == s.joints && t.outputs == s.outputs && t.horizon == s.horizon + 1;
+    });
+    if (!listed) CHECK_FALSE(core::controller_shape_built(s.joints, s.horizon + 1, s.outputs));
+  }
+  CHECK_FALSE(core::controller_shape_built(8, 20, 2));
+  CHECK_THAT(core::supported_controller_shapes(), Contains("GPMPC_CONTROLLER_SHAPES"));
+  if (std::string(GPMPC_TEST_CONTROLLER_SHAPES) == "2:2:20,2:2:45,2:2:90,4:3:20,4:3:45,4:3:90,4:4:45,3:3:20")
+    CHECK(core::supported_controller_shapes() ==
+          "2 joints with 2 outputs: N = 20, 45 or 90; 4 joints with 3 outputs: N = 20, 45 or 90; 4 joints with 4 "
+          "outputs: N = 45; 3 joints with 3 outputs: N = 20 (the build option GPMPC_CONTROLLER_SHAPES adds shapes as "
+          "\"joints:outputs:N\")");
 
   // Every planar shape listed builds; the planar arm's skills have 2 outputs.
   for (const auto& s : shapes) {
-    if (s.arm != core::ArmKind::kPlanar2) continue;
+    if (s.joints != 2 || s.outputs != 2) continue;
     CAPTURE(s.horizon);
     core::SkillSpec spec = core::planar_joint_skill();
     spec.horizon = s.horizon;
@@ -48,7 +78,7 @@ TEST_CASE("every WAM task-space shape listed builds and steps within its torque 
   const core::Vector3 hold = core::SerialArm<4>(core::wam4_parameters(world.wam4)).tool_position(q0);
   int built = 0;
   for (const auto& shape : core::built_controller_shapes()) {
-    if (shape.arm != core::ArmKind::kWam4 || shape.outputs != 3) continue;
+    if (shape.joints != 4 || shape.outputs != 3) continue;
     CAPTURE(shape.horizon);
     core::SkillSpec spec;
     spec.name = "wam-hold";
@@ -87,11 +117,16 @@ TEST_CASE("every WAM task-space shape listed builds and steps within its torque 
     CHECK(out.torque_nm.norm() > 0.0);
     ++built;
   }
-  CHECK(built == 3);
+  const std::vector<core::ControllerShape> configured = configured_shapes();
+  CHECK(built == std::count_if(configured.begin(), configured.end(),
+                               [](const core::ControllerShape& s) { return s.joints == 4 && s.outputs == 3; }));
 }
 
 TEST_CASE("validate refuses a shape that is not built, naming the built ones", "[mpc]") {
   core::SkillSpec spec = core::planar_task_skill(1.0);
-  spec.horizon = 30;
-  CHECK_THROWS_WITH(core::validate(spec), Contains("N = 30") && Contains("planar2: N = 20, 45 or 90 with 2 outputs"));
+  spec.horizon = 31;
+  REQUIRE_FALSE(core::controller_shape_built(2, 31, 2));
+  CHECK_THROWS_WITH(core::validate(spec), Contains("planar2") && Contains("N = 31") &&
+                                              Contains("2 joints with 2 outputs: N = ") &&
+                                              Contains("GPMPC_CONTROLLER_SHAPES"));
 }

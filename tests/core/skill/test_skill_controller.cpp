@@ -53,7 +53,8 @@ TEST_CASE("the planar task start lies within the limits and on the path's start"
 TEST_CASE("an unsupported skill shape or bad sizes are rejected with a message", "[mpc]") {
   core::SkillSpec spec = core::planar_joint_skill();
   spec.horizon = 33;
-  CHECK_THROWS_WITH(core::make_skill_controller(spec), Contains("N = 33") && Contains("supported"));
+  CHECK_THROWS_WITH(core::make_skill_controller(spec),
+                    Contains("N = 33") && Contains("built: ") && Contains("GPMPC_CONTROLLER_SHAPES"));
   spec = core::planar_joint_skill();
   spec.torque_min_nm = {-1.0};
   CHECK_THROWS_WITH(core::make_skill_controller(spec), Contains("torque_min_nm has 1 entries"));

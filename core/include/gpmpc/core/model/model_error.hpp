@@ -6,7 +6,8 @@
 //   - the link mass m_i,
 //   - the whole inertia tensor about the COM I_c,i,
 //   - the joint's rotor inertia (zero unless modelled).
-// What is not: the kinematics (DH rows, tool point, base pose), the COM
+// What is not: the kinematics (DH rows or joint origins and axes, tool
+// point, base pose), the limits, the COM
 // positions c_i and gravity. The planar closed form scales m_i and I_i the
 // same way, lengths and COM distances unchanged.
 //
@@ -23,6 +24,7 @@
 #include <cmath>
 #include <string>
 
+#include "gpmpc/core/model/joint_chain.hpp"
 #include "gpmpc/core/model/planar_two_link_arm.hpp"
 #include "gpmpc/core/model/serial_arm_parameters.hpp"
 #include "gpmpc/core/setup_error.hpp"
@@ -57,5 +59,8 @@ SerialArmParameters<Nq> controller_model_parameters(const SerialArmParameters<Nq
 
 PlanarTwoLinkParameters controller_model_parameters(const PlanarTwoLinkParameters& truth,
                                                     const ModelErrorSettings& settings);
+
+// The same for an arm file's chain: link i's mass, inertia and rotor inertia.
+JointChain controller_model_chain(const JointChain& truth, const ModelErrorSettings& settings);
 
 }  // namespace gpmpc::core

@@ -1,6 +1,8 @@
-// Rigid-body model of a serial arm with Nq revolute joints, over standard
-// DH parameters (SerialArmParameters): forward kinematics, the tool-point
-// Jacobian, its rate J̇ and J̇q̇, and the dynamics
+// Rigid-body model of a serial arm with Nq revolute joints, built from a
+// joint chain in URDF form (JointChain: a fixed origin and an axis per
+// joint, each link's inertial in its own frame) or from standard DH
+// parameters (SerialArmParameters, through joint_chain_from_dh): forward
+// kinematics, the tool-point Jacobian, its rate J̇ and J̇q̇, and the dynamics
 //
 //   τ = M(q) q̈ + V(q, q̇),   V(q, q̇) = C(q, q̇) q̇ + g(q).
 //
@@ -29,6 +31,7 @@
 #include <Eigen/Geometry>
 
 #include "gpmpc/core/model/arm_types.hpp"
+#include "gpmpc/core/model/joint_chain.hpp"
 #include "gpmpc/core/model/serial_arm_parameters.hpp"
 
 namespace gpmpc::core {
@@ -40,13 +43,21 @@ class SerialArm {
   using JointVec = JointVector<Nq>;
   using JointMat = JointMatrix<Nq>;
   using Parameters = SerialArmParameters<Nq>;
-  // World poses of DH frames 0..Nq (index i is frame i).
+  // World poses of the link frames 0..Nq: index 0 is the root (the base),
+  // index i link i (joint i's frame turned by q_i, JointChain).
   using LinkFrames = std::array<Eigen::Isometry3d, Nq + 1>;
 
   // Throws SetupError when check_parameters() rejects the parameters.
   explicit SerialArm(const Parameters& parameters);
+  // Throws SetupError unless the chain has Nq joints and validate() accepts it.
+  explicit SerialArm(const JointChain& chain);
 
-  const Parameters& parameters() const noexcept { return parameters_; }
+  // Link i's inertial (0-based), in link i's frame.
+  const LinkInertial& link_inertial(int i) const noexcept { return links_[static_cast<std::size_t>(i)]; }
+  // Joint i's unit axis (0-based), in link i's frame.
+  const Vector3& joint_axis(int i) const noexcept { return axis_[static_cast<std::size_t>(i)]; }
+  const JointVec& rotor_inertia_kgm2() const noexcept { return rotor_inertia_kgm2_; }
+  const Vector3& gravity_mps2() const noexcept { return gravity_mps2_; }
 
   // --- Kinematics (world frame) --------------------------------------------
   void link_frames(const JointVec& q, LinkFrames& frames) const noexcept;
@@ -89,6 +100,7 @@ class SerialArm {
  private:
   using Rotations = std::array<Matrix3, Nq>;  // R(i-1, i), i = 1..Nq
 
+  void initialise(const JointChain& chain);
   void joint_rotations(const JointVec& q, Rotations& rotations) const noexcept;
   // RNEA over precomputed rotations; include_gravity selects whether the
   // base is accelerated by −gravity. Rotor inertia is included.
@@ -96,11 +108,25 @@ class SerialArm {
                 bool include_gravity) const noexcept;
   JointMat mass_matrix(const Rotations& rotations) const noexcept;
 
-  Parameters parameters_;
-  Vector3 gravity_base_mps2_;                   // gravity in frame 0
-  std::array<Vector3, Nq> origin_in_link_m_;    // origin i from origin i-1, frame i
-  std::array<Vector3, Nq> joint_axis_in_link_;  // z_{i-1} in frame i
+  std::array<Matrix3, Nq> origin_rotation_;  // joint i's frame in link i-1's
+  std::array<Vector3, Nq> origin_m_;         // joint i's origin in link i-1's frame
+  std::array<Vector3, Nq> axis_;             // joint i's axis in link i's frame
+  std::array<LinkInertial, Nq> links_;       // link i's inertial in its frame
+  JointVec rotor_inertia_kgm2_;
+  Matrix3 base_rotation_;      // world_R_root
+  Vector3 base_position_m_;    // the root's origin in the world
+  Vector3 tool_point_m_;       // in link Nq's frame
+  Vector3 gravity_mps2_;       // in the world
+  Vector3 gravity_base_mps2_;  // in the root frame
 };
+
+// Calls f(SerialArm<N>(chain)) with N = chain.num_joints(), for code whose
+// joint count is known only at run time (set-up, the simulator's plant,
+// experiment records): every N from kMinChainJoints to kMaxChainJoints is
+// instantiated. Throws SetupError for another count or a chain that
+// validate() refuses.
+template <class F>
+decltype(auto) with_serial_arm(const JointChain& chain, F&& f);
 
 }  // namespace gpmpc::core
 

@@ -55,7 +55,7 @@ class SkillController {
   virtual ~SkillController() = default;
 
   const SkillSpec& spec() const noexcept { return spec_; }
-  int num_joints() const noexcept { return joint_count(spec_.model.kind); }
+  int num_joints() const noexcept { return joint_count(spec_.model); }
   int num_outputs() const noexcept { return static_cast<int>(spec_.outputs.size()); }
   int horizon() const noexcept { return spec_.horizon; }
 
@@ -92,19 +92,25 @@ class SkillController {
   SkillSpec spec_;
 };
 
-// A compiled controller: GpMpc<Model of arm, horizon, outputs>. Only these
-// shapes can run; a configuration asks for one by its arm, horizon and
-// number of tracked outputs.
+// A compiled controller: GpMpc<Model, horizon, outputs> for an arm of
+// `joints` joints. Only these shapes can run; a configuration asks for one
+// by its arm, horizon and number of tracked outputs. The build option
+// GPMPC_CONTROLLER_SHAPES lists them (core/CMakeLists.txt); each shape
+// serves every arm of its joint count: SerialArm<joints> for the WAM and
+// arm files, and, with 2 joints, the planar arm's closed form too.
 struct ControllerShape {
-  ArmKind arm = ArmKind::kPlanar2;
-  int horizon = 0;  // N
+  int joints = 0;   // Nq
   int outputs = 0;  // tracked outputs
+  int horizon = 0;  // N
 };
 
-// Every shape make_skill_controller builds, arm by arm.
+// The build option that lists the shapes, for messages.
+inline constexpr const char* kControllerShapesOption = "GPMPC_CONTROLLER_SHAPES";
+
+// Every shape make_skill_controller builds, in the option's order.
 const std::vector<ControllerShape>& built_controller_shapes();
 // Whether make_skill_controller builds this shape.
-bool controller_shape_built(ArmKind arm, int horizon, int outputs);
+bool controller_shape_built(int joints, int horizon, int outputs);
 
 // Validates the spec, trains one GP per output, precomputes the schedules
 // and builds the controller, whose fallback holds with hold_damping_nms

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "gpmpc/core/gp/horizon_schedule.hpp"
+#include "gpmpc/core/model/joint_chain.hpp"
 #include "gpmpc/core/model/planar_two_link_arm.hpp"
 #include "gpmpc/core/model/serial_arm_parameters.hpp"
 #include "gpmpc/core/model/wam4_parameters.hpp"
@@ -22,16 +23,10 @@
 
 namespace gpmpc::core {
 
-enum class ArmKind { kPlanar2, kWam4 };
+// The built-in arms, and an arm read from a file (a JointChain).
+enum class ArmKind { kPlanar2, kWam4, kChain };
 
 const char* to_string(ArmKind arm) noexcept;
-int joint_count(ArmKind arm) noexcept;
-// The most torque each joint's actuator gives, N·m: a configuration's
-// torque limits may not exceed it without saying so. The planar arm: the
-// 40 N·m of the paper's experiments (shared/reference/planar2.md names no
-// actuator); the WAM: the peak torques of OpenRAVE's model (wam4.md,
-// "Velocity and torque limits"), above its continuous ratings.
-std::vector<double> actuator_torque_limit_nm(ArmKind arm);
 
 // One tracked output (a joint angle, or a task coordinate of the tool point):
 // its demonstration statistics and GP.
@@ -50,7 +45,19 @@ struct ArmModel {
   ArmKind kind = ArmKind::kPlanar2;
   PlanarTwoLinkParameters planar;                             // kind == kPlanar2
   SerialArmParameters<kWam4Joints> wam4 = wam4_parameters();  // kind == kWam4
+  JointChain chain;                                           // kind == kChain
 };
+
+int joint_count(const ArmModel& model) noexcept;
+// "planar2", "wam4", or the arm file's robot name and path.
+std::string describe(const ArmModel& model);
+// The most torque each joint's actuator gives, N·m: a configuration's
+// torque limits may not exceed it without saying so. The planar arm: the
+// 40 N·m of the paper's experiments (shared/reference/planar2.md names no
+// actuator); the WAM: the peak torques of OpenRAVE's model (wam4.md,
+// "Velocity and torque limits"), above its continuous ratings; an arm
+// file: its joints' effort limits (inf where it gives none).
+std::vector<double> actuator_torque_limit_nm(const ArmModel& model);
 
 struct SkillSpec {
   std::string name = "skill";
@@ -97,7 +104,8 @@ inline constexpr double kMaxControlPeriodS = 1.0;
 // on. GP and schedule validation happen when they are built.
 void validate(const SkillSpec& spec);
 
-// The (N, outputs) combinations compiled in, per arm, as text for errors.
+// The (joints, outputs, N) combinations compiled in, as text for errors,
+// with the build option that adds one.
 std::string supported_controller_shapes();
 
 }  // namespace gpmpc::core

@@ -11,6 +11,7 @@
 
 #include <vector>
 
+#include "gpmpc/core/model/joint_chain.hpp"
 #include "gpmpc/core/model/model_error.hpp"
 #include "gpmpc/core/model/planar_two_link_arm.hpp"
 #include "gpmpc/core/model/wam4_parameters.hpp"
@@ -18,14 +19,31 @@
 
 namespace gpmpc::core {
 
+// How the simulator moves the true arm: RK4 on the project's own model of
+// it, or the Open Dynamics Engine, an independent rigid-body solver, built
+// from the same arm (sim/ode_arm.hpp).
+enum class PlantEngine { kRk4, kOde };
+
+const char* to_string(PlantEngine engine) noexcept;
+
 struct World {
   ArmKind arm = ArmKind::kPlanar2;
   PlanarTwoLinkParameters planar;            // the true arm when arm == kPlanar2
   Wam4Options wam4;                          // the true arm when arm == kWam4
+  JointChain chain;                          // the true arm when arm == kChain (an arm file)
   ModelErrorSettings model_error;            // the controller's model against the true arm
-  double sim_step_s = 1e-3;                  // the integrator's (RK4) step
+  PlantEngine plant = PlantEngine::kRk4;     // the simulator's plant
+  double sim_step_s = 1e-3;                  // the plant's step (RK4's, or ODE's world step)
   std::vector<double> viscous_friction_nms;  // per joint, N·m·s/rad; empty: none
 };
+
+// The number of joints of the world's arm.
+int joint_count(const World& world) noexcept;
+
+// The world's true arm as a joint chain, whatever its kind: the built-in
+// arms through planar_two_link_chain() and wam4_chain(), an arm file as
+// read. The plants that are not the project's own model start from it.
+JointChain true_arm_chain(const World& world);
 
 // The paper's world for an arm: its reference parameters
 // (shared/reference/planar2.md, or wam4.md with the default Wam4Options),

@@ -1,52 +1,75 @@
 // Template bodies of SerialArm<Nq>; included by serial_arm.hpp only.
 //
-// RNEA notation (all vectors of link i in frame i):
-//   r_i  origin of frame i relative to origin i-1, = (a, d sin α, d cos α)
-//   z_i  the axis of joint i (z_{i-1}), = (0, sin α, cos α)
-//   ω_i = R_iᵀ (ω_{i-1} + q̇_i ẑ)
-//   ω̇_i = R_iᵀ (ω̇_{i-1} + q̈_i ẑ + q̇_i ω_{i-1} × ẑ)
-//   a_i = R_iᵀ a_{i-1} + ω̇_i × r_i + ω_i × (ω_i × r_i)     (origin i)
-//   a_ci = a_i + ω̇_i × c_i + ω_i × (ω_i × c_i)             (COM)
+// RNEA notation (all vectors of link i in link i's frame; JointChain):
+//   R_i  = O_i · Rot(a_i, q_i), link i's axes in link i-1's frame
+//   p_i  joint i's origin in link i-1's frame (fixed: O_i, p_i from the chain)
+//   a_i  joint i's unit axis, c_i link i's COM
+//   ω_i = R_iᵀ ω_{i-1} + q̇_i a_i
+//   ω̇_i = R_iᵀ ω̇_{i-1} + q̈_i a_i + (R_iᵀ ω_{i-1}) × q̇_i a_i
+//   v̇_i = R_iᵀ (v̇_{i-1} + ω̇_{i-1} × p_i + ω_{i-1} × (ω_{i-1} × p_i))  (origin i)
+//   v̇_ci = v̇_i + ω̇_i × c_i + ω_i × (ω_i × c_i)                         (COM)
 // then, from the tip inwards, the force f_i and the moment n_i (about
-// origin i-1) that link i-1 exerts on link i:
-//   f_i = R_{i+1} f_{i+1} + m_i a_ci
-//   n_i = R_{i+1} n_{i+1} + r_i × R_{i+1} f_{i+1} + I_i ω̇_i + ω_i × I_i ω_i
-//         + (r_i + c_i) × m_i a_ci
-//   τ_i = z_i · n_i + rotor_i q̈_i.
+// origin i) that link i-1 exerts on link i:
+//   f_i = R_{i+1} f_{i+1} + m_i v̇_ci
+//   n_i = R_{i+1} n_{i+1} + p_{i+1} × R_{i+1} f_{i+1} + I_i ω̇_i + ω_i × I_i ω_i
+//         + c_i × m_i v̇_ci
+//   τ_i = a_i · n_i + rotor_i q̈_i.
 #pragma once
 
 #include <cmath>
+#include <string>
 
 #include "gpmpc/core/setup_error.hpp"
 
 namespace gpmpc::core {
 
 template <int Nq>
-SerialArm<Nq>::SerialArm(const Parameters& parameters) : parameters_(parameters) {
-  const ParameterCheck check = check_parameters(parameters_);
+SerialArm<Nq>::SerialArm(const Parameters& parameters) {
+  const ParameterCheck check = check_parameters(parameters);
   if (!check.ok()) throw SetupError("SerialArm parameters: " + describe(check));
-  gravity_base_mps2_ = parameters_.base_rotation.transpose() * parameters_.gravity_mps2;
+  initialise(joint_chain_from_dh(parameters, "dh"));
+}
+
+template <int Nq>
+SerialArm<Nq>::SerialArm(const JointChain& chain) {
+  if (chain.num_joints() != Nq)
+    throw SetupError("SerialArm<" + std::to_string(Nq) + ">: the arm " + chain.source + " has " +
+                     std::to_string(chain.num_joints()) + " joints");
+  validate(chain);
+  initialise(chain);
+}
+
+template <int Nq>
+void SerialArm<Nq>::initialise(const JointChain& chain) {
   for (std::size_t i = 0; i < static_cast<std::size_t>(Nq); ++i) {
-    const DhJoint& j = parameters_.dh[i];
-    const Scalar s = std::sin(j.alpha_rad);
-    const Scalar c = std::cos(j.alpha_rad);
-    origin_in_link_m_[i] = Vector3(j.a_m, j.d_m * s, j.d_m * c);
-    joint_axis_in_link_[i] = Vector3(0.0, s, c);
+    const ChainJoint& joint = chain.joints[i];
+    origin_rotation_[i] = joint.origin_rotation;
+    origin_m_[i] = joint.origin_position_m;
+    axis_[i] = joint.axis;
+    links_[i] = joint.link;
+    rotor_inertia_kgm2_(static_cast<Eigen::Index>(i)) = joint.rotor_inertia_kgm2;
   }
+  base_rotation_ = chain.base_rotation;
+  base_position_m_ = chain.base_position_m;
+  tool_point_m_ = chain.tool_point_m;
+  gravity_mps2_ = chain.gravity_mps2;
+  gravity_base_mps2_ = base_rotation_.transpose() * gravity_mps2_;
 }
 
 template <int Nq>
 void SerialArm<Nq>::joint_rotations(const JointVec& q, Rotations& rotations) const noexcept {
   for (std::size_t i = 0; i < static_cast<std::size_t>(Nq); ++i) {
-    const DhJoint& j = parameters_.dh[i];
-    const Scalar theta = q(static_cast<Eigen::Index>(i)) + j.theta_offset_rad;
-    const Scalar ct = std::cos(theta);
-    const Scalar st = std::sin(theta);
-    const Scalar sa = joint_axis_in_link_[i](1);
-    const Scalar ca = joint_axis_in_link_[i](2);
-    rotations[i] << ct, -st * ca, st * sa,  //
-        st, ct * ca, -ct * sa,              //
-        0.0, sa, ca;
+    // Rodrigues: Rot(a, θ) = I + sin θ [a]× + (1 − cos θ) [a]×².
+    const Vector3& a = axis_[i];
+    const Scalar theta = q(static_cast<Eigen::Index>(i));
+    const Scalar s = std::sin(theta);
+    const Scalar c = std::cos(theta);
+    const Scalar v = 1.0 - c;
+    Matrix3 turn;
+    turn << c + a.x() * a.x() * v, a.x() * a.y() * v - a.z() * s, a.x() * a.z() * v + a.y() * s,  //
+        a.y() * a.x() * v + a.z() * s, c + a.y() * a.y() * v, a.y() * a.z() * v - a.x() * s,      //
+        a.z() * a.x() * v - a.y() * s, a.z() * a.y() * v + a.x() * s, c + a.z() * a.z() * v;
+    rotations[i].noalias() = origin_rotation_[i] * turn;
   }
 }
 
@@ -54,12 +77,12 @@ template <int Nq>
 void SerialArm<Nq>::link_frames(const JointVec& q, LinkFrames& frames) const noexcept {
   Rotations rotations;
   joint_rotations(q, rotations);
-  frames[0].linear() = parameters_.base_rotation;
-  frames[0].translation() = parameters_.base_position_m;
+  frames[0].linear() = base_rotation_;
+  frames[0].translation() = base_position_m_;
   frames[0].makeAffine();
   for (std::size_t i = 0; i < static_cast<std::size_t>(Nq); ++i) {
     const Matrix3& previous = frames[i].linear();
-    frames[i + 1].translation() = frames[i].translation() + previous * (rotations[i] * origin_in_link_m_[i]);
+    frames[i + 1].translation() = frames[i].translation() + previous * origin_m_[i];
     frames[i + 1].linear() = previous * rotations[i];
     frames[i + 1].makeAffine();
   }
@@ -70,7 +93,7 @@ Vector3 SerialArm<Nq>::tool_position(const JointVec& q) const noexcept {
   LinkFrames frames;
   link_frames(q, frames);
   const Eigen::Isometry3d& last = frames[static_cast<std::size_t>(Nq)];
-  return last.translation() + last.linear() * parameters_.tool_point_m;
+  return last.translation() + last.linear() * tool_point_m_;
 }
 
 template <int Nq>
@@ -85,8 +108,8 @@ void SerialArm<Nq>::tool_kinematics(const JointVec& q, const JointVec& qd, ToolK
   Rotations rotations;
   joint_rotations(q, rotations);
 
-  // In base coordinates: axis z_{i-1}, origin o_{i-1}, the angular velocity
-  // of frame i-1 and the velocity of its origin, for joint i = 1..Nq.
+  // In root coordinates, for joint i = 1..Nq: its axis, its origin, and the
+  // angular velocity and origin velocity of link i-1 (which carries both).
   std::array<Vector3, Nq> axis;
   std::array<Vector3, Nq> origin_m;
   std::array<Vector3, Nq> frame_omega;
@@ -96,17 +119,17 @@ void SerialArm<Nq>::tool_kinematics(const JointVec& q, const JointVec& qd, ToolK
   Vector3 omega = Vector3::Zero();
   Vector3 velocity = Vector3::Zero();
   for (std::size_t i = 0; i < static_cast<std::size_t>(Nq); ++i) {
-    axis[i] = rotation_base.col(2);
-    origin_m[i] = origin;
-    frame_omega[i] = omega;
-    origin_velocity_mps[i] = velocity;
-    const Vector3 step_m = rotation_base * (rotations[i] * origin_in_link_m_[i]);
-    omega += qd(static_cast<Eigen::Index>(i)) * axis[i];
+    const Vector3 step_m = rotation_base * origin_m_[i];
     velocity += omega.cross(step_m);
     origin += step_m;
     rotation_base = rotation_base * rotations[i];
+    axis[i] = rotation_base * axis_[i];
+    origin_m[i] = origin;
+    frame_omega[i] = omega;
+    origin_velocity_mps[i] = velocity;
+    omega += qd(static_cast<Eigen::Index>(i)) * axis[i];
   }
-  const Vector3 tool_m = origin + rotation_base * parameters_.tool_point_m;
+  const Vector3 tool_m = origin + rotation_base * tool_point_m_;
   const Vector3 tool_velocity = velocity + omega.cross(tool_m - origin);
 
   // Column j of J is z × (p − o); its rate is ż × (p − o) + z × (ṗ − ȯ)
@@ -121,8 +144,8 @@ void SerialArm<Nq>::tool_kinematics(const JointVec& q, const JointVec& qd, ToolK
         frame_omega[i].cross(axis[i]).cross(lever) + axis[i].cross(tool_velocity - origin_velocity_mps[i]);
   }
 
-  const Matrix3& world = parameters_.base_rotation;
-  out.position_m = parameters_.base_position_m + world * tool_m;
+  const Matrix3& world = base_rotation_;
+  out.position_m = base_position_m_ + world * tool_m;
   out.jacobian.noalias() = world * jacobian;
   out.jacobian_dot.noalias() = world * jacobian_dot;
   out.velocity_mps.noalias() = out.jacobian * qd;
@@ -141,8 +164,7 @@ void SerialArm<Nq>::task_kinematics(const JointVec& q, const JointVec& qd, const
 template <int Nq>
 typename SerialArm<Nq>::JointVec SerialArm<Nq>::rnea(const Rotations& rotations, const JointVec& qd,
                                                      const JointVec& qdd, bool include_gravity) const noexcept {
-  const Vector3 ez = Vector3::UnitZ();
-  std::array<Vector3, Nq> force_n;    // m_i a_ci
+  std::array<Vector3, Nq> force_n;    // m_i v̇_ci
   std::array<Vector3, Nq> moment_nm;  // I_i ω̇_i + ω_i × I_i ω_i
 
   Vector3 omega = Vector3::Zero();
@@ -151,13 +173,14 @@ typename SerialArm<Nq>::JointVec SerialArm<Nq>::rnea(const Rotations& rotations,
   for (std::size_t i = 0; i < static_cast<std::size_t>(Nq); ++i) {
     const Matrix3& r = rotations[i];
     const auto k = static_cast<Eigen::Index>(i);
-    const Vector3 omega_dot_parent = omega_dot + qdd(k) * ez + qd(k) * omega.cross(ez);
-    omega = r.transpose() * (omega + qd(k) * ez);
-    omega_dot = r.transpose() * omega_dot_parent;
-    const Vector3& link = origin_in_link_m_[i];
-    accel = r.transpose() * accel + omega_dot.cross(link) + omega.cross(omega.cross(link));
+    const Vector3& p = origin_m_[i];
+    const Vector3& a = axis_[i];
+    accel = r.transpose() * (accel + omega_dot.cross(p) + omega.cross(omega.cross(p)));
+    const Vector3 omega_parent = r.transpose() * omega;
+    omega = omega_parent + qd(k) * a;
+    omega_dot = r.transpose() * omega_dot + qdd(k) * a + omega_parent.cross(qd(k) * a);
 
-    const LinkInertial& body = parameters_.links[i];
+    const LinkInertial& body = links_[i];
     const Vector3 com_accel = accel + omega_dot.cross(body.com_m) + omega.cross(omega.cross(body.com_m));
     force_n[i] = body.mass_kg * com_accel;
     moment_nm[i] = body.inertia_com_kgm2 * omega_dot + omega.cross(body.inertia_com_kgm2 * omega);
@@ -167,16 +190,14 @@ typename SerialArm<Nq>::JointVec SerialArm<Nq>::rnea(const Rotations& rotations,
   Vector3 force = Vector3::Zero();   // f_{i+1}, in frame i after rotation
   Vector3 moment = Vector3::Zero();  // n_{i+1}, in frame i after rotation
   for (std::size_t i = static_cast<std::size_t>(Nq); i-- > 0;) {
-    const Vector3& link = origin_in_link_m_[i];
-    const Vector3& com = parameters_.links[i].com_m;
     if (i + 1 < static_cast<std::size_t>(Nq)) {
       force = rotations[i + 1] * force;
-      moment = rotations[i + 1] * moment;
+      moment = rotations[i + 1] * moment + origin_m_[i + 1].cross(force);
     }
-    moment += link.cross(force) + moment_nm[i] + (link + com).cross(force_n[i]);
+    moment += moment_nm[i] + links_[i].com_m.cross(force_n[i]);
     force += force_n[i];
     const auto k = static_cast<Eigen::Index>(i);
-    tau(k) = joint_axis_in_link_[i].dot(moment) + parameters_.rotor_inertia_kgm2(k) * qdd(k);
+    tau(k) = axis_[i].dot(moment) + rotor_inertia_kgm2_(k) * qdd(k);
   }
   return tau;
 }
@@ -262,11 +283,27 @@ Scalar SerialArm<Nq>::potential_energy(const JointVec& q) const noexcept {
   link_frames(q, frames);
   Scalar energy = 0.0;
   for (std::size_t i = 0; i < static_cast<std::size_t>(Nq); ++i) {
-    const LinkInertial& body = parameters_.links[i];
+    const LinkInertial& body = links_[i];
     const Vector3 com_world = frames[i + 1] * body.com_m;
-    energy -= body.mass_kg * parameters_.gravity_mps2.dot(com_world);
+    energy -= body.mass_kg * gravity_mps2_.dot(com_world);
   }
   return energy;
+}
+
+template <class F>
+decltype(auto) with_serial_arm(const JointChain& chain, F&& f) {
+  static_assert(kMinChainJoints == 2 && kMaxChainJoints == 7, "with_serial_arm lists 2 to 7 joints");
+  switch (chain.num_joints()) {
+    case 2: return f(SerialArm<2>(chain));
+    case 3: return f(SerialArm<3>(chain));
+    case 4: return f(SerialArm<4>(chain));
+    case 5: return f(SerialArm<5>(chain));
+    case 6: return f(SerialArm<6>(chain));
+    case 7: return f(SerialArm<7>(chain));
+    default: break;
+  }
+  validate(chain);  // names the count and the range
+  throw SetupError("with_serial_arm: unsupported joint count");
 }
 
 }  // namespace gpmpc::core
