@@ -5,6 +5,7 @@
 # protocol constants and message authentication).
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
+pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)  # the arm files' reader (urdf_arm.hpp)
 find_package(ZLIB REQUIRED)
 
 gpmpc_add_component(setup
@@ -21,9 +22,10 @@ gpmpc_add_component(setup
     ${CMAKE_CURRENT_SOURCE_DIR}/src/skill_from_demonstrations.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/stop_signals.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/sweep_reader.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/urdf_arm.cpp
   COMPONENTS core
   PUBLIC gpmpc::lcmtypes gpmpc::message_auth  # protocol.hpp: the default channel names; the bus key
-  PRIVATE PkgConfig::TOMLPP PkgConfig::MATIO PkgConfig::SODIUM
+  PRIVATE PkgConfig::TOMLPP PkgConfig::MATIO PkgConfig::SODIUM PkgConfig::URDFDOM
   DEFINITIONS GPMPC_DEFAULT_LASA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/lasa/mat")
 
 # The reader of recorded QP sequences (.qpseq), for the QP benchmark and

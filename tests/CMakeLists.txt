@@ -40,7 +40,7 @@ endfunction()
 # The counter itself: it must count, also under a sanitizer's malloc.
 gpmpc_add_test(test_allocation_counter LABELS alloc SOURCES support/test_allocation_counter.cpp)
 
-foreach(room core/gp core/qp core/model core/mpc core/skill setup sim lcm daemon experiment lasa fault sweep security)
+foreach(room core/gp core/qp core/model core/mpc core/skill setup arms sim lcm daemon experiment lasa fault sweep security)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
     add_subdirectory(${room})
   endif()

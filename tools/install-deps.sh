@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs every Debian package gpmpc needs to build, test, plot and watch
-# itself, to authenticate its messages (libsodium), to fuzz itself (clang-14
+# itself, to authenticate its messages (libsodium), to read arm files
+# (urdfdom), to check its dynamics against KDL (orocos-kdl, kdl-parser), to
+# simulate arms with an independent physics engine (ODE), to fuzz itself (clang-14
 # with libFuzzer) and to check its layout (clang-format-14), to measure its
 # loop against the machine (rt-tests: cyclictest) and to run sweeps on every
 # core (GNU parallel).
@@ -16,6 +18,7 @@ packages=(
   libtomlplusplus-dev libcli11-dev
   libmatio-dev zlib1g-dev nlohmann-json3-dev
   libsodium-dev
+  liburdfdom-dev liborocos-kdl-dev libkdl-parser-dev libode-dev
   default-jdk-headless default-jre libjchart2d-java
   python3 python3-numpy python3-matplotlib
   iproute2 util-linux

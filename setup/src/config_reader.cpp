@@ -18,6 +18,7 @@
 #include "gpmpc/setup/demonstration_readers.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/setup/skill_from_demonstrations.hpp"
+#include "gpmpc/setup/urdf_arm.hpp"
 
 namespace gpmpc::setup {
 namespace {
@@ -124,6 +125,28 @@ class TableReader {
     std::vector<double> out;
     for (const toml::node& element : *array) out.push_back(to_number(element, key, expected));
     return out;
+  }
+
+  // An array of rows, each an array of exactly `columns` numbers.
+  std::optional<std::vector<std::vector<double>>> number_rows(std::string_view key, int columns, const char* expected) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    const std::string form =
+        "an array of arrays of " + std::to_string(columns) + " numbers (" + std::string(expected) + ")";
+    const toml::array* array = node->as_array();
+    if (!array || array->empty()) fail_at(*node, key, "expected " + form + ", got " + type_name(*node));
+    std::vector<std::vector<double>> rows;
+    for (const toml::node& row : *array) {
+      const toml::array* values = row.as_array();
+      if (!values) fail_at(row, key, "expected " + form + ", got a row that is " + type_name(row));
+      if (static_cast<int>(values->size()) != columns)
+        fail_at(row, key,
+                "expected " + form + ", got a row of " + std::to_string(values->size()) + " (row " +
+                    std::to_string(rows.size()) + ")");
+      rows.emplace_back();
+      for (const toml::node& element : *values) rows.back().push_back(to_number(element, key, expected));
+    }
+    return rows;
   }
 
   // One number for every entry, or an array of exactly `size` numbers.
@@ -357,7 +380,7 @@ void read_outputs(TableReader& o, core::SkillSpec& s) {
 
 // [skill.weights]
 void read_weights(TableReader& w, core::SkillSpec& s) {
-  const int nq = core::joint_count(s.model.kind);
+  const int nq = core::joint_count(s.model);
   if (auto v = w.number("position", "w_pos")) s.position_weight = Check{w, "position"}.non_negative_finite(*v, "w_pos");
   if (auto v = w.number("velocity", "w_vel")) s.velocity_weight = Check{w, "velocity"}.non_negative_finite(*v, "w_vel");
   if (auto v = w.number("velocity_outside_limits", "w_vel factor where the GP mean leaves a task limit"))
@@ -380,7 +403,7 @@ void read_weights(TableReader& w, core::SkillSpec& s) {
 // means them (a base's are within).
 void check_actuator_limits(TableReader& l, const core::SkillSpec& s, bool beyond_actuator_limits) {
   if (beyond_actuator_limits) return;
-  const std::vector<double> actuator = core::actuator_torque_limit_nm(s.model.kind);
+  const std::vector<double> actuator = core::actuator_torque_limit_nm(s.model);
   const std::pair<const char*, const std::vector<double>*> given[] = {{"torque_min_nm", &s.torque_min_nm},
                                                                       {"torque_max_nm", &s.torque_max_nm}};
   for (const auto& [key, values] : given) {
@@ -389,14 +412,14 @@ void check_actuator_limits(TableReader& l, const core::SkillSpec& s, bool beyond
     for (std::size_t j = 0; j < actuator.size() && j < limits.size(); ++j)
       if (std::abs(limits[j]) > actuator[j])
         Check{l, key}.fail("joint " + std::to_string(j) + ": " + Check::format(limits[j]) + " N m is beyond the " +
-                           core::to_string(s.model.kind) + " actuator's " + Check::format(actuator[j]) +
+                           core::describe(s.model) + " actuator's " + Check::format(actuator[j]) +
                            " N m; set beyond_actuator_limits = true to mean it");
   }
 }
 
 // [skill.limits]
 void read_limits(TableReader& l, core::SkillSpec& s, bool& beyond_actuator_limits) {
-  const int nq = core::joint_count(s.model.kind);
+  const int nq = core::joint_count(s.model);
   if (auto v = l.boolean("beyond_actuator_limits")) beyond_actuator_limits = *v;
   if (auto v = l.numbers("torque_min_nm", nq, "per joint, N m"))
     s.torque_min_nm = Check{l, "torque_min_nm"}.all_finite(*v, "N m");
@@ -421,7 +444,7 @@ void read_limits(TableReader& l, core::SkillSpec& s, bool& beyond_actuator_limit
 
 // [skill.start]
 void read_start(TableReader& st, core::SkillSpec& s) {
-  const int nq = core::joint_count(s.model.kind);
+  const int nq = core::joint_count(s.model);
   if (auto v = st.numbers("q_rad", nq, "per joint, rad")) s.q0_rad = Check{st, "q_rad"}.all_finite(*v, "rad");
   if (auto v = st.numbers("qd_radps", nq, "per joint, rad/s"))
     s.qd0_radps = Check{st, "qd_radps"}.all_finite(*v, "rad/s");
@@ -471,7 +494,7 @@ void read_qp(TableReader& q, core::SkillSpec& s) {
 
 // [skill.sim]
 void read_sim(TableReader& sim, const core::SkillSpec& s, core::World& w) {
-  const int nq = core::joint_count(w.arm);
+  const int nq = core::joint_count(w);
   if (auto v = sim.number("step_s", "integrator step, s")) {
     w.sim_step_s = Check{sim, "step_s"}.positive_finite(*v, "s");
     if (w.sim_step_s > s.period_s)
@@ -482,15 +505,119 @@ void read_sim(TableReader& sim, const core::SkillSpec& s, core::World& w) {
   sim.finish();
 }
 
+// A path as written, relative to the configuration's folder (a built-in
+// configuration's: the working directory).
+std::string resolve_path(const TableReader& t, const std::string& written) {
+  std::filesystem::path path(written);
+  if (path.is_relative() && t.file().rfind("builtin:", 0) != 0)
+    path = std::filesystem::path(t.file()).parent_path() / path;
+  return path.lexically_normal().string();
+}
+
+// [skill] arm, tool_link, tool_offset_m: the arm the skill runs on, read
+// before the base that is built on it. Returns whether `arm` was given.
+bool read_arm(TableReader& t, SystemConfig& config) {
+  ArmConfig& a = config.arm;
+  const auto arm = t.string("arm", "\"planar2\", \"wam4\" or an arm file (.urdf)");
+  const auto tool_link = t.string("tool_link", "a link of the arm file");
+  const auto tool_offset = t.numbers("tool_offset_m", 3, "the tool point in tool_link's frame, m");
+  if (!arm) {
+    if (tool_link) t.fail_at(*t.find("tool_link"), "tool_link", "goes with arm = \"FILE.urdf\"");
+    if (tool_offset) t.fail_at(*t.find("tool_offset_m"), "tool_offset_m", "goes with arm = \"FILE.urdf\"");
+    return false;
+  }
+  a.arm = *arm;
+  if (*arm == "planar2" || *arm == "wam4") {
+    if (tool_link || tool_offset)
+      t.fail_at(*t.find(tool_link ? "tool_link" : "tool_offset_m"), tool_link ? "tool_link" : "tool_offset_m",
+                "goes with an arm file, not the built-in \"" + *arm + "\"");
+    config.world.arm = *arm == "planar2" ? core::ArmKind::kPlanar2 : core::ArmKind::kWam4;
+    return true;
+  }
+  if (arm->empty()) t.fail_at(*t.find("arm"), "arm", "expected \"planar2\", \"wam4\" or an arm file, got \"\"");
+  if (tool_offset) a.tool_offset_m = Check{t, "tool_offset_m"}.all_finite(*tool_offset, "m");
+  if (tool_link) a.tool_link = *tool_link;
+  a.resolved_file = resolve_path(t, *arm);
+  UrdfArmOptions options;
+  options.tool_link = a.tool_link;
+  if (!a.tool_offset_m.empty())
+    options.tool_offset_m = core::Vector3(a.tool_offset_m[0], a.tool_offset_m[1], a.tool_offset_m[2]);
+  const toml::node& anchor = *t.find("arm");
+  try {
+    config.world.chain = read_urdf_arm(a.resolved_file, options);
+  } catch (const MissingInputError& e) {
+    throw MissingInputError(where(t.file(), anchor) + ": " + t.key_path("arm") + ": " + e.what());
+  } catch (const ConfigError& e) {
+    t.fail_at(anchor, "arm", e.what());
+  }
+  config.world.arm = core::ArmKind::kChain;
+  return true;
+}
+
+// [skill.waypoints] of kJointWaypointsBase.
+void read_waypoints(TableReader& w, SystemConfig& config) {
+  core::JointWaypoints& p = config.waypoints;
+  const int nq = core::joint_count(config.world);
+  const auto times = w.numbers("time_s", -1, "the waypoints' times, s, increasing");
+  if (!times) w.fail_missing("time_s", "time_s = [0.0, 2.0, 4.0] (one per waypoint)");
+  const int n = static_cast<int>(times->size());
+  const auto poses = w.number_rows("q_rad", nq, "per waypoint, one angle per joint, rad");
+  if (!poses)
+    w.fail_missing("q_rad", "q_rad = [[...], ...] (one pose of " + std::to_string(nq) + " angles per waypoint)");
+  if (static_cast<int>(poses->size()) != n)
+    Check{w, "q_rad"}.fail("expected one pose per waypoint (" + std::to_string(n) + "), got " +
+                           std::to_string(poses->size()));
+  p.times_s = *times;
+  p.q_rad = *poses;
+  p.noise_std_rad.assign(static_cast<std::size_t>(n), 0.05);
+  if (auto v = w.number_or_numbers("noise_std_rad", n, "GP noise std at each waypoint, rad, > 0")) {
+    for (double x : *v) Check{w, "noise_std_rad"}.positive_finite(x, "rad");
+    p.noise_std_rad = *v;
+  }
+  if (auto v = w.number("sample_period_s", "the training samples' spacing, s"))
+    p.sample_period_s = Check{w, "sample_period_s"}.positive_finite(*v, "s");
+  w.finish();
+}
+
 // [skill] base (a built-in skill, or one learned from [demonstrations]) and
 // [skill.placement], which rebuild the skill and so come before the rest.
 void read_base(TableReader& t, SystemConfig& config, TableReader* demonstrations) {
   std::string expected = "the skill to start from, one of";
   for (const auto& n : builtin_config_names()) expected += " \"" + n + "\"";
-  expected += std::string(" or \"") + kLasaWamBase + "\" (with [demonstrations])";
+  expected += std::string(", \"") + kLasaWamBase + "\" (with [demonstrations]) or \"" + kJointWaypointsBase +
+              "\" (with arm and [skill.waypoints])";
   const auto base = t.string("base", expected.c_str());
   if (!base) t.fail_missing("base", "base = \"planar-joint\" (" + expected + ")");
-  if (*base == kLasaWamBase) {
+  const bool arm_given = read_arm(t, config);
+  // The built-in bases bring their own arm; `arm` may only name it.
+  const auto arm_must_be = [&](core::ArmKind arm) {
+    if (arm_given && config.world.arm != arm)
+      t.fail_at(*t.find("arm"), "arm",
+                "base = \"" + *base + "\" runs on the built-in " + core::to_string(arm) +
+                    "; an arm of one's own goes with base = \"" + kJointWaypointsBase + "\"");
+  };
+  auto waypoints = t.table("waypoints");
+  if (waypoints && *base != kJointWaypointsBase)
+    t.fail_at(*t.find("waypoints"), "waypoints",
+              "[skill.waypoints] goes with base = \"" + std::string(kJointWaypointsBase) + "\", not \"" + *base + "\"");
+  if (*base == kJointWaypointsBase) {
+    if (!arm_given) t.fail_missing("arm", "arm = \"arms/planar2.urdf\" (the arm the waypoints are for)");
+    if (demonstrations != nullptr)
+      t.fail_at(*t.find("base"), "base",
+                "[demonstrations] goes with base = \"" + std::string(kLasaWamBase) + "\", not \"" + *base + "\"");
+    if (!waypoints) t.fail_missing("waypoints", "a table [skill.waypoints] with time_s and q_rad");
+    const core::ArmKind kind = config.world.arm;
+    core::JointChain chain = std::move(config.world.chain);
+    config.world = core::paper_world(kind);
+    config.world.chain = std::move(chain);
+    read_waypoints(*waypoints, config);
+    try {
+      config.skill = core::joint_waypoint_skill(config.world, config.waypoints);
+    } catch (const core::SetupError& e) {
+      t.fail_at(*t.find("waypoints"), "waypoints", e.what());
+    }
+  } else if (*base == kLasaWamBase) {
+    arm_must_be(core::ArmKind::kWam4);
     if (demonstrations == nullptr)
       t.fail_at(*t.find("base"), "base",
                 std::string("\"") + kLasaWamBase + "\" is learned from demonstrations: add a [demonstrations] table");
@@ -501,6 +628,7 @@ void read_base(TableReader& t, SystemConfig& config, TableReader* demonstrations
                 "[demonstrations] goes with base = \"" + std::string(kLasaWamBase) + "\", not \"" + *base + "\"");
     const BuiltinSkill* entry = find_builtin_skill(*base);
     if (entry == nullptr) t.fail_at(*t.find("base"), "base", "\"" + *base + "\" is not " + expected);
+    arm_must_be(core::ArmKind::kPlanar2);
     config.world = entry->world();
     config.skill = entry->build(config.world);
   }
@@ -534,8 +662,8 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
       Check{t, "horizon"}.fail("expected an integer in [1, " + std::to_string(core::kMaxHorizon) + "], got " +
                                std::to_string(*v) + " (built: " + core::supported_controller_shapes() + ")");
     // The arm and the outputs come with the base, so the shape is known here.
-    if (!core::controller_shape_built(s.model.kind, static_cast<int>(*v), ny))
-      Check{t, "horizon"}.fail("no controller is built for " + std::string(core::to_string(s.model.kind)) +
+    if (!core::controller_shape_built(core::joint_count(s.model), static_cast<int>(*v), ny))
+      Check{t, "horizon"}.fail("no controller is built for " + core::describe(s.model) +
                                " with N = " + std::to_string(*v) + " and " + std::to_string(ny) +
                                " outputs; built: " + core::supported_controller_shapes());
     s.horizon = static_cast<int>(*v);

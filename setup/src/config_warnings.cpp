@@ -1,6 +1,7 @@
 // Warnings about what loads but is probably not meant: the start state
 // outside the joint or output limits.
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "gpmpc/core/model/planar_two_link_arm.hpp"
@@ -37,6 +38,12 @@ std::vector<std::string> start_state_warnings(const core::World& world, const co
       core::SerialArm<core::kWam4Joints>::JointVec q;
       for (std::size_t j = 0; j < nq; ++j) q(static_cast<Eigen::Index>(j)) = s.q0_rad[j];
       p = core::SerialArm<core::kWam4Joints>(core::wam4_parameters(world.wam4)).tool_position(q);
+    } else if (world.arm == core::ArmKind::kChain && nq == static_cast<std::size_t>(world.chain.num_joints())) {
+      p = core::with_serial_arm(world.chain, [&](const auto& arm) {
+        typename std::decay_t<decltype(arm)>::JointVec q;
+        for (std::size_t j = 0; j < nq; ++j) q(static_cast<Eigen::Index>(j)) = s.q0_rad[j];
+        return arm.tool_position(q);
+      });
     } else {
       return out;  // sizes validate() refuses
     }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -100,6 +101,18 @@ std::string to_toml(const SystemConfig& config) {
 
   out << "\n[skill]\n";
   line("base", quote(config.skill_base), "built-in skill: arm, outputs and their training data");
+  const ArmConfig& a = config.arm;
+  if (!a.arm.empty()) {
+    if (a.resolved_file.empty()) {
+      line("arm", quote(a.arm));
+    } else {
+      const std::string joints = w.chain.name + ", " + std::to_string(w.chain.num_joints()) + " joints";
+      // Absolute, so that the text reads back the same file from any folder.
+      line("arm", quote(std::filesystem::absolute(a.resolved_file).lexically_normal().string()), joints.c_str());
+      if (!a.tool_link.empty()) line("tool_link", quote(a.tool_link));
+      if (!a.tool_offset_m.empty()) line("tool_offset_m", format_array(a.tool_offset_m), "m, in tool_link's frame");
+    }
+  }
   line("name", quote(s.name));
   line("horizon", std::to_string(s.horizon), "N, steps");
   number("period_s", s.period_s);
@@ -112,6 +125,17 @@ std::string to_toml(const SystemConfig& config) {
     number("scale", p.scale);
     number("base_y_m", p.base_y_m, "the base in the printed coordinates, m");
     number("base_z_m", p.base_z_m);
+  }
+
+  if (config.skill_base == kJointWaypointsBase) {
+    const core::JointWaypoints& p = config.waypoints;
+    out << "\n[skill.waypoints]  # the joint path, blended between waypoints\n";
+    line("time_s", format_array(p.times_s));
+    std::string rows = "[";
+    for (std::size_t k = 0; k < p.q_rad.size(); ++k) rows += (k ? ", " : "") + format_array(p.q_rad[k]);
+    line("q_rad", rows + "]", "one pose per waypoint, rad");
+    line("noise_std_rad", format_array(p.noise_std_rad), "GP noise std per waypoint, rad");
+    number("sample_period_s", p.sample_period_s);
   }
 
   if (!s.outputs.empty()) {

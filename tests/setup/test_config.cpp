@@ -388,7 +388,8 @@ TEST_CASE("each kind of error names the file, the key and the expected form", "[
 TEST_CASE("a horizon the controller is not built for is refused at load, naming the built shapes", "[daemon][config]") {
   const auto m = error_of(std::string(kHeader) + "horizon = 30\n");
   CHECK_THAT(m, Contains("broken.toml:4") && Contains("skill.horizon") && Contains("N = 30") &&
-                    Contains("planar2: N = 20, 45 or 90 with 2 outputs") && Contains("wam4: N = 20, 45 or 90"));
+                    Contains("no controller is built for planar2") &&
+                    Contains("2 joints with 2 outputs: N = 20, 45 or 90") && Contains("GPMPC_CONTROLLER_SHAPES"));
   // A built one loads.
   CHECK(parse_config(std::string(kHeader) + "horizon = 45\n", "ok.toml").skill.horizon == 45);
 }

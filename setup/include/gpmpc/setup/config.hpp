@@ -20,6 +20,7 @@
 #include "gpmpc/core/skill/lasa_skills.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
+#include "gpmpc/core/skill/waypoint_skill.hpp"
 #include "gpmpc/core/skill/world.hpp"
 #include "gpmpc/lcm/protocol.hpp"
 
@@ -76,6 +77,17 @@ struct DemonstrationsConfig {
 };
 
 inline constexpr const char* kLasaWamBase = "lasa-wam4";
+// The base of a joint-space skill of any arm, written as waypoints
+// ([skill.waypoints], core/skill/waypoint_skill.hpp).
+inline constexpr const char* kJointWaypointsBase = "joint-waypoints";
+
+// [skill] arm, tool_link, tool_offset_m: which arm the skill runs on.
+struct ArmConfig {
+  std::string arm;                    // as written: "planar2", "wam4", or an arm file (.urdf); empty: the base's
+  std::string resolved_file;          // the arm file read (relative to the configuration's folder)
+  std::string tool_link;              // the tool's link in the file; empty: the chain's leaf
+  std::vector<double> tool_offset_m;  // 3 entries in tool_link's frame; empty: its origin
+};
 
 struct SystemConfig {
   // The world the skill runs in (the true arm, the simulator's step and
@@ -91,6 +103,9 @@ struct SystemConfig {
   // actuators (core::actuator_torque_limit_nm) are meant.
   bool beyond_actuator_limits = false;
   DemonstrationsConfig demonstrations;
+  ArmConfig arm;
+  // kJointWaypointsBase: the skill's waypoints.
+  core::JointWaypoints waypoints;
   // planar-task bases ([skill.placement]): where the printed path and its
   // limits are put relative to the arm's base; the skill is built with it.
   core::PlanarTaskPlacement placement;
