@@ -1,9 +1,13 @@
 # gpmpc::sim — the arm simulator: a library (the header-only integrator,
 # the run-time arm choice, the Simulator with its command rules and state
-# encoding, the wam4.json loader) and the gpmpc-sim process (main.cpp: LCM,
-# clocks, options). Depends on core, and its process on setup for the
-# configuration; never on the daemon.
+# encoding, the wam4.json loader, the ODE plant) and the gpmpc-sim process
+# (main.cpp: LCM, clocks, options). Depends on core, and its process on setup
+# for the configuration; never on the daemon.
 find_package(nlohmann_json 3 REQUIRED)
+# The Open Dynamics Engine (Debian libode-dev) for the independent plant
+# (ode_arm.cpp); linked to this component only.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 file(GLOB gpmpc_sim_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 gpmpc_add_component(sim
   SOURCES ${gpmpc_sim_sources}
@@ -11,7 +15,7 @@ gpmpc_add_component(sim
   FUZZ_GUIDED src/simulator.cpp src/wam4_parameters_io.cpp
   COMPONENTS core
   PUBLIC gpmpc::lcmtypes gpmpc::message_auth
-  PRIVATE nlohmann_json::nlohmann_json)
+  PRIVATE nlohmann_json::nlohmann_json PkgConfig::ODE)
 
 find_package(CLI11 REQUIRED)
 add_executable(gpmpc-sim main.cpp)

@@ -233,6 +233,7 @@ struct Options {
   int recent_states = 3;
   double lease_timeout_s = 0.5;
   std::string key_file;  // empty: the configuration's
+  std::string engine;    // rk4 or ode; empty: the configuration's (rk4)
   std::string log_csv;
   std::string timing_csv;
   std::int64_t timing_capacity = 360000;  // 1 h of states at 100 Hz
@@ -347,10 +348,11 @@ void run_lockstep(sim::Simulator& simulator, lcm::LCM& lcm, const LcmStatePublis
 }
 
 void print_summary(const sim::Simulator& simulator, const LoopResult& loop, const LcmStatePublisher& publisher,
-                   const StateTimingLog& timing, const char* stop_reason) {
+                   const StateTimingLog& timing, const char* stop_reason, gpmpc::core::PlantEngine plant) {
   const auto& c = simulator.counters();
   std::printf("gpmpc-sim summary\n");
   std::printf("  mode: %s\n", sim::to_string(simulator.settings().mode));
+  std::printf("  plant: %s\n", gpmpc::core::to_string(plant));
   std::printf("  stopped_by: %s\n", stop_reason);
   std::printf("  simulated_time_s: %.6f\n", simulator.time_s());
   std::printf("  states_published: %lld\n", static_cast<long long>(c.states_published));
@@ -437,6 +439,8 @@ int main(int argc, char** argv) {
   app.add_option(
       "--key-file", o.key_file,
       "the bus key (gpmpc-keygen): authenticate every message (default: the configuration's [run] key_file)");
+  app.add_option("--engine", o.engine, "the plant: rk4 (the project's model, RK4) or ode (the Open Dynamics Engine)")
+      ->check(CLI::IsMember({"rk4", "ode"}));
   app.add_option("--log-csv", o.log_csv, "write one row per published state to this file");
   app.add_option("--timing-csv", o.timing_csv,
                  "at exit, write seq,publish_ns,first_answer_ns,applied_substep per published state to this file");
@@ -457,6 +461,9 @@ int main(int argc, char** argv) {
   try {
     const gpmpc::setup::SystemConfig config =
         o.config_file.empty() ? gpmpc::setup::builtin_config(o.builtin) : gpmpc::setup::load_config(o.config_file);
+    gpmpc::core::World world = config.world;
+    if (!o.engine.empty())
+      world.plant = o.engine == "ode" ? gpmpc::core::PlantEngine::kOde : gpmpc::core::PlantEngine::kRk4;
     const std::string lcm_url = o.lcm_url.empty() ? config.run.lcm_url : o.lcm_url;
     if (const std::string problem = gpmpc::setup::control_lcm_url_problem(lcm_url); !problem.empty())
       throw gpmpc::setup::ConfigError("--lcm-url: " + problem);
@@ -481,15 +488,15 @@ int main(int argc, char** argv) {
     lcm::LCM lcm(lcm_url);
     if (!lcm.good()) throw gpmpc::core::SetupError("LCM could not start on " + lcm_url);
     LcmStatePublisher publisher(lcm, state_channel);
-    sim::Simulator simulator(config.world, config.skill, settings, publisher);
+    sim::Simulator simulator(world, config.skill, settings, publisher);
     StateTimingLog timing(o.timing_csv, o.timing_capacity);
     CommandReceiver receiver{&simulator, &timing};
     lcm.subscribeFunction(command_channel, &on_command_message, &receiver);
     CsvLog csv(o.log_csv, simulator.num_joints());
 
-    spdlog::info("{} arm, {} mode, {:.1f} Hz, RK4 step {} s, from {}", gpmpc::core::to_string(config.world.arm),
-                 sim::to_string(settings.mode), 1.0 / settings.control_period_s, config.world.sim_step_s,
-                 config.source);
+    spdlog::info("{} arm on the {} plant, {} mode, {:.1f} Hz, step {} s, from {}", gpmpc::core::to_string(world.arm),
+                 gpmpc::core::to_string(world.plant), sim::to_string(settings.mode), 1.0 / settings.control_period_s,
+                 world.sim_step_s, config.source);
     if (key_file.empty())
       spdlog::warn(
           "no bus key ([run] key_file, --key-file): the bus is trusted, any process on it may command the arm");
@@ -515,7 +522,7 @@ int main(int argc, char** argv) {
     const char* reason = gpmpc::setup::stop_signal() != 0 ? gpmpc::setup::stop_signal_name()
                          : loop.gave_up                   ? "max_wait"
                                                           : "duration";
-    print_summary(simulator, loop, publisher, timing, reason);
+    print_summary(simulator, loop, publisher, timing, reason, world.plant);
     timing.write();
     if (loop.gave_up) {
       spdlog::error("no command for {} s in lockstep: giving up", o.max_wait_s);

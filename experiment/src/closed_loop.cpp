@@ -29,7 +29,7 @@ ClosedLoopRun run_closed_loop(const Experiment& e, const ClosedLoopOptions& opti
   core::validate(spec);
   core::validate(e.world, spec);
   if (spec.q0_rad.empty()) throw core::SetupError("experiment " + e.name + ": no start state");
-  const int nq = core::joint_count(spec.model.kind);
+  const int nq = core::joint_count(spec.model);
   ClosedLoopRun run;
 
   const auto setup_start = Clock::now();
@@ -138,6 +138,10 @@ nlohmann::json make_summary(const Experiment& experiment, const RecordTable& tab
     summary["max_violation_1khz"] = run->max_violation_substeps;
     summary["setup_s"] = run->setup_s;
     summary["run_s"] = run->run_s;
+    // The plant the run simulated the true arm on.
+    summary["plant"] = core::to_string(experiment.world.plant);
+    if (experiment.world.plant == core::PlantEngine::kOde && summary.contains("simulator"))
+      summary["simulator"]["integrator"] = "ODE dWorldStep (gpmpc::sim::make_ode_arm)";
     // Only when set, so that the summaries of undelayed runs stay as they were.
     if (run->command_delay_substeps != 0) summary["command_delay_substeps"] = run->command_delay_substeps;
   }

@@ -254,6 +254,7 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
     json& s = r.summary;
     s = shape_description(shape, set, so, stats, mapping, o.joint_velocity_damping);
     if (o.command_delay_substeps != 0) s["command_delay_substeps"] = o.command_delay_substeps;
+    s["plant"] = core::to_string(o.plant);
     for (core::LasaRun run : core::kAllLasaRuns)
       for (bool observer : {true, false}) {
         if (!observer && !o.without_observer) continue;
@@ -261,7 +262,8 @@ ShapeResult run_shape(const std::string& shape, const LasaExperimentOptions& o, 
         setting.run = run;
         setting.disturbance_observer = observer;
         setting.joint_velocity_damping = o.joint_velocity_damping;
-        const core::World world = core::lasa_wam_world();
+        core::World world = core::lasa_wam_world();
+        world.plant = o.plant;
         const core::SkillSpec spec = core::lasa_wam_skill(stats, setting, mapping, world);
         if (!s.contains("q0_rad")) s["q0_rad"] = spec.q0_rad;
         std::vector<LasaTraceRow> trace;
@@ -563,9 +565,12 @@ int run_lasa_config(const LasaConfigRun& o) {
     json summary;
     if (o.lcm_log.empty()) {
       std::cerr << "gpmpc-experiment lasa: " << shape << " " << key << " in process -> " << o.out_dir.string() << '\n';
-      m = run_lasa_closed_loop(config.world, spec, stats, mapping, &trace, config.run.hold_damping_nms,
+      core::World world = config.world;
+      if (o.plant) world.plant = *o.plant;
+      m = run_lasa_closed_loop(world, spec, stats, mapping, &trace, config.run.hold_damping_nms,
                                o.command_delay_substeps);
       summary["source"] = "in-process";
+      summary["plant"] = core::to_string(world.plant);
       if (o.command_delay_substeps != 0) summary["command_delay_substeps"] = o.command_delay_substeps;
     } else {
       // The channels the configuration gives the daemon and the simulator.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "gpmpc/core/model/damped_hold.hpp"
@@ -11,6 +12,7 @@
 #include "gpmpc/core/model/wam4_parameters.hpp"
 #include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/sim/arm_integrator.hpp"
+#include "gpmpc/sim/ode_arm.hpp"
 
 namespace gpmpc::sim {
 
@@ -28,7 +30,7 @@ JointArray joint_array(const std::vector<double>& values, int num_joints, double
 }
 
 TorqueLimits torque_limits(const core::SkillSpec& spec) {
-  const int nq = core::joint_count(spec.model.kind);
+  const int nq = core::joint_count(spec.model);
   constexpr double kInf = std::numeric_limits<double>::infinity();
   TorqueLimits limits;
   limits.min_nm = joint_array(spec.torque_min_nm, nq, -kInf, "torque_min_nm");
@@ -139,6 +141,7 @@ IntegratorSettings<Nq> integrator_settings(const core::World& world, double cont
 }  // namespace
 
 std::unique_ptr<SimulatedArm> make_simulated_arm(const core::World& world, double control_period_s) {
+  if (world.plant == core::PlantEngine::kOde) return make_ode_arm(world, control_period_s);
   switch (world.arm) {
     case core::ArmKind::kPlanar2:
       return std::make_unique<IntegratedArm<core::PlanarTwoLinkArm>>(core::PlanarTwoLinkArm(world.planar),
@@ -147,6 +150,11 @@ std::unique_ptr<SimulatedArm> make_simulated_arm(const core::World& world, doubl
       return std::make_unique<IntegratedArm<core::SerialArm<core::kWam4Joints>>>(
           core::SerialArm<core::kWam4Joints>(core::wam4_parameters(world.wam4)),
           integrator_settings<core::kWam4Joints>(world, control_period_s));
+    case core::ArmKind::kChain:
+      return core::with_serial_arm(world.chain, [&](const auto& arm) -> std::unique_ptr<SimulatedArm> {
+        using Model = std::decay_t<decltype(arm)>;
+        return std::make_unique<IntegratedArm<Model>>(arm, integrator_settings<Model::kNq>(world, control_period_s));
+      });
   }
   throw core::SetupError("unknown arm kind");
 }

@@ -54,7 +54,7 @@ check missing-demonstrations "no-such-demos.csv" 'config_version = 1
 base = "lasa-wam4"
 [demonstrations]
 file = "no-such-demos.csv"'
-check unbuilt-horizon "N = 30 and 2 outputs; built: planar2: N = 20, 45 or 90" 'config_version = 1
+check unbuilt-horizon "N = 30 and 2 outputs; built: 2 joints with 2 outputs: N = 20, 45 or 90" 'config_version = 1
 [skill]
 base = "planar-task"
 horizon = 30'

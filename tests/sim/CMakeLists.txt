@@ -36,4 +36,16 @@ if(TARGET gpmpc-sim AND TARGET gpmpc-daemon)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_daemon_closed_loop.sh
       $<TARGET_FILE:gpmpc-sim> $<TARGET_FILE:gpmpc-daemon> $<TARGET_FILE:daemon_status_probe>)
   set_tests_properties(sim_daemon_closed_loop PROPERTIES LABELS sim TIMEOUT 300 RUN_SERIAL TRUE)
+  # The same against the ODE plant (gpmpc-sim --engine ode).
+  add_test(NAME sim_daemon_closed_loop_ode
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_daemon_closed_loop.sh
+      $<TARGET_FILE:gpmpc-sim> $<TARGET_FILE:gpmpc-daemon> $<TARGET_FILE:daemon_status_probe> ode)
+  set_tests_properties(sim_daemon_closed_loop_ode PROPERTIES LABELS sim TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
+
+# The ODE plant against the RK4 plant, its stops, hold and refusals; with
+# the C heap counted too (ODE allocates with malloc).
+gpmpc_add_test(test_ode_arm LABELS sim SOURCES
+  test_ode_arm.cpp
+  ${PROJECT_SOURCE_DIR}/tests/support/c_heap_counter.cpp
+  LIBRARIES gpmpc::sim)

@@ -6,15 +6,18 @@
 #   2. watchdog: in realtime, stopping the daemon makes the sim's damped
 #      hold engage within its command timeout (counted in published states
 #      after the last state the daemon answered).
+# With ENGINE (rk4, the default, or ode) the sim runs on that plant
+# (--engine), and its summary must say so.
 # Steps wait for events (the daemon's statuses, log lines of the sim's
 # --verbose, a process's exit), never for a fixed time. Every process runs
 # under `timeout`; the script kills what it started.
-# Usage: sim_daemon_closed_loop.sh GPMPC_SIM GPMPC_DAEMON DAEMON_STATUS_PROBE
+# Usage: sim_daemon_closed_loop.sh GPMPC_SIM GPMPC_DAEMON DAEMON_STATUS_PROBE [ENGINE]
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/../support/lcm_process_test.sh"
 sim="$1"
 daemon="$2"
 probe="$3"
+engine="${4:-rk4}"
 stop() {  # pid: SIGTERM, then wait for it; returns its exit status (0 on a clean stop)
   kill -TERM "$1" 2>/dev/null || true
   local status=0
@@ -24,7 +27,7 @@ stop() {  # pid: SIGTERM, then wait for it; returns its exit status (0 on a clea
 
 # --- 1. lockstep closed loop, twice -------------------------------------------
 run_lockstep() {  # $1: tag
-  timeout 90 "$sim" --mode lockstep --lcm-url "$url" --duration 1.0 --max-wait 30 \
+  timeout 90 "$sim" --mode lockstep --engine "$engine" --lcm-url "$url" --duration 1.0 --max-wait 30 \
     --log-csv "$work_dir/$1.csv" > "$work_dir/$1.summary" 2> "$work_dir/$1.log" &
   local sim_pid=$!
   pids+=("$sim_pid")
@@ -36,6 +39,8 @@ run_lockstep() {  # $1: tag
 }
 run_lockstep first
 run_lockstep second
+[ "$(summary_value "$work_dir/first.summary" plant)" = "$engine" ] ||
+  fail "lockstep: the sim's summary does not say plant: $engine"
 [ "$(summary_value "$work_dir/first.summary" commands_accepted)" = 100 ] ||
   fail "lockstep: commands_accepted is not 100"
 for cause in decode_failure wrong_joint_count non_finite_torque stale; do
@@ -44,7 +49,7 @@ for cause in decode_failure wrong_joint_count non_finite_torque stale; do
 done
 cmp -s "$work_dir/first.csv" "$work_dir/second.csv" ||
   fail "lockstep closed loop: the two runs' logs differ"
-echo "ok lockstep closed loop: 100 steps, two runs byte-identical"
+echo "ok lockstep closed loop ($engine plant): 100 steps, two runs byte-identical"
 
 # --- 2. watchdog: stop the daemon ----------------------------------------------
 # The daemon's statuses ("step_count mode state_seq skill_time_s flags" per
@@ -61,7 +66,7 @@ pids+=("$daemon_pid")
 wait_for_status "$status" 60 '$2 == 1' || fail "realtime run: no status from gpmpc-daemon ($(tail -3 "$work_dir/rt.daemon"))"
 # The sim ends on SIGTERM once its hold is seen; --duration only bounds it
 # should that never come.
-timeout 90 "$sim" --mode realtime --lcm-url "$url" --duration 60 --command-timeout 0.05 \
+timeout 90 "$sim" --mode realtime --engine "$engine" --lcm-url "$url" --duration 60 --command-timeout 0.05 \
   --verbose --log-csv "$work_dir/rt.csv" > "$work_dir/rt.summary" 2> "$work_dir/rt.log" &
 sim_pid=$!
 pids+=("$sim_pid")

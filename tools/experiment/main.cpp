@@ -7,6 +7,7 @@
 //   gpmpc-experiment planar-task-vel100 --out DIR
 //   gpmpc-experiment planar-task --config FILE --out DIR   the configuration's skill (base planar-task)
 //   gpmpc-experiment all --out DIR          every experiment, with and without the observer
+//   ... --engine ode                        any run in process, on the ODE plant (default rk4)
 //   gpmpc-experiment summarise NAME --log CSV --out DIR   summary and plots from a record CSV
 //   gpmpc-experiment summarise NAME --lcm-log LOG --out DIR   … from a daemon + sim lcm-logger log
 //   gpmpc-experiment summarise --config FILE --lcm-log LOG --out DIR   … of a run of that configuration
@@ -30,6 +31,7 @@
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
 #include "command_delay_option.hpp"
+#include "engine_option.hpp"
 #include "lasa/lasa_command.hpp"
 
 namespace {
@@ -118,8 +120,9 @@ gpmpc::setup::SystemConfig load_experiment_config(const std::string& file, const
 // One experiment into dir: loop, CSV, summary, plots.
 bool run_one(const ex::Experiment& e, const fs::path& dir, bool plot, int command_delay_substeps) {
   fs::create_directories(dir);
-  std::fprintf(stderr, "gpmpc-experiment: %s%s -> %s\n", e.name.c_str(),
-               e.spec.disturbance_observer ? " (observer)" : "", dir.string().c_str());
+  std::fprintf(stderr, "gpmpc-experiment: %s%s%s -> %s\n", e.name.c_str(),
+               e.spec.disturbance_observer ? " (observer)" : "",
+               e.world.plant == gpmpc::core::PlantEngine::kOde ? " on the ODE plant" : "", dir.string().c_str());
   ex::ClosedLoopOptions options;
   options.command_delay_substeps = command_delay_substeps;
   options.progress = [](int step, int steps) {
@@ -146,6 +149,7 @@ int main(int argc, char** argv) {
     bool plot = true;
     std::string config;
     int command_delay_substeps = 0;
+    std::string engine;  // empty: the experiment's plant (rk4)
   };
   std::vector<std::pair<CLI::App*, std::string>> single;
   std::vector<std::unique_ptr<Common>> commons;
@@ -154,7 +158,10 @@ int main(int argc, char** argv) {
     Common* c = commons.back().get();
     sub->add_option("--out", c->out, "output folder (created)")->required();
     sub->add_flag("!--no-plot", c->plot, "write summary.json and log.csv only");
-    if (runs_loop) ex::add_command_delay_option(sub, c->command_delay_substeps);
+    if (runs_loop) {
+      ex::add_command_delay_option(sub, c->command_delay_substeps);
+      ex::add_engine_option(sub, c->engine);
+    }
     if (with_observer) {
       auto* observer =
           sub->add_flag("--observer", c->observer, "with the disturbance observer (offset-free; beyond the paper)");
@@ -211,19 +218,23 @@ int main(int argc, char** argv) {
     for (std::size_t i = 0; i < single.size(); ++i) {
       if (!single[i].first->parsed()) continue;
       const Common& c = *single_options[i];
-      const ex::Experiment e = c.config.empty()
-                                   ? ex::paper_experiment(single[i].second, c.observer)
-                                   : ex::experiment_from_config(load_experiment_config(c.config, single[i].second));
+      ex::Experiment e = c.config.empty()
+                             ? ex::paper_experiment(single[i].second, c.observer)
+                             : ex::experiment_from_config(load_experiment_config(c.config, single[i].second));
+      if (const auto plant = ex::engine_choice(c.engine)) e.world.plant = *plant;
       return run_one(e, c.out, c.plot, c.command_delay_substeps) ? 0 : 1;
     }
     if (all->parsed()) {
       bool ok = true;
       const fs::path root = all_options->out;
       for (bool observer : {false, true})
-        for (const std::string& name : ex::paper_experiment_names())
-          ok = run_one(ex::paper_experiment(name, observer), root / (observer ? name + "-observer" : name),
-                       all_options->plot, all_options->command_delay_substeps) &&
+        for (const std::string& name : ex::paper_experiment_names()) {
+          ex::Experiment e = ex::paper_experiment(name, observer);
+          if (const auto plant = ex::engine_choice(all_options->engine)) e.world.plant = *plant;
+          ok = run_one(e, root / (observer ? name + "-observer" : name), all_options->plot,
+                       all_options->command_delay_substeps) &&
                ok;
+        }
       if (all_options->plot) {
         ok = run_plotter({"--compare", (root / "planar-task").string(), (root / "planar-task-vel100").string(), "--out",
                           (root / "planar-task-comparison.png").string()}) &&
@@ -253,7 +264,7 @@ int main(int argc, char** argv) {
         log_run = ex::read_lcm_log(summarise_lcm_log, e.world, e.spec, summarise_channels);
       } else {
         log_run.table = ex::read_csv_file(summarise_log);
-        if (log_run.table.num_joints != gpmpc::core::joint_count(e.spec.model.kind) ||
+        if (log_run.table.num_joints != gpmpc::core::joint_count(e.spec.model) ||
             log_run.table.num_outputs() != static_cast<int>(e.spec.outputs.size()))
           throw std::runtime_error(summarise_log + " does not have the shape of " + e.name);
       }

@@ -22,6 +22,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -42,8 +43,9 @@ struct LasaExperimentOptions {
   std::filesystem::path plot_script;  // tools/experiment/lasa/plot_lasa.py; empty: no plots
   bool without_observer = true;       // also run every setting without it
   double joint_velocity_damping = core::kLasaJointVelocityDamping;
-  double normal_std_m = core::kLasaNormalStdM;  // the normal axis' prescribed noise std
-  int command_delay_substeps = 0;               // ClosedLoopOptions::command_delay_substeps
+  double normal_std_m = core::kLasaNormalStdM;        // the normal axis' prescribed noise std
+  int command_delay_substeps = 0;                     // ClosedLoopOptions::command_delay_substeps
+  core::PlantEngine plant = core::PlantEngine::kRk4;  // the simulated arm's plant
 };
 
 // Returns the process exit code (0, or 1 when a shape could not be run).
@@ -59,8 +61,9 @@ struct LasaConfigRun {
   std::filesystem::path lcm_log;  // empty: in process
   std::filesystem::path out_dir = "out/lasa";
   bool plot = true;
-  std::filesystem::path plot_script;  // as in LasaExperimentOptions
-  int command_delay_substeps = 0;     // in process only
+  std::filesystem::path plot_script;       // as in LasaExperimentOptions
+  int command_delay_substeps = 0;          // in process only
+  std::optional<core::PlantEngine> plant;  // in process: the plant, instead of the configuration's
 };
 int run_lasa_config(const LasaConfigRun& run);
 
