@@ -42,7 +42,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string text(reinterpret_cast<const char*>(data), size);
   // A path with a separator (or an escape that could spell one) could name
   // any file, /dev/zero included; names without one stay in the folder.
-  if (text.find("demonstrations") != std::string::npos && text.find_first_of("/\\") != std::string::npos) return 0;
+  // Demonstration files and arm files are the paths a configuration reads.
+  if ((text.find("demonstrations") != std::string::npos || text.find("arm") != std::string::npos) &&
+      text.find_first_of("/\\") != std::string::npos)
+    return 0;
   const std::string source = (demonstrations_folder() / "fuzz.toml").string();
   gpmpc::setup::SystemConfig config;
   try {

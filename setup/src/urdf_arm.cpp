@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <exception>
 #include <fstream>
 #include <limits>
@@ -391,6 +392,12 @@ core::JointChain read_urdf_arm(const std::filesystem::path& file, const UrdfArmO
   const std::string where = file.string();
   std::error_code error;
   if (!std::filesystem::exists(file, error)) throw MissingInputError(where + ": no such file");
+  // A device or a folder is no arm file, and /dev/zero would never end.
+  if (!std::filesystem::is_regular_file(file, error)) throw ConfigError(where + ": not a regular file");
+  constexpr std::uintmax_t kMaxArmFileBytes = 16u << 20;
+  if (const std::uintmax_t bytes = std::filesystem::file_size(file, error); error || bytes > kMaxArmFileBytes)
+    throw ConfigError(where + ": larger than " + std::to_string(kMaxArmFileBytes >> 20) +
+                      " MiB, or its size cannot be read");
   std::ifstream in(file, std::ios::binary);
   std::ostringstream text;
   if (!in || !(text << in.rdbuf())) throw ConfigError(where + ": cannot be read");
