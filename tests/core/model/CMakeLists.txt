@@ -3,4 +3,5 @@ gpmpc_add_test(test_model LABELS model SOURCES
   test_serial_arm_properties.cpp
   test_wam4_model.cpp
   test_model_error.cpp
-  test_model_allocation.cpp)
+  test_model_allocation.cpp
+  test_joint_chain.cpp)
