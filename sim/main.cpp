@@ -494,9 +494,11 @@ int main(int argc, char** argv) {
     lcm.subscribeFunction(command_channel, &on_command_message, &receiver);
     CsvLog csv(o.log_csv, simulator.num_joints());
 
-    spdlog::info("{} arm on the {} plant, {} mode, {:.1f} Hz, step {} s, from {}", gpmpc::core::to_string(world.arm),
-                 gpmpc::core::to_string(world.plant), sim::to_string(settings.mode), 1.0 / settings.control_period_s,
-                 world.sim_step_s, config.source);
+    const std::string arm = world.arm == gpmpc::core::ArmKind::kChain
+                                ? "arm '" + world.chain.name + "' (" + world.chain.source + ")"
+                                : std::string(gpmpc::core::to_string(world.arm)) + " arm";
+    spdlog::info("{} on the {} plant, {} mode, {:.1f} Hz, step {} s, from {}", arm, gpmpc::core::to_string(world.plant),
+                 sim::to_string(settings.mode), 1.0 / settings.control_period_s, world.sim_step_s, config.source);
     if (key_file.empty())
       spdlog::warn(
           "no bus key ([run] key_file, --key-file): the bus is trusted, any process on it may command the arm");
