@@ -302,6 +302,15 @@ std::vector<std::string> lasa_run_names() {
   return names;
 }
 
+// A path as written, relative to the configuration's folder (a built-in
+// configuration's: the working directory).
+std::string resolve_path(const TableReader& t, const std::string& written) {
+  std::filesystem::path path(written);
+  if (path.is_relative() && t.file().rfind("builtin:", 0) != 0)
+    path = std::filesystem::path(t.file()).parent_path() / path;
+  return path.lexically_normal().string();
+}
+
 // [demonstrations]: where the demonstrations are and how the LASA skill is
 // set up; builds the skill into config.skill.
 void read_demonstrations(TableReader& t, SystemConfig& config) {
@@ -316,9 +325,7 @@ void read_demonstrations(TableReader& t, SystemConfig& config) {
     d.resolved_file = (default_lasa_directory() / (*shape + ".mat")).string();
   } else {
     d.file = *file;
-    fs::path path(*file);
-    if (path.is_relative() && t.file().rfind("builtin:", 0) != 0) path = fs::path(t.file()).parent_path() / path;
-    d.resolved_file = path.lexically_normal().string();
+    d.resolved_file = resolve_path(t, *file);
   }
   if (auto v = t.choice("alignment", {"normalised", "dtw"}))
     d.alignment = *v == 0 ? core::TimeAlignment::kNormalised : core::TimeAlignment::kDynamicTimeWarping;
@@ -503,15 +510,6 @@ void read_sim(TableReader& sim, const core::SkillSpec& s, core::World& w) {
   if (auto v = sim.numbers("viscous_friction_nms", nq, "per joint, N m s/rad"))
     w.viscous_friction_nms = Check{sim, "viscous_friction_nms"}.all_non_negative(*v, "N m s/rad");
   sim.finish();
-}
-
-// A path as written, relative to the configuration's folder (a built-in
-// configuration's: the working directory).
-std::string resolve_path(const TableReader& t, const std::string& written) {
-  std::filesystem::path path(written);
-  if (path.is_relative() && t.file().rfind("builtin:", 0) != 0)
-    path = std::filesystem::path(t.file()).parent_path() / path;
-  return path.lexically_normal().string();
 }
 
 // [skill] arm, tool_link, tool_offset_m: the arm the skill runs on, read
@@ -748,12 +746,7 @@ void read_run(TableReader& t, RunConfig& run, double period_s, int num_joints) {
   if (auto v = t.number("max_time_jump_s", "s")) run.max_time_jump_s = capped_timeout_s(t, "max_time_jump_s", *v);
   if (auto v = t.booleans("continuous_joints", num_joints)) run.continuous_joints = *v;
   text("key_file", run.key_file, "the bus key's file (gpmpc-keygen writes one)");
-  if (!run.key_file.empty()) {
-    std::filesystem::path path(run.key_file);
-    if (path.is_relative() && t.file().rfind("builtin:", 0) != 0)
-      path = std::filesystem::path(t.file()).parent_path() / path;
-    run.resolved_key_file = path.lexically_normal().string();
-  }
+  if (!run.key_file.empty()) run.resolved_key_file = resolve_path(t, run.key_file);
   t.finish();
 }
 

@@ -13,6 +13,7 @@
 
 #include "gpmpc/core/model/joint_chain.hpp"
 #include "gpmpc/core/setup_error.hpp"
+#include "gpmpc/sim/arm_integrator.hpp"
 
 namespace gpmpc::sim {
 namespace {
@@ -84,9 +85,8 @@ class OdeArm final : public SimulatedArm {
       core::throw_setup_error(where.c_str(), "erp must be in (0, 1], got ", settings.erp);
     if (!(settings.cfm >= 0.0 && std::isfinite(settings.cfm)))
       core::throw_setup_error(where.c_str(), "cfm must be finite and >= 0, got ", settings.cfm);
-    const double ratio = control_period_s / world.sim_step_s;
-    substeps_per_period_ = static_cast<int>(std::lround(ratio));
-    if (!(std::isfinite(ratio) && substeps_per_period_ >= 1 && std::abs(ratio - substeps_per_period_) <= 1e-9 * ratio))
+    substeps_per_period_ = whole_steps_per_period(control_period_s, world.sim_step_s);
+    if (substeps_per_period_ < 1)
       core::throw_setup_error(where.c_str(), "the control period (", control_period_s,
                               " s) must be a whole number of sim steps (", world.sim_step_s, " s)");
     steps_per_sim_step_ = settings.steps_per_sim_step;

@@ -73,12 +73,15 @@ SkillSpec joint_waypoint_skill(const World& world, const JointWaypoints& waypoin
   spec.space = TrackingSpace::kJoint;
   // N = 20 where that shape is built, else the shortest built one for this
   // arm (validate() names the built shapes when there is none).
+  const int joints = static_cast<int>(nq);
   spec.horizon = 20;
-  if (!controller_shape_built(static_cast<int>(nq), 20, static_cast<int>(nq)))
+  if (!controller_shape_built(joints, spec.horizon, joints)) {
+    int shortest = 0;
     for (const ControllerShape& shape : built_controller_shapes())
-      if (shape.joints == static_cast<int>(nq) && shape.outputs == static_cast<int>(nq) &&
-          (spec.horizon == 20 || shape.horizon < spec.horizon))
-        spec.horizon = shape.horizon;
+      if (shape.joints == joints && shape.outputs == joints && (shortest == 0 || shape.horizon < shortest))
+        shortest = shape.horizon;
+    if (shortest != 0) spec.horizon = shortest;
+  }
   spec.period_s = 0.01;
   spec.duration_s = waypoints.times_s.back() + kWaypointHoldAfterLastS;
 

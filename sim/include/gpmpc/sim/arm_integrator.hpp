@@ -26,6 +26,17 @@
 
 namespace gpmpc::sim {
 
+// How many steps of step_s make one control period: a whole number >= 1,
+// within 1e-9 relative, or 0 when the period is not one (or either is not
+// finite). Every plant steps a whole number of times per period.
+inline int whole_steps_per_period(double control_period_s, double step_s) noexcept {
+  const double ratio = control_period_s / step_s;
+  if (!std::isfinite(ratio) || !(ratio >= 0.5) || ratio > static_cast<double>(std::numeric_limits<int>::max()))
+    return 0;
+  const int steps = static_cast<int>(std::lround(ratio));
+  return std::abs(ratio - steps) <= 1e-9 * ratio ? steps : 0;
+}
+
 template <int Nq>
 struct IntegratorSettings {
   using JointVec = Eigen::Matrix<double, Nq, 1>;
@@ -54,9 +65,8 @@ class ArmIntegrator {
       fail("step_s must be finite and > 0, got " + std::to_string(settings.step_s));
     if (!(std::isfinite(settings.control_period_s) && settings.control_period_s > 0.0))
       fail("control_period_s must be finite and > 0, got " + std::to_string(settings.control_period_s));
-    const double ratio = settings.control_period_s / settings.step_s;
-    substeps_per_period_ = static_cast<int>(std::lround(ratio));
-    if (substeps_per_period_ < 1 || std::abs(ratio - substeps_per_period_) > 1e-9 * ratio)
+    substeps_per_period_ = whole_steps_per_period(settings.control_period_s, settings.step_s);
+    if (substeps_per_period_ < 1)
       fail("control_period_s (" + std::to_string(settings.control_period_s) + ") must be a whole number of step_s (" +
            std::to_string(settings.step_s) + ")");
     for (int i = 0; i < kNq; ++i) {
