@@ -14,7 +14,8 @@ find_program(LCM_GEN lcm-gen REQUIRED)
 set(gpmpc_lcm_type_names
   arm_state_t
   arm_command_t
-  controller_status_t)
+  controller_status_t
+  skill_command_t)
 
 set(gpmpc_lcm_files "")
 set(gpmpc_lcm_hpp_files "")

@@ -3,10 +3,13 @@
 #   1. the launcher refuses to start, saying "build first", without the jar;
 #   2. the types jar holds exactly the pinned types (one class each);
 #   3. on the launcher's class path each class has the pinned LCM_FINGERPRINT
-#      and lcm-spy's type database finds it (CheckSpyTypes.java).
-# Usage: check_types_jar.sh LAUNCHER TYPES_JAR PINS_FILE CHECK_JAVA_SOURCE
+#      and lcm-spy's type database finds it (CheckSpyTypes.java);
+#   4. each class decodes, as lcm-spy does, what the C++ type encodes: a
+#      sample of every type written by lcm_log_probe, compared field by
+#      field (CheckSpyTypes.java --decode).
+# Usage: check_types_jar.sh LAUNCHER TYPES_JAR PINS_FILE CHECK_JAVA_SOURCE LCM_LOG_PROBE
 set -euo pipefail
-launcher="$1" types_jar="$(realpath "$2")" pins="$3" check_source="$4"
+launcher="$1" types_jar="$(realpath "$2")" pins="$3" check_source="$4" probe="$5"
 
 work_dir="$(mktemp -d)"
 trap 'rm -rf "$work_dir"' EXIT
@@ -40,5 +43,9 @@ case ":$classpath:" in
   *":$types_jar:"*) ;;
   *) fail "launcher class path lacks the types jar: $classpath" ;;
 esac
+# 4. What C++ encodes, decoded by the Java classes.
+mkdir "$work_dir/samples"
+"$probe" samples "$work_dir/samples" || fail "lcm_log_probe could not write the C++ samples"
 javac -encoding UTF-8 -d "$work_dir/classes" -cp "$classpath" "$check_source"
-java -Djava.awt.headless=true -cp "$classpath:$work_dir/classes" CheckSpyTypes "${classes[@]}"
+java -Djava.awt.headless=true -cp "$classpath:$work_dir/classes" CheckSpyTypes \
+  --decode "$work_dir/samples" "${classes[@]}"

@@ -8,6 +8,7 @@
 #include <gpmpc/arm_command_t.hpp>
 #include <gpmpc/arm_state_t.hpp>
 #include <gpmpc/controller_status_t.hpp>
+#include <gpmpc/skill_command_t.hpp>
 
 namespace gpmpc::test {
 
@@ -15,6 +16,7 @@ namespace gpmpc::test {
 inline constexpr const char* kArmStateChannel = "ARM_STATE";
 inline constexpr const char* kArmCommandChannel = "ARM_COMMAND";
 inline constexpr const char* kControllerStatusChannel = "CONTROLLER_STATUS";
+inline constexpr const char* kSkillCommandChannel = "SKILL_COMMAND";
 
 inline gpmpc::arm_state_t sample_arm_state() {
   gpmpc::arm_state_t m{};
@@ -28,6 +30,8 @@ inline gpmpc::arm_state_t sample_arm_state() {
     m.tau_measured[j] = live ? 3.0 + j : 0.0;
   }
   m.flags = gpmpc::arm_state_t::FLAG_TORQUE_SATURATED | gpmpc::arm_state_t::FLAG_LOCK_STEP;
+  m.session_id = 0x1234'5678'9abc;
+  m.lease_session_id = 0x2345'6789'abcd;
   return m;
 }
 
@@ -43,6 +47,8 @@ inline gpmpc::arm_command_t sample_arm_command() {
   }
   m.mode = gpmpc::controller_status_t::MODE_RUNNING_SKILL;
   m.flags = gpmpc::arm_command_t::FLAG_TORQUE_CLIPPED;
+  m.session_id = 0x2345'6789'abcd;
+  m.state_session_id = 0x1234'5678'9abc;
   return m;
 }
 
@@ -75,6 +81,25 @@ inline gpmpc::controller_status_t sample_controller_status() {
     m.gp_std[i] = live ? 0.02 * (i + 1) : 0.0;
   }
   m.skill_time_s = 2.75;
+  m.session_id = 0x2345'6789'abcd;
+  m.active_skill = "reach-left";  // within std::string's short-string buffer: decoding it allocates nothing
+  m.skill_progress = 0.6875;
+  m.loaded_skills = 2;
+  m.request_id = 1'700'000'000'120'000;
+  m.request_result = gpmpc::controller_status_t::REQUEST_UNKNOWN_SKILL;
+  m.requests_refused = 4;
+  m.skill_switches = 6;
+  return m;
+}
+
+inline gpmpc::skill_command_t sample_skill_command() {
+  gpmpc::skill_command_t m{};
+  m.utime = 1'700'000'000'119'000;
+  m.seq = 5;
+  m.request_id = 1'700'000'000'120'000;
+  m.action = gpmpc::skill_command_t::ACTION_LOAD;
+  m.skill = "reach-right";
+  m.path = "/var/lib/gpmpc/skills/reach-right.gpskill";
   return m;
 }
 

@@ -7,6 +7,7 @@
 #include <iomanip>
 #include <map>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,7 @@ namespace {
 using gpmpc::arm_command_t;
 using gpmpc::arm_state_t;
 using gpmpc::controller_status_t;
+using gpmpc::skill_command_t;
 using gpmpc::test::encode_to_bytes;
 
 // "gpmpc.<type>" -> fingerprint, from pinned_fingerprints.txt (the same file
@@ -54,12 +56,13 @@ std::string hex(std::int64_t value) {
 TEST_CASE("Every message type's fingerprint equals its pinned value", "[lcm]") {
   const auto pins = read_pinned_fingerprints();
   // A type added without a pin, or a pin left for a removed type, fails here.
-  REQUIRE(pins.size() == 3);
+  REQUIRE(pins.size() == 4);
 
   const std::map<std::string, std::int64_t> actual = {
       {"gpmpc.arm_state_t", arm_state_t::getHash()},
       {"gpmpc.arm_command_t", arm_command_t::getHash()},
       {"gpmpc.controller_status_t", controller_status_t::getHash()},
+      {"gpmpc.skill_command_t", skill_command_t::getHash()},
   };
   for (const auto& [name, hash] : actual) {
     CAPTURE(name, hex(hash));
@@ -68,6 +71,13 @@ TEST_CASE("Every message type's fingerprint equals its pinned value", "[lcm]") {
     // update pinned_fingerprints.txt and rebuild daemon, sim and jar together.
     CHECK(hex(pins.at(name)) == hex(hash));
   }
+}
+
+TEST_CASE("The samples' channels are the protocol's default channel names", "[lcm]") {
+  CHECK(std::string(gpmpc::test::kArmStateChannel) == gpmpc::protocol::kStateChannel);
+  CHECK(std::string(gpmpc::test::kArmCommandChannel) == gpmpc::protocol::kCommandChannel);
+  CHECK(std::string(gpmpc::test::kControllerStatusChannel) == gpmpc::protocol::kStatusChannel);
+  CHECK(std::string(gpmpc::test::kSkillCommandChannel) == gpmpc::protocol::kSkillCommandChannel);
 }
 
 // The protocol header's capacities are the generated arrays' sizes.
@@ -83,11 +93,13 @@ static_assert(sizeof(gpmpc::controller_status_t::gp_std) / sizeof(double) == gpm
 TEST_CASE("Encoded sizes are fixed, whatever the live joint or variable count", "[lcm]") {
   // The wire layout, byte for byte: 8 bytes of fingerprint, then the fields.
   // Each ends in a session id (the state also names the lease holder) and
-  // the 32-byte MAC.
+  // the 32-byte MAC. A string costs a 4-byte length, its bytes and a NUL:
+  // controller_status_t's size grows with its active_skill only.
   constexpr int kArmStateBytes = 8 + 8 + 8 + 1 + 3 * 8 * 8 + 4 + 8 + 8 + 32;
   constexpr int kArmCommandBytes = 8 + 4 * 8 + 1 + 8 * 8 + 4 + 4 + 8 + 8 + 32;
-  constexpr int kControllerStatusBytes =
-      8 + 4 * 8 + 5 * 4 + 8 + 8 + 4 + 3 * 8 + 8 + 12 * 8 + 1 + 3 * 8 * 8 + 8 + 8 + 32;
+  constexpr int kSkillNameBytes = 10;  // "reach-left"
+  constexpr int kControllerStatusBytes = 8 + 4 * 8 + 5 * 4 + 8 + 8 + 4 + 3 * 8 + 8 + 12 * 8 + 1 + 3 * 8 * 8 + 8 + 8 +
+                                         (4 + kSkillNameBytes + 1) + 8 + 4 + 8 + 4 + 8 + 8 + 32;
 
   arm_state_t state = gpmpc::test::sample_arm_state();
   arm_command_t command = gpmpc::test::sample_arm_command();
@@ -101,6 +113,18 @@ TEST_CASE("Encoded sizes are fixed, whatever the live joint or variable count", 
   CHECK(state.getEncodedSize() == kArmStateBytes);
   CHECK(command.getEncodedSize() == kArmCommandBytes);
   CHECK(status.getEncodedSize() == kControllerStatusBytes);
+}
+
+TEST_CASE("skill_command_t's size is its fixed part plus its two strings", "[lcm]") {
+  constexpr int kFixedBytes = 8 + 3 * 8 + 4 + 32;
+  skill_command_t command = gpmpc::test::sample_skill_command();
+  const std::size_t name_bytes = GENERATE(std::size_t{0}, std::size_t{11}, std::size_t{63});
+  const std::size_t path_bytes = GENERATE(std::size_t{0}, std::size_t{4095});
+  CAPTURE(name_bytes, path_bytes);
+  command.skill = std::string(name_bytes, 's');
+  command.path = std::string(path_bytes, 'p');
+  CHECK(command.getEncodedSize() ==
+        kFixedBytes + (4 + static_cast<int>(name_bytes) + 1) + (4 + static_cast<int>(path_bytes) + 1));
 }
 
 TEST_CASE("arm_state_t survives an encode/decode round trip", "[lcm]") {
@@ -169,14 +193,46 @@ TEST_CASE("controller_status_t survives an encode/decode round trip", "[lcm]") {
   CHECK(received.step_time_max_us == sent.step_time_max_us);
   CHECK(received.deadline_misses == sent.deadline_misses);
   CHECK(received.num_tracked == sent.num_tracked);
-  for (int i = 0; i < 8; ++i) {
+  for (int i = 0; i < 12; ++i) {
     CAPTURE(i);
     CHECK(received.rejected[i] == sent.rejected[i]);
+  }
+  for (int i = 0; i < 8; ++i) {
+    CAPTURE(i);
     CHECK(received.tracking_error[i] == sent.tracking_error[i]);
     CHECK(received.gp_mean[i] == sent.gp_mean[i]);
     CHECK(received.gp_std[i] == sent.gp_std[i]);
   }
   CHECK(received.skill_time_s == sent.skill_time_s);
+  CHECK(received.session_id == sent.session_id);
+  CHECK(received.active_skill == sent.active_skill);
+  CHECK(received.skill_progress == sent.skill_progress);
+  CHECK(received.loaded_skills == sent.loaded_skills);
+  CHECK(received.request_id == sent.request_id);
+  CHECK(received.request_result == sent.request_result);
+  CHECK(received.requests_refused == sent.requests_refused);
+  CHECK(received.skill_switches == sent.skill_switches);
+  CHECK(encode_to_bytes(received) == bytes);
+}
+
+TEST_CASE("skill_command_t survives an encode/decode round trip", "[lcm]") {
+  skill_command_t sent = gpmpc::test::sample_skill_command();
+  for (int i = 0; i < 32; ++i) sent.mac[i] = static_cast<std::uint8_t>(0xc0 + i);
+  const auto bytes = encode_to_bytes(sent);
+  REQUIRE(!bytes.empty());
+
+  skill_command_t received{};
+  REQUIRE(received.decode(bytes.data(), 0, static_cast<int>(bytes.size())) == static_cast<int>(bytes.size()));
+  CHECK(received.utime == sent.utime);
+  CHECK(received.seq == sent.seq);
+  CHECK(received.request_id == sent.request_id);
+  CHECK(received.action == sent.action);
+  CHECK(received.skill == sent.skill);
+  CHECK(received.path == sent.path);
+  for (int i = 0; i < 32; ++i) {
+    CAPTURE(i);
+    CHECK(received.mac[i] == sent.mac[i]);
+  }
   CHECK(encode_to_bytes(received) == bytes);
 }
 
@@ -184,6 +240,7 @@ TEST_CASE("Decoding rejects another type's payload and a truncated one", "[lcm]"
   const auto state_bytes = encode_to_bytes(gpmpc::test::sample_arm_state());
   const auto command_bytes = encode_to_bytes(gpmpc::test::sample_arm_command());
   const auto status_bytes = encode_to_bytes(gpmpc::test::sample_controller_status());
+  const auto skill_bytes = encode_to_bytes(gpmpc::test::sample_skill_command());
   REQUIRE(!state_bytes.empty());
 
   // What the daemon counts under REJECT_DECODE_FAILURE.
@@ -200,6 +257,22 @@ TEST_CASE("Decoding rejects another type's payload and a truncated one", "[lcm]"
   controller_status_t status{};
   CHECK(status.decode(command_bytes.data(), 0, static_cast<int>(command_bytes.size())) < 0);
   CHECK(status.decode(status_bytes.data(), 0, static_cast<int>(status_bytes.size()) - 1) < 0);
+  CHECK(status.decode(skill_bytes.data(), 0, static_cast<int>(skill_bytes.size())) < 0);
+
+  skill_command_t skill{};
+  CHECK(skill.decode(status_bytes.data(), 0, static_cast<int>(status_bytes.size())) < 0);
+  CHECK(skill.decode(skill_bytes.data(), 0, static_cast<int>(skill_bytes.size()) - 1) < 0);
+  CHECK(skill.decode(skill_bytes.data(), 0, 8) < 0);
+  // A string length running past the payload.
+  std::vector<std::uint8_t> long_name = skill_bytes;
+  long_name[8 + 3 * 8 + 4] = 0x7f;
+  CHECK(skill.decode(long_name.data(), 0, static_cast<int>(long_name.size())) < 0);
+  // lcm-gen 1.3 passes a length of 0 (or below) on to std::string::assign
+  // as a huge size: decode throws instead of returning -1. Receivers of
+  // these types must catch it (lcmtypes/README.md, skill_command_t).
+  std::vector<std::uint8_t> empty_name = skill_bytes;
+  for (int i = 0; i < 4; ++i) empty_name[8 + 3 * 8 + 4 + i] = 0;
+  CHECK_THROWS_AS(skill.decode(empty_name.data(), 0, static_cast<int>(empty_name.size())), std::length_error);
 }
 
 TEST_CASE("DecodeAndEncodeAllocateNothing: fixed arrays need no heap", "[lcm][alloc]") {
@@ -247,6 +320,19 @@ TEST_CASE("DecodeAndEncodeAllocateNothing: fixed arrays need no heap", "[lcm][al
     REQUIRE(encoded == len);
     REQUIRE(allocations == 0);
   }
+  SECTION("controller_status_t with the longest skill name, into a message that reserved it") {
+    controller_status_t longest = gpmpc::test::sample_controller_status();
+    longest.active_skill = std::string(gpmpc::protocol::kMaxSkillNameBytes, 'n');
+    const auto bytes = encode_to_bytes(longest);
+    status.active_skill.reserve(gpmpc::protocol::kMaxSkillNameBytes);
+    const int len = static_cast<int>(bytes.size());
+    gpmpc::test::NoAllocationGuard guard;
+    const int decoded = status.decode(bytes.data(), 0, len);
+    const auto allocations = guard.stop();
+    REQUIRE(decoded == len);
+    REQUIRE(status.active_skill == longest.active_skill);
+    REQUIRE(allocations == 0);
+  }
 }
 
 TEST_CASE("The allocation guard sees heap use, so the check above can fail", "[lcm][alloc]") {
@@ -263,16 +349,20 @@ TEST_CASE("The allocation guard sees heap use, so the check above can fail", "[l
 
 namespace {
 
-// Collects what arrives on the three channels.
+// Collects what arrives on the four channels.
 struct Receiver {
   std::vector<arm_state_t> states;
   std::vector<arm_command_t> commands;
   std::vector<controller_status_t> statuses;
+  std::vector<skill_command_t> skill_commands;
 
   void on_state(const lcm::ReceiveBuffer*, const std::string&, const arm_state_t* m) { states.push_back(*m); }
   void on_command(const lcm::ReceiveBuffer*, const std::string&, const arm_command_t* m) { commands.push_back(*m); }
   void on_status(const lcm::ReceiveBuffer*, const std::string&, const controller_status_t* m) {
     statuses.push_back(*m);
+  }
+  void on_skill_command(const lcm::ReceiveBuffer*, const std::string&, const skill_command_t* m) {
+    skill_commands.push_back(*m);
   }
 };
 
@@ -286,13 +376,16 @@ TEST_CASE("Each type travels on its own channel through LCM (memq)", "[lcm]") {
   lcm.subscribe(gpmpc::test::kArmStateChannel, &Receiver::on_state, &receiver);
   lcm.subscribe(gpmpc::test::kArmCommandChannel, &Receiver::on_command, &receiver);
   lcm.subscribe(gpmpc::test::kControllerStatusChannel, &Receiver::on_status, &receiver);
+  lcm.subscribe(gpmpc::test::kSkillCommandChannel, &Receiver::on_skill_command, &receiver);
 
   const arm_state_t state = gpmpc::test::sample_arm_state();
   const arm_command_t command = gpmpc::test::sample_arm_command();
   const controller_status_t status = gpmpc::test::sample_controller_status();
+  const skill_command_t skill_command = gpmpc::test::sample_skill_command();
   REQUIRE(lcm.publish(gpmpc::test::kArmStateChannel, &state) == 0);
   REQUIRE(lcm.publish(gpmpc::test::kArmCommandChannel, &command) == 0);
   REQUIRE(lcm.publish(gpmpc::test::kControllerStatusChannel, &status) == 0);
+  REQUIRE(lcm.publish(gpmpc::test::kSkillCommandChannel, &skill_command) == 0);
 
   // The daemon's way to publish without allocating: encode into its own
   // buffer, then the raw publish.
@@ -304,7 +397,7 @@ TEST_CASE("Each type travels on its own channel through LCM (memq)", "[lcm]") {
   REQUIRE(lcm.publish(gpmpc::test::kArmStateChannel, buffer.data(), static_cast<unsigned>(len)) == 0);
 
   // memq queues every publish; each handleTimeout dispatches one message.
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < 5; ++i) {
     REQUIRE(lcm.handleTimeout(100) > 0);
   }
   CHECK(lcm.handleTimeout(0) == 0);
@@ -312,8 +405,10 @@ TEST_CASE("Each type travels on its own channel through LCM (memq)", "[lcm]") {
   REQUIRE(receiver.states.size() == 2);
   REQUIRE(receiver.commands.size() == 1);
   REQUIRE(receiver.statuses.size() == 1);
+  REQUIRE(receiver.skill_commands.size() == 1);
   CHECK(encode_to_bytes(receiver.states[0]) == encode_to_bytes(state));
   CHECK(encode_to_bytes(receiver.states[1]) == encode_to_bytes(next_state));
   CHECK(encode_to_bytes(receiver.commands[0]) == encode_to_bytes(command));
   CHECK(encode_to_bytes(receiver.statuses[0]) == encode_to_bytes(status));
+  CHECK(encode_to_bytes(receiver.skill_commands[0]) == encode_to_bytes(skill_command));
 }

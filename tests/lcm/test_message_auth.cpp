@@ -14,6 +14,7 @@
 #include <gpmpc/arm_command_t.hpp>
 #include <gpmpc/arm_state_t.hpp>
 #include <gpmpc/controller_status_t.hpp>
+#include <gpmpc/skill_command_t.hpp>
 
 #include "gpmpc/lcm/message_auth.hpp"
 #include "gpmpc/setup/config.hpp"
@@ -75,6 +76,7 @@ TEST_CASE("every message type ends in its MAC", "[daemon][security]") {
   check_mac_is_last(gpmpc::test::sample_arm_state());
   check_mac_is_last(gpmpc::test::sample_arm_command());
   check_mac_is_last(gpmpc::test::sample_controller_status());
+  check_mac_is_last(gpmpc::test::sample_skill_command());
 }
 
 TEST_CASE("a signed message verifies under its key only, and any changed byte breaks it", "[daemon][security]") {

@@ -15,5 +15,10 @@ inline constexpr int kMaxTrackedOutputs = 8;
 inline constexpr const char* kStateChannel = "ARM_STATE";
 inline constexpr const char* kCommandChannel = "ARM_COMMAND";
 inline constexpr const char* kStatusChannel = "CONTROLLER_STATUS";
+inline constexpr const char* kSkillCommandChannel = "SKILL_COMMAND";
+
+// skill_command_t skill and controller_status_t active_skill; skill_command_t path.
+inline constexpr int kMaxSkillNameBytes = 63;
+inline constexpr int kMaxSkillPathBytes = 4095;
 
 }  // namespace gpmpc::protocol
