@@ -46,12 +46,10 @@ std::vector<double> noise_variances_by_region(const std::vector<double>& times_s
   return variances;
 }
 
-TimeGp::TimeGp(const GpSettings& settings, GpTrainingData data)
-    : settings_(settings), kernel_(settings.sigma_f, settings.length_scale_s) {
+void validate(const GpSettings& settings, const GpTrainingData& data) {
   check_positive_finite(settings.sigma_f, "sigma_f");
   check_positive_finite(settings.length_scale_s, "the length scale l (seconds)");
   if (!std::isfinite(settings.prior_mean)) fail("the prior mean must be finite, got ", settings.prior_mean);
-
   const std::size_t n = data.times_s.size();
   if (n == 0) fail("the training data is empty");
   if (data.targets.size() != n || data.noise_variances.size() != n)
@@ -70,6 +68,12 @@ TimeGp::TimeGp(const GpSettings& settings, GpTrainingData data)
            i - 1, " (", data.times_s[i - 1], " s)");
     }
   }
+}
+
+TimeGp::TimeGp(const GpSettings& settings, GpTrainingData data)
+    : settings_(settings), kernel_(settings.sigma_f, settings.length_scale_s) {
+  validate(settings, data);
+  const std::size_t n = data.times_s.size();
 
   times_ = Eigen::Map<const Eigen::VectorXd>(data.times_s.data(), static_cast<Eigen::Index>(n));
   noise_variances_ = Eigen::Map<const Eigen::VectorXd>(data.noise_variances.data(), static_cast<Eigen::Index>(n));

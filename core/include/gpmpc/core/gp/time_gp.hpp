@@ -70,6 +70,11 @@ struct NoiseRegion {
 std::vector<double> noise_variances_by_region(const std::vector<double>& times_s,
                                               const std::vector<NoiseRegion>& regions);
 
+// Throws SetupError naming the problem, as TimeGp's constructor does:
+// empty data, mismatched sizes, NaN/Inf, non-increasing or duplicate
+// times, non-positive sigma_f, l or noise.
+void validate(const GpSettings& settings, const GpTrainingData& data);
+
 class TimeGp {
  public:
   // Validates the settings and data and trains (Cholesky of K + D).
