@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -11,6 +12,7 @@
 
 #include <toml++/toml.h>
 
+#include "gpmpc/core/gp/hyperparameter_fit.hpp"
 #include "gpmpc/core/setup_error.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
 #include "gpmpc/core/skill/skill_controller.hpp"
@@ -311,15 +313,14 @@ std::string resolve_path(const TableReader& t, const std::string& written) {
   return path.lexically_normal().string();
 }
 
-// [demonstrations]: where the demonstrations are and how the LASA skill is
-// set up; builds the skill into config.skill.
-void read_demonstrations(TableReader& t, SystemConfig& config) {
-  DemonstrationsConfig& d = config.demonstrations;
+// [demonstrations] lasa_shape or file, and alignment: where the
+// demonstrations are and how they are put on one time axis. Returns the
+// key that named the file (the anchor of the file's errors).
+const char* read_demonstration_source(TableReader& t, DemonstrationsConfig& d) {
   const auto shape = t.string("lasa_shape", "a LASA shape name, e.g. \"GShape\"");
   const auto file = t.string("file", "a demonstration file, .mat (LASA layout) or .csv");
   if (shape && file) t.fail_at(*t.find("file"), "file", "give lasa_shape or file, not both");
   if (!shape && !file) t.fail_missing("lasa_shape", "lasa_shape = \"GShape\" or file = \"demos.csv\"");
-  namespace fs = std::filesystem;
   if (shape) {
     d.lasa_shape = *shape;
     d.resolved_file = (default_lasa_directory() / (*shape + ".mat")).string();
@@ -329,26 +330,171 @@ void read_demonstrations(TableReader& t, SystemConfig& config) {
   }
   if (auto v = t.choice("alignment", {"normalised", "dtw"}))
     d.alignment = *v == 0 ? core::TimeAlignment::kNormalised : core::TimeAlignment::kDynamicTimeWarping;
+  return shape ? "lasa_shape" : "file";
+}
+
+// A demonstration file that cannot be read or gives no skill: missing on
+// this machine (MissingInputError), else an error at its key.
+[[noreturn]] void fail_demonstrations(TableReader& t, const DemonstrationsConfig& d, const char* key,
+                                      const ConfigError& e) {
+  if (!std::filesystem::exists(d.resolved_file))
+    throw MissingInputError(where(t.file(), *t.find(key)) + ": " + t.key_path(key) + ": " + e.what());
+  t.fail_at(*t.find(key), key, e.what());
+}
+
+// The keys of base = "demonstrations" that a table may not carry for its
+// space or the demonstrations' dimension.
+void refuse_keys(TableReader& t, std::initializer_list<const char*> keys, const std::string& why) {
+  for (const char* key : keys)
+    if (t.find(key)) t.fail_at(*t.find(key), key, why);
+}
+
+core::Vector3 vector3(const std::vector<double>& v) { return core::Vector3(v[0], v[1], v[2]); }
+
+// [demonstrations] of base = "demonstrations": the source, the space, the
+// unit, the noise floors and, in task space, where the demonstrations lie;
+// builds the skill into config.skill (the world's arm comes from [skill]
+// arm).
+void read_demonstration_skill(TableReader& t, SystemConfig& config) {
+  DemonstrationsConfig& d = config.demonstrations;
+  const char* source_key = read_demonstration_source(t, d);
+  refuse_keys(t, {"lasa_run", "observer"},
+              std::string("goes with base = \"") + kLasaWamBase + "\"; with base = \"" + kDemonstrationsBase +
+                  "\" set [skill.weights], [skill.outputs] and [skill.observer] instead");
+  const auto space = t.choice("space", {"joint", "task"});
+  if (!space) t.fail_missing("space", "space = \"joint\" (one coordinate per joint) or space = \"task\" (2-D or 3-D)");
+  const bool joint_space = *space == 0;
+  d.settings = core::default_demonstration_settings(
+      config.world, joint_space ? core::DemonstrationSpace::kJoint : core::DemonstrationSpace::kTask);
+  core::DemonstrationSkillSettings& s = d.settings;
+  const bool lasa_file = !d.lasa_shape.empty() || std::filesystem::path(d.resolved_file).extension() == ".mat";
+  if (joint_space) {
+    refuse_keys(t, {"scale_m_per_unit", "plane_origin_m", "plane_axis_x", "plane_axis_y", "normal_std_m", "origin_m"},
+                "goes with space = \"task\"");
+    d.position_unit = "rad";
+    if (auto v = t.choice("position_unit", {"rad", "deg"})) d.position_unit = *v == 0 ? "rad" : "deg";
+    s.joint_scale_rad_per_unit = d.position_unit == "deg" ? std::acos(-1.0) / 180.0 : 1.0;
+  } else {
+    d.position_unit = lasa_file ? "mm" : "m";
+    const auto unit = t.choice("position_unit", {"m", "mm"});
+    const auto scale = t.number("scale_m_per_unit", "metres per demonstration unit, > 0");
+    if (unit && scale)
+      t.fail_at(*t.find("scale_m_per_unit"), "scale_m_per_unit", "give position_unit or scale_m_per_unit, not both");
+    if (unit) d.position_unit = *unit == 0 ? "m" : "mm";
+    s.task_scale_m_per_unit = d.position_unit == "mm" ? 1e-3 : 1.0;
+    if (scale) {
+      s.task_scale_m_per_unit = Check{t, "scale_m_per_unit"}.positive_finite(*scale, "m per unit");
+      d.position_unit.clear();
+    }
+  }
+  const int outputs = joint_space ? core::joint_count(config.world)
+                                  : static_cast<int>(core::demonstration_task_rows(config.world).size());
+  if (auto v =
+          t.number_or_numbers("noise_floor", outputs, joint_space ? "per output, rad, > 0" : "per output, m, > 0")) {
+    for (double x : *v) Check{t, "noise_floor"}.positive_finite(x, joint_space ? "rad" : "m");
+    s.noise_floor_std = *v;
+  }
+  if (!joint_space) {
+    if (auto v = t.numbers("plane_origin_m", 3, "the plane's origin in the world, m"))
+      s.plane_origin_m = vector3(Check{t, "plane_origin_m"}.all_finite(*v, "m"));
+    for (const char* key : {"plane_axis_x", "plane_axis_y"})
+      if (auto v = t.numbers(key, 3, "a unit vector in the world")) {
+        const core::Vector3 axis = vector3(Check{t, key}.all_finite(*v, "unit vector"));
+        if (std::abs(axis.norm() - 1.0) > 1e-9)
+          Check{t, key}.fail("expected a unit vector, got one of length " + Check::format(axis.norm()));
+        (std::string(key) == "plane_axis_x" ? s.plane_axis_x : s.plane_axis_y) = axis;
+      }
+    if (std::abs(s.plane_axis_x.dot(s.plane_axis_y)) > 1e-9) {
+      const char* key = t.find("plane_axis_y") ? "plane_axis_y" : "plane_axis_x";
+      Check{t, key}.fail("expected plane_axis_x and plane_axis_y orthogonal, their dot product is " +
+                         Check::format(s.plane_axis_x.dot(s.plane_axis_y)));
+    }
+    if (auto v = t.number("normal_std_m", "the noise std along the plane's normal, m"))
+      s.normal_std_m = Check{t, "normal_std_m"}.positive_finite(*v, "m");
+    if (auto v = t.numbers("origin_m", 3, "where the 3-D demonstrations' origin lies in the world, m"))
+      s.origin_m = vector3(Check{t, "origin_m"}.all_finite(*v, "m"));
+  }
+  t.finish();
+
+  core::DemonstrationStatistics stats;
+  try {
+    stats = demonstration_statistics(d);
+  } catch (const ConfigError& e) {
+    fail_demonstrations(t, d, source_key, e);
+  }
+  d.coordinates = stats.coordinates();
+  if (!joint_space) {
+    if (d.coordinates == 3)
+      refuse_keys(t, {"plane_origin_m", "plane_axis_x", "plane_axis_y", "normal_std_m"},
+                  "goes with 2-D demonstrations; these are 3-D (place them with origin_m)");
+    if (d.coordinates == 2)
+      refuse_keys(t, {"origin_m"}, "goes with 3-D demonstrations; these are 2-D (place them with plane_origin_m)");
+    if (d.coordinates == 2 && outputs == 2)
+      refuse_keys(t, {"normal_std_m"}, "goes with an arm of 3 task rows; the planar arm has 2");
+  }
+  try {
+    config.skill = core::demonstration_skill(config.world, stats, s);
+  } catch (const core::SetupError& e) {
+    t.fail_at(*t.find(source_key), source_key, d.resolved_file + ": " + e.what());
+  }
+}
+
+// [demonstrations] of base = "lasa-wam4": where the demonstrations are and
+// how the LASA skill is set up; builds the skill into config.skill.
+void read_demonstrations(TableReader& t, SystemConfig& config) {
+  DemonstrationsConfig& d = config.demonstrations;
+  const char* source_key = read_demonstration_source(t, d);
   if (auto v = t.choice("lasa_run", lasa_run_names())) d.lasa_run = core::kAllLasaRuns[*v];
   if (auto v = t.boolean("observer")) d.disturbance_observer = *v;
   t.finish();
 
-  const toml::node& anchor = shape ? *t.find("lasa_shape") : *t.find("file");
   try {
     config.world = core::lasa_wam_world();
     config.skill = skill_from_demonstrations(d, config.world);
   } catch (const ConfigError& e) {
-    if (!fs::exists(d.resolved_file))
-      throw MissingInputError(where(t.file(), anchor) + ": " + t.key_path(shape ? "lasa_shape" : "file") + ": " +
-                              e.what());
-    t.fail_at(anchor, shape ? "lasa_shape" : "file", e.what());
+    fail_demonstrations(t, d, source_key, e);
   }
   config.from_demonstrations = true;
 }
 
+// [skill.gp] fit: sigma_f and length_scale_s of the chosen outputs fitted
+// to their training data, from the values configured (core::fit_hyperparameters).
+void fit_gp(TableReader& g, SystemConfig& config, const std::vector<bool>& fit) {
+  core::SkillSpec& s = config.skill;
+  if (config.skill_base == kJointWaypointsBase)
+    g.fail_at(*g.find("fit"), "fit",
+              std::string("base = \"") + kJointWaypointsBase +
+                  "\" is written, not learned from data: there is nothing to fit sigma_f and length_scale_s to");
+  for (std::size_t i = 0; i < s.outputs.size(); ++i) {
+    if (!fit[i]) continue;
+    core::OutputSpec& o = s.outputs[i];
+    core::HyperparameterFit result;
+    try {
+      result = core::fit_hyperparameters(o.gp, o.training);
+    } catch (const core::SetupError& e) {
+      g.fail_at(*g.find("fit"), "fit", "output " + o.name + ": the fit failed: " + e.what());
+    }
+    GpFitRecord record;
+    record.output = o.name;
+    record.initial_sigma_f = o.gp.sigma_f;
+    record.initial_length_scale_s = o.gp.length_scale_s;
+    record.sigma_f = result.settings.sigma_f;
+    record.length_scale_s = result.settings.length_scale_s;
+    record.initial_log_likelihood = result.initial_log_likelihood;
+    record.log_likelihood = result.log_likelihood;
+    record.iterations = result.iterations;
+    record.converged = result.converged;
+    record.at_bound = result.at_bound;
+    o.gp.sigma_f = record.sigma_f;
+    o.gp.length_scale_s = record.length_scale_s;
+    config.gp_fits.push_back(record);
+  }
+}
+
 // [skill.gp]: each key one value for every output, or an array with one
 // per output.
-void read_gp(TableReader& g, core::SkillSpec& s) {
+void read_gp(TableReader& g, SystemConfig& config) {
+  core::SkillSpec& s = config.skill;
   const int ny = static_cast<int>(s.outputs.size());
   const auto each = [&](auto&& assign) {
     for (std::size_t i = 0; i < s.outputs.size(); ++i) assign(s.outputs[i].gp, i);
@@ -370,7 +516,17 @@ void read_gp(TableReader& g, core::SkillSpec& s) {
     each([&](core::GpSettings& gp, std::size_t i) {
       gp.extrapolation = (*v)[i] == 0 ? core::GpExtrapolation::kHoldLast : core::GpExtrapolation::kRevertToPrior;
     });
+  std::optional<std::vector<bool>> fit;
+  if (const toml::node* node = g.find("fit"); node && node->is_boolean())
+    fit = std::vector<bool>(s.outputs.size(), *g.boolean("fit"));
+  else if (node && !node->is_array())
+    g.fail_at(*node, "fit",
+              std::string("expected true, false or an array of ") + std::to_string(ny) +
+                  " booleans (fit sigma_f and length_scale_s to the data), got " + type_name(*node));
+  else
+    fit = g.booleans("fit", ny);
   g.finish();
+  if (fit && std::find(fit->begin(), fit->end(), true) != fit->end()) fit_gp(g, config, *fit);
 }
 
 // [skill.outputs]
@@ -582,8 +738,8 @@ void read_waypoints(TableReader& w, SystemConfig& config) {
 void read_base(TableReader& t, SystemConfig& config, TableReader* demonstrations) {
   std::string expected = "the skill to start from, one of";
   for (const auto& n : builtin_config_names()) expected += " \"" + n + "\"";
-  expected += std::string(", \"") + kLasaWamBase + "\" (with [demonstrations]) or \"" + kJointWaypointsBase +
-              "\" (with arm and [skill.waypoints])";
+  expected += std::string(", \"") + kLasaWamBase + "\" (with [demonstrations]), \"" + kDemonstrationsBase +
+              "\" (with arm and [demonstrations]) or \"" + kJointWaypointsBase + "\" (with arm and [skill.waypoints])";
   const auto base = t.string("base", expected.c_str());
   if (!base) t.fail_missing("base", "base = \"planar-joint\" (" + expected + ")");
   const bool arm_given = read_arm(t, config);
@@ -602,7 +758,8 @@ void read_base(TableReader& t, SystemConfig& config, TableReader* demonstrations
     if (!arm_given) t.fail_missing("arm", "arm = \"arms/planar2.urdf\" (the arm the waypoints are for)");
     if (demonstrations != nullptr)
       t.fail_at(*t.find("base"), "base",
-                "[demonstrations] goes with base = \"" + std::string(kLasaWamBase) + "\", not \"" + *base + "\"");
+                "[demonstrations] goes with base = \"" + std::string(kLasaWamBase) + "\" or \"" + kDemonstrationsBase +
+                    "\", not \"" + *base + "\"");
     if (!waypoints) t.fail_missing("waypoints", "a table [skill.waypoints] with time_s and q_rad");
     const core::ArmKind kind = config.world.arm;
     core::JointChain chain = std::move(config.world.chain);
@@ -614,6 +771,17 @@ void read_base(TableReader& t, SystemConfig& config, TableReader* demonstrations
     } catch (const core::SetupError& e) {
       t.fail_at(*t.find("waypoints"), "waypoints", e.what());
     }
+  } else if (*base == kDemonstrationsBase) {
+    if (!arm_given) t.fail_missing("arm", "arm = \"planar2\", \"wam4\" or an arm file (the arm the skill is for)");
+    if (demonstrations == nullptr)
+      t.fail_at(
+          *t.find("base"), "base",
+          std::string("\"") + kDemonstrationsBase + "\" is learned from demonstrations: add a [demonstrations] table");
+    const core::ArmKind kind = config.world.arm;
+    core::JointChain chain = std::move(config.world.chain);
+    config.world = core::paper_world(kind);
+    config.world.chain = std::move(chain);
+    read_demonstration_skill(*demonstrations, config);
   } else if (*base == kLasaWamBase) {
     arm_must_be(core::ArmKind::kWam4);
     if (demonstrations == nullptr)
@@ -623,7 +791,8 @@ void read_base(TableReader& t, SystemConfig& config, TableReader* demonstrations
   } else {
     if (demonstrations != nullptr)
       t.fail_at(*t.find("base"), "base",
-                "[demonstrations] goes with base = \"" + std::string(kLasaWamBase) + "\", not \"" + *base + "\"");
+                "[demonstrations] goes with base = \"" + std::string(kLasaWamBase) + "\" or \"" + kDemonstrationsBase +
+                    "\", not \"" + *base + "\"");
     const BuiltinSkill* entry = find_builtin_skill(*base);
     if (entry == nullptr) t.fail_at(*t.find("base"), "base", "\"" + *base + "\" is not " + expected);
     arm_must_be(core::ArmKind::kPlanar2);
@@ -682,7 +851,7 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
   if (auto v = t.choice("covariance", kCovarianceNames))
     s.covariance = *v == 0 ? core::HorizonCovariance::kFull : core::HorizonCovariance::kDiagonal;
 
-  if (auto g = t.table("gp")) read_gp(*g, s);
+  if (auto g = t.table("gp")) read_gp(*g, config);
   if (auto o = t.table("outputs")) read_outputs(*o, s);
   if (auto w = t.table("weights")) read_weights(*w, s);
   if (auto l = t.table("limits")) {

@@ -165,6 +165,19 @@ std::string to_toml(const SystemConfig& config) {
       for (std::size_t i = 0; i < extrapolation.size(); ++i) array += (i ? ", " : "") + extrapolation[i];
       line("extrapolation", array + "]", per_output.c_str());
     }
+    if (!config.gp_fits.empty()) {
+      // The fitted values are written above: the text runs what was fitted.
+      line("fit", "false", "sigma_f and length_scale_s above were fitted to the data at load");
+      for (const GpFitRecord& f : config.gp_fits) {
+        std::ostringstream comment;
+        comment.precision(10);
+        comment << "fitted " << f.output << ": sigma_f " << f.initial_sigma_f << " -> " << f.sigma_f
+                << ", length_scale_s " << f.initial_length_scale_s << " -> " << f.length_scale_s << ", log likelihood "
+                << f.initial_log_likelihood << " -> " << f.log_likelihood << ", " << f.iterations << " iterations"
+                << (f.converged ? "" : ", not converged") << (f.at_bound ? ", at a bound" : "");
+        out << "# " << comment_text(comment.str()) << "\n";
+      }
+    }
 
     out << "\n[skill.outputs]  # one entry per output:";
     for (const auto& o : s.outputs) out << " " << comment_text(o.name);
@@ -221,6 +234,32 @@ std::string to_toml(const SystemConfig& config) {
   out << "\n[skill.sim]\n";
   number("step_s", w.sim_step_s);
   if (!w.viscous_friction_nms.empty()) line("viscous_friction_nms", format_array(w.viscous_friction_nms));
+
+  if (config.skill_base == kDemonstrationsBase) {
+    const DemonstrationsConfig& d = config.demonstrations;
+    const core::DemonstrationSkillSettings& ds = d.settings;
+    auto vector3 = [](const core::Vector3& v) { return format_array({v(0), v(1), v(2)}); };
+    out << "\n[demonstrations]  # the skill's training data (" << kDemonstrationsBase << ")\n";
+    if (!d.lasa_shape.empty())
+      line("lasa_shape", quote(d.lasa_shape), d.resolved_file.c_str());
+    else
+      line("file", quote(std::filesystem::absolute(d.resolved_file).lexically_normal().string()));
+    line("alignment", quote(core::to_string(d.alignment)));
+    line("space", quote(core::to_string(ds.space)));
+    if (!d.position_unit.empty())
+      line("position_unit", quote(d.position_unit));
+    else
+      number("scale_m_per_unit", ds.task_scale_m_per_unit);
+    line("noise_floor", format_array(core::demonstration_noise_floors(w, ds)),
+         ds.space == core::DemonstrationSpace::kJoint ? "std per output, rad" : "std per output, m");
+    if (ds.space == core::DemonstrationSpace::kTask && d.coordinates == 2) {
+      line("plane_origin_m", vector3(ds.plane_origin_m));
+      line("plane_axis_x", vector3(ds.plane_axis_x), "world direction of the demonstrations' first coordinate");
+      line("plane_axis_y", vector3(ds.plane_axis_y), "world direction of the second");
+      if (s.task_rows.size() == 3) number("normal_std_m", ds.normal_std_m);
+    }
+    if (ds.space == core::DemonstrationSpace::kTask && d.coordinates == 3) line("origin_m", vector3(ds.origin_m));
+  }
 
   if (config.from_demonstrations) {
     const DemonstrationsConfig& d = config.demonstrations;

@@ -11,7 +11,8 @@ namespace gpmpc::setup {
 core::DemonstrationSet read_demonstration_set(const DemonstrationsConfig& d) {
   const std::filesystem::path file = d.resolved_file;
   try {
-    return file.extension() == ".csv" ? read_demonstrations_csv(file, "mm") : read_lasa_mat(file);
+    return file.extension() == ".csv" ? read_demonstrations_csv(file, d.position_unit.empty() ? "mm" : d.position_unit)
+                                      : read_lasa_mat(file);
   } catch (const DemonstrationReadError& e) {
     throw ConfigError(e.what());
   }
@@ -38,6 +39,15 @@ core::SkillSpec skill_from_demonstrations(const DemonstrationsConfig& d, const c
     return core::lasa_wam_skill(stats, setting, core::lasa_wam_mapping(), world);
   } catch (const core::SetupError& e) {
     throw ConfigError(std::string("the LASA skill cannot be built: ") + e.what());
+  }
+}
+
+core::SkillSpec demonstration_base_skill(const DemonstrationsConfig& d, const core::World& world) {
+  const core::DemonstrationStatistics stats = demonstration_statistics(d);
+  try {
+    return core::demonstration_skill(world, stats, d.settings);
+  } catch (const core::SetupError& e) {
+    throw ConfigError(d.resolved_file + ": the skill cannot be built from these demonstrations: " + e.what());
   }
 }
 

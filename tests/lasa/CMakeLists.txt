@@ -15,3 +15,12 @@ if(TARGET gpmpc-sim AND TARGET gpmpc-daemon AND TARGET gpmpc-experiment)
             ${PROJECT_SOURCE_DIR}/../shared/data/lasa/mat)
   set_tests_properties(lasa_over_lcm PROPERTIES LABELS "lasa;daemon" TIMEOUT 300 SKIP_RETURN_CODE 77)
 endif()
+
+# The skill of any arm learned from demonstrations (core/skill/demonstration_skill.hpp),
+# and the example of docs/own-skill run in closed loop.
+gpmpc_add_test(test_demonstration_skill LABELS lasa SOURCES
+  test_demonstration_skill.cpp
+  test_own_skill_closed_loop.cpp
+  LIBRARIES gpmpc::experiment)
+target_compile_definitions(test_demonstration_skill PRIVATE GPMPC_OWN_ARM_DIR="${PROJECT_SOURCE_DIR}/docs/own-arm"
+  GPMPC_OWN_SKILL_DIR="${PROJECT_SOURCE_DIR}/docs/own-skill")

@@ -114,23 +114,8 @@ SkillSpec joint_waypoint_skill(const World& world, const JointWaypoints& waypoin
     }
   }
 
-  const std::vector<double> actuator = actuator_torque_limit_nm(spec.model);
-  for (std::size_t j = 0; j < nq; ++j)
-    if (!std::isfinite(actuator[j]))
-      throw_setup_error(
-          "waypoints", "joint ", j + 1, " (", chain.joints[j].name,
-          ") has no effort limit: give one in the arm file (<limit effort=...>); [skill.limits] may then lower it");
+  set_limits_from_arm(chain, "waypoints", spec);
   spec.torque_weight.assign(nq, 1e-3);
-  spec.torque_max_nm = actuator;
-  for (double limit : actuator) spec.torque_min_nm.push_back(-limit);
-  bool any_joint_limit = false;
-  for (const ChainJoint& joint : chain.joints)
-    any_joint_limit = any_joint_limit || std::isfinite(joint.position_min_rad) || std::isfinite(joint.position_max_rad);
-  if (any_joint_limit)
-    for (const ChainJoint& joint : chain.joints) {
-      spec.joint_min_rad.push_back(joint.position_min_rad);
-      spec.joint_max_rad.push_back(joint.position_max_rad);
-    }
   spec.q0_rad = waypoints.q_rad.front();
   spec.qd0_radps.assign(nq, 0.0);
   validate(spec);

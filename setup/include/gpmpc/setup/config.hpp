@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "gpmpc/core/model/damped_hold.hpp"
+#include "gpmpc/core/skill/demonstration_skill.hpp"
 #include "gpmpc/core/skill/demonstration_statistics.hpp"
 #include "gpmpc/core/skill/lasa_skills.hpp"
 #include "gpmpc/core/skill/paper_skills.hpp"
@@ -64,19 +65,45 @@ struct RunConfig {
   std::string resolved_key_file;
 };
 
-// A skill learned from demonstrations ([skill] base = "lasa-wam4" with a
-// [demonstrations] table): the LASA skill of the 4-dof WAM
-// (core::lasa_wam_skill), built from the demonstrations' statistics.
+// A skill learned from demonstrations, with a [demonstrations] table:
+// [skill] base = "lasa-wam4", the LASA skill of the 4-dof WAM
+// (core::lasa_wam_skill), or base = "demonstrations", a joint- or
+// task-space skill of any arm (core::demonstration_skill,
+// docs/demonstrations.md), built from the demonstrations' statistics.
 struct DemonstrationsConfig {
   std::string lasa_shape;     // a LASA shape, read in place from default_lasa_directory()
   std::string file;           // or a file as written: .mat (LASA layout) or .csv (demonstration_readers.hpp)
   std::string resolved_file;  // the file read (file relative to the configuration's folder)
   core::TimeAlignment alignment = core::TimeAlignment::kNormalised;
+  // lasa-wam4 only.
   core::LasaRun lasa_run = core::LasaRun::kTorqueCost;
   bool disturbance_observer = true;  // LasaSetting's; [skill.observer] may still override it
+  // "demonstrations" only: the space, units, floors and placement in force
+  // (the written values or the defaults), the unit's name ("rad", "deg",
+  // "m", "mm"; empty: scale_m_per_unit was given) and the demonstrations'
+  // coordinate count.
+  core::DemonstrationSkillSettings settings;
+  std::string position_unit;
+  int coordinates = 0;
+};
+
+// One output's GP hyperparameters fitted to its training data ([skill.gp]
+// fit, core::fit_hyperparameters): from the configured values to the fitted.
+struct GpFitRecord {
+  std::string output;
+  double initial_sigma_f = 0.0, initial_length_scale_s = 0.0;
+  double sigma_f = 0.0, length_scale_s = 0.0;
+  double initial_log_likelihood = 0.0, log_likelihood = 0.0;
+  int iterations = 0;
+  bool converged = false;
+  bool at_bound = false;
 };
 
 inline constexpr const char* kLasaWamBase = "lasa-wam4";
+// The base of a skill of any arm learned from demonstrations
+// ([demonstrations] with space = "joint" or "task",
+// core/skill/demonstration_skill.hpp).
+inline constexpr const char* kDemonstrationsBase = "demonstrations";
 // The base of a joint-space skill of any arm, written as waypoints
 // ([skill.waypoints], core/skill/waypoint_skill.hpp).
 inline constexpr const char* kJointWaypointsBase = "joint-waypoints";
@@ -106,6 +133,9 @@ struct SystemConfig {
   ArmConfig arm;
   // kJointWaypointsBase: the skill's waypoints.
   core::JointWaypoints waypoints;
+  // The outputs whose sigma_f and length_scale_s were fitted to the data
+  // ([skill.gp] fit), in output order; to_toml writes the fitted values.
+  std::vector<GpFitRecord> gp_fits;
   // planar-task bases ([skill.placement]): where the printed path and its
   // limits are put relative to the arm's base; the skill is built with it.
   core::PlanarTaskPlacement placement;

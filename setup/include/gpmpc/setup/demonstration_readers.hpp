@@ -7,8 +7,10 @@
 // fields (`vel`, `acc`, `dt`) are finite differences and a period; they are
 // not read, since the GP needs positions only.
 //
-// CSV, for users' own demonstrations. Plain text, comma-separated, one row
-// per sample:
+// CSV, for users' own demonstrations (docs/demonstrations.md describes the
+// format for joint space and for 2-D and 3-D task space, the units and how a
+// configuration uses the file). Plain text, comma-separated, one row per
+// sample:
 //
 //     # lines starting with '#' and blank lines are ignored
 //     demo,time_s,x,y
@@ -20,8 +22,9 @@
 // The header row comes first: `demo`, `time_s`, then one name per
 // coordinate (any number ≥ 1). Every data row has as many fields: the demo
 // index (an integer ≥ 0), the time in seconds, then the coordinates (in the
-// unit given to the reader). Rows of one demo need not be consecutive, but
-// its times must increase from row to row. Demos are ordered by index; an
+// unit given to the reader, which only records it: the configuration's
+// [demonstrations] position_unit scales the values). Rows of one demo need
+// not be consecutive, but its times must increase from row to row. Demos are ordered by index; an
 // index without rows is an error, as is a demo with fewer than two rows.
 #pragma once
 

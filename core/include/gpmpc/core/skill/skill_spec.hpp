@@ -59,6 +59,13 @@ std::string describe(const ArmModel& model);
 // file: its joints' effort limits (inf where it gives none).
 std::vector<double> actuator_torque_limit_nm(const ArmModel& model);
 
+// The limits of a skill built for an arm (the waypoint and demonstration
+// bases): torque limits ± the actuators' (each joint of the chain must give
+// an effort limit), joint limits the chain's position limits (none when no
+// joint has one). Throws SetupError naming `context` and the joint.
+struct SkillSpec;
+void set_limits_from_arm(const JointChain& chain, const char* context, SkillSpec& spec);
+
 struct SkillSpec {
   std::string name = "skill";
   ArmModel model;
