@@ -35,7 +35,8 @@ foreach(shape IN LISTS GPMPC_CONTROLLER_SHAPES)
                  @ONLY)
   list(APPEND gpmpc_core_sources ${gpmpc_generated_dir}/controller_shape_${GPMPC_SHAPE_NAME}.cpp)
   string(APPEND GPMPC_SHAPE_DECLARATIONS
-         "std::unique_ptr<SkillController> make_controller_${GPMPC_SHAPE_NAME}(const SkillSpec& spec);\n")
+         "std::unique_ptr<SkillController> make_controller_${GPMPC_SHAPE_NAME}(const SkillSpec& spec, "
+         "std::vector<HorizonScheduleData>* restored);\n")
   string(APPEND GPMPC_SHAPE_ENTRIES
          "      {{${GPMPC_SHAPE_JOINTS}, ${GPMPC_SHAPE_OUTPUTS}, ${GPMPC_SHAPE_HORIZON}}, &make_controller_${GPMPC_SHAPE_NAME}},\n")
 endforeach()

@@ -18,7 +18,7 @@ packages=(
   libtomlplusplus-dev libcli11-dev
   libmatio-dev zlib1g-dev nlohmann-json3-dev
   libsodium-dev
-  liburdfdom-dev liborocos-kdl-dev libkdl-parser-dev libode-dev
+  liburdfdom-dev liborocos-kdl-dev libkdl-parser-dev libode-dev libxxhash-dev
   default-jdk-headless default-jre libjchart2d-java
   python3 python3-numpy python3-matplotlib
   iproute2 util-linux

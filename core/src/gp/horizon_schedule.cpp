@@ -1,6 +1,7 @@
 #include "gpmpc/core/gp/horizon_schedule.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 
@@ -83,6 +84,23 @@ void window_from_band(const Eigen::MatrixXd& band, Eigen::Index first, Eigen::In
     for (Eigen::Index a = b; a < n; ++a) out(a, b) = out(b, a) = band(first + b, a - b);
 }
 
+// The grid and horizon checks that computed and restored schedules share.
+void check_shape(const HorizonGrid& grid, int horizon) {
+  if (!std::isfinite(grid.period_s) || grid.period_s <= 0.0)
+    fail("the control period must be positive and finite, got ", grid.period_s, " s");
+  if (!std::isfinite(grid.start_s)) fail("the start time must be finite, got ", grid.start_s);
+  if (grid.num_steps < 1) fail("the grid needs at least one control step, got ", grid.num_steps);
+  if (horizon < 1 || horizon > kMaxHorizon) fail("the horizon must be in [1, ", kMaxHorizon, "], got ", horizon);
+  const std::size_t steps = static_cast<std::size_t>(grid.num_steps);
+  const std::size_t n = static_cast<std::size_t>(horizon);
+  const std::size_t bytes = steps * n * (4 + 2 * n) * sizeof(double);
+  if (bytes > kMaxScheduleBytes)
+    fail("a schedule of ", grid.num_steps, " steps with horizon ", horizon, " needs ", bytes >> 20,
+         " MiB, more than the ", kMaxScheduleBytes >> 20, " MiB allowed: shorten the skill or the horizon");
+}
+
+std::atomic<std::uint64_t> precomputed{0};
+
 }  // namespace
 
 const char* to_string(HorizonCovariance c) noexcept {
@@ -102,23 +120,34 @@ ObservationCovariances observation_covariances(const TimeGp& gp, const Eigen::Ve
   return c;
 }
 
+const char* to_string(ScheduleArray array) noexcept {
+  switch (array) {
+    case ScheduleArray::kPositionMean: return "position mean";
+    case ScheduleArray::kVelocityMean: return "velocity mean";
+    case ScheduleArray::kPositionStd: return "position std";
+    case ScheduleArray::kVelocityStd: return "velocity std";
+    case ScheduleArray::kPositionPrecision: return "position precision";
+    case ScheduleArray::kVelocityPrecision: return "velocity precision";
+  }
+  return "unknown";
+}
+
+std::size_t values_per_step(ScheduleArray array, int horizon) noexcept {
+  const std::size_t n = horizon > 0 ? static_cast<std::size_t>(horizon) : 0;
+  return array == ScheduleArray::kPositionPrecision || array == ScheduleArray::kVelocityPrecision ? n * n : n;
+}
+
+std::uint64_t HorizonScheduleData::precomputed_count() noexcept { return precomputed.load(); }
+
 HorizonScheduleData::HorizonScheduleData(const TimeGp& gp, const HorizonGrid& grid, int horizon,
                                          const HorizonScheduleOptions& options)
     : grid_(grid), horizon_(horizon), options_(options) {
-  if (!std::isfinite(grid.period_s) || grid.period_s <= 0.0)
-    fail("the control period must be positive and finite, got ", grid.period_s, " s");
-  if (!std::isfinite(grid.start_s)) fail("the start time must be finite, got ", grid.start_s);
-  if (grid.num_steps < 1) fail("the grid needs at least one control step, got ", grid.num_steps);
-  if (horizon < 1 || horizon > kMaxHorizon) fail("the horizon must be in [1, ", kMaxHorizon, "], got ", horizon);
+  check_shape(grid, horizon);
   if (grid.start_s < gp.first_time_s() - 1e-9)
     fail("the grid starts at ", grid.start_s, " s, before the first training time ", gp.first_time_s(),
          " s: are the demonstrations' times and the skill's clock on the same origin?");
   const std::size_t steps = static_cast<std::size_t>(grid.num_steps);
   const std::size_t n = static_cast<std::size_t>(horizon);
-  const std::size_t bytes = steps * n * (4 + 2 * n) * sizeof(double);
-  if (bytes > kMaxScheduleBytes)
-    fail("a schedule of ", grid.num_steps, " steps with horizon ", horizon, " needs ", bytes >> 20,
-         " MiB, more than the ", kMaxScheduleBytes >> 20, " MiB allowed: shorten the skill or the horizon");
 
   position_mean_.resize(steps * n);
   velocity_mean_.resize(steps * n);
@@ -213,6 +242,50 @@ HorizonScheduleData::HorizonScheduleData(const TimeGp& gp, const HorizonGrid& gr
     conditioning_.latent_position = latent_position_range.range();
     conditioning_.latent_velocity = latent_velocity_range.range();
   }
+  ++precomputed;
+}
+
+HorizonScheduleData HorizonScheduleData::restore(HorizonScheduleParts parts) {
+  check_shape(parts.grid, parts.horizon);
+  if (parts.options.covariance != HorizonCovariance::kFull && parts.options.covariance != HorizonCovariance::kDiagonal)
+    fail("unknown covariance form ", static_cast<int>(parts.options.covariance));
+  if (parts.conditioning.latent_position_nonpositive < 0 || parts.conditioning.latent_velocity_nonpositive < 0)
+    fail("negative counts of latent windows that are not positive definite");
+  HorizonScheduleData data(parts.grid, parts.horizon, parts.options);
+  data.conditioning_ = parts.conditioning;
+  const std::size_t steps = static_cast<std::size_t>(parts.grid.num_steps);
+  for (int a = 0; a < kScheduleArrayCount; ++a) {
+    const auto which = static_cast<ScheduleArray>(a);
+    std::vector<double>& values = parts.arrays[a];
+    const std::size_t expected = steps * values_per_step(which, parts.horizon);
+    if (values.size() != expected)
+      fail("the ", to_string(which), " array holds ", values.size(), " values, ", parts.grid.num_steps,
+           " steps with horizon ", parts.horizon, " need ", expected);
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      if (!std::isfinite(values[i])) fail("the ", to_string(which), " array's value ", i, " is not finite");
+      if ((which == ScheduleArray::kPositionStd || which == ScheduleArray::kVelocityStd) && values[i] < 0.0)
+        fail("the ", to_string(which), " array's value ", i, " is negative: ", values[i]);
+    }
+  }
+  data.position_mean_ = std::move(parts.arrays[static_cast<int>(ScheduleArray::kPositionMean)]);
+  data.velocity_mean_ = std::move(parts.arrays[static_cast<int>(ScheduleArray::kVelocityMean)]);
+  data.position_std_ = std::move(parts.arrays[static_cast<int>(ScheduleArray::kPositionStd)]);
+  data.velocity_std_ = std::move(parts.arrays[static_cast<int>(ScheduleArray::kVelocityStd)]);
+  data.position_precision_ = std::move(parts.arrays[static_cast<int>(ScheduleArray::kPositionPrecision)]);
+  data.velocity_precision_ = std::move(parts.arrays[static_cast<int>(ScheduleArray::kVelocityPrecision)]);
+  return data;
+}
+
+const std::vector<double>& HorizonScheduleData::array(ScheduleArray which) const noexcept {
+  switch (which) {
+    case ScheduleArray::kPositionMean: return position_mean_;
+    case ScheduleArray::kVelocityMean: return velocity_mean_;
+    case ScheduleArray::kPositionStd: return position_std_;
+    case ScheduleArray::kVelocityStd: return velocity_std_;
+    case ScheduleArray::kPositionPrecision: return position_precision_;
+    case ScheduleArray::kVelocityPrecision: break;
+  }
+  return velocity_precision_;
 }
 
 std::size_t HorizonScheduleData::memory_bytes() const noexcept {

@@ -1,6 +1,7 @@
 #include "gpmpc/core/skill/skill_controller.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,28 @@ std::vector<double> actuator_torque_limit_nm(const ArmModel& model) {
   std::vector<double> limits;
   for (const ChainJoint& joint : model.chain.joints) limits.push_back(joint.effort_limit_nm);
   return limits;
+}
+
+void set_limits_from_arm(const JointChain& chain, const char* context, SkillSpec& spec) {
+  const std::vector<double> actuator = actuator_torque_limit_nm(spec.model);
+  for (std::size_t j = 0; j < actuator.size(); ++j)
+    if (!std::isfinite(actuator[j]))
+      throw_setup_error(
+          context, "joint ", j + 1, " (", j < chain.joints.size() ? chain.joints[j].name : std::string("?"),
+          ") has no effort limit: give one in the arm file (<limit effort=...>); [skill.limits] may then lower it");
+  spec.torque_max_nm = actuator;
+  spec.torque_min_nm.clear();
+  for (double limit : actuator) spec.torque_min_nm.push_back(-limit);
+  bool any_joint_limit = false;
+  for (const ChainJoint& joint : chain.joints)
+    any_joint_limit = any_joint_limit || std::isfinite(joint.position_min_rad) || std::isfinite(joint.position_max_rad);
+  spec.joint_min_rad.clear();
+  spec.joint_max_rad.clear();
+  if (any_joint_limit)
+    for (const ChainJoint& joint : chain.joints) {
+      spec.joint_min_rad.push_back(joint.position_min_rad);
+      spec.joint_max_rad.push_back(joint.position_max_rad);
+    }
 }
 
 const std::vector<ControllerShape>& built_controller_shapes() {
@@ -135,18 +158,57 @@ void validate(const SkillSpec& s) {
     if (!(s.outputs[i].min <= s.outputs[i].max)) fail("output ", i, " (", s.outputs[i].name, "): min > max");
 }
 
-std::unique_ptr<SkillController> make_skill_controller(const SkillSpec& spec, double hold_damping_nms) {
-  validate(spec);
+HorizonGrid skill_schedule_grid(const SkillSpec& spec) {
+  HorizonGrid grid;
+  grid.start_s = 0.0;
+  grid.period_s = spec.period_s;
+  grid.num_steps = static_cast<int>(std::lround(spec.duration_s / spec.period_s)) + 1;
+  return grid;
+}
+
+namespace {
+
+// The shape's controller for a validated spec; restored: schedules to take, or null.
+std::unique_ptr<SkillController> build_controller(const SkillSpec& spec, double hold_damping_nms,
+                                                  std::vector<HorizonScheduleData>* restored) {
   const int nq = joint_count(spec.model);
   const int ny = static_cast<int>(spec.outputs.size());
   for (const skill_detail::BuiltShape& s : skill_detail::built_shapes()) {
     if (s.shape.joints != nq || s.shape.outputs != ny || s.shape.horizon != spec.horizon) continue;
-    std::unique_ptr<SkillController> controller = s.make(spec);
+    std::unique_ptr<SkillController> controller = s.make(spec, restored);
     controller->set_hold_damping(hold_damping_nms);
     return controller;
   }
   fail("no controller is built for ", describe(spec.model), " with horizon N = ", spec.horizon, " and ", ny,
        " outputs; built: ", supported_controller_shapes());
+}
+
+}  // namespace
+
+std::unique_ptr<SkillController> make_skill_controller(const SkillSpec& spec, double hold_damping_nms,
+                                                       std::vector<HorizonScheduleData> schedules) {
+  validate(spec);
+  if (schedules.size() != spec.outputs.size())
+    fail(schedules.size(), " schedules restored for ", spec.outputs.size(), " outputs");
+  const HorizonGrid grid = skill_schedule_grid(spec);
+  for (std::size_t i = 0; i < schedules.size(); ++i) {
+    const HorizonScheduleData& s = schedules[i];
+    if (s.horizon() != spec.horizon)
+      fail("the schedule of output ", i, " has horizon ", s.horizon(), ", the skill ", spec.horizon);
+    if (s.grid().start_s != grid.start_s || s.grid().period_s != grid.period_s || s.grid().num_steps != grid.num_steps)
+      fail("the schedule of output ", i, " covers ", s.grid().num_steps, " steps of ", s.grid().period_s, " s from ",
+           s.grid().start_s, " s, the skill ", grid.num_steps, " steps of ", grid.period_s, " s from ", grid.start_s,
+           " s");
+    if (s.covariance_form() != spec.covariance)
+      fail("the schedule of output ", i, " uses the ", to_string(s.covariance_form()), " covariance, the skill the ",
+           to_string(spec.covariance));
+  }
+  return build_controller(spec, hold_damping_nms, &schedules);
+}
+
+std::unique_ptr<SkillController> make_skill_controller(const SkillSpec& spec, double hold_damping_nms) {
+  validate(spec);
+  return build_controller(spec, hold_damping_nms, nullptr);
 }
 
 }  // namespace gpmpc::core

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <memory>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "gpmpc/core/model/planar_two_link_arm.hpp"
@@ -61,11 +62,10 @@ class SkillControllerImpl final : public SkillController {
   using JointVec = Eigen::Matrix<double, kNq, 1>;
 
  public:
-  explicit SkillControllerImpl(const SkillSpec& spec) : SkillController(spec) {
-    HorizonGrid grid;
-    grid.start_s = 0.0;
-    grid.period_s = spec.period_s;
-    grid.num_steps = static_cast<int>(std::lround(spec.duration_s / spec.period_s)) + 1;
+  // restored: the schedules to take (moved from, one per output), or null
+  // to compute them.
+  SkillControllerImpl(const SkillSpec& spec, std::vector<HorizonScheduleData>* restored) : SkillController(spec) {
+    const HorizonGrid grid = skill_schedule_grid(spec);
     HorizonScheduleOptions options;
     options.covariance = spec.covariance;
     gps_.reserve(Ny);
@@ -74,7 +74,11 @@ class SkillControllerImpl final : public SkillController {
       const OutputSpec& o = spec.outputs[static_cast<std::size_t>(i)];
       try {
         gps_.emplace_back(o.gp, o.training);
-        schedules_.push_back(std::make_unique<HorizonSchedule<N>>(gps_.back(), grid, options));
+        if (restored != nullptr)
+          schedules_.push_back(
+              std::make_unique<HorizonSchedule<N>>(std::move(restored->at(static_cast<std::size_t>(i)))));
+        else
+          schedules_.push_back(std::make_unique<HorizonSchedule<N>>(gps_.back(), grid, options));
       } catch (const SetupError& e) {
         fail("output ", i, " (", o.name, "): ", e.what());
       }
@@ -152,16 +156,18 @@ class SkillControllerImpl final : public SkillController {
 // `outputs` outputs and horizon N. With two joints the built-in planar arm
 // takes its closed form, every other arm (the WAM, arm files) SerialArm.
 template <int Nq, int Ny, int N>
-std::unique_ptr<SkillController> make_shape_controller(const SkillSpec& spec) {
+std::unique_ptr<SkillController> make_shape_controller(const SkillSpec& spec,
+                                                       std::vector<HorizonScheduleData>* restored) {
   if constexpr (Nq == 2)
     if (spec.model.kind == ArmKind::kPlanar2)
-      return std::make_unique<SkillControllerImpl<PlanarTwoLinkArm, N, Ny>>(spec);
-  return std::make_unique<SkillControllerImpl<SerialArm<Nq>, N, Ny>>(spec);
+      return std::make_unique<SkillControllerImpl<PlanarTwoLinkArm, N, Ny>>(spec, restored);
+  return std::make_unique<SkillControllerImpl<SerialArm<Nq>, N, Ny>>(spec, restored);
 }
 
 struct BuiltShape {
   ControllerShape shape;
-  std::unique_ptr<SkillController> (*make)(const SkillSpec& spec);
+  // restored: schedules to take instead of computing them, or null.
+  std::unique_ptr<SkillController> (*make)(const SkillSpec& spec, std::vector<HorizonScheduleData>* restored);
 };
 
 // The shapes of GPMPC_CONTROLLER_SHAPES, generated at configure time

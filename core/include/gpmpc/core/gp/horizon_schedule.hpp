@@ -29,6 +29,8 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -86,6 +88,33 @@ struct ObservationCovariances {
 };
 ObservationCovariances observation_covariances(const TimeGp& gp, const Eigen::VectorXd& times_s);
 
+// The six arrays of a schedule, in the order HorizonScheduleParts holds
+// them; each is num_steps windows, of N values (means, deviations) or of a
+// column-major N×N matrix (precisions).
+enum class ScheduleArray {
+  kPositionMean,
+  kVelocityMean,
+  kPositionStd,
+  kVelocityStd,
+  kPositionPrecision,
+  kVelocityPrecision
+};
+inline constexpr int kScheduleArrayCount = 6;
+const char* to_string(ScheduleArray array) noexcept;
+// Values per control step of an array: N, or N·N for the precisions.
+std::size_t values_per_step(ScheduleArray array, int horizon) noexcept;
+
+// A schedule taken apart: what HorizonScheduleData::restore() puts back
+// together, exactly, without the GP (a schedule saved with its skill,
+// setup/skill_file.hpp).
+struct HorizonScheduleParts {
+  HorizonGrid grid;
+  int horizon = 0;
+  HorizonScheduleOptions options;
+  ScheduleConditioning conditioning;
+  std::vector<double> arrays[kScheduleArrayCount];  // indexed by ScheduleArray
+};
+
 // Horizon-size-agnostic precomputation and storage; HorizonSchedule<N> is the
 // fixed-size view the controller uses.
 class HorizonScheduleData {
@@ -95,6 +124,21 @@ class HorizonScheduleData {
   // [1, kMaxHorizon], a start before the first training time, or a schedule
   // too large to hold.
   HorizonScheduleData(const TimeGp& gp, const HorizonGrid& grid, int horizon, const HorizonScheduleOptions& options);
+
+  // A schedule computed before, from its parts, bit for bit; nothing is
+  // recomputed. Throws SetupError on a grid or horizon the constructor
+  // would refuse, an array whose size is not num_steps × values_per_step,
+  // a non-finite value, a negative standard deviation, an unknown
+  // covariance form or negative latent counts.
+  static HorizonScheduleData restore(HorizonScheduleParts parts);
+
+  // Schedules precomputed (by the constructor, not restore()) in this
+  // process so far: what a caller that restores them can check.
+  static std::uint64_t precomputed_count() noexcept;
+
+  // All control steps of one array, read-only (to save the schedule).
+  const std::vector<double>& array(ScheduleArray which) const noexcept;
+  const HorizonScheduleOptions& options() const noexcept { return options_; }
 
   int horizon() const noexcept { return horizon_; }
   int num_steps() const noexcept { return grid_.num_steps; }
@@ -119,6 +163,9 @@ class HorizonScheduleData {
   const double* velocity_precision(int step) const noexcept { return matrix_at(velocity_precision_, step); }
 
  private:
+  HorizonScheduleData(const HorizonGrid& grid, int horizon, const HorizonScheduleOptions& options)
+      : grid_(grid), horizon_(horizon), options_(options) {}
+
   const double* vector_at(const std::vector<double>& v, int step) const noexcept {
     return v.data() + static_cast<std::size_t>(clamp_step(step)) * horizon_;
   }
@@ -159,6 +206,12 @@ class HorizonSchedule {
  public:
   HorizonSchedule(const TimeGp& gp, const HorizonGrid& grid, const HorizonScheduleOptions& options = {})
       : data_(gp, grid, N, options) {}
+  // A schedule restored (HorizonScheduleData::restore); throws SetupError
+  // when its horizon is not N.
+  explicit HorizonSchedule(HorizonScheduleData data) : data_(std::move(data)) {
+    if (data_.horizon() != N)
+      throw_setup_error("GP horizon schedule", "a schedule of horizon ", data_.horizon(), " cannot serve horizon ", N);
+  }
 
   // O(1), allocation-free; steps outside [0, num_steps) read the nearest end.
   HorizonWindow<N> window(int step) const noexcept {

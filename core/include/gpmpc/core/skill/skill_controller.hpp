@@ -119,4 +119,17 @@ bool controller_shape_built(int joints, int horizon, int outputs);
 std::unique_ptr<SkillController> make_skill_controller(const SkillSpec& spec,
                                                        double hold_damping_nms = kDefaultHoldDampingNms);
 
+// The control grid of a skill's schedules: from 0 s, one step per period,
+// duration_s / period_s + 1 steps.
+HorizonGrid skill_schedule_grid(const SkillSpec& spec);
+
+// The same controller from schedules computed before (one per output, in
+// order, HorizonScheduleData::restore): the GPs are trained from the
+// spec's data (cheap), the schedules taken as they are, not recomputed.
+// Throws SetupError as the other overload does, and when the schedules do
+// not belong to the spec: another count than its outputs, or a grid,
+// horizon or covariance form other than the spec's (compared exactly).
+std::unique_ptr<SkillController> make_skill_controller(const SkillSpec& spec, double hold_damping_nms,
+                                                       std::vector<HorizonScheduleData> schedules);
+
 }  // namespace gpmpc::core
