@@ -13,6 +13,7 @@ gpmpc_add_component(daemon
     ${CMAKE_CURRENT_SOURCE_DIR}/src/lcm_port.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/log_ring.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/run_loop.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/skill_service.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/state_validator.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/udpm_receiver.cpp
   COMPONENTS core setup

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -23,6 +24,7 @@
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/message_key.hpp"
 #include "gpmpc/setup/realtime.hpp"
+#include "gpmpc/setup/skill_file.hpp"
 #include "gpmpc/setup/stop_signals.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/core/timing/latency_histogram.hpp"
@@ -31,6 +33,7 @@
 #include "gpmpc/daemon/lcm_port.hpp"
 #include "gpmpc/daemon/log_ring.hpp"
 #include "gpmpc/daemon/run_loop.hpp"
+#include "gpmpc/daemon/skill_service.hpp"
 
 namespace {
 
@@ -62,6 +65,12 @@ struct Options {
   std::string timing_csv;
   std::int64_t timing_capacity = 360000;
   double repeat_after_s = -1.0;
+  std::string skill_file;
+  std::string skill_channel = gpmpc::protocol::kSkillCommandChannel;
+  bool skill_requests = true;
+  bool wait_for_start = false;
+  double switch_torque_step_nm = 2.0;
+  double stop_stiffness_nm_per_rad = 50.0;
 };
 
 SystemConfig effective_config(const Options& o) {
@@ -76,6 +85,35 @@ SystemConfig effective_config(const Options& o) {
   if (o.status_channel) config.run.status_channel = *o.status_channel;
   if (o.key_file) config.run.key_file = config.run.resolved_key_file = *o.key_file;
   return config;
+}
+
+// ACTION_LOAD's work, on the skill service's thread: a configuration
+// (.toml) is trained, anything else read as a skill file; either way the
+// controller is warmed up here, so that its first step on the loop costs
+// what any step does.
+LoadedSkill load_requested_skill(const std::string& path, double hold_damping_nms) {
+  LoadedSkill loaded;
+  if (std::filesystem::path(path).extension() == ".toml") {
+    SystemConfig config;
+    try {
+      config = load_config(path);
+      loaded.controller = gpmpc::core::make_skill_controller(config.skill, hold_damping_nms);
+    } catch (const std::exception& e) {
+      throw SkillLoadError(RequestResult::kLoadFailed, path + ": " + e.what());
+    }
+    loaded.arm = arm_identity(config.skill.model);
+  } else {
+    try {
+      SkillFile file = read_skill_file(path);
+      loaded.arm = file.arm;
+      loaded.controller = gpmpc::setup::make_skill_controller(std::move(file));
+    } catch (const std::exception& e) {
+      throw SkillLoadError(RequestResult::kLoadFailed, e.what());
+    }
+    loaded.controller->set_hold_damping(hold_damping_nms);
+  }
+  loaded.controller->warm_up();
+  return loaded;
 }
 
 // What the own socket read besides states: the loop's own command and
@@ -123,10 +161,38 @@ void log_summary(const ControlLoop& loop, const LogRing& ring, const LcmPort& po
   }
 }
 
+// Run-time skill control: requests, switches, and the torque change at a
+// switch against that of ordinary steps.
+nlohmann::json skills_json(const ControlLoop& loop, const LoopOptions& options, const SkillService* service) {
+  const LoopCounters& c = loop.counters();
+  const TorqueStepStatistics& t = loop.torque_steps();
+  nlohmann::json j = {
+      {"active", std::string(loop.active_skill())},
+      {"loaded", loop.loaded_skills()},
+      {"requests", c.skill_requests},
+      {"refused", c.skill_requests_refused},
+      {"switches", c.skill_switches},
+      {"stopped_steps", c.stopped_steps},
+      {"switch_torque_step_nm", options.switch_torque_step_nm},
+      {"switch_limited_steps", c.switch_limited_steps},
+      {"torque_change_nm",
+       {{"max_ordinary", t.max_ordinary_nm},
+        {"ordinary_steps", t.ordinary_steps},
+        {"max_at_switch", t.max_at_switch_nm},
+        {"switch_steps", t.switch_steps}}},
+  };
+  if (service != nullptr) {
+    const SkillServiceCounters& s = service->counters();
+    j["service"] = {{"messages", s.messages},       {"unauthenticated", s.unauthenticated},     {"refused", s.refused},
+                    {"handed_over", s.handed_over}, {"handover_timeouts", s.handover_timeouts}, {"loads", s.loads}};
+  }
+  return j;
+}
+
 // The loop's whole-run timing and counters as JSON (benchmarks, scripts).
 void write_stats_json(const std::string& path, const ControlLoop& loop, const LatencyHistogram& wake_lateness,
                       const LogRing& ring, const LoopOptions& options, std::int64_t timing_rows_dropped,
-                      const LcmPort& port) {
+                      const LcmPort& port, const SkillService* service) {
   const auto distribution = [](const LatencyHistogram& h) {
     nlohmann::json d = {{"count", h.count()}};
     if (h.count() == 0) return d;
@@ -177,6 +243,7 @@ void write_stats_json(const std::string& path, const ControlLoop& loop, const La
       {"log_records_dropped", ring.dropped()},
       {"states_rejected", states_rejected},
       {"state_receive", socket_json(port)},
+      {"skills", skills_json(loop, options, service)},
   };
   if (options.trigger == Trigger::kState)
     stats["wake_lateness_us"]["note"] = "state trigger: only the watchdog's timed wake-ups (no state came)";
@@ -214,15 +281,28 @@ int run(const Options& o) {
 
   const auto t0 = std::chrono::steady_clock::now();
   std::unique_ptr<gpmpc::core::SkillController> controller;
-  try {
-    controller = gpmpc::core::make_skill_controller(config.skill, config.run.hold_damping_nms);
-  } catch (const gpmpc::core::SetupError& e) {
-    throw ConfigError(config.source + ": the skill cannot be built: " + e.what());
+  if (!o.skill_file.empty()) {
+    // The skill from its file, for the configuration's arm; [run] from the configuration.
+    try {
+      SkillFile file = read_skill_file(o.skill_file);
+      check_arm(file, config.skill.model);
+      config.skill = file.spec;
+      controller = gpmpc::setup::make_skill_controller(std::move(file));
+    } catch (const SkillFileError& e) {
+      throw ConfigError(std::string("--skill: ") + e.what());
+    }
+    controller->set_hold_damping(config.run.hold_damping_nms);
+  } else {
+    try {
+      controller = gpmpc::core::make_skill_controller(config.skill, config.run.hold_damping_nms);
+    } catch (const gpmpc::core::SetupError& e) {
+      throw ConfigError(config.source + ": the skill cannot be built: " + e.what());
+    }
   }
   const double setup_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  spdlog::info("skill \"{}\": {} joints, {} outputs, N = {}, {} s; GPs trained and schedules built in {:.2f} s",
-               config.skill.name, controller->num_joints(), controller->num_outputs(), controller->horizon(),
-               config.skill.duration_s, setup_s);
+  spdlog::info("skill \"{}\": {} joints, {} outputs, N = {}, {} s; {} in {:.3f} s", config.skill.name,
+               controller->num_joints(), controller->num_outputs(), controller->horizon(), config.skill.duration_s,
+               o.skill_file.empty() ? "GPs trained and schedules built" : "read from " + o.skill_file, setup_s);
 
   // The log thread first: it must not inherit SCHED_FIFO. LCM's receive
   // thread (--lcm-receive, memq://) after --realtime: it must, or each
@@ -230,6 +310,22 @@ int run(const Options& o) {
   // the loop hears of it.
   LogRing ring;
   LogWriter writer(ring);
+  // The skill service's thread (and its LCM's) before --realtime too.
+  SkillMailbox mailbox;
+  std::unique_ptr<SkillService> service;
+  std::unique_ptr<SkillServiceThread> service_thread;
+  if (o.skill_requests) {
+    SkillServiceOptions service_options;
+    service_options.authenticator = authenticator;
+    service_options.arm = arm_identity(config.skill.model);
+    service_options.joints = controller->num_joints();
+    service_options.period_s = config.skill.period_s;
+    const double hold_damping_nms = config.run.hold_damping_nms;
+    service = std::make_unique<SkillService>(
+        mailbox, [hold_damping_nms](const std::string& path) { return load_requested_skill(path, hold_damping_nms); },
+        service_options);
+    service_thread = std::make_unique<SkillServiceThread>(config.run.lcm_url, o.skill_channel, *service);
+  }
   const RealtimeResult entered = enter_realtime({o.realtime, o.priority, o.cpu});
   for (const std::string& w : entered.warnings) spdlog::warn("--realtime/--cpu: {}", w);
   for (const std::string& n : entered.notes) spdlog::info("--realtime/--cpu: {}", n);
@@ -248,6 +344,10 @@ int run(const Options& o) {
   loop_options.realtime = realtime;
   loop_options.defer_status = !o.clocked;  // the runner publishes it once the command has left
   loop_options.authenticator = authenticator;
+  loop_options.skill_requests = o.skill_requests ? &mailbox : nullptr;
+  loop_options.switch_torque_step_nm = o.switch_torque_step_nm;
+  loop_options.start_stopped = o.wait_for_start;
+  loop_options.stop_stiffness_nm_per_rad = o.stop_stiffness_nm_per_rad;
   // Reserved now, so that recording never allocates.
   CycleTimingLog timing(o.timing_csv.empty() ? 0 : static_cast<std::size_t>(o.timing_capacity));
   ControlLoop loop(config, std::move(controller), port, clock, loop_options, &ring,
@@ -268,6 +368,10 @@ int run(const Options& o) {
   else
     spdlog::info("messages authenticated with the key in {}", config.run.resolved_key_file);
   spdlog::info("controller session {:016x}", loop.session_id());
+  if (o.skill_requests)
+    spdlog::info(
+        "skill requests on {} (load, start, stop, select); a switch moves each torque by at most {} N·m per step",
+        o.skill_channel, o.switch_torque_step_nm);
   install_stop_signal_handlers();
 
   LatencyHistogram wake_lateness;
@@ -280,6 +384,7 @@ int run(const Options& o) {
                                        : run_state_triggered(loop, port, clock, limits, wake_lateness);
 
   loop.release_lease();
+  if (service_thread) service_thread->stop();
   writer.stop();
   if (stopped == StopReason::kStalled)
     spdlog::error(
@@ -290,12 +395,22 @@ int run(const Options& o) {
     spdlog::info("gpmpc-daemon: stopping ({})",
                  stopped == StopReason::kSignal ? stop_signal_name() : to_string(stopped));
   log_summary(loop, ring, port);
+  if (o.skill_requests) {
+    const LoopCounters& c = loop.counters();
+    const TorqueStepStatistics& t = loop.torque_steps();
+    spdlog::info(
+        "skills: {} loaded, active \"{}\"; {} requests ({} refused, {} unauthenticated), {} switches; largest torque "
+        "change per step: {:.3f} N·m at ordinary steps, {:.3f} N·m at switches (limit {} N·m)",
+        loop.loaded_skills(), loop.active_skill(), c.skill_requests, c.skill_requests_refused,
+        service->counters().unauthenticated, c.skill_switches, t.max_ordinary_nm, t.max_at_switch_nm,
+        o.switch_torque_step_nm);
+  }
   if (wake_lateness.count() > 0)
     spdlog::info("wake-up lateness over {} {}: p50 {:.0f} us, p99 {:.0f} us, max {:.1f} us", wake_lateness.count(),
                  o.clocked ? "release points" : "timed wake-ups", wake_lateness.percentile_us(50),
                  wake_lateness.percentile_us(99), wake_lateness.max_us());
   if (!o.stats_json.empty())
-    write_stats_json(o.stats_json, loop, wake_lateness, ring, loop_options, timing.dropped(), port);
+    write_stats_json(o.stats_json, loop, wake_lateness, ring, loop_options, timing.dropped(), port, service.get());
   if (!o.timing_csv.empty()) write_timing_csv(o.timing_csv, timing);
   return stopped == StopReason::kStalled ? kExitStalled : 0;
 }
@@ -362,6 +477,27 @@ int main(int argc, char** argv) {
                  "at shutdown, write each commanded cycle's timestamps (CLOCK_MONOTONIC ns) to this CSV file");
   app.add_option("--timing-capacity", o.timing_capacity, "--timing-csv: cycles to reserve room for")
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{100000000}))
+      ->capture_default_str();
+  app.add_option("--skill", o.skill_file,
+                 "start from this skill file (gpmpc-skill train) instead of training; [run] still comes from --config "
+                 "or --builtin, whose arm the skill must be for")
+      ->check(CLI::ExistingFile);
+  app.add_option("--skill-channel", o.skill_channel, "skill_command_t channel (run-time skill requests)")
+      ->capture_default_str();
+  auto* no_requests = app.add_flag("!--no-skill-requests", o.skill_requests, "do not listen for skill requests");
+  app.add_flag("--wait-for-start", o.wait_for_start,
+               "hold the arm where it is (mode stopped) until a skill start request, instead of starting the skill at "
+               "the first state")
+      ->excludes(no_requests);
+  app.add_option("--stop-stiffness", o.stop_stiffness_nm_per_rad,
+                 "stopped: the stiffness holding each joint at the pose where it stopped, N·m/rad (damping: [run] "
+                 "hold_damping_nms)")
+      ->check(CLI::Range(0.0, 1e4))
+      ->capture_default_str();
+  app.add_option("--switch-torque-step", o.switch_torque_step_nm,
+                 "at a skill start, switch or stop: the most a joint's torque may change per step until the new "
+                 "skill's torque is reached, N·m")
+      ->check(CLI::Range(1e-6, 1e6))
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 

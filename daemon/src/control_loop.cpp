@@ -38,6 +38,7 @@ const char* to_string(DaemonMode mode) noexcept {
     case DaemonMode::kHoldingFinalPose: return "holding final pose";
     case DaemonMode::kSafeHold: return "safe hold";
     case DaemonMode::kNoLease: return "no lease";
+    case DaemonMode::kStopped: return "stopped";
   }
   return "unknown";
 }
@@ -45,8 +46,7 @@ const char* to_string(DaemonMode mode) noexcept {
 ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core::SkillController> controller,
                          MessageSink& sink, const Clock& clock, const LoopOptions& options, LogRing* log,
                          CycleTimingLog* timing)
-    : controller_(std::move(controller)),
-      sink_(sink),
+    : sink_(sink),
       clock_(clock),
       options_(options),
       log_(log),
@@ -62,7 +62,13 @@ ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core
       answer_deadline_ns_(0),
       validator_(StateLimits{}),
       session_id_(options.session_id != 0 ? options.session_id : protocol::new_session_id()) {
-  if (!controller_) throw std::invalid_argument("control loop: no controller");
+  if (!controller) throw std::invalid_argument("control loop: no controller");
+  if (!(options_.switch_torque_step_nm > 0.0) || !std::isfinite(options_.switch_torque_step_nm))
+    throw std::invalid_argument("control loop: switch_torque_step_nm must be finite and > 0");
+  // The start-up skill; a name too long for the status is cut there.
+  skills_[0].name.assign(std::string_view(controller->spec().name).substr(0, protocol::kMaxSkillNameBytes));
+  skills_[0].controller = std::move(controller);
+  controller_ = skills_[0].controller.get();
   if (options_.status_every < 1) throw std::invalid_argument("control loop: status_every must be >= 1");
   if (options_.lockstep && options_.trigger != Trigger::kState)
     throw std::invalid_argument("control loop: lock-step needs the state trigger");
@@ -103,13 +109,21 @@ ControlLoop::ControlLoop(const setup::SystemConfig& config, std::unique_ptr<core
 
   tau_.setZero(nq_);
   gravity_.setZero(nq_);
+  previous_tau_.setZero(nq_);
+  stop_pose_.setZero(nq_);
+  stopped_ = options_.start_stopped;
+  if (!(options_.stop_stiffness_nm_per_rad >= 0.0) || !std::isfinite(options_.stop_stiffness_nm_per_rad))
+    throw std::invalid_argument("control loop: stop_stiffness_nm_per_rad must be finite and >= 0");
   for (arm_state_t& s : states_) {
     s.seq = -1;
     s.utime = -1;
   }
   last_step_ns_ = clock_.now_ns();  // the first wait for a state is a period long
   command_buffer_.resize(static_cast<std::size_t>(command_.getEncodedSize()));
+  // Room for the longest skill name, which the status then copies without allocating.
+  status_.active_skill.assign(protocol::kMaxSkillNameBytes, 'x');
   status_buffer_.resize(static_cast<std::size_t>(status_.getEncodedSize()));
+  status_.active_skill.clear();
 }
 
 void ControlLoop::warm_up() {
@@ -126,6 +140,7 @@ void ControlLoop::warm_up() {
   compute_.window();
   command_ = arm_command_t{};
   status_ = controller_status_t{};
+  status_.active_skill.reserve(protocol::kMaxSkillNameBytes);
   last_step_ns_ = clock_.now_ns();
 }
 
@@ -343,6 +358,8 @@ void ControlLoop::publish_command(std::int64_t now_ns, std::int32_t extra_flags,
   cycle_.encoded_ns = clock_.now_ns();
   if (command_size_ > 0) sink_.publish(command_channel_, command_buffer_.data(), command_size_);
   cycle_.published_ns = clock_.now_ns();
+  previous_tau_ = tau_;
+  have_previous_tau_ = true;
   // The release is the last message, not a command the arm applies.
   if ((extra_flags & arm_command_t::FLAG_RELEASE_LEASE) != 0)
     ++counters_.lease_releases;
@@ -385,6 +402,18 @@ void ControlLoop::fill_status(std::int64_t now_ns, double compute_us, bool comma
   }
   s.skill_time_s = skill_time_s_;
   s.session_id = session_id_;
+  const std::string_view name = active_skill();
+  s.active_skill.assign(name.data(), name.size());  // within the reserved capacity
+  const double duration = duration_s();
+  s.skill_progress = skill_started_ && duration > 0.0 ? std::clamp(skill_time_s_ / duration, 0.0, 1.0) : 0.0;
+  s.loaded_skills = loaded_;
+  s.request_id = request_id_;
+  s.request_result = static_cast<std::int32_t>(request_result_);
+  s.requests_refused = counters_.skill_requests_refused +
+                       (options_.skill_requests != nullptr
+                            ? options_.skill_requests->dropped_unauthenticated.load(std::memory_order_relaxed)
+                            : 0);
+  s.skill_switches = counters_.skill_switches;
 }
 
 // The watchdog fired on a stale or bad state: safe hold, commanded.
@@ -396,6 +425,7 @@ void ControlLoop::safe_hold_step(WatchdogCause cause, std::int64_t start_ns) noe
   }
   watchdog_cause_ = cause;
   set_mode(DaemonMode::kSafeHold, start_ns);
+  switching_ = false;  // safety first: a hold is never rate limited
   // The sender is gone: whatever comes next starts a new session.
   if (cause == WatchdogCause::kStale) validator_.rearm();
   new_state_ = false;          // the hold answers it (after a bad message: the last good state)
@@ -416,6 +446,7 @@ void ControlLoop::envelope_hold_step(std::int64_t start_ns) noexcept {
   }
   watchdog_cause_ = WatchdogCause::kOutOfEnvelope;
   set_mode(DaemonMode::kSafeHold, start_ns);
+  switching_ = false;
   outside_pending_ = false;
   new_state_ = false;
   torque_clipped_ = false;
@@ -433,7 +464,13 @@ void ControlLoop::envelope_hold_step(std::int64_t start_ns) noexcept {
 // Skill time of this step: 0 at the first, then the state's utime (state
 // trigger) or the elapsed clock (clock trigger); wrapped for repeats.
 void ControlLoop::advance_skill_time(std::int64_t start_ns) noexcept {
-  if (!skill_started_) {
+  if (restart_skill_) {
+    // A start request: the skill from its beginning, its clock from this state.
+    skill_started_ = true;
+    skill_time_s_ = 0.0;
+    session_start_skill_s_ = 0.0;
+    session_first_utime_ = state().utime;
+  } else if (!skill_started_) {
     skill_started_ = true;
     skill_time_s_ = 0.0;
   } else if (state_triggered()) {
@@ -452,6 +489,7 @@ void ControlLoop::advance_skill_time(std::int64_t start_ns) noexcept {
     controller_->reset();
     ++counters_.repetitions;
   }
+  restart_skill_ = false;
   clock_running_ = true;
 }
 
@@ -461,14 +499,166 @@ bool ControlLoop::skill_step(std::int64_t start_ns) noexcept {
   watchdog_cause_ = WatchdogCause::kNone;
   if (state_triggered() && !new_state_) return false;
   // The warm start and estimate are stale.
-  if (mode_ == DaemonMode::kSafeHold || mode_ == DaemonMode::kNoLease || reset_on_resume_) controller_->reset();
+  if (mode_ == DaemonMode::kSafeHold || mode_ == DaemonMode::kNoLease || mode_ == DaemonMode::kStopped ||
+      reset_on_resume_ || restart_skill_)
+    controller_->reset();
   reset_on_resume_ = false;
+  const bool continuing = mode_ == DaemonMode::kRunningSkill || mode_ == DaemonMode::kHoldingFinalPose;
   advance_skill_time(start_ns);
   set_mode(skill_time_s_ > duration_s() ? DaemonMode::kHoldingFinalPose : DaemonMode::kRunningSkill, start_ns);
   run_controller();
+  limit_switch_torque(continuing);
   publish_command(start_ns);
   new_state_ = false;
   return true;
+}
+
+// Stopped on request: the arm held at the pose of the first stopped step,
+// τ = g(q) − K_d q̇ + K_p (q_stop − q), clipped; commanded. The damped hold
+// alone lets the arm drift by its model's gravity error.
+void ControlLoop::stopped_step(std::int64_t start_ns) noexcept {
+  watchdog_cause_ = WatchdogCause::kNone;
+  if (mode_ != DaemonMode::kStopped)
+    for (int j = 0; j < nq_; ++j) stop_pose_(j) = state().q[j];
+  set_mode(DaemonMode::kStopped, start_ns);
+  const Eigen::Map<const Eigen::VectorXd> q(state().q, nq_), qd(state().qd, nq_);
+  controller_->model_gravity(q, gravity_);
+  core::damped_hold_torque(gravity_, qd, run_.hold_damping_nms, tau_);
+  torque_clipped_ = false;
+  for (int j = 0; j < nq_; ++j) {
+    const double wanted = tau_(j) + options_.stop_stiffness_nm_per_rad * (stop_pose_(j) - q(j));
+    tau_(j) = std::clamp(wanted, tau_min_(j), tau_max_(j));
+    if (tau_(j) != wanted) torque_clipped_ = true;
+  }
+  limit_switch_torque(false);
+  publish_command(start_ns);
+  ++counters_.stopped_steps;
+  new_state_ = false;
+  clock_running_ = false;
+}
+
+void ControlLoop::limit_switch_torque(bool ordinary) noexcept {
+  if (!have_previous_tau_) return;
+  double largest = 0.0;
+  bool settled = true;
+  for (int j = 0; j < nq_; ++j) {
+    double change = tau_(j) - previous_tau_(j);
+    if (switching_ && std::abs(change) > options_.switch_torque_step_nm) {
+      change = std::copysign(options_.switch_torque_step_nm, change);
+      tau_(j) = previous_tau_(j) + change;  // between two commands within the limits: within them too
+      settled = false;
+    }
+    largest = std::max(largest, std::abs(change));
+  }
+  if (switching_) {
+    ++torque_steps_.switch_steps;
+    torque_steps_.max_at_switch_nm = std::max(torque_steps_.max_at_switch_nm, largest);
+    if (!settled) {
+      ++counters_.switch_limited_steps;
+      output_ = nullptr;  // not the controller's own torque: reported as a fallback
+    } else {
+      switching_ = false;
+      log(LogEvent::kSwitchSettled, counters_.switch_limited_steps, 0, torque_steps_.max_at_switch_nm);
+    }
+  } else if (ordinary) {
+    ++torque_steps_.ordinary_steps;
+    torque_steps_.max_ordinary_nm = std::max(torque_steps_.max_ordinary_nm, largest);
+  }
+}
+
+int ControlLoop::find_skill(const SkillName& name) const noexcept {
+  for (int i = 0; i < loaded_; ++i)
+    if (skills_[static_cast<std::size_t>(i)].name == name) return i;
+  return -1;
+}
+
+void ControlLoop::activate(int index) noexcept {
+  active_ = index;
+  controller_ = skills_[static_cast<std::size_t>(index)].controller.get();
+  const core::SkillSpec& spec = controller_->spec();
+  ny_ = controller_->num_outputs();
+  for (int j = 0; j < nq_; ++j) {
+    tau_min_(j) = spec.torque_min_nm[static_cast<std::size_t>(j)];
+    tau_max_(j) = spec.torque_max_nm[static_cast<std::size_t>(j)];
+  }
+  controller_->reset();
+}
+
+// What commands the arm changes: rate limited from the last command on.
+void ControlLoop::begin_transition() noexcept {
+  switching_ = have_previous_tau_;
+  ++counters_.skill_switches;
+}
+
+RequestResult ControlLoop::carry_out(PreparedRequest& r) noexcept {
+  const bool running = !stopped_ && (mode_ == DaemonMode::kRunningSkill || mode_ == DaemonMode::kHoldingFinalPose);
+  switch (r.action) {
+    case SkillAction::kReport: return r.result;
+    case SkillAction::kLoad: {
+      if (!r.controller || r.controller->num_joints() != nq_ || r.controller->num_outputs() > kMessageTracked)
+        return RequestResult::kInvalid;
+      const int index = find_skill(r.skill);
+      if (index == active_) return RequestResult::kInvalid;  // select or stop it first: it is running
+      if (index >= 0) {
+        r.released = std::move(skills_[static_cast<std::size_t>(index)].controller);
+        skills_[static_cast<std::size_t>(index)].controller = std::move(r.controller);
+        return RequestResult::kDone;
+      }
+      if (loaded_ >= kMaxLoadedSkills) return RequestResult::kInvalid;
+      SkillSlot& slot = skills_[static_cast<std::size_t>(loaded_)];
+      slot.name = r.skill;
+      slot.controller = std::move(r.controller);
+      ++loaded_;
+      return RequestResult::kDone;
+    }
+    case SkillAction::kStart: {
+      const int index = r.skill.size == 0 ? active_ : find_skill(r.skill);
+      if (index < 0) return RequestResult::kUnknownSkill;
+      activate(index);
+      stopped_ = false;
+      restart_skill_ = true;
+      begin_transition();
+      return RequestResult::kDone;
+    }
+    case SkillAction::kStop:
+      if (!stopped_) {
+        stopped_ = true;
+        begin_transition();
+      }
+      return RequestResult::kDone;
+    case SkillAction::kSelect: {
+      const int index = find_skill(r.skill);
+      if (index < 0) return RequestResult::kUnknownSkill;
+      if (index == active_) return RequestResult::kDone;
+      activate(index);
+      if (running) {
+        restart_skill_ = true;
+        begin_transition();
+      } else if (!stopped_) {
+        restart_skill_ = true;  // the selected skill starts afresh when states come back
+      }
+      return RequestResult::kDone;
+    }
+  }
+  return RequestResult::kInvalid;
+}
+
+void ControlLoop::handle_skill_request() noexcept {
+  if (options_.skill_requests == nullptr) return;
+  PreparedRequest* request = options_.skill_requests->take();
+  if (request == nullptr) return;
+  ++counters_.skill_requests;
+  const RequestResult result = carry_out(*request);
+  const bool refused = request->action == SkillAction::kReport
+                           ? request->refusal
+                           : result != RequestResult::kDone && result != RequestResult::kPending;
+  if (refused) ++counters_.skill_requests_refused;
+  request_id_ = request->request_id;
+  request_result_ = result;
+  request->result = result;
+  log(LogEvent::kSkillRequest, request->request_id,
+      static_cast<std::int64_t>(request->action) * 16 + static_cast<std::int64_t>(result), skill_time_s_);
+  options_.skill_requests->finish();
 }
 
 // answered_state: a controller step on a state received for it (not a
@@ -530,6 +720,7 @@ void ControlLoop::step() noexcept {
   torque_clipped_ = false;
   bool commanded = false;
 
+  handle_skill_request();
   const bool fresh_state = new_state_;
   const WatchdogCause cause = watchdog(start_ns);
   bool answered_state = false;
@@ -552,6 +743,12 @@ void ControlLoop::step() noexcept {
   } else if (cause != WatchdogCause::kNone) {
     safe_hold_step(cause, start_ns);
     commanded = true;
+  } else if (stopped_) {
+    if (!state_triggered() || new_state_) {
+      stopped_step(start_ns);
+      commanded = true;
+      answered_state = fresh_state;
+    }
   } else {
     commanded = skill_step(start_ns);
     answered_state = commanded && fresh_state;

@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "gpmpc/daemon/control_loop.hpp"
+#include "gpmpc/daemon/skill_requests.hpp"
 #include "gpmpc/daemon/state_validator.hpp"
 
 namespace gpmpc::daemon {
@@ -51,6 +52,14 @@ void write_log_record(const LogRecord& r) {
     case LogEvent::kOverrun: spdlog::warn("[{:.3f}] step {} overran the period: {:.0f} us", t_s, r.a, r.x); break;
     case LogEvent::kLateAnswer:
       spdlog::warn("[{:.3f}] the answer to state {} came {:.0f} us after it ({} late in all)", t_s, r.a, r.x, r.b);
+      break;
+    case LogEvent::kSkillRequest:
+      spdlog::info("[{:.3f}] skill request {}: {} -> {} at skill time {:.3f} s", t_s, r.a,
+                   to_string(static_cast<SkillAction>(r.b / 16)), to_string(static_cast<RequestResult>(r.b % 16)), r.x);
+      break;
+    case LogEvent::kSwitchSettled:
+      spdlog::info("[{:.3f}] switch settled: the rate limit moved {} command(s), steps of at most {:.3f} N·m", t_s, r.a,
+                   r.x);
       break;
     case LogEvent::kQpNotOptimal:
       spdlog::warn("[{:.3f}] QP status {} (fallback {}) at skill time {:.3f} s", t_s, r.a, r.b, r.x);

@@ -4,6 +4,12 @@ gpmpc_add_test(test_control_loop LABELS daemon
   LIBRARIES gpmpc::daemon)
 gpmpc_lcm_subscriber(test_control_loop)
 
+# Run-time skill control: the skill service's checks, the switch at a step
+# boundary and its torque rate limit, the status.
+gpmpc_add_test(test_skill_requests LABELS daemon skill
+  SOURCES test_skill_requests.cpp
+  LIBRARIES gpmpc::daemon)
+
 # Multi-process: daemon and gpmpc-sim over UDP multicast inside tools/lcm-netns.
 add_executable(daemon_status_probe status_probe.cpp)
 target_link_libraries(daemon_status_probe PRIVATE gpmpc::lcmtypes)

@@ -23,6 +23,22 @@
 //                       its lease holder: status only, no command (a second
 //                       daemon does not fight the first); when the lease is
 //                       free again the next state starts a new session
+//   stopped             a skill request stopped the skill: tau = g_model(q)
+//                       − K_d q̇ + K_p (q_stop − q) from each state, q_stop
+//                       the pose at the first stopped step; the skill clock
+//                       still; a start request runs a skill again from its
+//                       beginning
+//
+// Skills (LoopOptions::skill_requests, skill_requests.hpp). The loop holds
+// up to kMaxLoadedSkills trained controllers, the start-up one first, and
+// runs one: the active skill. At the start of a step it carries out the
+// request the skill service has prepared, if any: adding a loaded skill,
+// starting one (from its beginning, from the arm's current state), stopping,
+// selecting another. A change of what commands the arm (a start, a switch,
+// a stop) is rate limited: until the new law's torque is within
+// switch_torque_step_nm of the last command on every joint, each step's
+// command moves at most that far from the one before (a bound on the
+// torque change at a switch). Watchdog holds are never rate limited.
 // The watchdog judges the last accepted state by its local receive time
 // (the kernel's stamp where the socket gives one): older than
 // state_timeout_periods − ½ control periods → safe hold (stale); a state
@@ -63,6 +79,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -79,6 +96,7 @@
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/core/timing/latency_histogram.hpp"
 #include "gpmpc/daemon/log_ring.hpp"
+#include "gpmpc/daemon/skill_requests.hpp"
 #include "gpmpc/daemon/state_validator.hpp"
 #include "gpmpc/lcm/message_auth.hpp"
 
@@ -97,6 +115,7 @@ enum class DaemonMode : std::int32_t {
   kHoldingFinalPose = controller_status_t::MODE_HOLDING_FINAL_POSE,
   kSafeHold = controller_status_t::MODE_SAFE_HOLD,
   kNoLease = controller_status_t::MODE_NO_LEASE,
+  kStopped = controller_status_t::MODE_STOPPED,
 };
 
 const char* to_string(DaemonMode mode) noexcept;
@@ -142,6 +161,20 @@ struct LoopOptions {
   protocol::MessageAuthenticator authenticator;
   // This controller session's id (commands and status); 0: a fresh random one.
   std::int64_t session_id = 0;
+  // Run-time skill requests from the skill service; null: none (the
+  // start-up skill only).
+  SkillMailbox* skill_requests = nullptr;
+  // At a start, a switch or a stop: the most each joint's command may move
+  // per step until the new law's torque is reached, N·m (> 0).
+  double switch_torque_step_nm = 2.0;
+  // Start stopped: hold the arm where it is until a start request (the
+  // start-up skill does not run by itself).
+  bool start_stopped = false;
+  // Stopped: the stiffness that holds the arm at the pose where it stopped,
+  // N·m/rad per joint (with K_d of [run] hold_damping_nms and the model's
+  // gravity): the damped hold alone lets the arm drift by the model's
+  // gravity error. Keep K_p Δt² well below the smallest joint inertia.
+  double stop_stiffness_nm_per_rad = 50.0;
 };
 
 // Counters for the shutdown summary.
@@ -165,6 +198,21 @@ struct LoopCounters {
   std::int64_t states_leased_elsewhere = 0;  // valid states naming another lease holder
   std::int64_t lease_releases = 0;           // release_lease() sent one (not in commands)
   std::int64_t stale_on_arrival = 0;         // valid states older than the watchdog's limit when handled
+  std::int64_t skill_requests = 0;           // requests the skill service handed over, refusals included
+  std::int64_t skill_requests_refused = 0;   // of which refused (by the service or the loop)
+  std::int64_t skill_switches = 0;           // starts, switches and stops carried out
+  std::int64_t switch_limited_steps = 0;     // commands the switch rate limit moved
+  std::int64_t stopped_steps = 0;            // steps in stopped
+};
+
+// The largest change of a joint's command from one commanded step to the
+// next, N·m: at ordinary steps (the skill's controller, both steps), and at
+// the steps of a switch's transition (what the rate limit bounds).
+struct TorqueStepStatistics {
+  double max_ordinary_nm = 0.0;
+  double max_at_switch_nm = 0.0;
+  std::int64_t ordinary_steps = 0;
+  std::int64_t switch_steps = 0;
 };
 
 class ControlLoop {
@@ -234,9 +282,21 @@ class ControlLoop {
   const core::LatencyHistogram& step_histogram() const noexcept { return step_histogram_; }
   const core::LatencyHistogram& encode_histogram() const noexcept { return encode_histogram_; }
   const core::LatencyHistogram& publish_histogram() const noexcept { return publish_histogram_; }
+  // The active skill's controller.
   const core::SkillController& controller() const noexcept { return *controller_; }
+  std::string_view active_skill() const noexcept { return skills_[static_cast<std::size_t>(active_)].name.view(); }
+  int loaded_skills() const noexcept { return loaded_; }
+  bool switching() const noexcept { return switching_; }
+  // Stopped: the pose the arm is held at.
+  const Eigen::VectorXd& stop_pose() const noexcept { return stop_pose_; }
+  const TorqueStepStatistics& torque_steps() const noexcept { return torque_steps_; }
 
  private:
+  struct SkillSlot {
+    SkillName name;
+    std::unique_ptr<core::SkillController> controller;
+  };
+
   static constexpr int kPartHistogramUs = 20000;  // longer parts share the overflow bin
 
   WatchdogCause watchdog(std::int64_t now_ns) const noexcept;
@@ -261,8 +321,20 @@ class ControlLoop {
   bool state_triggered() const noexcept { return options_.trigger == Trigger::kState; }
   void fill_status(std::int64_t now_ns, double compute_us, bool stepped) noexcept;
   void log(LogEvent event, std::int64_t a, std::int64_t b, double x) noexcept;
+  // Skill requests (at the start of a step).
+  void handle_skill_request() noexcept;
+  RequestResult carry_out(PreparedRequest& request) noexcept;
+  int find_skill(const SkillName& name) const noexcept;
+  void activate(int index) noexcept;
+  void begin_transition() noexcept;
+  void stopped_step(std::int64_t start_ns) noexcept;
+  // The switch rate limit on tau_, and the torque step statistics.
+  void limit_switch_torque(bool ordinary) noexcept;
 
-  std::unique_ptr<core::SkillController> controller_;
+  std::array<SkillSlot, kMaxLoadedSkills> skills_;
+  int loaded_ = 1;
+  int active_ = 0;
+  core::SkillController* controller_ = nullptr;  // skills_[active_]'s
   MessageSink& sink_;
   const Clock& clock_;
   LoopOptions options_;
@@ -320,6 +392,17 @@ class ControlLoop {
   CycleTiming cycle_{};                            // this step's timestamps
   bool torque_clipped_ = false;
   int status_countdown_ = 0;
+
+  // Skill requests: the newest one's id and result, for the status.
+  std::int64_t request_id_ = -1;
+  RequestResult request_result_ = RequestResult::kNone;
+  bool stopped_ = false;        // a stop request holds the arm until a start
+  bool restart_skill_ = false;  // the next skill step starts the active skill from its beginning
+  bool switching_ = false;      // the switch rate limit applies
+  bool have_previous_tau_ = false;
+  Eigen::VectorXd previous_tau_;  // nq, the last command's torque
+  Eigen::VectorXd stop_pose_;     // nq, where the arm stopped
+  TorqueStepStatistics torque_steps_;
 
   arm_command_t command_{};
   controller_status_t status_{};

@@ -26,6 +26,8 @@ enum class LogEvent : std::int8_t {
   kOverrun,             // a = step count, x = compute time us
   kQpNotOptimal,        // a = QP status code, b = fallback (core::MpcFallback), x = skill time s
   kLateAnswer,          // a = state seq, b = late answers in all, x = state arrival to publish us
+  kSkillRequest,        // a = request id, b = SkillAction code · 16 + RequestResult code, x = skill time s
+  kSwitchSettled,       // a = steps the rate limit moved, x = the largest step it allowed N·m
 };
 
 enum class WatchdogCause : std::int8_t { kNone, kNoState, kStale, kBadState, kOutOfEnvelope };
