@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -139,8 +140,19 @@ json controller_description(const core::World& w, const core::SkillSpec& s) {
   return c;
 }
 
-json simulator_description(const core::World& w, const core::SkillSpec& s) {
-  json j{{"model", "true PlanarTwoLinkArm (shared/reference/planar2.md)"},
+// The simulated (true) arm, as the simulator description names it.
+std::string true_arm_name(const setup::SystemConfig& config) {
+  switch (config.world.arm) {
+    case core::ArmKind::kPlanar2: return "true PlanarTwoLinkArm (shared/reference/planar2.md)";
+    case core::ArmKind::kWam4: return "true 4-dof WAM (shared/reference/wam4.md)";
+    case core::ArmKind::kChain: break;
+  }
+  return "the arm file's joint chain (" + config.arm.resolved_file + ")";
+}
+
+json simulator_description(const setup::SystemConfig& config, const core::SkillSpec& s) {
+  const core::World& w = config.world;
+  json j{{"model", true_arm_name(config)},
          {"integrator", "RK4 (gpmpc::sim::ArmIntegrator)"},
          {"step_s", w.sim_step_s},
          {"torque_hold", "zero-order hold over each control period"},
@@ -227,7 +239,10 @@ json planar_task_reachability(const core::World& w, const core::SkillSpec& s,
       {"as_printed_base_at_origin_reachable", printed_reachable / n}};
 }
 
-Experiment experiment_from_config(const setup::SystemConfig& config) {
+namespace {
+
+// A planar base's experiment (IV.A.1 or IV.A.2).
+Experiment planar_experiment(const setup::SystemConfig& config) {
   const Family family = family_of(config.skill_base);
   const core::SkillSpec base = setup::builtin_config(config.skill_base).skill;
   Experiment e;
@@ -294,8 +309,144 @@ Experiment experiment_from_config(const setup::SystemConfig& config) {
     });
   }
   e.description["controller"] = controller_description(e.world, s);
-  e.description["simulator"] = simulator_description(e.world, s);
+  e.description["simulator"] = simulator_description(config, s);
   return e;
+}
+
+// What every experiment of a skill of one's own shares: the world, skill
+// and hold as configured, the metrics' spec from the skill (its space,
+// wrapped outputs, limits and torque saturation; no regions: the whole run
+// is measured), and the description's base, source and warnings.
+Experiment own_skill_experiment(const setup::SystemConfig& config) {
+  Experiment e;
+  e.world = config.world;
+  e.spec = config.skill;
+  e.hold_damping_nms = config.run.hold_damping_nms;
+  e.name = e.spec.name;
+  const core::SkillSpec& s = e.spec;
+  MetricsSpec& m = e.metrics;
+  m.task_space = s.space == core::TrackingSpace::kTask;
+  for (const auto& o : s.outputs) m.wrap_angle.push_back(o.wrap_angle);
+  m.horizon = s.horizon;
+  m.period_s = s.period_s;
+  m.torque_limit_nm = torque_saturation(s);
+  m.limits = limits_of(s);
+  e.description = {{"base", config.skill_base}, {"config", config.source}};
+  if (!config.warnings.empty()) e.description["config_warnings"] = config.warnings;
+  e.description["limits"] = limits_json(m.limits);
+  e.description["angle_error"] = angle_error_note(s);
+  e.description["start"] = config.warnings.empty()
+                               ? "the skill's start (controller.start_q_rad, start_qd_radps)"
+                               : "the skill's start (controller.start_q_rad, start_qd_radps); see config_warnings";
+  e.description["controller"] = controller_description(e.world, s);
+  e.description["simulator"] = simulator_description(config, s);
+  return e;
+}
+
+// Linear interpolation of samples at time t, held outside their times.
+double interpolated(const std::vector<double>& times_s, const std::vector<double>& values, double t_s) {
+  if (t_s <= times_s.front()) return values.front();
+  if (t_s >= times_s.back()) return values.back();
+  const auto hi = static_cast<std::size_t>(std::upper_bound(times_s.begin(), times_s.end(), t_s) - times_s.begin());
+  const double w = (t_s - times_s[hi - 1]) / (times_s[hi] - times_s[hi - 1]);
+  return (1.0 - w) * values[hi - 1] + w * values[hi];
+}
+
+// The half-width of the central difference of a reference's rate, s: a
+// tenth of the demonstrations' 50 Hz grid, within one sample interval.
+constexpr double kRateStepS = 1e-3;
+
+// base = "demonstrations": the reference is the demonstrations' mean per
+// output, the GP's training targets (linear between the samples, held
+// outside them), its rate by central differences of that line.
+Experiment demonstrations_experiment(const setup::SystemConfig& config) {
+  Experiment e = own_skill_experiment(config);
+  const core::SkillSpec& s = e.spec;
+  std::vector<core::GpTrainingData> training;
+  json spread = json::object();
+  for (const auto& o : s.outputs) {
+    if (o.training.times_s.empty())
+      throw std::invalid_argument(config.source + ": output " + o.name + " has no training data");
+    training.push_back(o.training);
+    double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+    for (double v : o.training.noise_variances) {
+      lo = std::min(lo, std::sqrt(v));
+      hi = std::max(hi, std::sqrt(v));
+    }
+    spread[o.name] = {{"min", lo}, {"max", hi}};
+  }
+  e.reference = [training](double t, Eigen::Ref<Eigen::VectorXd> y, Eigen::Ref<Eigen::VectorXd> yd) {
+    for (std::size_t i = 0; i < training.size(); ++i) {
+      const core::GpTrainingData& d = training[i];
+      const auto index = static_cast<Eigen::Index>(i);
+      y(index) = interpolated(d.times_s, d.targets, t);
+      yd(index) =
+          (interpolated(d.times_s, d.targets, t + kRateStepS) - interpolated(d.times_s, d.targets, t - kRateStepS)) /
+          (2.0 * kRateStepS);
+    }
+  };
+  const setup::DemonstrationsConfig& d = config.demonstrations;
+  const bool task = e.metrics.task_space;
+  const std::string unit = task ? "m" : "rad";
+  e.description.update(json{
+      {"reference",
+       "the demonstrations' mean per output: the skill's GP training targets (core::demonstration_skill), linear "
+       "between its samples and held outside them; the rate by central differences (+-1 ms) of that line"},
+      {"error_target", task ? "rmse_pos_m / rmse_vel_mps: the demonstrations' mean and its rate; *_to_gp_mean: the "
+                              "GP posterior mean and the derivative GP's mean"
+                            : "rmse_rad / max_err_rad: the demonstrations' mean; rmse_to_gp_mean_rad: the GP "
+                              "posterior mean"},
+      {"demonstrations",
+       {{"file", d.resolved_file},
+        {"space", task ? "task" : "joint"},
+        {"coordinates", d.coordinates},
+        {"alignment", std::string(core::to_string(d.alignment))},
+        {"position_unit", d.position_unit}}},
+      {"demonstration_std_" + unit, spread},
+      {"demonstration_std_note",
+       "the GP noise std per training sample: the demonstrations' std about their mean, never below the noise "
+       "floor; min and max over the samples"},
+  });
+  return e;
+}
+
+// base = "joint-waypoints": the reference is the waypoint path
+// (core::waypoint_path) and its rate by central differences.
+Experiment waypoint_experiment(const setup::SystemConfig& config) {
+  Experiment e = own_skill_experiment(config);
+  const core::JointWaypoints waypoints = config.waypoints;
+  e.reference = [waypoints](double t, Eigen::Ref<Eigen::VectorXd> y, Eigen::Ref<Eigen::VectorXd> yd) {
+    const std::vector<double> p = core::waypoint_path(waypoints, t);
+    const std::vector<double> a = core::waypoint_path(waypoints, t - kRateStepS);
+    const std::vector<double> b = core::waypoint_path(waypoints, t + kRateStepS);
+    for (std::size_t j = 0; j < p.size(); ++j) {
+      const auto index = static_cast<Eigen::Index>(j);
+      y(index) = p[j];
+      yd(index) = (b[j] - a[j]) / (2.0 * kRateStepS);
+    }
+  };
+  e.description.update(json{
+      {"reference",
+       "the waypoint path (core::waypoint_path of [skill.waypoints]); the rate by central differences (+-1 ms)"},
+      {"error_target", "rmse_rad / max_err_rad: the waypoint path; rmse_to_gp_mean_rad: the GP posterior mean"},
+      {"waypoints",
+       {{"time_s", waypoints.times_s}, {"q_rad", waypoints.q_rad}, {"noise_std_rad", waypoints.noise_std_rad}}},
+  });
+  return e;
+}
+
+}  // namespace
+
+Experiment experiment_from_config(const setup::SystemConfig& config) {
+  if (config.skill_base == setup::kDemonstrationsBase) return demonstrations_experiment(config);
+  if (config.skill_base == setup::kJointWaypointsBase) return waypoint_experiment(config);
+  if (setup::find_builtin_skill(config.skill_base) == nullptr)
+    throw std::invalid_argument(
+        config.source + ": [skill] base = \"" + config.skill_base +
+        "\" does not run in process with the simulated arm here (in process: " + setup::quoted_builtin_names() +
+        ", \"" + setup::kDemonstrationsBase + "\", \"" + setup::kJointWaypointsBase + "\"" +
+        (config.skill_base == setup::kLasaWamBase ? "; run it with gpmpc-experiment lasa --config)" : ")"));
+  return planar_experiment(config);
 }
 
 Experiment planar_joint_experiment(bool disturbance_observer) {

@@ -11,6 +11,7 @@
 
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/demonstration_readers.hpp"
+#include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/setup/sweep.hpp"
 #include "toml_text.hpp"
 
@@ -102,13 +103,34 @@ void merge(toml::table& root, const toml::table& overrides) {
   }
 }
 
-// A demonstration file written relative to a folder, made absolute: the
-// run's configuration lives in the run's own folder.
-void anchor_demonstration_file(toml::table& root, const fs::path& folder) {
-  toml::node* file = root.at_path("demonstrations.file").node();
+// A file a configuration names relative to its own folder (a demonstration
+// file, an arm file, the bus key's file), made absolute: the run's
+// configuration lives in the run's own folder.
+void anchor_file_key(toml::table& root, const char* key, const fs::path& folder) {
+  toml::node* file = root.at_path(key).node();
   if (file == nullptr || !file->is_string()) return;
   const fs::path path(file->as_string()->get());
-  if (path.is_relative()) *file->as_string() = fs::absolute(folder / path).lexically_normal().string();
+  if (!path.empty() && path.is_relative()) *file->as_string() = fs::absolute(folder / path).lexically_normal().string();
+}
+
+void anchor_relative_files(toml::table& root, const fs::path& folder) {
+  anchor_file_key(root, "demonstrations.file", folder);
+  anchor_file_key(root, "run.key_file", folder);
+  // [skill] arm names a built-in arm or an arm file.
+  const toml::node* arm = root.at_path("skill.arm").node();
+  if (arm != nullptr && arm->is_string() && arm->value_or(std::string()) != "planar2" &&
+      arm->value_or(std::string()) != "wam4")
+    anchor_file_key(root, "skill.arm", folder);
+}
+
+// The gpmpc-experiment subcommand that runs a configuration of a base
+// (SweepRun::experiment): "lasa" for the LASA base, a planar base's own
+// name, kOwnConfigExperiment for every other base (run without a
+// subcommand, which reads the base from the configuration).
+std::string experiment_of_base(const std::string& base) {
+  if (base == kLasaWamBase) return "lasa";
+  if (find_builtin_skill(base) != nullptr) return base;
+  return kOwnConfigExperiment;
 }
 
 toml::table parse_file(const fs::path& file, const char* what) {
@@ -240,8 +262,9 @@ Sweep load_sweep(const fs::path& file) {
   }
   sweep.base = required_string(file, header, "sweep", "base", "a configuration file or \"builtin:<skill>\"");
 
-  // The base document: a file's text (its relative demonstration file
-  // anchored at its own folder), or the smallest file naming a built-in.
+  // The base document: a file's text (its relative demonstration, arm
+  // and key files anchored at its own folder), or the smallest file
+  // naming a built-in.
   const fs::path folder = file.parent_path();
   toml::table base;
   if (sweep.base.rfind(kBuiltinPrefix, 0) == 0) {
@@ -254,7 +277,7 @@ Sweep load_sweep(const fs::path& file) {
     if (!fs::is_regular_file(base_file))
       fail(file, *header.get("base"), "sweep.base", "no configuration file " + base_file.string());
     base = parse_file(base_file, "configuration file");
-    anchor_demonstration_file(base, base_file.parent_path());
+    anchor_relative_files(base, base_file.parent_path());
   }
   if (const toml::node* set = root.get("set")) {
     if (!set->is_table()) fail(file, *set, "set", "expected a table [set] of configuration keys");
@@ -289,9 +312,9 @@ Sweep load_sweep(const fs::path& file) {
       run.id += (i ? "+" : "") + a.axis.name + "-" + sweep_label_for_id(label);
     }
     if (axes.empty()) run.id = "base";
-    // The base's file is absolute already; one [set] or an axis wrote is
+    // The base's files are absolute already; one [set] or an axis wrote is
     // relative to the sweep file.
-    anchor_demonstration_file(doc, folder);
+    anchor_relative_files(doc, folder);
     std::ostringstream text;
     text << "# " << sweep.name << ", run " << run.id << ": the configuration of " << sweep.base
          << " with the sweep's values (" << file.filename().string() << ")\n";
@@ -301,10 +324,12 @@ Sweep load_sweep(const fs::path& file) {
     const std::string source = sweep.name + "/" + run.id + "/config.toml";
     try {
       const SystemConfig config = parse_config(run.config_toml, source);
-      run.experiment = config.from_demonstrations ? "lasa" : config.skill_base;
+      run.experiment = experiment_of_base(config.skill_base);
     } catch (const MissingInputError& e) {
+      // A missing demonstration or arm file: the base is as written.
       run.problem = e.what();
-      run.experiment = "lasa";  // only demonstrations are read at load
+      const toml::node* base_key = doc.at_path("skill.base").node();
+      run.experiment = experiment_of_base(base_key != nullptr ? base_key->value_or(std::string()) : std::string());
     } catch (const ConfigError& e) {
       // Point at the axis whose key the reader names, or the longest part
       // of it (a misspelt table is named without the rest of the key).

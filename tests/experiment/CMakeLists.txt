@@ -31,3 +31,12 @@ if(TARGET gpmpc-sim AND TARGET gpmpc-daemon AND TARGET gpmpc-experiment)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/summary_of_own_config.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(summary_of_own_config PROPERTIES LABELS "mpc;daemon;sim" TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
+
+# The skills of one's own in process without a subcommand (gpmpc-experiment
+# --config): the demonstrations examples (joint and task space) and the
+# three-link arm's waypoints; their summaries' keys and tracking bounds.
+if(TARGET gpmpc-experiment)
+  add_test(NAME own_skills_in_process
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/own_skills_in_process.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(own_skills_in_process PROPERTIES LABELS "lasa;sim" TIMEOUT 300)
+endif()

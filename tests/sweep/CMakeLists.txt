@@ -16,6 +16,10 @@ if(TARGET gpmpc-sweep AND TARGET gpmpc-experiment)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sweep_lasa_batch.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}
             ${PROJECT_SOURCE_DIR}/../shared/data/lasa/mat)
   set_tests_properties(sweep_lasa_batch PROPERTIES LABELS "sweep;lasa" TIMEOUT 900 SKIP_RETURN_CODE 77)
+  # A sweep over a skill of one's own (base "demonstrations"): runs
+  # without a subcommand, its files anchored at the base's folder.
+  add_test(NAME sweep_own_skill COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sweep_own_skill.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(sweep_own_skill PROPERTIES LABELS "sweep;lasa" TIMEOUT 180)
   # Across machines: an sshd of the test's own whose host does not share
   # the sweep's folder (skipped without root, openssh-server or rsync).
   add_test(NAME sweep_over_ssh COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sweep_over_ssh.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})

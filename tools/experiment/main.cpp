@@ -6,6 +6,9 @@
 //   gpmpc-experiment planar-task --out DIR
 //   gpmpc-experiment planar-task-vel100 --out DIR
 //   gpmpc-experiment planar-task --config FILE --out DIR   the configuration's skill (base planar-task)
+//   gpmpc-experiment --config FILE --out DIR   the skill of a configuration of any base that runs in
+//                                           process: planar, "demonstrations" (joint or task space, any
+//                                           arm), "joint-waypoints"; lasa-wam4 has `lasa --config`
 //   gpmpc-experiment all --out DIR          every experiment, with and without the observer
 //   ... --engine ode                        any run in process, on the ODE plant (default rk4)
 //   gpmpc-experiment summarise NAME --log CSV --out DIR   summary and plots from a record CSV
@@ -57,7 +60,13 @@ void print_headline(const nlohmann::json& s) {
                s["observer"].get<bool>() ? " (observer)" : "");
   // A region the run does not reach (a skill shorter than 8 s) has no RMSE.
   const auto number = [](const nlohmann::json& v) { return v.is_number() ? v.get<double>() : std::nan(""); };
-  if (s.contains("rmse_rad")) {
+  if (s.contains("rmse_rad") && !s["rmse_rad"].contains("low_steady")) {
+    // A skill of one's own: no regions, the whole run.
+    std::fprintf(stderr, "RMSE");
+    for (const auto& [name, value] : s["rmse_rad"]["all"].items())
+      std::fprintf(stderr, " %s %.4f", name.c_str(), number(value));
+    std::fprintf(stderr, " rad, max |tau| %.2f N m", number(s["max_abs_tau"]));
+  } else if (s.contains("rmse_rad")) {
     const auto& steady = s["rmse_rad"]["low_steady"];
     std::fprintf(stderr, "low_steady RMSE q1 %.4f q2 %.4f rad, free-swing max |tau| %.3g N m", number(steady["q1"]),
                  number(steady["q2"]), number(s["free_swing_max_abs_tau"]));
@@ -98,14 +107,23 @@ void add_lcm_log_section(nlohmann::json& summary, const ex::LogRun& run, const s
 }
 
 // A configuration file for the experiment of a base: loaded (its warnings
-// printed) and checked to start from that base. Throws ConfigError.
+// printed) and checked to start from that base; with no base, checked to
+// be one experiment_from_config runs (any but the LASA base's). Throws
+// ConfigError.
 gpmpc::setup::SystemConfig load_experiment_config(const std::string& file, const std::string& base) {
   gpmpc::setup::SystemConfig config = gpmpc::setup::load_config(file);
   for (const auto& w : config.warnings)
     std::fprintf(stderr, "gpmpc-experiment: warning: %s: %s\n", file.c_str(), w.c_str());
+  if (base.empty()) {
+    if (config.from_demonstrations)
+      throw gpmpc::setup::ConfigError(file + ": [skill] base = \"" + config.skill_base +
+                                      "\" runs with its own experiment: gpmpc-experiment lasa --config " + file);
+    return config;
+  }
   const auto names = ex::paper_experiment_names();
   if (std::find(names.begin(), names.end(), config.skill_base) == names.end()) {
-    const std::string hint = config.from_demonstrations ? "; run it with gpmpc-experiment lasa --config" : "";
+    const std::string hint = config.from_demonstrations ? "; run it with gpmpc-experiment lasa --config"
+                                                        : "; run it with gpmpc-experiment --config (no subcommand)";
     throw gpmpc::setup::ConfigError(file + ": [skill] base = \"" + config.skill_base +
                                     "\" is not a planar experiment (planar-joint, planar-task, "
                                     "planar-task-vel100)" +
@@ -140,8 +158,10 @@ bool run_one(const ex::Experiment& e, const fs::path& dir, bool plot, int comman
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"gpmpc-experiment: the paper's experiments in closed loop against the simulated arm, in process"};
-  app.require_subcommand(1);
+  CLI::App app{
+      "gpmpc-experiment: the paper's experiments, or a configuration's skill, in closed loop against the "
+      "simulated arm, in process"};
+  app.require_subcommand(0, 1);
 
   struct Common {
     std::string out;
@@ -212,9 +232,36 @@ int main(int argc, char** argv) {
   // The LASA handwriting shapes on the WAM; runs from its own callback.
   gpmpc::experiment::lasa::add_lasa_subcommand(app);
 
+  // No subcommand: a configuration of any base that runs in process
+  // (a planar one, "demonstrations", "joint-waypoints"), as configured.
+  Common own;
+  app.add_option("--config", own.config,
+                 "without a subcommand: a configuration file (config/README.md) of any base but lasa-wam4, run as "
+                 "configured")
+      ->check(CLI::ExistingFile);
+  app.add_option("--out", own.out, "without a subcommand: output folder (created)");
+  app.add_flag("!--no-plot", own.plot, "write summary.json and log.csv only");
+  ex::add_command_delay_option(&app, own.command_delay_substeps);
+  ex::add_engine_option(&app, own.engine);
+
   CLI11_PARSE(app, argc, argv);
+  if (app.get_subcommands().empty() && (own.config.empty() || own.out.empty())) {
+    std::fprintf(stderr, "gpmpc-experiment: give a subcommand, or --config FILE --out DIR\n%s", app.help().c_str());
+    return 2;
+  }
 
   try {
+    if (app.get_subcommands().empty()) {
+      const gpmpc::setup::SystemConfig config = load_experiment_config(own.config, "");
+      ex::Experiment e;
+      try {
+        e = ex::experiment_from_config(config);
+      } catch (const std::invalid_argument& error) {
+        throw gpmpc::setup::ConfigError(error.what());
+      }
+      if (const auto plant = ex::engine_choice(own.engine)) e.world.plant = *plant;
+      return run_one(e, own.out, own.plot, own.command_delay_substeps) ? 0 : 1;
+    }
     for (std::size_t i = 0; i < single.size(); ++i) {
       if (!single[i].first->parsed()) continue;
       const Common& c = *single_options[i];

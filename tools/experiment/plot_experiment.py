@@ -198,15 +198,19 @@ def joint_tracking(summary, c, path):
             shade_beyond(ax, lim["value"], lim.get("side", "max"), True, limit_text(lim, "rad"))
     # Below the panel: the region labels take its top.
     axes[0].legend(loc="upper center", bbox_to_anchor=(0.5, -0.04), fontsize=7, ncol=4, frameon=False)
-    steady = summary.get("rmse_rad", {}).get("low_steady", {})
-    axes[0].set_title("%s: low_steady RMSE %s" % (
-        title_of(summary), ", ".join("%s %.4f rad" % (k, v) for k, v in steady.items())), fontsize=10)
+    # The paper's figure of merit, or, for a skill without regions, the whole run's.
+    rmse = summary.get("rmse_rad", {})
+    region = "low_steady" if "low_steady" in rmse else "all"
+    axes[0].set_title("%s: %s RMSE %s" % (
+        title_of(summary), region if region == "low_steady" else "whole-run",
+        ", ".join("%s %.4f rad" % (k, v) for k, v in rmse.get(region, {}).items() if v is not None)), fontsize=10)
     ax = axes[-1]
     for j in joints(c):
         ax.plot(t, c["tau%d_nm" % j], lw=1, label="τ%d" % j)
     draw_regions(ax, summary, labels=False)
     controller = summary.get("controller", {})
-    if "horizon" in controller and "period_s" in controller:
+    # The free swing ends at 2 s in the paper's joint experiment only.
+    if "horizon" in controller and "period_s" in controller and "free_swing_max_abs_tau" in summary:
         ax.axvline(2.0 - controller["horizon"] * controller["period_s"], color="gray", lw=0.6,
                    ls="--", label="horizon reaches 2 s")
     entry = summary.get("region_entry", {})

@@ -96,7 +96,8 @@ Plan make_plan(const fs::path& sweep_file, const std::string& out_option) {
     // Each run in its own folder, so that the summary's "config" is the
     // same word in every sweep, and its log beside its outputs.
     const std::string command = "cd " + shell_quoted(run_folder(plan, run).string()) + " && rm -f summary.json && " +
-                                shell_quoted(experiment.string()) + " " + run.experiment +
+                                shell_quoted(experiment.string()) +
+                                (run.experiment == gpmpc::setup::kOwnConfigExperiment ? "" : " " + run.experiment) +
                                 " --config config.toml --out . --no-plot > run.log 2>&1";
     plan.commands.push_back(command);
     plan.jobs_tsv += run_folder(plan, run).string() + '\t' + run.id + '\t' + command + '\n';
@@ -369,21 +370,13 @@ json lift_single_run(json summary) {
   return summary;
 }
 
-// The figures a table of runs shows first, in this order, where present.
-const std::vector<std::string> kHeadline = {"goal_error_m",
-                                            "max_err_over_std",
-                                            "mean_abs_tau",
-                                            "rmse_m",
-                                            "max_task_violation_m",
-                                            "rmse_rad.low_steady.q1",
-                                            "rmse_rad.low_steady.q2",
-                                            "free_swing_max_abs_tau",
-                                            "rmse_pos_m.norm",
-                                            "rmse_vel_mps.norm",
-                                            "max_abs_tau",
-                                            "relaxed_steps",
-                                            "fallback_steps",
-                                            "qp_iterations.mean"};
+// The figures a table of runs shows first, in this order, where present
+// (rmse_rad.all: a joint skill of one's own, which has no regions).
+const std::vector<std::string> kHeadline = {
+    "goal_error_m",           "max_err_over_std",       "mean_abs_tau",      "rmse_m",          "max_task_violation_m",
+    "rmse_rad.low_steady.q1", "rmse_rad.low_steady.q2", "rmse_rad.all.q1",   "rmse_rad.all.q2", "rmse_rad.all.q3",
+    "free_swing_max_abs_tau", "rmse_pos_m.norm",        "rmse_vel_mps.norm", "max_abs_tau",     "relaxed_steps",
+    "fallback_steps",         "qp_iterations.mean"};
 
 std::string csv_field(const std::string& s) {
   if (s.find_first_of(",\"\n") == std::string::npos) return s;
@@ -500,6 +493,11 @@ int collect(const fs::path& dir, bool plot) {
   std::vector<std::string> headline;
   for (const auto& h : kHeadline)
     if (known.count(h)) headline.push_back(h);
+  // The whole run's joint RMSE only where no run has the paper's low_steady region.
+  if (known.count("rmse_rad.low_steady.q1"))
+    headline.erase(std::remove_if(headline.begin(), headline.end(),
+                                  [](const std::string& h) { return h.rfind("rmse_rad.all.", 0) == 0; }),
+                   headline.end());
   std::ofstream md(dir / "results.md");
   md << "# Sweep " << plan["sweep"].get<std::string>() << "\n\n"
      << rows.size() << " runs of `" << plan["sweep_file"].get<std::string>() << "` (base `"

@@ -1,7 +1,9 @@
-// The paper's planar experiments (Joukov & Kulić, IV.A) as Experiments:
-// a configuration's skill, the reference of its base, what is measured, and
-// a description of every choice for summary.json. The built-in experiments
-// are the built-in configurations of the same names.
+// The paper's planar experiments (Joukov & Kulić, IV.A), and the skills of
+// one's own that run in process (bases "demonstrations" and
+// "joint-waypoints"), as Experiments: a configuration's skill, the
+// reference of its base, what is measured, and a description of every
+// choice for summary.json. The built-in experiments are the built-in
+// configurations of the same names.
 #pragma once
 
 #include <string>
@@ -12,12 +14,20 @@
 
 namespace gpmpc::experiment {
 
-// The planar experiment a configuration runs, as configured: the skill
-// (named as the configuration names it), the demonstrated reference of its
-// base, the limits, horizon, period and torque limits the metrics check,
-// and the controller and simulator settings the description reports, all
-// taken from the configuration's skill. Throws std::invalid_argument when
-// the base is not a planar experiment (paper_experiment_names()).
+// The experiment a configuration runs in process, as configured: the skill
+// (named as the configuration names it), the reference it imitates, the
+// limits, horizon, period and torque limits the metrics check, and the
+// controller and simulator settings the description reports, all taken
+// from the configuration's skill. The reference by base:
+//   planar-joint, planar-task, planar-task-vel100: the demonstrated
+//     reference of the base (the paper's eq. (26));
+//   "demonstrations" (joint or task space, any arm): the demonstrations'
+//     mean per output, the skill's GP training targets, linear between
+//     their samples and held outside them (their std, the GP noise, is in
+//     the description); the whole run is measured, no regions;
+//   "joint-waypoints": the waypoint path (core::waypoint_path).
+// Throws std::invalid_argument naming the base for any other base (the
+// LASA base runs with lasa_experiment).
 Experiment experiment_from_config(const setup::SystemConfig& config);
 
 // planar-joint (IV.A.1): regions static [0, 2), middle [2, 4), low [4, 8],

@@ -20,11 +20,13 @@
 //     values = [true, false]
 //
 // Every run's configuration is the base with the run's values written into
-// it, read by the configuration's own reader: a value the configuration
-// would refuse is an error of the sweep, naming the sweep file's line and
-// the axis. A run whose configuration is well formed but names a file this
-// machine does not have (a demonstration file) is planned all the same,
-// with the reason it will fail: the file may exist where the run executes.
+// it, read by the configuration's own reader; the files the base names
+// relative to its folder (a demonstration file, an arm file, the bus key's
+// file) are made absolute. A value the configuration would refuse is an
+// error of the sweep, naming the sweep file's line and the axis. A run
+// whose configuration is well formed but names a file this machine does
+// not have (a demonstration or arm file) is planned all the same, with the
+// reason it will fail: the file may exist where the run executes.
 #pragma once
 
 #include <filesystem>
@@ -35,6 +37,10 @@
 namespace gpmpc::setup {
 
 inline constexpr int kSweepVersion = 1;
+
+// SweepRun::experiment of a run that gpmpc-experiment runs without a
+// subcommand (`gpmpc-experiment --config FILE`): a skill of one's own.
+inline constexpr const char* kOwnConfigExperiment = "config";
 
 struct SweepAxis {
   std::string name;                 // column and run-id name
@@ -47,8 +53,11 @@ struct SweepRun {
   std::string id;  // stable: the axes' names and labels, "name-label+…"; also its folder name
   std::vector<std::pair<std::string, std::string>> axis_labels;  // (axis name, label), in axis order
   std::string config_toml;                                       // the run's configuration, a complete file
-  std::string experiment;  // gpmpc-experiment's subcommand: a planar base's name, or "lasa"
-  std::string problem;     // non-empty: why the run will fail here (a file it reads is missing)
+  // How gpmpc-experiment runs it: a planar base's name or "lasa" (its
+  // subcommand), or kOwnConfigExperiment (no subcommand: the bases
+  // "demonstrations" and "joint-waypoints").
+  std::string experiment;
+  std::string problem;  // non-empty: why the run will fail here (a file it reads is missing)
 };
 
 struct Sweep {
