@@ -1,6 +1,7 @@
 # fuzz/ — libFuzzer targets for every parser of outside input: the ARM_STATE
 # check of the daemon, the ARM_COMMAND rules of the simulator, the TOML
-# configuration, the demonstration CSV and MAT readers. Built with
+# configuration, the demonstration CSV and MAT readers, skill files and the
+# daemon's skill requests. Built with
 # GPMPC_FUZZ=ON under clang, on top of ASan and UBSan (README.md here;
 # tools/ci/fuzz.sh builds and runs them).
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
@@ -31,12 +32,18 @@ gpmpc_add_fuzzer(gpmpc-fuzz-demonstrations-csv SOURCES fuzz_demonstrations_csv.c
   LIBRARIES gpmpc::setup)
 gpmpc_add_fuzzer(gpmpc-fuzz-demonstrations-mat SOURCES fuzz_demonstrations_mat.cpp
   LIBRARIES gpmpc::setup)
+gpmpc_add_fuzzer(gpmpc-fuzz-skill-file SOURCES fuzz_skill_file.cpp LIBRARIES gpmpc::setup)
+gpmpc_add_fuzzer(gpmpc-fuzz-skill-payload SOURCES fuzz_skill_payload.cpp LIBRARIES gpmpc::setup)
+gpmpc_add_fuzzer(gpmpc-fuzz-skill-request SOURCES fuzz_skill_request.cpp
+  LIBRARIES gpmpc::daemon spdlog::spdlog)
 
 # Writes the committed seed corpora (fuzz/corpus/); an ordinary program.
 add_executable(gpmpc-fuzz-make-seeds make_seeds.cpp)
 target_include_directories(gpmpc-fuzz-make-seeds PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(gpmpc-fuzz-make-seeds PRIVATE gpmpc::setup gpmpc::lcmtypes PkgConfig::MATIO)
+target_link_libraries(gpmpc-fuzz-make-seeds PRIVATE gpmpc::setup gpmpc::daemon gpmpc::lcmtypes PkgConfig::MATIO)
+# The arm file skill of the skill file seeds.
+target_compile_definitions(gpmpc-fuzz-make-seeds PRIVATE GPMPC_OWN_ARM_DIR="${PROJECT_SOURCE_DIR}/docs/own-arm")
 gpmpc_set_warnings(gpmpc-fuzz-make-seeds)
 
 # `cmake --build build-fuzz --target gpmpc-fuzzers` builds only these.

@@ -2,25 +2,34 @@
 // fuzz targets into OUT_DIR/<target>/ (fuzz/corpus/ in the source tree):
 // encoded sample messages and short plausible message sequences, the
 // built-in configurations as TOML, a small synthetic demonstration CSV and
-// small synthetic MAT files written with libmatio. Nothing here comes from
-// a dataset. The project's config/*.toml files are seeds too; fuzz.sh passes
+// small synthetic MAT files written with libmatio, short skills written as
+// skill files (.gpskill) and skill requests. Nothing here comes from a
+// dataset. The project's config/*.toml files are seeds too; fuzz.sh passes
 // that folder to the config target as it is.
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <matio.h>
 
 #include <gpmpc/arm_command_t.hpp>
 #include <gpmpc/arm_state_t.hpp>
+#include <gpmpc/skill_command_t.hpp>
 
+#include "gpmpc/core/skill/skill_controller.hpp"
+#include "gpmpc/daemon/skill_requests.hpp"
+#include "gpmpc/lcm/protocol.hpp"
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
+#include "gpmpc/setup/skill_file.hpp"
 #include "lcm/sample_messages.hpp"
 #include "payload_frames.hpp"
 #include "synthetic_demonstrations.hpp"
@@ -106,6 +115,7 @@ void arm_state_seeds(const fs::path& dir) {
     trailing.push_back(0);
     add_raw(f, trailing);
     add(f, gpmpc::test::sample_arm_command());  // another type's fingerprint
+    add(f, gpmpc::test::sample_skill_command());
     write_file(dir / "rejections", f.data(), f.size());
   }
 }
@@ -145,6 +155,7 @@ void arm_command_seeds(const fs::path& dir) {
   truncated.resize(truncated.size() - 3);
   add_raw(f, truncated);
   add(f, gpmpc::test::sample_arm_state());  // another type's fingerprint
+  add(f, gpmpc::test::sample_skill_command());
   gpmpc::arm_command_t old_run = planar_command(0);
   old_run.state_session_id = gpmpc::fuzz::kArmSession + 1;
   add(f, old_run);  // answers another arm session
@@ -216,6 +227,132 @@ void mat_seeds(const fs::path& dir) {
   write_mat(dir / "one-demo-v5.mat", MAT_FT_MAT5, MAT_COMPRESSION_NONE, 1, 3);
 }
 
+// Skill files: short skills, so that a seed stays small (a skill file holds
+// its schedules, about 4 kB per output and control step with a horizon of
+// 20). The skill-file target reads them as they are; the skill-payload
+// target, which fixes the header for the payload, gets them too (fuzz.sh)
+// and, in its own folder, the files cut after a section, whose parse then
+// ends early at a small size.
+// One control period of 0.01 s: a schedule grid of two steps.
+constexpr double kSeedSkillDurationS = 0.01;
+
+void write_skill(const fs::path& path, gpmpc::setup::SystemConfig config) {
+  config.skill.duration_s = kSeedSkillDurationS;
+  const std::unique_ptr<gpmpc::core::SkillController> controller = gpmpc::core::make_skill_controller(config.skill);
+  gpmpc::setup::write_skill_file(path.string(), config, *controller, true);
+}
+
+std::string read_file(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in && !in.eof()) throw std::runtime_error("cannot read " + path.string());
+  return bytes;
+}
+
+// The file up to the end of its first `sections` sections (each a 4-byte
+// tag, a u64 length and the body).
+std::string through_section(const std::string& file, int sections) {
+  std::size_t at = gpmpc::setup::kSkillFileHeaderBytes;
+  for (int i = 0; i < sections; ++i) {
+    if (file.size() < at + 12) throw std::runtime_error("a skill file ends inside its section headers");
+    std::uint64_t length = 0;
+    for (int b = 7; b >= 0; --b) length = (length << 8) | static_cast<unsigned char>(file[at + 4 + b]);
+    at += 12 + static_cast<std::size_t>(length);
+  }
+  return file.substr(0, at);
+}
+
+void skill_file_seeds(const fs::path& dir, const fs::path& payload_dir) {
+  const fs::path planar = dir / "planar-joint-short.gpskill";
+  write_skill(planar, gpmpc::setup::builtin_config("planar-joint"));
+  // An arm file's skill: the JointChain in the spec.
+  write_skill(dir / "three-link-arm-short.gpskill",
+              gpmpc::setup::load_config(std::string(GPMPC_OWN_ARM_DIR) + "/three-link-arm.toml"));
+  const std::string bytes = read_file(planar);
+  for (const auto& [sections, name] : {std::pair{2, "through-conf"}, std::pair{4, "through-spec"}}) {
+    const std::string cut = through_section(bytes, sections);
+    write_file(payload_dir / (std::string("planar-joint-") + name + ".gpskill"), cut.data(), cut.size());
+  }
+}
+
+// Skill requests: a mode byte (bit 0: the service has the bus key; the
+// target signs each payload itself), then payloads (payload_frames.hpp).
+// The target's loader answers a path by its last character
+// (fuzz_skill_request.cpp): '1'..'7' a failure, else a skill.
+gpmpc::skill_command_t skill_request(std::int64_t id, std::int32_t action, const std::string& skill,
+                                     const std::string& path) {
+  gpmpc::skill_command_t m = gpmpc::test::sample_skill_command();
+  m.seq = id;
+  m.request_id = 1'700'000'000'000'000 + id;
+  m.utime = m.request_id - 1000;
+  m.action = action;
+  m.skill = skill;
+  m.path = path;
+  return m;
+}
+
+// The encoded request with the length of its `skill` text (the int32 after
+// the fingerprint, utime, seq, request_id and action) replaced.
+Bytes with_skill_length(const gpmpc::skill_command_t& m, std::int32_t length) {
+  Bytes bytes = encode(m);
+  constexpr std::size_t at = 8 + 8 + 8 + 8 + 4;
+  for (int i = 0; i < 4; ++i)
+    bytes[at + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(length >> (8 * (3 - i)));
+  return bytes;
+}
+
+void skill_request_seeds(const fs::path& dir) {
+  using gpmpc::skill_command_t;
+  for (const std::uint8_t mode : {std::uint8_t{0}, std::uint8_t{1}}) {
+    const std::string suffix = mode == 0 ? "" : "-keyed";
+    {
+      // Loads, starts, selects, a stop, a reload of a loaded skill and of the
+      // running one, and a replay.
+      Bytes f{mode};
+      add(f, gpmpc::test::sample_skill_command());
+      add(f, skill_request(1, skill_command_t::ACTION_LOAD, "reach-left", "/skills/reach-left.gpskill"));
+      add(f, skill_request(2, skill_command_t::ACTION_LOAD, "", "/skills/own-name.toml"));
+      add(f, skill_request(3, skill_command_t::ACTION_START, "reach-left", ""));
+      add(f, skill_request(4, skill_command_t::ACTION_SELECT, "fuzz-skill", ""));
+      add(f, skill_request(5, skill_command_t::ACTION_LOAD, "reach-left", "/skills/reach-left-again.gpskill"));
+      add(f, skill_request(6, skill_command_t::ACTION_LOAD, "fuzz-skill", "/skills/running.gpskill"));
+      add(f, skill_request(7, skill_command_t::ACTION_SELECT, "unknown", ""));
+      add(f, skill_request(8, skill_command_t::ACTION_STOP, "", ""));
+      add(f, skill_request(9, skill_command_t::ACTION_START, "", ""));
+      add(f, skill_request(9, skill_command_t::ACTION_STOP, "", ""));  // replayed
+      add(f, skill_request(3, skill_command_t::ACTION_STOP, "", ""));  // replayed
+      write_file(dir / ("session" + suffix), f.data(), f.size());
+    }
+    {
+      // Each refusal of the service, each failure of a load, and a full table.
+      Bytes f{mode};
+      std::int64_t id = 1;
+      for (char outcome = '1'; outcome <= '7'; ++outcome)
+        add(f, skill_request(id++, skill_command_t::ACTION_LOAD, "", std::string("/skills/fails-") + outcome));
+      add(f, skill_request(id++, 0, "", ""));
+      add(f, skill_request(id++, 99, "", ""));
+      add(f, skill_request(id++, skill_command_t::ACTION_LOAD, "", ""));
+      add(f, skill_request(id++, skill_command_t::ACTION_SELECT, "", ""));
+      add(f, skill_request(id++, skill_command_t::ACTION_START,
+                           std::string(gpmpc::protocol::kMaxSkillNameBytes + 1, 's'), ""));
+      add(f, skill_request(id++, skill_command_t::ACTION_LOAD, "long-path",
+                           "/" + std::string(gpmpc::protocol::kMaxSkillPathBytes, 'p')));
+      const Bytes whole = encode(skill_request(id++, skill_command_t::ACTION_STOP, "", ""));
+      add_raw(f, Bytes(whole.begin(), whole.end() - 5));  // truncated
+      Bytes trailing = whole;
+      trailing.push_back(0);
+      add_raw(f, trailing);
+      // lcm-gen's decode throws on a string length of 0 or less.
+      add_raw(f, with_skill_length(skill_request(id++, skill_command_t::ACTION_STOP, "", ""), 0));
+      add_raw(f, with_skill_length(skill_request(id++, skill_command_t::ACTION_STOP, "", ""), -1));
+      add(f, gpmpc::test::sample_arm_state());  // another type's fingerprint
+      for (int k = 0; k < gpmpc::daemon::kMaxLoadedSkills + 1; ++k)
+        add(f, skill_request(id++, skill_command_t::ACTION_LOAD, "skill-" + std::to_string(k), "/skills/s.gpskill"));
+      write_file(dir / ("refusals" + suffix), f.data(), f.size());
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -234,6 +371,8 @@ int main(int argc, char** argv) {
     config_seeds(folder("config"));
     csv_seeds(folder("demonstrations-csv"));
     mat_seeds(folder("demonstrations-mat"));
+    skill_file_seeds(folder("skill-file"), folder("skill-payload"));
+    skill_request_seeds(folder("skill-request"));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "gpmpc-fuzz-make-seeds: %s\n", e.what());
     return 1;

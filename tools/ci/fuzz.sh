@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The bounded fuzz job: runs each libFuzzer target of fuzz/ (clang, ASan and
 # UBSan, GPMPC_FUZZ=ON) for SECONDS (default 60) from its committed seeds
-# (fuzz/corpus/<target>/, and config/ for the configuration target), JOBS
+# (fuzz/corpus/<target>/, config/ for the configuration target too, and
+# the skill files of fuzz/corpus/skill-file/ for skill-payload), JOBS
 # targets at a time. Fails if any target finds a crash, a leak, undefined
 # behaviour, a timeout or an out-of-memory input; the input that did it is
 # kept in <build>/artifacts/<target>/.
@@ -9,7 +10,8 @@
 # Usage: tools/ci/fuzz.sh [SECONDS] [TARGET...]
 #   tools/ci/fuzz.sh                  every target, 60 s each
 #   tools/ci/fuzz.sh 3600 config      one target for an hour
-# Targets: arm-state arm-command config demonstrations-csv, and
+# Targets: arm-state arm-command config demonstrations-csv skill-file
+# skill-payload skill-request, and
 # demonstrations-mat, which runs only when named: Debian's libmatio 1.5.23
 # hangs within seconds on crafted inputs (fuzz/README.md, "Known issues").
 # New inputs that add coverage accumulate in <build>/corpus/<target>/
@@ -27,7 +29,7 @@ seconds=${1:-60}
 shift || true
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-  targets=(arm-state arm-command config demonstrations-csv)
+  targets=(arm-state arm-command config demonstrations-csv skill-file skill-payload skill-request)
 fi
 jobs=${JOBS:-2}
 
@@ -59,6 +61,7 @@ fuzz_one() {
   local fuzzer=$build_dir/bin/gpmpc-fuzz-$target
   local seeds=(fuzz/corpus/"$target")
   [ "$target" = config ] && seeds+=(config)
+  [ "$target" = skill-payload ] && seeds+=(fuzz/corpus/skill-file)
   local work=$build_dir/corpus/$target artifacts=$build_dir/artifacts/$target
   mkdir -p "$work" "$artifacts"
   echo "+ $fuzzer for ${seconds} s (seeds: ${seeds[*]})"
