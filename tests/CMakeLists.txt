@@ -40,7 +40,7 @@ endfunction()
 # The counter itself: it must count, also under a sanitizer's malloc.
 gpmpc_add_test(test_allocation_counter LABELS alloc SOURCES support/test_allocation_counter.cpp)
 
-foreach(room core/gp core/qp core/model core/mpc core/skill setup arms sim lcm daemon experiment lasa fault sweep security)
+foreach(room core/gp core/qp core/model core/mpc core/skill setup arms sim lcm daemon experiment lasa fault sweep security record walkthrough)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
     add_subdirectory(${room})
   endif()
@@ -69,7 +69,8 @@ set_tests_properties(clang_format clang_format_self_test PROPERTIES LABELS archi
 # sanitizer job (tools/ci/sanitizers.sh) builds only this.
 get_property(gpmpc_test_programs GLOBAL PROPERTY GPMPC_TEST_PROGRAMS)
 foreach(program daemon_status_probe sim_command_responder lcm_log_probe
-                gpmpc-sim gpmpc-daemon gpmpc-experiment gpmpc-fault-inject gpmpc-keygen gpmpc-sweep gpmpc_lcmtypes_jar)
+                gpmpc-sim gpmpc-daemon gpmpc-experiment gpmpc-fault-inject gpmpc-keygen gpmpc-sweep gpmpc_lcmtypes_jar
+                gpmpc-skill gpmpc-record gpmpc-lcm-echo)
   if(TARGET ${program})
     list(APPEND gpmpc_test_programs ${program})
   endif()
