@@ -14,7 +14,7 @@ sed 's/^duration_s = .*/duration_s = 1.0/' "$config_dir/planar-joint.toml" > "$w
 out="$work_dir/short.gpskill"
 
 timeout 120 "$skill" train "$work_dir/short.toml" --out "$out" 2> "$work_dir/train.err" ||
-  { cat "$work_dir/train.err" >&2; fail "train exited with $?"; }
+  { status=$?; cat "$work_dir/train.err" >&2; fail "train exited with $status"; }
 [ -s "$out" ] || fail "train wrote no file"
 for line in "read " "trained " "schedules built" "written $out"; do
   grep -qF "gpmpc-skill: $line" "$work_dir/train.err" || { cat "$work_dir/train.err" >&2; fail "train said no '$line'"; }

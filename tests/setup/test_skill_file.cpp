@@ -561,3 +561,26 @@ TEST_CASE("the comparison sees a schedule that differs by a nanoradian", "[skill
   }
   CHECK(differing > 0);
 }
+
+TEST_CASE("a restored schedule's precisions must have a positive diagonal", "[skill]") {
+  setup::SystemConfig config = setup::load_config(kConfigDir + "/planar-joint.toml");
+  config.skill.duration_s = 0.1;
+  const std::unique_ptr<core::SkillController> trained = core::make_skill_controller(config.skill);
+  const core::HorizonScheduleData& s = trained->schedule(0);
+  for (const core::ScheduleArray which :
+       {core::ScheduleArray::kPositionPrecision, core::ScheduleArray::kVelocityPrecision}) {
+    core::HorizonScheduleParts parts;
+    parts.grid = s.grid();
+    parts.horizon = s.horizon();
+    parts.options = s.options();
+    parts.conditioning = s.conditioning();
+    for (int a = 0; a < core::kScheduleArrayCount; ++a) parts.arrays[a] = s.array(static_cast<core::ScheduleArray>(a));
+    // Step 3's diagonal entry 2, negated: an indefinite Hessian for the QP.
+    const std::size_t n = static_cast<std::size_t>(s.horizon());
+    double& entry = parts.arrays[static_cast<int>(which)][3 * n * n + 2 * n + 2];
+    REQUIRE(entry > 0.0);
+    entry = -entry;
+    CHECK_THROWS_WITH(core::HorizonScheduleData::restore(std::move(parts)),
+                      Contains("diagonal entry 2 of step 3 is not positive"));
+  }
+}

@@ -101,7 +101,13 @@ int run_train(const TrainOptions& o) {
     // Read back through the loader the programs use: a file they would
     // refuse is not left behind as if it were fine.
     start = Clock::now();
-    (void)setup::read_skill_file(o.out);
+    try {
+      (void)setup::read_skill_file(o.out);
+    } catch (const setup::SkillFileError&) {
+      std::error_code ignored;
+      fs::remove(o.out, ignored);
+      throw;
+    }
     progress("written " + o.out + ": " + megabytes(written.file_bytes) + " in " + fixed(write_s, 3) +
              " s, read back and checked in " + fixed(seconds_since(start), 3) + " s");
     return 0;
@@ -236,7 +242,8 @@ int run_info(const InfoOptions& o) {
                           {"controller_min_s", timing.build_min_s},
                           {"controller_median_s", timing.build_median_s}};
       if (o.toml) j["config_toml"] = f.config_toml;
-      std::cout << j.dump(2) << "\n";
+      // A path or configuration source that is not UTF-8 is shown with replacements.
+      std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
       return 0;
     }
     print_text(f, std::cout);

@@ -266,6 +266,17 @@ HorizonScheduleData HorizonScheduleData::restore(HorizonScheduleParts parts) {
       if ((which == ScheduleArray::kPositionStd || which == ScheduleArray::kVelocityStd) && values[i] < 0.0)
         fail("the ", to_string(which), " array's value ", i, " is negative: ", values[i]);
     }
+    // A precision matrix's diagonal is positive (it inverts a covariance
+    // with the noise on its diagonal): a file that says otherwise would give
+    // the QP an indefinite Hessian.
+    if (which == ScheduleArray::kPositionPrecision || which == ScheduleArray::kVelocityPrecision) {
+      const std::size_t n = static_cast<std::size_t>(parts.horizon);
+      for (std::size_t k = 0; k < steps; ++k)
+        for (std::size_t d = 0; d < n; ++d)
+          if (!(values[k * n * n + d * n + d] > 0.0))
+            fail("the ", to_string(which), " array's diagonal entry ", d, " of step ", k,
+                 " is not positive: ", values[k * n * n + d * n + d]);
+    }
   }
   data.position_mean_ = std::move(parts.arrays[static_cast<int>(ScheduleArray::kPositionMean)]);
   data.velocity_mean_ = std::move(parts.arrays[static_cast<int>(ScheduleArray::kVelocityMean)]);

@@ -149,6 +149,7 @@ void validate(const SkillSpec& s) {
   check_size(s.joint_max_rad, nq, "joint_max_rad", true);
   check_size(s.q0_rad, nq, "q0_rad", false);
   check_size(s.qd0_radps, nq, "qd0_radps", true);
+  if (s.joint_min_rad.empty() != s.joint_max_rad.empty()) fail("joint_min_rad and joint_max_rad: give both or neither");
   for (std::size_t k = 0; k < nq; ++k) {
     if (!std::isfinite(s.q0_rad[k])) fail("q0_rad[", k, "] is not finite");
     if (!s.joint_min_rad.empty() && !(s.joint_min_rad[k] <= s.joint_max_rad[k]))

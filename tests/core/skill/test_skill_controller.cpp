@@ -64,6 +64,11 @@ TEST_CASE("an unsupported skill shape or bad sizes are rejected with a message",
   spec = core::planar_joint_skill();
   spec.outputs[1].training.times_s[3] = spec.outputs[1].training.times_s[2];
   CHECK_THROWS_WITH(core::make_skill_controller(spec), Contains("output 1 (q2)") && Contains("duplicates"));
+  // One side of the joint limits without the other (a skill file may say so).
+  spec = core::planar_joint_skill();
+  spec.joint_min_rad = {-1.0, -1.0};
+  spec.joint_max_rad.clear();
+  CHECK_THROWS_WITH(core::make_skill_controller(spec), Contains("give both or neither"));
 }
 
 namespace {

@@ -43,7 +43,8 @@ inline constexpr std::uint32_t kSkillFileFormatVersion = 1;
 // magic, version, reserved, payload size, checksum.
 inline constexpr std::size_t kSkillFileHeaderBytes = 32;
 // The largest file read (header and payload), 1 GiB: a LASA skill of the
-// WAM takes about 70 MB, and a longer skill or horizon more.
+// WAM takes about 37 MB (70 MB of schedules in memory), and a longer
+// skill or horizon more.
 inline constexpr std::uint64_t kMaxSkillFileBytes = std::uint64_t{1} << 30;
 // The conventional file name ending.
 inline constexpr const char* kSkillFileExtension = ".gpskill";
