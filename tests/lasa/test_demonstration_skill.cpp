@@ -185,6 +185,15 @@ TEST_CASE("2-D on a tilted plane on the WAM: mapping and noise against a hand co
   const core::Vector3 tool = truth.tool_position(q0);
   for (int r = 0; r < 3; ++r)
     CHECK(tool(r) == Approx(spec.outputs[static_cast<std::size_t>(r)].training.targets[0]).margin(1e-7));
+  // The WAM's joint range (wam4.md) bounds the skill, and the start lies in it.
+  const core::JointVector<4> lower = core::wam4_joint_min_rad(), upper = core::wam4_joint_max_rad();
+  REQUIRE(spec.joint_min_rad.size() == 4);
+  REQUIRE(spec.joint_max_rad.size() == 4);
+  for (int j = 0; j < 4; ++j) {
+    CHECK(spec.joint_min_rad[static_cast<std::size_t>(j)] == lower(j));
+    CHECK(spec.joint_max_rad[static_cast<std::size_t>(j)] == upper(j));
+    CHECK((q0(j) >= lower(j) && q0(j) <= upper(j)));
+  }
 }
 
 TEST_CASE("the plane rule reduces to the LASA rule on LASA's plane", "[lasa]") {

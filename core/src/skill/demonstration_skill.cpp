@@ -234,7 +234,17 @@ SkillSpec demonstration_skill(const World& world, const DemonstrationStatistics&
   check_settings(world, stats, settings);
   const int nq = joint_count(world);
   const bool joint_space = settings.space == DemonstrationSpace::kJoint;
-  const JointChain chain = true_arm_chain(world);
+  JointChain chain = true_arm_chain(world);
+  if (world.arm == ArmKind::kWam4) {
+    // wam4_chain() leaves the joints unlimited (the skills carry their
+    // limits): the WAM's range (wam4.md) bounds the IK start, the path's
+    // reachability check and the skill's joint limits.
+    const JointVector<4> lower = wam4_joint_min_rad(), upper = wam4_joint_max_rad();
+    for (int j = 0; j < 4; ++j) {
+      chain.joints[static_cast<std::size_t>(j)].position_min_rad = lower(j);
+      chain.joints[static_cast<std::size_t>(j)].position_max_rad = upper(j);
+    }
+  }
   const std::vector<double> floors = demonstration_noise_floors(world, settings);
 
   SkillSpec spec;
