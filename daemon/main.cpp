@@ -320,6 +320,10 @@ int run(const Options& o) {
     service_options.arm = arm_identity(config.skill.model);
     service_options.joints = controller->num_joints();
     service_options.period_s = config.skill.period_s;
+    // A request recorded before this start is a replay.
+    service_options.newest_request_id =
+        std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+            .count();
     const double hold_damping_nms = config.run.hold_damping_nms;
     service = std::make_unique<SkillService>(
         mailbox, [hold_damping_nms](const std::string& path) { return load_requested_skill(path, hold_damping_nms); },

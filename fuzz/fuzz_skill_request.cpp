@@ -302,6 +302,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     side.taken.clear();
     loader_calls = 0;
     service.handle(request, payload_size);
+    service.finish_loads();  // a load goes on on the service's loader thread
     check_results(side, id, replayed, loader_calls);
     if (service.counters().handover_timeouts != 0 || !side.mailbox.empty()) __builtin_trap();
     int in_table = 0;

@@ -544,8 +544,12 @@ void ControlLoop::limit_switch_torque(bool ordinary) noexcept {
   for (int j = 0; j < nq_; ++j) {
     double change = tau_(j) - previous_tau_(j);
     if (switching_ && std::abs(change) > options_.switch_torque_step_nm) {
-      change = std::copysign(options_.switch_torque_step_nm, change);
-      tau_(j) = previous_tau_(j) + change;  // between two commands within the limits: within them too
+      // The limits win over the rate bound: the new skill's may be tighter
+      // than the old one's.
+      const double limited = previous_tau_(j) + std::copysign(options_.switch_torque_step_nm, change);
+      tau_(j) = std::clamp(limited, tau_min_(j), tau_max_(j));
+      if (tau_(j) != limited) torque_clipped_ = true;
+      change = tau_(j) - previous_tau_(j);
       settled = false;
     }
     largest = std::max(largest, std::abs(change));
@@ -555,10 +559,12 @@ void ControlLoop::limit_switch_torque(bool ordinary) noexcept {
     torque_steps_.max_at_switch_nm = std::max(torque_steps_.max_at_switch_nm, largest);
     if (!settled) {
       ++counters_.switch_limited_steps;
+      ++transition_limited_steps_;
+      transition_largest_nm_ = std::max(transition_largest_nm_, largest);
       output_ = nullptr;  // not the controller's own torque: reported as a fallback
     } else {
       switching_ = false;
-      log(LogEvent::kSwitchSettled, counters_.switch_limited_steps, 0, torque_steps_.max_at_switch_nm);
+      log(LogEvent::kSwitchSettled, transition_limited_steps_, 0, std::max(transition_largest_nm_, largest));
     }
   } else if (ordinary) {
     ++torque_steps_.ordinary_steps;
@@ -587,6 +593,8 @@ void ControlLoop::activate(int index) noexcept {
 // What commands the arm changes: rate limited from the last command on.
 void ControlLoop::begin_transition() noexcept {
   switching_ = have_previous_tau_;
+  transition_limited_steps_ = 0;
+  transition_largest_nm_ = 0.0;
   ++counters_.skill_switches;
 }
 
@@ -634,7 +642,9 @@ RequestResult ControlLoop::carry_out(PreparedRequest& r) noexcept {
       if (running) {
         restart_skill_ = true;
         begin_transition();
-      } else if (!stopped_) {
+      } else if (stopped_) {
+        begin_transition();  // the hold now uses the selected skill's model and limits
+      } else {
         restart_skill_ = true;  // the selected skill starts afresh when states come back
       }
       return RequestResult::kDone;
@@ -729,6 +739,9 @@ void ControlLoop::step() noexcept {
     watchdog_cause_ = WatchdogCause::kNone;
     set_mode(DaemonMode::kNoLease, start_ns);
     ++counters_.no_lease_steps;
+    // What this loop last sent is not what the arm gets now: no ramp from it.
+    have_previous_tau_ = false;
+    switching_ = false;
     bad_state_pending_ = false;
     outside_pending_ = false;  // not this loop's to answer
   } else if (cause == WatchdogCause::kOutOfEnvelope) {

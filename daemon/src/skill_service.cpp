@@ -50,16 +50,41 @@ const char* to_string(RequestResult result) noexcept {
 }
 
 SkillService::SkillService(SkillMailbox& mailbox, SkillLoader loader, SkillServiceOptions options)
-    : mailbox_(mailbox), loader_(std::move(loader)), options_(std::move(options)) {
+    : mailbox_(mailbox),
+      loader_(std::move(loader)),
+      options_(std::move(options)),
+      newest_request_id_(options_.newest_request_id) {
   if (!loader_) throw std::invalid_argument("skill service: no loader");
   if (!(options_.handover_timeout_s > 0.0)) throw std::invalid_argument("skill service: handover_timeout_s <= 0");
 }
 
+SkillService::~SkillService() { stop(); }
+
+void SkillService::finish_loads() {
+  if (loader_thread_.joinable()) loader_thread_.join();
+}
+
+void SkillService::stop() {
+  stopping_.store(true);
+  finish_loads();
+}
+
+SkillServiceCounters SkillService::counters() const {
+  std::lock_guard<std::mutex> lock(counters_mutex_);
+  return counters_;
+}
+
+void SkillService::count(std::int64_t SkillServiceCounters::*counter) {
+  std::lock_guard<std::mutex> lock(counters_mutex_);
+  ++(counters_.*counter);
+}
+
 RequestResult SkillService::hand_over(PreparedRequest&& request) {
+  std::lock_guard<std::mutex> lock(hand_over_mutex_);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(options_.handover_timeout_s);
   const auto wait_for = [&](auto ready) {
     while (!ready()) {
-      if (std::chrono::steady_clock::now() >= deadline) return false;
+      if (stopping_.load() || std::chrono::steady_clock::now() >= deadline) return false;
       std::this_thread::sleep_for(std::chrono::microseconds(500));
     }
     return true;
@@ -71,26 +96,26 @@ RequestResult SkillService::hand_over(PreparedRequest&& request) {
         if (mailbox_.done()) mailbox_.clear();
         return mailbox_.empty();
       })) {
-    ++counters_.handover_timeouts;
+    count(&SkillServiceCounters::handover_timeouts);
     spdlog::error("skill request {}: the control loop did not take the previous request; dropped", request.request_id);
     return RequestResult::kNone;
   }
   mailbox_.slot() = std::move(request);
   mailbox_.post();
   if (!wait_for([&] { return mailbox_.done(); })) {
-    ++counters_.handover_timeouts;
+    count(&SkillServiceCounters::handover_timeouts);
     spdlog::error("skill request {}: the control loop has not taken it within {:.1f} s", mailbox_.slot().request_id,
                   options_.handover_timeout_s);
     return RequestResult::kNone;
   }
-  ++counters_.handed_over;
+  count(&SkillServiceCounters::handed_over);
   const RequestResult result = mailbox_.slot().result;
   mailbox_.clear();  // destroys what the loop gave back, here
   return result;
 }
 
 void SkillService::refuse(std::int64_t request_id, RequestResult result, const std::string& why) {
-  ++counters_.refused;
+  count(&SkillServiceCounters::refused);
   spdlog::warn("skill request {} refused ({}): {}", request_id, to_string(result), why);
   PreparedRequest report;
   report.request_id = request_id;
@@ -101,11 +126,6 @@ void SkillService::refuse(std::int64_t request_id, RequestResult result, const s
 }
 
 void SkillService::load(std::int64_t request_id, const skill_command_t& command, const SkillName& name) {
-  PreparedRequest pending;
-  pending.request_id = request_id;
-  pending.action = SkillAction::kReport;
-  pending.result = RequestResult::kPending;
-  hand_over(std::move(pending));
   spdlog::info("skill request {}: loading {}", request_id, command.path);
   const auto t0 = std::chrono::steady_clock::now();
   LoadedSkill loaded;
@@ -142,7 +162,7 @@ void SkillService::load(std::int64_t request_id, const skill_command_t& command,
                std::to_string(protocol::kMaxSkillNameBytes) + " bytes; name it in the request");
     return;
   }
-  ++counters_.loads;
+  count(&SkillServiceCounters::loads);
   spdlog::info("skill request {}: \"{}\" ready ({} joints, {} outputs, N = {}, {:.1f} s) in {:.3f} s", request_id,
                added.view(), controller.num_joints(), controller.num_outputs(), controller.horizon(),
                controller.spec().duration_s, load_s);
@@ -158,12 +178,13 @@ void SkillService::load(std::int64_t request_id, const skill_command_t& command,
 }
 
 void SkillService::handle(const void* data, int size) {
-  ++counters_.messages;
+  count(&SkillServiceCounters::messages);
   if (!options_.authenticator.verify(data, size)) {
-    ++counters_.unauthenticated;
+    count(&SkillServiceCounters::unauthenticated);
     mailbox_.dropped_unauthenticated.fetch_add(1, std::memory_order_relaxed);
-    if (counters_.unauthenticated <= 10 || counters_.unauthenticated % 1000 == 0)
-      spdlog::warn("skill request dropped: not authenticated with the bus key ({} so far)", counters_.unauthenticated);
+    const std::int64_t dropped = counters().unauthenticated;
+    if (dropped <= 10 || dropped % 1000 == 0)
+      spdlog::warn("skill request dropped: not authenticated with the bus key ({} so far)", dropped);
     return;
   }
   skill_command_t command;
@@ -210,7 +231,20 @@ void SkillService::handle(const void* data, int size) {
       refuse(id, RequestResult::kInvalid, "a load needs a path");
       return;
     }
-    load(id, command, name);
+    if (loading_.exchange(true)) {
+      refuse(id, RequestResult::kBusy, "another load is under way");
+      return;
+    }
+    PreparedRequest pending;
+    pending.request_id = id;
+    pending.action = SkillAction::kReport;
+    pending.result = RequestResult::kPending;
+    hand_over(std::move(pending));
+    finish_loads();  // the previous loader thread has ended: collect it
+    loader_thread_ = std::thread([this, id, command, name] {
+      load(id, command, name);
+      loading_.store(false);
+    });
     return;
   }
   if (action == SkillAction::kSelect && name.size == 0) {
@@ -239,7 +273,8 @@ SkillServiceThread::SkillServiceThread(const std::string& lcm_url, const std::st
       &service_);
   if (subscription == nullptr) throw std::runtime_error("LCM cannot subscribe to \"" + channel + "\"");
   thread_ = std::thread([this] {
-    while (!stopping_.load(std::memory_order_relaxed)) lcm_.handleTimeout(50);
+    while (!stopping_.load(std::memory_order_relaxed))
+      if (lcm_.handleTimeout(50) < 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));  // not a spin
   });
 }
 
@@ -248,6 +283,7 @@ SkillServiceThread::~SkillServiceThread() { stop(); }
 void SkillServiceThread::stop() {
   stopping_.store(true, std::memory_order_relaxed);
   if (thread_.joinable()) thread_.join();
+  service_.stop();
 }
 
 }  // namespace gpmpc::daemon

@@ -77,9 +77,18 @@ std::unique_ptr<gpmpc::core::SkillController> trained(const std::string& builtin
   return gpmpc::core::make_skill_controller(builtin_config(builtin).skill);
 }
 
+// "slow" loads wait for this (bounded), as a long training does.
+std::atomic<bool> slow_load_released{false};
+
 // The loader of the tests: a built-in skill's name as the "path"; "wam" is
-// a skill for another arm, anything else a file that fails to load.
+// a skill for another arm, "slow" planar-task once released, anything else
+// a file that fails to load.
 LoadedSkill load_builtin(const std::string& path) {
+  if (path == "slow") {
+    for (int k = 0; k < 20000 && !slow_load_released.load(); ++k)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    return load_builtin("planar-task");
+  }
   if (path == "wam") {
     LoadedSkill other{trained("planar-task"), "wam4, 4 joints"};
     return other;
@@ -167,10 +176,11 @@ struct SwitchFixture {
   }
   // The service handles the request on its own thread while the loop
   // steps; returns once the service is done with it (bounded in steps).
-  void request(const Encoded& e) {
+  void request(const Encoded& e, bool wait_for_loads = true) {
     std::atomic<bool> handled{false};
     std::thread service_thread([&] {
       service->handle(e.bytes.data(), e.size);
+      if (wait_for_loads) service->finish_loads();
       handled.store(true);
     });
     for (int k = 0; k < 200000 && !handled.load(); ++k) {
@@ -279,6 +289,7 @@ TEST_CASE("skill requests: bad requests are refused and counted while the skill 
     std::atomic<bool> handled{false};
     std::thread service_thread([&] {
       f.service->handle(c.request.bytes.data(), c.request.size);
+      f.service->finish_loads();
       handled.store(true);
     });
     for (int k = 0; k < 200000 && !handled.load(); ++k) {
@@ -304,6 +315,7 @@ TEST_CASE("skill requests: bad requests are refused and counted while the skill 
   std::atomic<bool> handled{false};
   std::thread service_thread([&] {
     f.service->handle(malformed.bytes.data(), malformed.size);
+    f.service->finish_loads();
     handled.store(true);
   });
   for (int k = 0; k < 200000 && !handled.load(); ++k) {
@@ -431,7 +443,7 @@ TEST_CASE("skill requests: the loop carries a switch out without allocating", "[
     f.run(5);
   }
   CHECK(allocations == 0);
-  CHECK(f.loop->counters().skill_switches == 3);  // the select came while stopped: no switch
+  CHECK(f.loop->counters().skill_switches == 4);  // the select while stopped changes the hold: ramped too
 }
 
 TEST_CASE("skill requests: a loop that starts stopped holds the arm until a start, then runs from the beginning",
@@ -457,4 +469,39 @@ TEST_CASE("skill requests: a loop that starts stopped holds the arm until a star
   CHECK(f.loop->mode() == DaemonMode::kRunningSkill);
   // The skill clock runs from the start request's state on: 100 periods later, 1 s on.
   CHECK(f.loop->skill_time_s() == Approx(started_s + 1.0).margin(1e-9));
+}
+
+TEST_CASE("skill requests: a stop is carried out while a load is under way, and a second load is busy",
+          "[daemon][skill]") {
+  SwitchFixture f;
+  f.run(20);
+  slow_load_released = false;
+  f.request(encode_request(80, skill_command_t::ACTION_LOAD, "slow-task", "slow"), false);
+  f.run(1);
+  CHECK(f.sink.status().request_id == 80);
+  CHECK(f.sink.status().request_result == controller_status_t::REQUEST_PENDING);
+  f.request(encode_request(81, skill_command_t::ACTION_STOP), false);  // not kept waiting behind the load
+  f.run(1);
+  CHECK(f.sink.status().request_id == 81);
+  CHECK(f.sink.status().request_result == controller_status_t::REQUEST_DONE);
+  CHECK(f.loop->mode() == DaemonMode::kStopped);
+  f.request(encode_request(82, skill_command_t::ACTION_LOAD, "", "planar-task"), false);
+  f.run(1);
+  CHECK(f.sink.status().request_result == controller_status_t::REQUEST_BUSY);
+  slow_load_released = true;
+  std::atomic<bool> loaded{false};
+  std::thread finisher([&] {
+    f.service->finish_loads();
+    loaded.store(true);
+  });
+  for (int k = 0; k < 200000 && !loaded.load(); ++k) {
+    f.period();
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  finisher.join();
+  f.run(1);
+  CHECK(f.sink.status().request_id == 80);
+  CHECK(f.sink.status().request_result == controller_status_t::REQUEST_DONE);
+  CHECK(f.sink.status().loaded_skills == 2);
+  CHECK(f.sink.status().requests_refused == 1);  // the busy one
 }

@@ -84,17 +84,21 @@ class StatusWatch {
     } catch (const std::exception&) {  // lcm-gen's decode throws on a string length <= 0
       return;
     }
+    if (!daemon_newest_) daemon_newest_ = status.request_id;
     if (status.request_id != request_id_) return;
     latest_ = status;
     if (status.request_result != controller_status_t::REQUEST_PENDING) answered_ = true;
   }
   bool answered() const { return answered_; }
+  // The newest request id of the first status heard, before this request went out.
+  const std::optional<std::int64_t>& daemon_newest() const { return daemon_newest_; }
   const std::optional<controller_status_t>& latest() const { return latest_; }
 
  private:
   std::int64_t request_id_;
   const protocol::MessageAuthenticator& authenticator_;
   std::optional<controller_status_t> latest_;
+  std::optional<std::int64_t> daemon_newest_;
   bool answered_ = false;
 };
 
@@ -117,6 +121,21 @@ int send_request(const BusOptions& o, const Request& r) {
     StatusWatch watch(id, authenticator);
     lcm.subscribe(run.status_channel, &StatusWatch::on_status, &watch);
 
+    // First a status: the daemon is up, and a status that already names
+    // this id (or a later one) cannot be taken for this request's answer.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.timeout_s);
+    while (!watch.daemon_newest() && std::chrono::steady_clock::now() < deadline) lcm.handleTimeout(50);
+    if (!watch.daemon_newest()) {
+      std::cerr << kProgram << ": no status on " << run.status_channel << " within " << o.timeout_s
+                << " s (is gpmpc-daemon running on " << run.lcm_url << ", with the same bus key?)\n";
+      return kExitNoAnswer;
+    }
+    if (*watch.daemon_newest() >= id) {
+      std::cerr << kProgram << ": request id " << id << " is not above the daemon's newest, " << *watch.daemon_newest()
+                << " (ids must increase; leave --request-id out to use the clock)\n";
+      return kExitRefused;
+    }
+
     skill_command_t command{};
     command.utime = id;
     command.seq = 0;
@@ -131,7 +150,6 @@ int send_request(const BusOptions& o, const Request& r) {
     std::cerr << kProgram << ": request " << id << " sent on " << o.channel << "; waiting for the answer on "
               << run.status_channel << std::endl;
 
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.timeout_s);
     bool said_pending = false;
     while (!watch.answered() && std::chrono::steady_clock::now() < deadline) {
       lcm.handleTimeout(50);

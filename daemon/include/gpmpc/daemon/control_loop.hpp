@@ -396,10 +396,12 @@ class ControlLoop {
   // Skill requests: the newest one's id and result, for the status.
   std::int64_t request_id_ = -1;
   RequestResult request_result_ = RequestResult::kNone;
-  bool stopped_ = false;        // a stop request holds the arm until a start
-  bool restart_skill_ = false;  // the next skill step starts the active skill from its beginning
-  bool switching_ = false;      // the switch rate limit applies
-  bool have_previous_tau_ = false;
+  bool stopped_ = false;                       // a stop request holds the arm until a start
+  bool restart_skill_ = false;                 // the next skill step starts the active skill from its beginning
+  bool switching_ = false;                     // the switch rate limit applies
+  bool have_previous_tau_ = false;             // this loop's last command is what the arm applies
+  std::int64_t transition_limited_steps_ = 0;  // of the current switch
+  double transition_largest_nm_ = 0.0;
   Eigen::VectorXd previous_tau_;  // nq, the last command's torque
   Eigen::VectorXd stop_pose_;     // nq, where the arm stopped
   TorqueStepStatistics torque_steps_;

@@ -12,9 +12,12 @@
 //     kMaxSkillPathBytes, a load without a path, a select without a name:
 //     REQUEST_INVALID;
 //   - ACTION_LOAD: REQUEST_PENDING at once, then the file read (a skill
-//     file) or the skill trained (a configuration, .toml) here; a file that
-//     fails is REQUEST_LOAD_FAILED, a skill for another arm (or another
-//     control period) REQUEST_WRONG_ARM, and the loop adds the rest;
+//     file) or the skill trained (a configuration, .toml) on a loader
+//     thread of the service's, so that a stop or a start is not kept
+//     waiting behind a long training; a load while one is under way is
+//     REQUEST_BUSY; a file that fails is REQUEST_LOAD_FAILED, a skill for
+//     another arm (or another control period) REQUEST_WRONG_ARM, and the
+//     loop adds the rest;
 //   - the other actions go to the loop as they are (it knows the loaded
 //     skills: REQUEST_UNKNOWN_SKILL).
 // Whatever is refused, the running skill goes on.
@@ -24,6 +27,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -64,6 +68,10 @@ struct SkillServiceOptions {
   // How long the service waits for the loop to take a request before it
   // gives up on it (a loop that no longer steps), s.
   double handover_timeout_s = 2.0;
+  // Requests with an id at or below this are replays (the daemon: its
+  // start time in us, so that a request recorded before it started is
+  // refused; the senders' ids are their clock in us).
+  std::int64_t newest_request_id = -1;
 };
 
 struct SkillServiceCounters {
@@ -78,25 +86,42 @@ struct SkillServiceCounters {
 class SkillService {
  public:
   SkillService(SkillMailbox& mailbox, SkillLoader loader, SkillServiceOptions options);
+  ~SkillService();  // stop()
+  SkillService(const SkillService&) = delete;
+  SkillService& operator=(const SkillService&) = delete;
 
-  // One raw message of the channel. Blocks while a load runs and until the
-  // loop has taken what it posts (at most handover_timeout_s per post).
+  // One raw message of the channel. Blocks until the loop has taken what it
+  // posts (at most handover_timeout_s per post); a load goes on on the
+  // loader thread after its REQUEST_PENDING.
   void handle(const void* data, int size);
 
-  const SkillServiceCounters& counters() const noexcept { return counters_; }
+  // Waits for a load under way to end (tests, shutdown).
+  void finish_loads();
+  // No more waiting for the loop; waits for a load under way (training
+  // cannot be interrupted), then returns.
+  void stop();
+
+  SkillServiceCounters counters() const;
   std::int64_t newest_request_id() const noexcept { return newest_request_id_; }
 
  private:
-  // Posts to the loop and waits for its outcome; returns it (kNone on a timeout).
+  // Posts to the loop and waits for its outcome; returns it (kNone on a
+  // timeout or a stop). One post at a time, from either thread.
   RequestResult hand_over(PreparedRequest&& request);
   void refuse(std::int64_t request_id, RequestResult result, const std::string& why);
   void load(std::int64_t request_id, const skill_command_t& command, const SkillName& name);
+  void count(std::int64_t SkillServiceCounters::*counter);
 
   SkillMailbox& mailbox_;
   SkillLoader loader_;
   SkillServiceOptions options_;
+  mutable std::mutex counters_mutex_;
   SkillServiceCounters counters_;
+  std::mutex hand_over_mutex_;
   std::int64_t newest_request_id_ = -1;
+  std::atomic<bool> loading_{false};
+  std::atomic<bool> stopping_{false};
+  std::thread loader_thread_;
 };
 
 // The service on a thread of its own: its own LCM instance on the bus,
@@ -109,6 +134,7 @@ class SkillServiceThread {
   SkillServiceThread(const SkillServiceThread&) = delete;
   SkillServiceThread& operator=(const SkillServiceThread&) = delete;
 
+  // Ends the LCM thread, then the service (stop()).
   void stop();
 
  private:
