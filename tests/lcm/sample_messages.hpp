@@ -25,7 +25,11 @@ inline gpmpc::arm_state_t sample_arm_state() {
   m.num_joints = 4;
   for (int j = 0; j < 8; ++j) {
     const bool live = j < m.num_joints;
-    m.q[j] = live ? 0.1 * (j + 1) - 0.25 : 0.0;
+    // The product first, on its own: a compiler that fuses a * b - c into
+    // one rounding (clang's default contraction with FMA) would give other
+    // bits than the checks' own arithmetic.
+    const double position = live ? 0.1 * (j + 1) : 0.0;
+    m.q[j] = live ? position - 0.25 : 0.0;
     m.qd[j] = live ? -0.5 * (j + 1) : 0.0;
     m.tau_measured[j] = live ? 3.0 + j : 0.0;
   }
@@ -77,7 +81,8 @@ inline gpmpc::controller_status_t sample_controller_status() {
   for (int i = 0; i < 8; ++i) {
     const bool live = i < m.num_tracked;
     m.tracking_error[i] = live ? 0.001 * (i + 1) : 0.0;
-    m.gp_mean[i] = live ? 0.4 - 0.1 * i : 0.0;
+    const double offset = live ? 0.1 * i : 0.0;  // on its own, as q above
+    m.gp_mean[i] = live ? 0.4 - offset : 0.0;
     m.gp_std[i] = live ? 0.02 * (i + 1) : 0.0;
   }
   m.skill_time_s = 2.75;
