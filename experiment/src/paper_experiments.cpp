@@ -242,26 +242,35 @@ json planar_task_reachability(const core::World& w, const core::SkillSpec& s,
 namespace {
 
 // A planar base's experiment (IV.A.1 or IV.A.2).
-Experiment planar_experiment(const setup::SystemConfig& config) {
-  const Family family = family_of(config.skill_base);
-  const core::SkillSpec base = setup::builtin_config(config.skill_base).skill;
+// What every experiment of a configuration shares: the world, skill and
+// hold as configured, the metrics' spec from the skill (its space, wrapped
+// outputs, limits and torque saturation), and the description's base,
+// source and warnings.
+Experiment configured_experiment(const setup::SystemConfig& config) {
   Experiment e;
   e.world = config.world;
   e.spec = config.skill;
   e.hold_damping_nms = config.run.hold_damping_nms;
   e.name = e.spec.name;
   const core::SkillSpec& s = e.spec;
-
   MetricsSpec& m = e.metrics;
-  m.task_space = family == Family::kTask;
+  m.task_space = s.space == core::TrackingSpace::kTask;
   for (const auto& o : s.outputs) m.wrap_angle.push_back(o.wrap_angle);
   m.horizon = s.horizon;
   m.period_s = s.period_s;
   m.torque_limit_nm = torque_saturation(s);
   m.limits = limits_of(s);
-
   e.description = {{"base", config.skill_base}, {"config", config.source}};
   if (!config.warnings.empty()) e.description["config_warnings"] = config.warnings;
+  return e;
+}
+
+Experiment planar_experiment(const setup::SystemConfig& config) {
+  const Family family = family_of(config.skill_base);
+  const core::SkillSpec base = setup::builtin_config(config.skill_base).skill;
+  Experiment e = configured_experiment(config);
+  const core::SkillSpec& s = e.spec;
+  MetricsSpec& m = e.metrics;
   if (family == Family::kJoint) {
     e.reference = sampled(core::planar_joint_reference, base.duration_s);
     m.regions = {{"static", 0.0, 2.0, false},
@@ -313,26 +322,13 @@ Experiment planar_experiment(const setup::SystemConfig& config) {
   return e;
 }
 
-// What every experiment of a skill of one's own shares: the world, skill
-// and hold as configured, the metrics' spec from the skill (its space,
-// wrapped outputs, limits and torque saturation; no regions: the whole run
-// is measured), and the description's base, source and warnings.
+// What every experiment of a skill of one's own shares: the configured
+// experiment (no regions: the whole run is measured), its limits, angle
+// error and start described.
 Experiment own_skill_experiment(const setup::SystemConfig& config) {
-  Experiment e;
-  e.world = config.world;
-  e.spec = config.skill;
-  e.hold_damping_nms = config.run.hold_damping_nms;
-  e.name = e.spec.name;
+  Experiment e = configured_experiment(config);
   const core::SkillSpec& s = e.spec;
-  MetricsSpec& m = e.metrics;
-  m.task_space = s.space == core::TrackingSpace::kTask;
-  for (const auto& o : s.outputs) m.wrap_angle.push_back(o.wrap_angle);
-  m.horizon = s.horizon;
-  m.period_s = s.period_s;
-  m.torque_limit_nm = torque_saturation(s);
-  m.limits = limits_of(s);
-  e.description = {{"base", config.skill_base}, {"config", config.source}};
-  if (!config.warnings.empty()) e.description["config_warnings"] = config.warnings;
+  const MetricsSpec& m = e.metrics;
   e.description["limits"] = limits_json(m.limits);
   e.description["angle_error"] = angle_error_note(s);
   e.description["start"] = config.warnings.empty()
