@@ -47,6 +47,7 @@
 #include "bus_key.hpp"
 #include "gpmpc/daemon/skill_requests.hpp"
 #include "gpmpc/daemon/skill_service.hpp"
+#include "gpmpc/lcm/checked_decode.hpp"
 #include "gpmpc/lcm/message_auth.hpp"
 #include "payload_frames.hpp"
 
@@ -223,10 +224,7 @@ Loop& loop() {
 // The request's id, or none if it does not decode.
 std::optional<std::int64_t> decoded_id(const std::uint8_t* payload, int size) {
   gpmpc::skill_command_t command;
-  try {
-    if (command.decode(payload, 0, size) == size) return command.request_id;
-  } catch (const std::exception&) {  // lcm-gen's decode on a string length <= 0
-  }
+  if (gpmpc::protocol::checked_decode(command, payload, size) == size) return command.request_id;
   return std::nullopt;
 }
 

@@ -342,10 +342,12 @@ void skill_request_seeds(const fs::path& dir) {
       Bytes trailing = whole;
       trailing.push_back(0);
       add_raw(f, trailing);
-      // lcm-gen's decode throws on a string length of 0 or less.
+      // lcm-gen's decode throws on a string length of 0 or less (checked_decode refuses them first).
       add_raw(f, with_skill_length(skill_request(id++, skill_command_t::ACTION_STOP, "", ""), 0));
       add_raw(f, with_skill_length(skill_request(id++, skill_command_t::ACTION_STOP, "", ""), -1));
-      add(f, gpmpc::test::sample_arm_state());  // another type's fingerprint
+      add_raw(f, with_skill_length(skill_request(id++, skill_command_t::ACTION_STOP, "", ""),
+                                   std::numeric_limits<std::int32_t>::min()));  // overflows lcm-gen's length - 1
+      add(f, gpmpc::test::sample_arm_state());                                  // another type's fingerprint
       for (int k = 0; k < gpmpc::daemon::kMaxLoadedSkills + 1; ++k)
         add(f, skill_request(id++, skill_command_t::ACTION_LOAD, "skill-" + std::to_string(k), "/skills/s.gpskill"));
       write_file(dir / ("refusals" + suffix), f.data(), f.size());

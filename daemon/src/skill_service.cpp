@@ -5,6 +5,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "gpmpc/lcm/checked_decode.hpp"
+
 namespace gpmpc::daemon {
 namespace {
 
@@ -188,16 +190,7 @@ void SkillService::handle(const void* data, int size) {
     return;
   }
   skill_command_t command;
-  // lcm-gen's decode throws (std::length_error) on a string length of 0
-  // or less, where it means to return -1.
-  const auto decodes = [&] {
-    try {
-      return command.decode(data, 0, size) == size;
-    } catch (const std::exception&) {
-      return false;
-    }
-  };
-  if (!decodes()) {
+  if (protocol::checked_decode(command, data, size) != size) {
     refuse(-1, RequestResult::kInvalid, "the message does not decode as skill_command_t");
     return;
   }

@@ -309,23 +309,30 @@ TEST_CASE("skill requests: bad requests are refused and counted while the skill 
     CHECK((f.loop->mode() == DaemonMode::kRunningSkill || f.loop->mode() == DaemonMode::kHoldingFinalPose));
     CHECK(f.loop->mode() == reference.loop->mode());
   }
-  // A string length of 0 (lcm-gen's decoder throws on it): refused, no crash.
-  Encoded malformed = encode_request(40, skill_command_t::ACTION_START, "planar-joint");
-  std::memset(malformed.bytes.data() + 36, 0, 4);  // hash, utime, seq, request_id, action: the name's length
-  std::atomic<bool> handled{false};
-  std::thread service_thread([&] {
-    f.service->handle(malformed.bytes.data(), malformed.size);
-    f.service->finish_loads();
-    handled.store(true);
-  });
-  for (int k = 0; k < 200000 && !handled.load(); ++k) {
+  // Malformed string lengths (lcm-gen's decoder throws on 0 and below, and
+  // overflows on the most negative): refused, no crash.
+  std::int64_t malformed_id = 40;
+  for (const std::uint32_t length : {0x00000000U, 0xffffffffU, 0x80000000U, 0x7fffffffU}) {
+    INFO("name length 0x" << std::hex << length);
+    Encoded malformed = encode_request(malformed_id++, skill_command_t::ACTION_START, "planar-joint");
+    // hash, utime, seq, request_id, action: then the name's length, big-endian
+    for (int i = 0; i < 4; ++i)
+      malformed.bytes[static_cast<std::size_t>(36 + i)] = static_cast<std::uint8_t>(length >> (8 * (3 - i)));
+    std::atomic<bool> handled{false};
+    std::thread service_thread([&] {
+      f.service->handle(malformed.bytes.data(), malformed.size);
+      f.service->finish_loads();
+      handled.store(true);
+    });
+    for (int k = 0; k < 200000 && !handled.load(); ++k) {
+      both(1);
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    service_thread.join();
     both(1);
-    std::this_thread::sleep_for(std::chrono::microseconds(200));
+    CHECK(f.sink.status().request_result == controller_status_t::REQUEST_INVALID);
+    CHECK(f.sink.status().requests_refused == ++refused);
   }
-  service_thread.join();
-  both(1);
-  CHECK(f.sink.status().request_result == controller_status_t::REQUEST_INVALID);
-  CHECK(f.sink.status().requests_refused == ++refused);
   CHECK(f.loop->counters().skill_switches == 0);
   CHECK(f.service->counters().refused == refused - 2);  // the loop refused the unknown names
   both(20);

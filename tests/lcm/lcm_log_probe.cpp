@@ -30,6 +30,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "gpmpc/lcm/checked_decode.hpp"
 #include "sample_messages.hpp"
 
 namespace {
@@ -82,7 +83,7 @@ int mark(const char* url, const char* name) {
 template <class Message>
 bool matches_a_sent_message(const lcm::LogEvent& event, const Message& sample, int rounds) {
   Message decoded{};
-  const int len = decoded.decode(event.data, 0, event.datalen);
+  const int len = gpmpc::protocol::checked_decode(decoded, event.data, event.datalen);
   if (len != event.datalen) {
     std::fprintf(stderr, "event %lld on %s: decode returned %d of %d bytes\n", static_cast<long long>(event.eventnum),
                  event.channel.c_str(), len, event.datalen);

@@ -14,6 +14,7 @@
 #include <catch2/catch.hpp>
 #include <lcm/lcm-cpp.hpp>
 
+#include "gpmpc/lcm/checked_decode.hpp"
 #include "gpmpc/lcm/protocol.hpp"
 #include "sample_messages.hpp"
 #include "support/allocation_counter.hpp"
@@ -268,11 +269,83 @@ TEST_CASE("Decoding rejects another type's payload and a truncated one", "[lcm]"
   long_name[8 + 3 * 8 + 4] = 0x7f;
   CHECK(skill.decode(long_name.data(), 0, static_cast<int>(long_name.size())) < 0);
   // lcm-gen 1.3 passes a length of 0 (or below) on to std::string::assign
-  // as a huge size: decode throws instead of returning -1. Receivers of
-  // these types must catch it (lcmtypes/README.md, skill_command_t).
+  // as a huge size: decode throws instead of returning -1. Receivers
+  // decode these types with checked_decode (below, lcmtypes/README.md).
   std::vector<std::uint8_t> empty_name = skill_bytes;
   for (int i = 0; i < 4; ++i) empty_name[8 + 3 * 8 + 4 + i] = 0;
   CHECK_THROWS_AS(skill.decode(empty_name.data(), 0, static_cast<int>(empty_name.size())), std::length_error);
+}
+
+namespace {
+
+void write_big_endian(std::vector<std::uint8_t>& bytes, int at, std::uint32_t value) {
+  for (int i = 0; i < 4; ++i)
+    bytes[static_cast<std::size_t>(at + i)] = static_cast<std::uint8_t>(value >> (8 * (3 - i)));
+}
+
+std::uint32_t read_big_endian(const std::vector<std::uint8_t>& bytes, int at) {
+  std::uint32_t value = 0;
+  for (int i = 0; i < 4; ++i) value = (value << 8) | bytes[static_cast<std::size_t>(at + i)];
+  return value;
+}
+
+}  // namespace
+
+TEST_CASE("checked_decode: the string offsets are where lcm-gen writes the strings", "[lcm]") {
+  using gpmpc::protocol::kControllerStatusFirstStringOffset;
+  using gpmpc::protocol::kSkillCommandFirstStringOffset;
+  skill_command_t skill = gpmpc::test::sample_skill_command();
+  skill.skill = "abc";
+  skill.path = "/a/skill/file.gpskill";
+  const auto skill_bytes = encode_to_bytes(skill);
+  // Each length counts the terminating zero.
+  CHECK(read_big_endian(skill_bytes, kSkillCommandFirstStringOffset) == 4);
+  CHECK(read_big_endian(skill_bytes, kSkillCommandFirstStringOffset + 4 + 4) == skill.path.size() + 1);
+  controller_status_t status = gpmpc::test::sample_controller_status();
+  status.active_skill = "lasa-wam4";
+  const auto status_bytes = encode_to_bytes(status);
+  CHECK(read_big_endian(status_bytes, kControllerStatusFirstStringOffset) == status.active_skill.size() + 1);
+  CHECK(std::string(reinterpret_cast<const char*>(status_bytes.data()) + kControllerStatusFirstStringOffset + 4) ==
+        status.active_skill);
+}
+
+TEST_CASE("checked_decode: a malformed string length is refused without an exception", "[lcm]") {
+  using gpmpc::protocol::checked_decode;
+  using gpmpc::protocol::kControllerStatusFirstStringOffset;
+  using gpmpc::protocol::kSkillCommandFirstStringOffset;
+  const auto skill_bytes = encode_to_bytes(gpmpc::test::sample_skill_command());
+  const auto status_bytes = encode_to_bytes(gpmpc::test::sample_controller_status());
+  skill_command_t skill{};
+  controller_status_t status{};
+  REQUIRE(checked_decode(skill, skill_bytes.data(), static_cast<int>(skill_bytes.size())) ==
+          static_cast<int>(skill_bytes.size()));
+  REQUIRE(checked_decode(status, status_bytes.data(), static_cast<int>(status_bytes.size())) ==
+          static_cast<int>(status_bytes.size()));
+  // Another type's bytes, and short payloads.
+  CHECK(checked_decode(skill, status_bytes.data(), static_cast<int>(status_bytes.size())) < 0);
+  CHECK(checked_decode(skill, skill_bytes.data(), kSkillCommandFirstStringOffset + 2) < 0);
+  CHECK(checked_decode(skill, skill_bytes.data(), 4) < 0);
+  CHECK(checked_decode(skill, nullptr, 64) < 0);
+  const int skill_path_length_at = kSkillCommandFirstStringOffset + 4 +
+                                   static_cast<int>(read_big_endian(skill_bytes, kSkillCommandFirstStringOffset));
+  // 0 and below throw in lcm-gen's decode; 0x80000000 overflows its int.
+  for (const std::uint32_t length : {0x00000000U, 0xffffffffU, 0x80000000U, 0x80000001U, 0x7fffffffU, 0x00010000U}) {
+    INFO("length 0x" << std::hex << length);
+    for (const int at : {kSkillCommandFirstStringOffset, skill_path_length_at}) {
+      std::vector<std::uint8_t> bad = skill_bytes;
+      write_big_endian(bad, at, length);
+      CHECK(checked_decode(skill, bad.data(), static_cast<int>(bad.size())) < 0);
+      CHECK_FALSE(gpmpc::protocol::strings_well_formed(skill, bad.data(), static_cast<int>(bad.size())));
+    }
+    std::vector<std::uint8_t> bad = status_bytes;
+    write_big_endian(bad, kControllerStatusFirstStringOffset, length);
+    CHECK(checked_decode(status, bad.data(), static_cast<int>(bad.size())) < 0);
+  }
+  // A length that fits but leaves the rest short: the generated decode
+  // itself returns -1 on it.
+  std::vector<std::uint8_t> shifted = skill_bytes;
+  write_big_endian(shifted, skill_path_length_at, read_big_endian(skill_bytes, skill_path_length_at) + 8);
+  CHECK(checked_decode(skill, shifted.data(), static_cast<int>(shifted.size())) < 0);
 }
 
 TEST_CASE("DecodeAndEncodeAllocateNothing: fixed arrays need no heap", "[lcm][alloc]") {

@@ -1,12 +1,13 @@
 #include "message_fields.hpp"
 
 #include <algorithm>
-#include <exception>
 
 #include <gpmpc/arm_command_t.hpp>
 #include <gpmpc/arm_state_t.hpp>
 #include <gpmpc/controller_status_t.hpp>
 #include <gpmpc/skill_command_t.hpp>
+
+#include "gpmpc/lcm/checked_decode.hpp"
 
 namespace gpmpc::tools {
 namespace {
@@ -140,17 +141,13 @@ bool decode_as(const std::uint8_t* bytes, int size, std::uint64_t fingerprint, D
   if (fingerprint != static_cast<std::uint64_t>(Message::getHash())) return false;
   out.type = Message::getTypeName();
   Message m{};
-  int decoded = -1;
-  try {
-    // lcm-gen 1.3's string decoding passes a length field of 0 or below on
-    // to std::string::assign as a huge size, which throws std::length_error.
-    decoded = m.decode(bytes, 0, size);
-  } catch (const std::exception& e) {
+  if (!protocol::strings_well_formed(m, bytes, size)) {
     out.outcome = DecodedMessage::Outcome::kDecodeFailed;
     out.error = std::to_string(size) + " bytes do not decode as " + out.type +
-                " (a string length is malformed: " + e.what() + ")";
+                " (a string length is below 1 or runs past the payload)";
     return true;
   }
+  const int decoded = protocol::checked_decode(m, bytes, size);
   if (decoded < 0) {
     out.outcome = DecodedMessage::Outcome::kDecodeFailed;
     out.error = std::to_string(size) + " bytes do not decode as " + out.type + " (truncated or malformed)";

@@ -16,6 +16,7 @@
 #include <gpmpc/controller_status_t.hpp>
 #include <gpmpc/skill_command_t.hpp>
 
+#include "gpmpc/lcm/checked_decode.hpp"
 #include "gpmpc/lcm/message_auth.hpp"
 #include "gpmpc/lcm/protocol.hpp"
 #include "gpmpc/setup/config.hpp"
@@ -79,11 +80,7 @@ class StatusWatch {
     const int size = static_cast<int>(buffer->data_size);
     if (!authenticator_.verify(buffer->data, size)) return;
     controller_status_t status;
-    try {
-      if (status.decode(buffer->data, 0, size) != size) return;
-    } catch (const std::exception&) {  // lcm-gen's decode throws on a string length <= 0
-      return;
-    }
+    if (protocol::checked_decode(status, buffer->data, size) != size) return;
     if (!daemon_newest_) daemon_newest_ = status.request_id;
     if (status.request_id != request_id_) return;
     latest_ = status;
