@@ -19,33 +19,7 @@ namespace {
 
 namespace core = gpmpc::core;
 using Catch::Matchers::Contains;
-
-// Five joints, nothing lined up: each origin turned about a skew axis, each
-// joint axis skew, COMs off the axes, full inertia tensors.
-core::JointChain skew_chain() {
-  core::JointChain chain;
-  chain.name = "skew";
-  chain.source = "test:skew";
-  for (int i = 0; i < 5; ++i) {
-    core::ChainJoint j;
-    j.name = "j" + std::to_string(i + 1);
-    j.link_name = "l" + std::to_string(i + 1);
-    j.origin_rotation = Eigen::AngleAxisd(0.3 + 0.2 * i, core::Vector3(1.0, 2.0, -0.5 + i).normalized()).matrix();
-    j.origin_position_m = core::Vector3(0.05 * i, 0.2 + 0.01 * i, -0.03);
-    j.axis = core::Vector3(0.2 * i - 0.3, 1.0, 0.5).normalized();
-    j.link.mass_kg = 3.0 - 0.4 * i;
-    j.link.com_m = core::Vector3(0.01, 0.1 + 0.02 * i, -0.02);
-    j.link.inertia_com_kgm2 << 0.05, 0.004, -0.002,  //
-        0.004, 0.04, 0.003,                          //
-        -0.002, 0.003, 0.03;
-    j.rotor_inertia_kgm2 = 0.01 * i;
-    chain.joints.push_back(j);
-  }
-  chain.tool_point_m = core::Vector3(0.0, 0.15, 0.02);
-  chain.base_rotation = Eigen::AngleAxisd(0.4, core::Vector3::UnitY()).matrix();
-  chain.base_position_m = core::Vector3(0.1, -0.2, 0.3);
-  return chain;
-}
+using gpmpc::test::skew_chain;
 
 }  // namespace
 

@@ -31,6 +31,7 @@
 #include <Eigen/Geometry>
 
 #include "gpmpc/core/model/arm_types.hpp"
+#include "gpmpc/core/model/inertial_parameters.hpp"
 #include "gpmpc/core/model/joint_chain.hpp"
 #include "gpmpc/core/model/serial_arm_parameters.hpp"
 
@@ -88,6 +89,23 @@ class SerialArm {
   // 1e-3 rad, truncation error ~1e-13 relative): 4·Nq mass matrices per call.
   // Meant for analysis and tests; the controller needs only V.
   JointMat coriolis_matrix(const JointVec& q, const JointVec& qd) const noexcept;
+
+  // --- Dynamic parameters (model/inertial_parameters.hpp) -----------------------
+  // θ of this arm: its links and rotors; the friction entries are 0 (the
+  // model has none).
+  InertialParameters<Nq> inertial_parameters() const noexcept;
+  // Replaces the links' inertials and the rotor inertias by θ's (its
+  // friction entries are the caller's: the model has none). Refused, the
+  // arm unchanged, unless every entry is finite, every mass > 0 and every
+  // rotor inertia ≥ 0; θ need not be otherwise physical (project first).
+  // Allocates nothing.
+  bool set_inertial_parameters(const InertialParameters<Nq>& theta) noexcept;
+  // Y(q, q̇, q̈) with Y θ = inverse_dynamics(q, q̇, q̈) + b q̇ + c sign(q̇) for
+  // any θ (this arm's kinematics and gravity, θ's masses, inertias, rotors
+  // and friction). Column block i is joint i's parameters; Y is upper block
+  // triangular (link j moves joints 1..j only).
+  void inertial_regressor(const JointVec& q, const JointVec& qd, const JointVec& qdd,
+                          InertialRegressor<Nq>& out) const noexcept;
 
   // --- Energy -----------------------------------------------------------------
   Scalar kinetic_energy(const JointVec& q, const JointVec& qd) const noexcept;

@@ -273,6 +273,103 @@ typename SerialArm<Nq>::JointMat SerialArm<Nq>::coriolis_matrix(const JointVec& 
 }
 
 template <int Nq>
+InertialParameters<Nq> SerialArm<Nq>::inertial_parameters() const noexcept {
+  InertialParameters<Nq> theta;
+  for (int i = 0; i < Nq; ++i) {
+    JointDynamicParameters joint;
+    joint.link = links_[static_cast<std::size_t>(i)];
+    joint.rotor_inertia_kgm2 = rotor_inertia_kgm2_(i);
+    write_joint_parameters(joint, theta.template segment<kParametersPerJoint>(kParametersPerJoint * i));
+  }
+  return theta;
+}
+
+template <int Nq>
+bool SerialArm<Nq>::set_inertial_parameters(const InertialParameters<Nq>& theta) noexcept {
+  if (!theta.allFinite()) return false;
+  for (int i = 0; i < Nq; ++i) {
+    const Scalar* block = theta.data() + kParametersPerJoint * i;
+    if (!(block[kParameterMass] > 0.0) || !(block[kParameterRotorInertia] >= 0.0)) return false;
+  }
+  for (int i = 0; i < Nq; ++i) {
+    const JointDynamicParameters joint =
+        read_joint_parameters(theta.template segment<kParametersPerJoint>(kParametersPerJoint * i));
+    links_[static_cast<std::size_t>(i)] = joint.link;
+    rotor_inertia_kgm2_(i) = joint.rotor_inertia_kgm2;
+  }
+  return true;
+}
+
+namespace detail {
+
+inline Matrix3 cross_matrix(const Vector3& v) noexcept {
+  Matrix3 m;
+  m << 0.0, -v.z(), v.y(),  //
+      v.z(), 0.0, -v.x(),   //
+      -v.y(), v.x(), 0.0;
+  return m;
+}
+
+// L(w) with I w = L(w) (Ixx, Ixy, Ixz, Iyy, Iyz, Izz) for a symmetric I.
+inline Eigen::Matrix<Scalar, 3, 6> inertia_product_matrix(const Vector3& w) noexcept {
+  Eigen::Matrix<Scalar, 3, 6> m;
+  m << w.x(), w.y(), w.z(), 0.0, 0.0, 0.0,  //
+      0.0, w.x(), 0.0, w.y(), w.z(), 0.0,   //
+      0.0, 0.0, w.x(), 0.0, w.y(), w.z();
+  return m;
+}
+
+}  // namespace detail
+
+// The forward pass is RNEA's (link i's ω, ω̇ and origin acceleration, the
+// base accelerated by −gravity). Link j's wrench about its origin is
+// linear in its first ten parameters (m, m c, I_o):
+//   f = m v̇ + ([ω̇]× + [ω]×²) m c
+//   n = I_o ω̇ + ω × I_o ω + m c × v̇
+// and reaches joint i ≤ j through the backward pass's fixed transforms
+// (f' = R f, n' = R n + p × f'), where its axis picks τ_i = a_i · n.
+template <int Nq>
+void SerialArm<Nq>::inertial_regressor(const JointVec& q, const JointVec& qd, const JointVec& qdd,
+                                       InertialRegressor<Nq>& out) const noexcept {
+  Rotations rotations;
+  joint_rotations(q, rotations);
+  out.setZero();
+  Vector3 omega = Vector3::Zero();
+  Vector3 omega_dot = Vector3::Zero();
+  Vector3 accel = -gravity_base_mps2_;
+  for (std::size_t j = 0; j < static_cast<std::size_t>(Nq); ++j) {
+    const Matrix3& r = rotations[j];
+    const auto k = static_cast<Eigen::Index>(j);
+    const Vector3& p = origin_m_[j];
+    const Vector3& a = axis_[j];
+    accel = r.transpose() * (accel + omega_dot.cross(p) + omega.cross(omega.cross(p)));
+    const Vector3 omega_parent = r.transpose() * omega;
+    omega = omega_parent + qd(k) * a;
+    omega_dot = r.transpose() * omega_dot + qdd(k) * a + omega_parent.cross(qd(k) * a);
+
+    const Matrix3 omega_cross = detail::cross_matrix(omega);
+    Eigen::Matrix<Scalar, 3, 10> force = Eigen::Matrix<Scalar, 3, 10>::Zero();
+    Eigen::Matrix<Scalar, 3, 10> moment = Eigen::Matrix<Scalar, 3, 10>::Zero();
+    force.col(kParameterMass) = accel;
+    force.template block<3, 3>(0, kParameterFirstMoment) = detail::cross_matrix(omega_dot) + omega_cross * omega_cross;
+    moment.template block<3, 3>(0, kParameterFirstMoment) = -detail::cross_matrix(accel);
+    moment.template block<3, 6>(0, kParameterOriginInertia) =
+        detail::inertia_product_matrix(omega_dot) + omega_cross * detail::inertia_product_matrix(omega);
+
+    const Eigen::Index column = kParametersPerJoint * k;
+    for (std::size_t i = j;; --i) {
+      out.template block<1, 10>(static_cast<Eigen::Index>(i), column).noalias() = axis_[i].transpose() * moment;
+      if (i == 0) break;
+      force = rotations[i] * force;
+      moment = rotations[i] * moment + detail::cross_matrix(origin_m_[i]) * force;
+    }
+    out(k, column + kParameterRotorInertia) = qdd(k);
+    out(k, column + kParameterViscousFriction) = qd(k);
+    out(k, column + kParameterCoulombFriction) = qd(k) > 0.0 ? 1.0 : (qd(k) < 0.0 ? -1.0 : 0.0);
+  }
+}
+
+template <int Nq>
 Scalar SerialArm<Nq>::kinetic_energy(const JointVec& q, const JointVec& qd) const noexcept {
   return 0.5 * qd.dot(mass_matrix(q) * qd);
 }
