@@ -6,7 +6,9 @@
 #include <vector>
 
 #include "gpmpc/core/model/model_error.hpp"
+#include "gpmpc/core/model/joint_chain.hpp"
 #include "gpmpc/core/model/planar_two_link_arm.hpp"
+#include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/core/mpc/gp_mpc.hpp"
 #include "gpmpc/sim/arm_integrator.hpp"
 #include "support/allocation_counter.hpp"
@@ -589,6 +591,82 @@ TEST_CASE("the disturbance observer removes the steady offset of a model error",
                                     << " rad");
   CHECK(without > exact + 1e-3);
   CHECK(std::abs(with - exact) < 0.1 * (without - exact));
+}
+
+TEST_CASE("the adaptive model learns a 20 percent model error and tracks as the exact model does", "[mpc][adaptive]") {
+  using ChainArm = core::SerialArm<2>;
+  using ChainMpc = core::GpMpc<ChainArm, kN, 2>;
+  const core::JointChain truth = core::planar_two_link_chain(core::PlanarTwoLinkParameters{});
+  const ChainArm wrong(core::controller_model_chain(truth, {0.2, core::ModelErrorPattern::kAlternating}));
+  Skill skill(joint_reference, 8.0, 0.02, 2.0, 0.3);
+  struct Outcome {
+    double rms_error = 0.0;  // over the last 4 s
+    std::int64_t allocations = 0;
+    int adapted = 0;
+    double mass_matrix_error = 0.0;  // |M_model − M_true| / |M_true| at the end
+    core::ParameterEstimatorCounters counters;
+  };
+  const auto run = [&](const ChainArm& model, bool adaptive) {
+    core::MpcSettings<2, 2> s = joint_settings();
+    s.adaptive_model = adaptive;
+    auto mpc = std::make_unique<ChainMpc>(model, skill.pointers, s);
+    gpmpc::sim::ArmIntegrator<ChainArm> arm(ChainArm(truth), {});
+    arm.reset(Vec2(joint_reference(0, 0.0), joint_reference(1, 0.0)), Vec2::Zero());
+    Outcome outcome;
+    double sum = 0.0;
+    int counted = 0;
+    for (int k = 0; k < 800; ++k) {
+      gpmpc::test::NoAllocationGuard guard;
+      const auto& r = mpc->step(k * kDt, arm.q(), arm.qd());
+      outcome.allocations += guard.stop();
+      outcome.adapted += r.model_adapted ? 1 : 0;
+      arm.step(r.torque_nm);
+      const double t = (k + 1) * kDt;
+      if (t > 4.0) {
+        sum += (arm.q() - Vec2(joint_reference(0, t), joint_reference(1, t))).squaredNorm();
+        ++counted;
+      }
+    }
+    outcome.rms_error = std::sqrt(sum / (2 * counted));
+    const Vec2 q = arm.q();
+    const ChainArm real(truth);
+    outcome.mass_matrix_error = (mpc->model().mass_matrix(q) - real.mass_matrix(q)).norm() / real.mass_matrix(q).norm();
+    if (mpc->parameter_estimator() != nullptr) outcome.counters = mpc->parameter_estimator()->counters();
+    return outcome;
+  };
+  const Outcome exact = run(ChainArm(truth), false);
+  const Outcome nominal = run(wrong, false);
+  const Outcome adaptive = run(wrong, true);
+  INFO("RMS error over the last 4 s: exact " << exact.rms_error << " rad, 20 % error " << nominal.rms_error
+                                             << " rad, adaptive " << adaptive.rms_error << " rad; M error "
+                                             << nominal.mass_matrix_error << " -> " << adaptive.mass_matrix_error);
+  CHECK(nominal.rms_error > 1.2 * exact.rms_error);
+  CHECK(std::abs(adaptive.rms_error - exact.rms_error) < 0.25 * (nominal.rms_error - exact.rms_error));
+  CHECK(adaptive.mass_matrix_error < 0.25 * nominal.mass_matrix_error);
+  CHECK(adaptive.allocations == 0);
+  CHECK(adaptive.adapted > 400);
+  CHECK(adaptive.counters.updates > 700);
+  CHECK(adaptive.counters.fallbacks == 0);
+  CHECK(nominal.adapted == 0);
+}
+
+TEST_CASE("the adaptive model is refused for the planar closed form, and warm-up forgets its estimate",
+          "[mpc][adaptive]") {
+  Skill skill(joint_reference, 2.0, 0.02, 2.0, 0.3);
+  core::MpcSettings<2, 2> s = joint_settings();
+  s.adaptive_model = true;
+  CHECK_THROWS_WITH(PlanarMpc(controller_model(), skill.pointers, s),
+                    Catch::Matchers::Contains("adaptive model needs the arm as a joint chain"));
+  s.adaptive.forgetting = 2.0;
+  using ChainMpc = core::GpMpc<core::SerialArm<2>, kN, 2>;
+  const core::SerialArm<2> arm(core::planar_two_link_chain(core::PlanarTwoLinkParameters{}));
+  CHECK_THROWS_WITH(ChainMpc(arm, skill.pointers, s), Catch::Matchers::Contains("forgetting"));
+  s.adaptive = {};
+  auto mpc = std::make_unique<ChainMpc>(arm, skill.pointers, s);
+  const Vec2 q(joint_reference(0, 0.0), joint_reference(1, 0.0));
+  mpc->warm_up(q, Vec2::Zero());
+  CHECK(mpc->parameter_estimator()->estimate() == mpc->parameter_estimator()->nominal());
+  CHECK(mpc->model().mass_matrix(q) == arm.mass_matrix(q));  // restored exactly, not through the parameters
 }
 
 TEST_CASE("bad controller settings are rejected with a message", "[mpc]") {

@@ -37,6 +37,15 @@
 // adds it to the prediction. It removes the steady offset a model error
 // leaves (on the WAM, gravity-model mismatch). Off by default.
 //
+// Adaptive model (beyond the paper). With adaptive_model on (SerialArm
+// models only), each step first feeds the last period, its start and end
+// states and the torque this controller applied, to a ParameterEstimator
+// (model/parameter_estimator.hpp), and the model's links and rotors take
+// its parameters (the nominal ones while it has fallen back): M, V and the
+// torque rows of this step follow the estimate, and V includes the
+// estimated friction when that is estimated. reset() keeps the estimate
+// (it describes the arm, not the skill); warm_up() forgets it.
+//
 // Velocity weight near the limits (the paper's rule for its constrained
 // LASA run, IV.B / Fig. 5). On every control step whose horizon, forward or
 // backward in time, sees the GP position mean outside a task-space limit,
@@ -57,6 +66,8 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -65,6 +76,8 @@
 #include "gpmpc/core/gp/horizon_schedule.hpp"
 #include "gpmpc/core/memory/prefault.hpp"
 #include "gpmpc/core/model/arm_types.hpp"
+#include "gpmpc/core/model/parameter_estimator.hpp"
+#include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/core/mpc/condensed_cost.hpp"
 #include "gpmpc/core/qp/active_set_qp.hpp"
 #include "gpmpc/core/setup_error.hpp"
@@ -122,6 +135,8 @@ struct MpcSettings {
   double slack_quadratic_weight = 1e2;  // μ
   bool disturbance_observer = false;
   double disturbance_gain = 0.5;                     // β in (0, 1]
+  bool adaptive_model = false;                       // SerialArm models only
+  ParameterEstimatorSettings adaptive;               // its period_s is taken from period_s
   double hold_damping_nms = kDefaultHoldDampingNms;  // fallback hold (model/damped_hold.hpp)
   WarmStartShift warm_start_shift = WarmStartShift::kAdaptive;
   QpSettings qp;
@@ -138,6 +153,9 @@ struct MpcStepStatus {
   double max_slack = 0.0;  // largest state-row violation allowed, rad or m
   MpcFallback fallback = MpcFallback::kNone;
   bool velocity_weight_raised = false;  // velocity_weight_outside_limits applied this step
+  bool model_adapted = false;           // the adaptive model changed the model this step
+  bool adaptive_fallback = false;       // the adaptive model is on the nominal parameters
+  double adapt_us = 0.0;                // the estimator's update and the model's change
   double gp_read_us = 0.0, condense_us = 0.0, qp_us = 0.0, total_us = 0.0;
 };
 
@@ -211,6 +229,8 @@ class GpMpc {
   // K_d of the fallback's damped hold ([run] hold_damping_nms); start-up.
   void set_hold_damping(double damping_nms) noexcept { settings_.hold_damping_nms = damping_nms; }
   const Model& model() const noexcept { return model_; }
+  // The adaptive model's estimator and its counters; null unless adaptive_model.
+  const ParameterEstimator<kNq>* parameter_estimator() const noexcept { return estimator_.get(); }
   int num_hard_rows() const noexcept { return hard_rows_; }
 
   // The last QP as loaded (for recording and benchmarks); of the Hessian,
@@ -228,6 +248,10 @@ class GpMpc {
 
  private:
   void linearise(const JointVec& q, const JointVec& qd) noexcept;
+  // The adaptive model's update from the last period (adaptive_model only).
+  void adapt_model(const JointVec& q, const JointVec& qd) noexcept;
+  // The model and friction the estimator's parameters() describe.
+  void apply_estimated_parameters() noexcept;
   void read_targets(int step, const JointVec& q) noexcept;
   bool gp_mean_leaves_limits(int step) const noexcept;
   bool velocity_weight_raised(int step) const noexcept;
@@ -255,6 +279,13 @@ class GpMpc {
   void forget_everything() noexcept;
 
   Model model_;
+  // Adaptive model: the model as constructed (restored exactly, not
+  // through θ), the estimator, and the friction of its parameters.
+  Model nominal_model_;
+  std::unique_ptr<ParameterEstimator<kNq>> estimator_;
+  bool model_on_nominal_ = true;
+  JointVec viscous_friction_nms_ = JointVec::Zero();
+  JointVec coulomb_friction_nm_ = JointVec::Zero();
   Schedules schedules_;
   Settings settings_;
   // Per schedule step: whether the Fig. 5 rule raises the velocity weight
@@ -296,6 +327,7 @@ class GpMpc {
 
   // Disturbance observer memory.
   JointVec disturbance_ = JointVec::Zero();
+  JointVec previous_q_ = JointVec::Zero();
   JointVec previous_qd_ = JointVec::Zero();
   JointVec previous_applied_acceleration_ = JointVec::Zero();
   bool have_previous_state_ = false;

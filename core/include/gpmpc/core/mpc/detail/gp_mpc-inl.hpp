@@ -50,6 +50,7 @@ inline double wrap_to_pi(double a) noexcept { return a - 2.0 * M_PI * std::round
 template <class Model, int N, int Ny>
 GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const Settings& settings)
     : model_(model),
+      nominal_model_(model),
       schedules_(schedules),
       settings_(settings),
       cost_(settings.period_s),
@@ -89,6 +90,16 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
   if (!(s.disturbance_gain > 0.0 && s.disturbance_gain <= 1.0)) fail("disturbance_gain must be in (0, 1]");
   if (hard_qp_.set_settings(s.qp) != QpError::kNone) fail("invalid QP settings");
   soft_qp_.set_settings(s.qp);
+  if (s.adaptive_model) {
+    if constexpr (std::is_same_v<Model, SerialArm<kNq>>) {
+      ParameterEstimatorSettings adaptive = s.adaptive;
+      adaptive.period_s = s.period_s;
+      estimator_ = std::make_unique<ParameterEstimator<kNq>>(model, model.inertial_parameters(), adaptive);
+      prefault(estimator_.get(), sizeof(ParameterEstimator<kNq>));
+    } else {
+      fail("the adaptive model needs the arm as a joint chain (SerialArm); this model has no parameter vector");
+    }
+  }
 
   // The Fig. 5 rule depends on the schedule step alone: decided here for
   // every step, so that step() only reads it.
@@ -192,17 +203,67 @@ void GpMpc<Model, N, Ny>::rehearse_first_step(const JointVec& q, const JointVec&
 template <class Model, int N, int Ny>
 void GpMpc<Model, N, Ny>::forget_everything() noexcept {
   reset();
+  if (estimator_) {
+    estimator_->reset();
+    model_ = nominal_model_;
+    model_on_nominal_ = true;
+    viscous_friction_nms_.setZero();
+    coulomb_friction_nm_.setZero();
+  }
   plan_.setZero();
   previous_plan_.setZero();
+  previous_q_.setZero();
   previous_qd_.setZero();
   previous_applied_acceleration_.setZero();
   clear_result();
 }
 
 template <class Model, int N, int Ny>
+void GpMpc<Model, N, Ny>::apply_estimated_parameters() noexcept {
+  if constexpr (std::is_same_v<Model, SerialArm<kNq>>) {
+    if (estimator_->fallen_back()) {
+      if (!model_on_nominal_) model_ = nominal_model_;
+      model_on_nominal_ = true;
+      viscous_friction_nms_.setZero();
+      coulomb_friction_nm_.setZero();
+      return;
+    }
+    const auto& theta = estimator_->parameters();
+    if (!model_.set_inertial_parameters(theta)) return;  // the estimator keeps θ physical; kept as it was otherwise
+    model_on_nominal_ = false;
+    for (int i = 0; i < kNq; ++i) {
+      viscous_friction_nms_(i) = theta(kParametersPerJoint * i + kParameterViscousFriction);
+      coulomb_friction_nm_(i) = theta(kParametersPerJoint * i + kParameterCoulombFriction);
+    }
+  }
+}
+
+template <class Model, int N, int Ny>
+void GpMpc<Model, N, Ny>::adapt_model(const JointVec& q, const JointVec& qd) noexcept {
+  const auto start = std::chrono::steady_clock::now();
+  result_.model_adapted = false;
+  if (have_previous_state_) {
+    const bool was_fallen_back = estimator_->fallen_back();
+    const bool changed = estimator_->update(previous_q_, previous_qd_, q, qd, result_.torque_nm);
+    if (changed || was_fallen_back != estimator_->fallen_back()) {
+      apply_estimated_parameters();
+      result_.model_adapted = true;
+    }
+  }
+  result_.adaptive_fallback = estimator_->fallen_back();
+  result_.adapt_us = mpc_detail::elapsed_us(start);
+}
+
+template <class Model, int N, int Ny>
 void GpMpc<Model, N, Ny>::linearise(const JointVec& q, const JointVec& qd) noexcept {
   M_ = model_.mass_matrix(q);
   V_ = model_.bias_forces(q, qd);
+  if (estimator_) {
+    for (int i = 0; i < kNq; ++i) {
+      const double sign = qd(i) > 0.0 ? 1.0 : (qd(i) < 0.0 ? -1.0 : 0.0);
+      V_(i) += viscous_friction_nms_(i) * qd(i) + coulomb_friction_nm_(i) * sign;
+    }
+  }
   if (settings_.space == TrackingSpace::kJoint) {
     for (int i = 0; i < Ny; ++i) {
       outputs_.y(i) = q(i);
@@ -550,6 +611,7 @@ const typename GpMpc<Model, N, Ny>::Result& GpMpc<Model, N, Ny>::step(double t_s
     disturbance_ = (1.0 - s.disturbance_gain) * disturbance_ + s.disturbance_gain * raw;
   }
   result_.disturbance = disturbance_;
+  if (estimator_) adapt_model(q, qd);
 
   linearise(q, qd);
   read_targets(step, q);
@@ -584,6 +646,7 @@ const typename GpMpc<Model, N, Ny>::Result& GpMpc<Model, N, Ny>::step(double t_s
 
   previous_plan_ = plan_;
   have_previous_plan_ = true;
+  previous_q_ = q;
   previous_qd_ = qd;
   // The model acceleration of the torque actually applied.
   previous_applied_acceleration_ = M_.llt().solve(result_.torque_nm - V_);
