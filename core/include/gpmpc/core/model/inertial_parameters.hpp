@@ -72,6 +72,17 @@ Matrix3 symmetric_from_entries(const Six& e) noexcept {
   return m;
 }
 
+// The six entries xx, xy, xz, yy, yz, zz of a symmetric tensor.
+template <class Six>
+void write_symmetric_entries(const Matrix3& m, Six&& e) noexcept {
+  e(0) = m(0, 0);
+  e(1) = m(0, 1);
+  e(2) = m(0, 2);
+  e(3) = m(1, 1);
+  e(4) = m(1, 2);
+  e(5) = m(2, 2);
+}
+
 // Writes one joint's block of θ (13 entries) from its parameters.
 template <class Block>
 void write_joint_parameters(const JointDynamicParameters& p, Block&& block) noexcept {
@@ -80,12 +91,7 @@ void write_joint_parameters(const JointDynamicParameters& p, Block&& block) noex
   const Matrix3 origin = p.link.inertia_com_kgm2 + m * (c.squaredNorm() * Matrix3::Identity() - c * c.transpose());
   block(kParameterMass) = m;
   block.template segment<3>(kParameterFirstMoment) = m * c;
-  block(kParameterOriginInertia + 0) = origin(0, 0);
-  block(kParameterOriginInertia + 1) = origin(0, 1);
-  block(kParameterOriginInertia + 2) = origin(0, 2);
-  block(kParameterOriginInertia + 3) = origin(1, 1);
-  block(kParameterOriginInertia + 4) = origin(1, 2);
-  block(kParameterOriginInertia + 5) = origin(2, 2);
+  write_symmetric_entries(origin, block.template segment<6>(kParameterOriginInertia));
   block(kParameterRotorInertia) = p.rotor_inertia_kgm2;
   block(kParameterViscousFriction) = p.viscous_friction_nms;
   block(kParameterCoulombFriction) = p.coulomb_friction_nm;
@@ -142,12 +148,7 @@ ProjectionOutcome project_physical(Block&& block, Scalar min_mass_kg, Scalar min
     const Matrix3 sigma = eigen.eigenvectors() * floored.asDiagonal() * eigen.eigenvectors().transpose();
     // I_c = tr(Σ) 1 − Σ inverts Σ = ½ tr(I_c) 1 − I_c.
     const Matrix3 origin = sigma.trace() * Matrix3::Identity() - sigma + parallel;
-    block(kParameterOriginInertia + 0) = origin(0, 0);
-    block(kParameterOriginInertia + 1) = origin(0, 1);
-    block(kParameterOriginInertia + 2) = origin(0, 2);
-    block(kParameterOriginInertia + 3) = origin(1, 1);
-    block(kParameterOriginInertia + 4) = origin(1, 2);
-    block(kParameterOriginInertia + 5) = origin(2, 2);
+    write_symmetric_entries(origin, block.template segment<6>(kParameterOriginInertia));
     outcome.inertia_moved = true;
   }
   for (const int index : {kParameterRotorInertia, kParameterViscousFriction, kParameterCoulombFriction}) {

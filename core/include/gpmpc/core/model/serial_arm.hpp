@@ -120,6 +120,11 @@ class SerialArm {
 
   void initialise(const JointChain& chain);
   void joint_rotations(const JointVec& q, Rotations& rotations) const noexcept;
+  // One link of RNEA's forward pass (the recurrences of the -inl.hpp
+  // header): link i-1's ω, ω̇ and origin acceleration, in its frame, become
+  // link i's.
+  void propagate_motion(std::size_t i, const Rotations& rotations, const JointVec& qd, const JointVec& qdd,
+                        Vector3& omega, Vector3& omega_dot, Vector3& accel) const noexcept;
   // RNEA over precomputed rotations; include_gravity selects whether the
   // base is accelerated by −gravity. Rotor inertia is included.
   JointVec rnea(const Rotations& rotations, const JointVec& qd, const JointVec& qdd,

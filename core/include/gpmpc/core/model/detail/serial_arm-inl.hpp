@@ -162,6 +162,19 @@ void SerialArm<Nq>::task_kinematics(const JointVec& q, const JointVec& qd, const
 }
 
 template <int Nq>
+void SerialArm<Nq>::propagate_motion(std::size_t i, const Rotations& rotations, const JointVec& qd, const JointVec& qdd,
+                                     Vector3& omega, Vector3& omega_dot, Vector3& accel) const noexcept {
+  const Matrix3& r = rotations[i];
+  const auto k = static_cast<Eigen::Index>(i);
+  const Vector3& p = origin_m_[i];
+  const Vector3& a = axis_[i];
+  accel = r.transpose() * (accel + omega_dot.cross(p) + omega.cross(omega.cross(p)));
+  const Vector3 omega_parent = r.transpose() * omega;
+  omega = omega_parent + qd(k) * a;
+  omega_dot = r.transpose() * omega_dot + qdd(k) * a + omega_parent.cross(qd(k) * a);
+}
+
+template <int Nq>
 typename SerialArm<Nq>::JointVec SerialArm<Nq>::rnea(const Rotations& rotations, const JointVec& qd,
                                                      const JointVec& qdd, bool include_gravity) const noexcept {
   std::array<Vector3, Nq> force_n;    // m_i v̇_ci
@@ -171,15 +184,7 @@ typename SerialArm<Nq>::JointVec SerialArm<Nq>::rnea(const Rotations& rotations,
   Vector3 omega_dot = Vector3::Zero();
   Vector3 accel = include_gravity ? Vector3(-gravity_base_mps2_) : Vector3(Vector3::Zero());
   for (std::size_t i = 0; i < static_cast<std::size_t>(Nq); ++i) {
-    const Matrix3& r = rotations[i];
-    const auto k = static_cast<Eigen::Index>(i);
-    const Vector3& p = origin_m_[i];
-    const Vector3& a = axis_[i];
-    accel = r.transpose() * (accel + omega_dot.cross(p) + omega.cross(omega.cross(p)));
-    const Vector3 omega_parent = r.transpose() * omega;
-    omega = omega_parent + qd(k) * a;
-    omega_dot = r.transpose() * omega_dot + qdd(k) * a + omega_parent.cross(qd(k) * a);
-
+    propagate_motion(i, rotations, qd, qdd, omega, omega_dot, accel);
     const LinkInertial& body = links_[i];
     const Vector3 com_accel = accel + omega_dot.cross(body.com_m) + omega.cross(omega.cross(body.com_m));
     force_n[i] = body.mass_kg * com_accel;
@@ -338,14 +343,8 @@ void SerialArm<Nq>::inertial_regressor(const JointVec& q, const JointVec& qd, co
   Vector3 omega_dot = Vector3::Zero();
   Vector3 accel = -gravity_base_mps2_;
   for (std::size_t j = 0; j < static_cast<std::size_t>(Nq); ++j) {
-    const Matrix3& r = rotations[j];
     const auto k = static_cast<Eigen::Index>(j);
-    const Vector3& p = origin_m_[j];
-    const Vector3& a = axis_[j];
-    accel = r.transpose() * (accel + omega_dot.cross(p) + omega.cross(omega.cross(p)));
-    const Vector3 omega_parent = r.transpose() * omega;
-    omega = omega_parent + qd(k) * a;
-    omega_dot = r.transpose() * omega_dot + qdd(k) * a + omega_parent.cross(qd(k) * a);
+    propagate_motion(j, rotations, qd, qdd, omega, omega_dot, accel);
 
     const Matrix3 omega_cross = detail::cross_matrix(omega);
     Eigen::Matrix<Scalar, 3, 10> force = Eigen::Matrix<Scalar, 3, 10>::Zero();
