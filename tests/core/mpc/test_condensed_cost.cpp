@@ -70,6 +70,7 @@ double rollout_cost(const TrackedOutputs<Nq, Ny>& out, const RandomTargets<N, Ny
   Eigen::Matrix<double, Nq, 1> qd = qd0;
   Eigen::Matrix<double, Ny, 1> y = out.y, yd = out.ydot;
   Eigen::Matrix<double, N, Ny> Y, Yd;
+  Eigen::Matrix<double, Nq, 1> previous_tau = out.previous_torque;
   double cost = 0.0;
   for (int k = 0; k < N; ++k) {
     const Eigen::Matrix<double, Nq, 1> u = U.segment<Nq>(k * Nq);
@@ -83,6 +84,11 @@ double rollout_cost(const TrackedOutputs<Nq, Ny>& out, const RandomTargets<N, Ny
     Yd.row(k) = yd.transpose();
     const Eigen::Matrix<double, Nq, 1> tau = M * u + V;
     cost += tau.dot(w.torque_weight.asDiagonal() * tau);
+    if (k > 0 || out.has_previous_torque) {
+      const Eigen::Matrix<double, Nq, 1> rate = tau - previous_tau;
+      cost += rate.dot(w.torque_rate_weight.asDiagonal() * rate);
+    }
+    previous_tau = tau;
     cost += 0.5 * w.joint_velocity_damping * qd.squaredNorm();
   }
   for (int i = 0; i < Ny; ++i) {
@@ -98,7 +104,8 @@ double rollout_cost(const TrackedOutputs<Nq, Ny>& out, const RandomTargets<N, Ny
 }
 
 template <int Nq, int N, int Ny>
-void check_condensed_equals_rollout(bool joint_space, unsigned seed) {
+void check_condensed_equals_rollout(bool joint_space, unsigned seed, bool torque_rate = false,
+                                    bool previous_torque = false) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> normal;
   const double dt = 0.01;
@@ -130,6 +137,10 @@ void check_condensed_equals_rollout(bool joint_space, unsigned seed) {
   for (int k = 0; k < Nq; ++k) w.torque_weight(k) = 1e-3 * (k + 1);
   w.joint_velocity_damping = 0.05;
   w.acceleration_regularisation = 1e-6;
+  if (torque_rate)
+    for (int k = 0; k < Nq; ++k) w.torque_rate_weight(k) = 2e-3 * (Nq - k);
+  out.has_previous_torque = previous_torque;
+  for (int k = 0; k < Nq; ++k) out.previous_torque(k) = 4.0 * normal(rng);
 
   auto targets = std::make_unique<RandomTargets<N, Ny>>(rng);
   auto cost = std::make_unique<CondensedCost<Nq, N, Ny>>(dt);
@@ -154,6 +165,16 @@ void check_condensed_equals_rollout(bool joint_space, unsigned seed) {
 TEST_CASE("the condensed cost equals the rollout cost in joint space", "[mpc][condense]") {
   check_condensed_equals_rollout<2, 20, 2>(true, 1);
   check_condensed_equals_rollout<4, 45, 4>(true, 2);
+}
+
+TEST_CASE("with a torque-rate weight the condensed cost equals the rollout cost", "[mpc][condense][rate]") {
+  // From the last applied torque, and without one (the first step).
+  check_condensed_equals_rollout<2, 20, 2>(true, 11, true, true);
+  check_condensed_equals_rollout<2, 20, 2>(true, 12, true, false);
+  check_condensed_equals_rollout<4, 45, 4>(true, 13, true, true);
+  check_condensed_equals_rollout<2, 20, 2>(false, 14, true, true);
+  check_condensed_equals_rollout<4, 45, 3>(false, 15, true, true);
+  check_condensed_equals_rollout<4, 45, 3>(false, 16, true, false);
 }
 
 TEST_CASE("the condensed cost equals the rollout cost in task space", "[mpc][condense]") {

@@ -669,6 +669,55 @@ TEST_CASE("the adaptive model is refused for the planar closed form, and warm-up
   CHECK(mpc->model().mass_matrix(q) == arm.mass_matrix(q));  // restored exactly, not through the parameters
 }
 
+TEST_CASE("a torque-rate weight smooths the jump to a distant reference", "[mpc][rate]") {
+  // Start 0.4 rad from the reference: the plain objective jumps towards
+  // the torque limit at once (the paper's Fig. 1).
+  Skill skill(joint_reference, 3.0, 0.02, 2.0, 0.3);
+  struct Smoothness {
+    double peak_rate = 0.0;  // largest |Δτ| between consecutive steps, N·m
+    double rms_rate = 0.0;
+    double rms_error = 0.0;  // joint error over the run, rad
+    std::int64_t allocations = 0;
+  };
+  const auto run = [&](double rate_weight) {
+    core::MpcSettings<2, 2> s = joint_settings();
+    s.weights.torque_rate_weight = Vec2::Constant(rate_weight);
+    auto mpc = std::make_unique<PlanarMpc>(PlanarTwoLinkArm{}, skill.pointers, s);
+    Integrator arm(PlanarTwoLinkArm{}, {});
+    arm.reset(Vec2(joint_reference(0, 0.0) + 0.4, joint_reference(1, 0.0) - 0.4), Vec2::Zero());
+    Smoothness out;
+    Vec2 previous = PlanarTwoLinkArm{}.gravity_torques(arm.q());
+    double rate_sum = 0.0, error_sum = 0.0;
+    const int steps = 300;
+    for (int k = 0; k < steps; ++k) {
+      gpmpc::test::NoAllocationGuard guard;
+      const auto& r = mpc->step(k * kDt, arm.q(), arm.qd());
+      out.allocations += guard.stop();
+      if (k > 0) {
+        const Vec2 rate = r.torque_nm - previous;
+        out.peak_rate = std::max(out.peak_rate, rate.cwiseAbs().maxCoeff());
+        rate_sum += rate.squaredNorm();
+      }
+      previous = r.torque_nm;
+      arm.step(r.torque_nm);
+      const double t = (k + 1) * kDt;
+      error_sum += (arm.q() - Vec2(joint_reference(0, t), joint_reference(1, t))).squaredNorm();
+    }
+    out.rms_rate = std::sqrt(rate_sum / (2 * (steps - 1)));
+    out.rms_error = std::sqrt(error_sum / (2 * steps));
+    return out;
+  };
+  const Smoothness plain = run(0.0);
+  const Smoothness smooth = run(1e-1);
+  INFO("peak |dtau| " << plain.peak_rate << " -> " << smooth.peak_rate << " N m per step, RMS " << plain.rms_rate
+                      << " -> " << smooth.rms_rate << ", RMS error " << plain.rms_error << " -> " << smooth.rms_error
+                      << " rad");
+  CHECK(smooth.peak_rate < 0.5 * plain.peak_rate);
+  CHECK(smooth.rms_rate < plain.rms_rate);
+  CHECK(smooth.rms_error < 2.0 * plain.rms_error);  // smoothing costs some tracking, not the skill
+  CHECK(smooth.allocations == 0);
+}
+
 TEST_CASE("bad controller settings are rejected with a message", "[mpc]") {
   Skill skill(joint_reference, 2.0, 0.02, 2.0, 0.3);
   using Catch::Matchers::Contains;

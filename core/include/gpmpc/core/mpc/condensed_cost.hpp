@@ -3,6 +3,7 @@
 //   J(U) = Σ_i ½ w_pos (Y_i − x̄_i)ᵀ Σ_i⁻¹ (Y_i − x̄_i)        GP position NLL
 //        + Σ_i ½ w_vel (Ẏ_i − ẋ̄_i)ᵀ Σ'_i⁻¹ (Ẏ_i − ẋ̄_i)     GP velocity NLL
 //        + Σ_k τ_kᵀ R_τ τ_k,   τ_k = M u_k + V                  torque
+//        + Σ_k Δτ_kᵀ R_Δ Δτ_k, Δτ_k = τ_k − τ_{k−1}            torque rate
 //        + Σ_k ½ w_qd |q̇_{k+1}|²                                joint-velocity damping
 //        + ½ ε |U|²                                             regularisation
 //
@@ -11,7 +12,12 @@
 // predictions see u_k + d, the torque only the commanded u_k.
 //
 // (As written above, the torque term carries no ½, so it enters H as
-// 2 MᵀR_τM while the GP terms enter as SᵀΣ⁻¹S.) Y_i, Ẏ_i are the
+// 2 MᵀR_τM while the GP terms enter as SᵀΣ⁻¹S; so does the rate term.)
+// With M and V frozen, Δτ_k = M (u_k − u_{k−1}) for k ≥ 1, and Δτ_0 =
+// M u_0 + V − τ_{−1} from the torque applied over the last period
+// (TrackedOutputs::previous_torque; without one, the k = 0 term is left
+// out): H gains the block tridiagonal 2 MᵀR_ΔM ⊗ DᵀD of the difference
+// matrix D, the problem keeps its size. Y_i, Ẏ_i are the
 // predicted tracked output i over the horizon (horizon_prediction.hpp),
 // x̄_i, ẋ̄_i and Σ⁻¹ the GP schedule's window for this step. M and V are
 // frozen at the current state.
@@ -53,6 +59,9 @@ struct TrackedOutputs {
   // A constant joint acceleration added to every planned u_k by the plant
   // (the disturbance estimate of offset-free MPC); zero for the plain method.
   Eigen::Matrix<double, Nq, 1> acceleration_offset = Eigen::Matrix<double, Nq, 1>::Zero();
+  // The torque applied over the last period, τ_{−1} of the torque-rate term.
+  Eigen::Matrix<double, Nq, 1> previous_torque = Eigen::Matrix<double, Nq, 1>::Zero();
+  bool has_previous_torque = false;
   // y = q (joint-space tracking): J = I, J̇ = 0. Takes a cheaper path.
   bool joint_space = false;
 
@@ -90,11 +99,12 @@ struct PackedTimeMatrices {
 
 template <int Nq>
 struct EffortWeights {
-  double position_weight = 1.0;                                                       // w_pos
-  double velocity_weight = 1.0;                                                       // w_vel
-  Eigen::Matrix<double, Nq, 1> torque_weight = Eigen::Matrix<double, Nq, 1>::Zero();  // diag R_τ, 1/(N·m)²
-  double joint_velocity_damping = 0.0;                                                // w_qd, 1/(rad/s)²
-  double acceleration_regularisation = 0.0;                                           // ε, 1/(rad/s²)²
+  double position_weight = 1.0;                                                            // w_pos
+  double velocity_weight = 1.0;                                                            // w_vel
+  Eigen::Matrix<double, Nq, 1> torque_weight = Eigen::Matrix<double, Nq, 1>::Zero();       // diag R_τ, 1/(N·m)²
+  Eigen::Matrix<double, Nq, 1> torque_rate_weight = Eigen::Matrix<double, Nq, 1>::Zero();  // diag R_Δ, 1/(N·m)²
+  double joint_velocity_damping = 0.0;                                                     // w_qd, 1/(rad/s)²
+  double acceleration_regularisation = 0.0;                                                // ε, 1/(rad/s²)²
 };
 
 template <int Nq, int N, int Ny>

@@ -18,6 +18,11 @@
 //      set, moved one horizon step or kept as it is: WarmStartShift);
 //   5. τ = M q̈_0 + V, clipped to the torque limits.
 //
+// Torque rate (beyond the paper). weights.torque_rate_weight > 0 adds the
+// cost of each step's torque change, the first from the torque this
+// controller applied last (condensed_cost.hpp); 0 (the default) is the
+// paper's objective.
+//
 // Relaxation. When the measured state already violates a state limit, or
 // the hard QP is infeasible (torque and state limits cannot all hold), the
 // step is solved again with the state rows softened: one slack s_j ≥ 0 per

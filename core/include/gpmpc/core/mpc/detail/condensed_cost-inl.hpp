@@ -115,6 +115,20 @@ void CondensedCost<Nq, N, Ny>::build(const TrackedOutputs<Nq, Ny>& out, const Ho
   const JointVec mrv = 2.0 * M.transpose() * weights.torque_weight.asDiagonal() * V;
   c_ += N * V.dot(weights.torque_weight.asDiagonal() * V);
 
+  // Torque rate (the header's Δτ term): block tridiagonal in H; the first
+  // step's difference from the last applied torque adds to g and c.
+  const bool with_rate = (weights.torque_rate_weight.array() != 0.0).any();
+  JointMat mdm = JointMat::Zero();
+  JointVec first_rate_gradient = JointVec::Zero();
+  if (with_rate) {
+    mdm.noalias() = 2.0 * M.transpose() * weights.torque_rate_weight.asDiagonal() * M;
+    if (out.has_previous_torque) {
+      const JointVec offset = V - out.previous_torque;
+      first_rate_gradient.noalias() = 2.0 * M.transpose() * weights.torque_rate_weight.asDiagonal() * offset;
+      c_ += offset.dot(weights.torque_rate_weight.asDiagonal() * offset);
+    }
+  }
+
   // Joint-velocity damping: ½ w Σ_j |q̇_0 + Δt Σ_{i≤j} u_i|². Block (l, m)
   // gets w Δt² (N − max(l, m)) I; the free joint velocities are
   // q̇_0 + (j+1)Δt d, and gradient block l sums those of the steps j ≥ l.
@@ -135,6 +149,7 @@ void CondensedCost<Nq, N, Ny>::build(const TrackedOutputs<Nq, Ny>& out, const Ho
       gl += wd * dt_ * tail_sum;
       c_ += 0.5 * wd * free_qd.squaredNorm();
     }
+    if (l == 0) gl += first_rate_gradient;
     g_.template segment<Nq>(l * Nq) = gl;
   }
 
@@ -150,6 +165,13 @@ void CondensedCost<Nq, N, Ny>::build(const TrackedOutputs<Nq, Ny>& out, const Ho
       if (l == m) {
         B += mrm;
         B.diagonal().array() += regularisation;
+        if (with_rate) {
+          // u_l is in Δτ_l (for l = 0 only with a previous torque) and Δτ_{l+1}.
+          const int terms = (l > 0 || out.has_previous_torque ? 1 : 0) + (l < N - 1 ? 1 : 0);
+          B += terms * mdm;
+        }
+      } else if (with_rate && l == m + 1) {
+        B -= mdm;
       }
       H_.template block<Nq, Nq>(l * Nq, m * Nq) = B;
     }

@@ -80,6 +80,8 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
            s.torque_max_nm(k), "] N·m");
     if (!(s.joint_min_rad(k) <= s.joint_max_rad(k))) fail("joint ", k, " has limits min > max");
     if (!(s.weights.torque_weight(k) >= 0.0)) fail("torque weight ", k, " must be >= 0");
+    if (!(s.weights.torque_rate_weight(k) >= 0.0 && std::isfinite(s.weights.torque_rate_weight(k))))
+      fail("torque-rate weight ", k, " must be >= 0 and finite");
   }
   const auto& w = s.weights;
   if (!(w.position_weight >= 0.0) || !(w.velocity_weight >= 0.0) || !(w.joint_velocity_damping >= 0.0) ||
@@ -619,6 +621,9 @@ const typename GpMpc<Model, N, Ny>::Result& GpMpc<Model, N, Ny>::step(double t_s
   result_.gp_read_us = std::chrono::duration<double, std::micro>(after_read - start).count();
 
   outputs_.acceleration_offset = disturbance_;
+  // The torque-rate term starts from the torque applied over the last period.
+  outputs_.previous_torque = result_.torque_nm;
+  outputs_.has_previous_torque = have_previous_state_;
   cost_.build(outputs_, targets_, qd, M_, V_, s.weights);
   build_rows();
   const auto after_condense = Clock::now();
