@@ -23,6 +23,7 @@
 #include "gpmpc/daemon/control_loop.hpp"
 #include "gpmpc/daemon/skill_requests.hpp"
 #include "gpmpc/daemon/skill_service.hpp"
+#include "gpmpc/lcm/checked_decode.hpp"
 #include "gpmpc/lcm/message_auth.hpp"
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
@@ -283,12 +284,12 @@ TEST_CASE("skill requests: bad requests are refused and counted while the skill 
       {encode_request(26, skill_command_t::ACTION_STOP), controller_status_t::REQUEST_REPLAYED},
       {encode_request(3, skill_command_t::ACTION_STOP), controller_status_t::REQUEST_REPLAYED},
   };
-  std::int64_t refused = 0;
-  for (const Case& c : cases) {
-    // While the service works, the reference takes the same states.
+  // The service handles a request on a thread of its own while the loop
+  // and the reference take the same states.
+  const auto handle_while_stepping = [&](const Encoded& request) {
     std::atomic<bool> handled{false};
     std::thread service_thread([&] {
-      f.service->handle(c.request.bytes.data(), c.request.size);
+      f.service->handle(request.bytes.data(), request.size);
       f.service->finish_loads();
       handled.store(true);
     });
@@ -298,6 +299,10 @@ TEST_CASE("skill requests: bad requests are refused and counted while the skill 
     }
     service_thread.join();
     both(1);
+  };
+  std::int64_t refused = 0;
+  for (const Case& c : cases) {
+    handle_while_stepping(c.request);
     ++refused;
     const controller_status_t s = f.sink.status();
     INFO("request " << s.request_id);
@@ -315,21 +320,11 @@ TEST_CASE("skill requests: bad requests are refused and counted while the skill 
   for (const std::uint32_t length : {0x00000000U, 0xffffffffU, 0x80000000U, 0x7fffffffU}) {
     INFO("name length 0x" << std::hex << length);
     Encoded malformed = encode_request(malformed_id++, skill_command_t::ACTION_START, "planar-joint");
-    // hash, utime, seq, request_id, action: then the name's length, big-endian
+    // The name's length, big-endian.
+    const int at = gpmpc::protocol::kSkillCommandFirstStringOffset;
     for (int i = 0; i < 4; ++i)
-      malformed.bytes[static_cast<std::size_t>(36 + i)] = static_cast<std::uint8_t>(length >> (8 * (3 - i)));
-    std::atomic<bool> handled{false};
-    std::thread service_thread([&] {
-      f.service->handle(malformed.bytes.data(), malformed.size);
-      f.service->finish_loads();
-      handled.store(true);
-    });
-    for (int k = 0; k < 200000 && !handled.load(); ++k) {
-      both(1);
-      std::this_thread::sleep_for(std::chrono::microseconds(200));
-    }
-    service_thread.join();
-    both(1);
+      malformed.bytes[static_cast<std::size_t>(at + i)] = static_cast<std::uint8_t>(length >> (8 * (3 - i)));
+    handle_while_stepping(malformed);
     CHECK(f.sink.status().request_result == controller_status_t::REQUEST_INVALID);
     CHECK(f.sink.status().requests_refused == ++refused);
   }
