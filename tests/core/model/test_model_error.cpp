@@ -1,4 +1,7 @@
 // The controller's model: what the parameter error scales and what it keeps.
+#include <cmath>
+#include <vector>
+
 #include <catch2/catch.hpp>
 
 #include "gpmpc/core/model/model_error.hpp"
@@ -59,6 +62,48 @@ TEST_CASE("alternating model error scales odd links by 1 + e and even links by 1
   const SerialArm<4>::JointVec truth_gravity = truth_arm.gravity_torques(q);
   const gpmpc::core::Vector3 ratio = model_gravity.tail<3>().cwiseQuotient(truth_gravity.tail<3>());
   CHECK(ratio.maxCoeff() - ratio.minCoeff() > 0.01);
+}
+
+TEST_CASE("random model error gives each parameter its own seeded sign", "[model]") {
+  using gpmpc::core::ModelErrorParameter;
+  gpmpc::core::Wam4Options options;
+  options.rotor_inertia = gpmpc::core::Wam4RotorInertia::kReflectedDiagonal;
+  const auto truth = gpmpc::core::wam4_parameters(options);
+  ModelErrorSettings settings;
+  settings.relative_error = 0.2;
+  settings.pattern = ModelErrorPattern::kRandom;
+  const ModelErrorParameter parameters[] = {ModelErrorParameter::kMass, ModelErrorParameter::kInertia,
+                                            ModelErrorParameter::kRotor};
+  // Over seeds 1..8 and 4 links: every factor is 1 ± e, both signs occur,
+  // and a link's mass and inertia sometimes err in opposite directions.
+  int heavier = 0, lighter = 0, split_links = 0;
+  std::vector<double> first_seed, second_seed;
+  for (unsigned seed = 1; seed <= 8; ++seed) {
+    settings.seed = seed;
+    const auto model = gpmpc::core::controller_model_parameters(truth, settings);
+    CHECK(gpmpc::core::check_parameters(model).ok());
+    for (int link = 1; link <= 4; ++link) {
+      for (ModelErrorParameter p : parameters) {
+        const double f = gpmpc::core::model_error_factor(settings, link, p);
+        CHECK((f == 1.2 || f == 0.8));
+        (f > 1.0 ? heavier : lighter) += 1;
+        CHECK(f == gpmpc::core::model_error_factor(settings, link, p));  // a fixed draw
+        (seed == 1 ? first_seed : second_seed).push_back(f);
+      }
+      const auto i = static_cast<std::size_t>(link - 1);
+      const double mass_factor = model.links[i].mass_kg / truth.links[i].mass_kg;
+      const double inertia_factor = model.links[i].inertia_com_kgm2(0, 0) / truth.links[i].inertia_com_kgm2(0, 0);
+      CHECK(mass_factor == Approx(gpmpc::core::model_error_factor(settings, link)).epsilon(1e-15));
+      if (std::abs(mass_factor - inertia_factor) > 0.1) ++split_links;
+    }
+    if (seed == 2) {
+      second_seed.resize(first_seed.size());
+      CHECK(first_seed != second_seed);  // another seed, another model
+    }
+  }
+  CHECK(heavier > 20);
+  CHECK(lighter > 20);
+  CHECK(split_links > 0);
 }
 
 TEST_CASE("planar model error matches the DH model's", "[model][planar]") {

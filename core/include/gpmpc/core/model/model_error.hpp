@@ -17,6 +17,12 @@
 //   kAlternating  f_i = 1 + e for odd i, 1 − e for even i (link 1 heavier,
 //                 link 2 lighter, ...): the error is not a gain, so it
 //                 changes the shape of M and g, not only their size.
+//   kRandom       each parameter of each link (mass, inertia tensor, rotor
+//                 inertia) its own factor 1 ± e, the sign drawn from `seed`:
+//                 a link's mass and inertia may then err in opposite
+//                 directions, which no scaling of the link gives. The draw
+//                 is a fixed hash of (seed, link, parameter), so a seed
+//                 names the same model on every machine.
 // A scaled tensor stays physical (positive, triangle inequality) for any
 // f_i > 0; |e| < 1 is required.
 #pragma once
@@ -31,28 +37,33 @@
 
 namespace gpmpc::core {
 
-enum class ModelErrorPattern { kUniform, kAlternating };
+enum class ModelErrorPattern { kUniform, kAlternating, kRandom };
 
 struct ModelErrorSettings {
   Scalar relative_error = 0.10;
   ModelErrorPattern pattern = ModelErrorPattern::kUniform;
+  unsigned seed = 1;  // kRandom only
 };
+
+// Which of a link's parameters a factor scales.
+enum class ModelErrorParameter { kMass = 0, kInertia = 1, kRotor = 2 };
 
 const char* to_string(ModelErrorPattern pattern) noexcept;
 
-// f_i for 1-based link index i; throws SetupError unless |e| < 1.
-Scalar model_error_factor(const ModelErrorSettings& settings, int link);
+// f for 1-based link index i and one of its parameters; throws SetupError
+// unless |e| < 1.
+Scalar model_error_factor(const ModelErrorSettings& settings, int link,
+                          ModelErrorParameter parameter = ModelErrorParameter::kMass);
 
 template <int Nq>
 SerialArmParameters<Nq> controller_model_parameters(const SerialArmParameters<Nq>& truth,
                                                     const ModelErrorSettings& settings) {
   SerialArmParameters<Nq> model = truth;
   for (int i = 0; i < Nq; ++i) {
-    const Scalar factor = model_error_factor(settings, i + 1);
     LinkInertial& link = model.links[static_cast<std::size_t>(i)];
-    link.mass_kg *= factor;
-    link.inertia_com_kgm2 *= factor;
-    model.rotor_inertia_kgm2(i) *= factor;
+    link.mass_kg *= model_error_factor(settings, i + 1, ModelErrorParameter::kMass);
+    link.inertia_com_kgm2 *= model_error_factor(settings, i + 1, ModelErrorParameter::kInertia);
+    model.rotor_inertia_kgm2(i) *= model_error_factor(settings, i + 1, ModelErrorParameter::kRotor);
   }
   return model;
 }
