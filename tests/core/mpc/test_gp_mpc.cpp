@@ -462,7 +462,8 @@ TEST_CASE("each step's QP starts from the last working set, moved one horizon st
     HardQp::Working out(w.n(), w.m());
     for (int l = 0; l + 1 < kN; ++l)
       for (int k = 0; k < kNq; ++k) out.set_row(l * kNq + k, w.row((l + shift) * kNq + k));
-    for (int start = kNq * kN; start < w.m(); start += kN)
+    const int rows = std::min(w.m(), PlanarMpc::kMaxHardRows);  // w.m() never exceeds it
+    for (int start = kNq * kN; start + kN <= rows; start += kN)
       for (int j = 0; j + 1 < kN; ++j) out.set_row(start + j, w.row(start + j + shift));
     return out;
   };
@@ -679,9 +680,10 @@ TEST_CASE("a torque-rate weight smooths the jump to a distant reference", "[mpc]
     double rms_error = 0.0;  // joint error over the run, rad
     std::int64_t allocations = 0;
   };
-  const auto run = [&](double rate_weight) {
+  const auto run = [&](double rate_weight, double rate_limit_nmps = core::MpcSettings<2, 2>::kInf) {
     core::MpcSettings<2, 2> s = joint_settings();
     s.weights.torque_rate_weight = Vec2::Constant(rate_weight);
+    s.torque_rate_limit_nmps = Vec2::Constant(rate_limit_nmps);
     auto mpc = std::make_unique<PlanarMpc>(PlanarTwoLinkArm{}, skill.pointers, s);
     Integrator arm(PlanarTwoLinkArm{}, {});
     arm.reset(Vec2(joint_reference(0, 0.0) + 0.4, joint_reference(1, 0.0) - 0.4), Vec2::Zero());
@@ -716,6 +718,17 @@ TEST_CASE("a torque-rate weight smooths the jump to a distant reference", "[mpc]
   CHECK(smooth.rms_rate < plain.rms_rate);
   CHECK(smooth.rms_error < 2.0 * plain.rms_error);  // smoothing costs some tracking, not the skill
   CHECK(smooth.allocations == 0);
+
+  // A hard limit of 500 N·m/s: 5 N·m per 10 ms step, from the first
+  // step on (the first has no applied torque before it to start from).
+  // The plan knows it over the whole horizon, so the arm is not pushed by
+  // plans it cannot follow: limiting the first step alone gave 0.27 rad.
+  const Smoothness limited = run(0.0, 500.0);
+  INFO("limited: peak |dtau| " << limited.peak_rate << " N m per step, RMS error " << limited.rms_error << " rad");
+  CHECK(plain.peak_rate > 5.0 * 2.0);
+  CHECK(limited.peak_rate <= 5.0 + 1e-9);
+  CHECK(limited.rms_error < 1.25 * plain.rms_error);
+  CHECK(limited.allocations == 0);
 }
 
 TEST_CASE("bad controller settings are rejected with a message", "[mpc]") {
@@ -728,6 +741,8 @@ TEST_CASE("bad controller settings are rejected with a message", "[mpc]") {
   };
   const PlanarTwoLinkArm model;
   CHECK_THROWS_WITH(PlanarMpc(model, skill.pointers, with([](auto& s) { s.period_s = 0.02; })), Contains("period"));
+  CHECK_THROWS_WITH(PlanarMpc(model, skill.pointers, with([](auto& s) { s.torque_rate_limit_nmps(0) = 0.0; })),
+                    Contains("torque-rate limit"));
   CHECK_THROWS_WITH(PlanarMpc(model, skill.pointers, with([](auto& s) { s.torque_max_nm(1) = -50.0; })),
                     Contains("torque limits"));
   CHECK_THROWS_WITH(PlanarMpc(model, {skill.pointers[0], nullptr}, joint_settings()), Contains("no GP schedule"));

@@ -51,6 +51,15 @@
 // estimated friction when that is estimated. reset() keeps the estimate
 // (it describes the arm, not the skill); warm_up() forgets it.
 //
+// Torque rate (beyond the paper). weights.torque_rate_weight costs the
+// change of torque between horizon steps and from the torque applied over
+// the last period to the first (condensed_cost.hpp). torque_rate_limit_nmps
+// bounds the change: from the last applied torque to the first step as a
+// narrowing of that step's torque rows, and between horizon steps l − 1
+// and l as rows M (q̈_l − q̈_(l−1)) within ±rate·Δt (M and V frozen over the
+// horizon, as everywhere), so that the plan knows the limit it will meet.
+// Without a limit those rows are not there.
+//
 // Velocity weight near the limits (the paper's rule for its constrained
 // LASA run, IV.B / Fig. 5). On every control step whose horizon, forward or
 // backward in time, sees the GP position mean outside a task-space limit,
@@ -128,6 +137,10 @@ struct MpcSettings {
   EffortWeights<Nq> weights;
   JointVec torque_min_nm = JointVec::Constant(-50.0);
   JointVec torque_max_nm = JointVec::Constant(50.0);
+  // The most the torque may change per second, N·m/s (inf: no limit):
+  // from the last applied torque to the first step, and between the
+  // horizon's steps.
+  JointVec torque_rate_limit_nmps = JointVec::Constant(kInf);
   JointVec joint_min_rad = JointVec::Constant(-kInf);
   JointVec joint_max_rad = JointVec::Constant(kInf);
   OutputVec output_min = OutputVec::Constant(-kInf);  // task space, m
@@ -190,8 +203,9 @@ class GpMpc {
   static constexpr int kNq = Model::kNq;
   static constexpr int kNu = kNq * N;
   static constexpr int kMaxStateRows = N * (kNq + Ny);
-  static constexpr int kMaxHardRows = kNq * N + kMaxStateRows;
-  static constexpr int kMaxSoftRows = kNq * N + 2 * kMaxStateRows;
+  static constexpr int kMaxRateRows = kNq * (N - 1);  // torque_rate_limit_nmps: steps 1 … N − 1
+  static constexpr int kMaxHardRows = kNq * N + kMaxRateRows + kMaxStateRows;
+  static constexpr int kMaxSoftRows = kNq * N + kMaxRateRows + 2 * kMaxStateRows;
   using JointVec = Eigen::Matrix<double, kNq, 1>;
   using JointMat = Eigen::Matrix<double, kNq, kNq>;
   using Settings = MpcSettings<kNq, Ny>;
@@ -320,6 +334,7 @@ class GpMpc {
   // State rows: which horizon step each belongs to (for the slacks).
   std::array<int, kMaxStateRows> state_row_step_{};
   int first_state_row_ = 0;
+  int rate_rows_ = 0;  // after the torque rows: steps 1 … N − 1, joint by joint
   Eigen::MatrixXd h_soft_;
   RowMatrix a_soft_;
   Eigen::VectorXd g_soft_, lb_soft_, ub_soft_, lba_soft_, uba_soft_;
@@ -336,6 +351,11 @@ class GpMpc {
   JointVec previous_qd_ = JointVec::Zero();
   JointVec previous_applied_acceleration_ = JointVec::Zero();
   bool have_previous_state_ = false;
+
+  // This step's torque box for the first horizon step: the limits, within
+  // the rate limit's reach of the last applied torque.
+  JointVec first_torque_min_ = JointVec::Zero(), first_torque_max_ = JointVec::Zero();
+  bool rate_limited_ = false;  // some joint has a finite torque_rate_limit_nmps
 
   JointVec q_now_ = JointVec::Zero(), qd_now_ = JointVec::Zero();  // the measured state of this step
   Result result_;

@@ -82,6 +82,7 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
     if (!(s.weights.torque_weight(k) >= 0.0)) fail("torque weight ", k, " must be >= 0");
     if (!(s.weights.torque_rate_weight(k) >= 0.0 && std::isfinite(s.weights.torque_rate_weight(k))))
       fail("torque-rate weight ", k, " must be >= 0 and finite");
+    if (!(s.torque_rate_limit_nmps(k) > 0.0)) fail("torque-rate limit ", k, " must be > 0 (inf: none)");
   }
   const auto& w = s.weights;
   if (!(w.position_weight >= 0.0) || !(w.velocity_weight >= 0.0) || !(w.joint_velocity_damping >= 0.0) ||
@@ -90,6 +91,9 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
   if (!(s.velocity_weight_outside_limits >= 1.0)) fail("velocity_weight_outside_limits must be >= 1");
   if (!(s.slack_linear_weight > 0.0) || !(s.slack_quadratic_weight > 0.0)) fail("slack weights must be > 0");
   if (!(s.disturbance_gain > 0.0 && s.disturbance_gain <= 1.0)) fail("disturbance_gain must be in (0, 1]");
+  rate_limited_ = s.torque_rate_limit_nmps.array().isFinite().any();
+  first_torque_min_ = s.torque_min_nm;
+  first_torque_max_ = s.torque_max_nm;
   if (hard_qp_.set_settings(s.qp) != QpError::kNone) fail("invalid QP settings");
   soft_qp_.set_settings(s.qp);
   if (s.adaptive_model) {
@@ -112,9 +116,11 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
   }
   form_time_matrices();
 
-  // Row layout: torque rows (step l, joint k) at l·Nq + k; then the state
-  // rows, joint limits first, each N long (one per horizon step).
-  hard_rows_ = kNq * N;
+  // Row layout: torque rows (step l, joint k) at l·Nq + k; with a rate
+  // limit, rate rows (step l ≥ 1, joint k) at Nq·N + (l − 1)·Nq + k; then
+  // the state rows, joint limits first, each N long (one per horizon step).
+  rate_rows_ = rate_limited_ ? kMaxRateRows : 0;
+  hard_rows_ = kNq * N + rate_rows_;
   first_state_row_ = hard_rows_;
   for (int k = 0; k < kNq; ++k) {
     const bool wrapped = s.space == TrackingSpace::kJoint && s.wrap_angle[static_cast<std::size_t>(k)];
@@ -124,7 +130,7 @@ GpMpc<Model, N, Ny>::GpMpc(const Model& model, const Schedules& schedules, const
     for (int i = 0; i < Ny; ++i)
       if (std::isfinite(s.output_min(i)) || std::isfinite(s.output_max(i))) hard_rows_ += N;
   const int state_rows = hard_rows_ - first_state_row_;
-  soft_rows_ = kNq * N + 2 * state_rows;
+  soft_rows_ = first_state_row_ + 2 * state_rows;
 
   a_hard_.setZero(hard_rows_, kNu);
   build_constant_rows();
@@ -380,6 +386,11 @@ void GpMpc<Model, N, Ny>::build_constant_rows() noexcept {
       row_begin_[static_cast<std::size_t>(l * kNq + k)] = l * kNq;
       row_end_[static_cast<std::size_t>(l * kNq + k)] = (l + 1) * kNq;
     }
+    if (l > 0 && rate_rows_ > 0)  // a rate row touches steps l − 1 and l
+      for (int k = 0; k < kNq; ++k) {
+        row_begin_[static_cast<std::size_t>(kNq * N + (l - 1) * kNq + k)] = (l - 1) * kNq;
+        row_end_[static_cast<std::size_t>(kNq * N + (l - 1) * kNq + k)] = (l + 1) * kNq;
+      }
   }
   int row = first_state_row_;
   for (int k = 0; k < kNq; ++k) {
@@ -402,11 +413,25 @@ template <class Model, int N, int Ny>
 void GpMpc<Model, N, Ny>::build_rows() noexcept {
   const Settings& s = settings_;
   const HorizonPolynomials& p = cost_.polynomials();
-  // Torque rows: τ_min − V ≤ M q̈_l ≤ τ_max − V.
+  // Torque rows: τ_min − V ≤ M q̈_l ≤ τ_max − V; the first step's within
+  // the rate limit's reach of the last applied torque.
   for (int l = 0; l < N; ++l) {
     a_hard_.template block<kNq, kNq>(l * kNq, l * kNq) = M_;
     lba_hard_.template segment<kNq>(l * kNq) = s.torque_min_nm - V_;
     uba_hard_.template segment<kNq>(l * kNq) = s.torque_max_nm - V_;
+  }
+  lba_hard_.template head<kNq>() = first_torque_min_ - V_;
+  uba_hard_.template head<kNq>() = first_torque_max_ - V_;
+  // Rate rows: −rate·Δt ≤ M (q̈_l − q̈_(l−1)) ≤ rate·Δt (±inf where a joint has no limit).
+  if (rate_rows_ > 0) {
+    const JointVec reach = s.torque_rate_limit_nmps * s.period_s;
+    for (int l = 1; l < N; ++l) {
+      const int row = kNq * N + (l - 1) * kNq;
+      a_hard_.template block<kNq, kNq>(row, l * kNq) = M_;
+      a_hard_.template block<kNq, kNq>(row, (l - 1) * kNq) = -M_;
+      lba_hard_.template segment<kNq>(row) = -reach;
+      uba_hard_.template segment<kNq>(row) = reach;
+    }
   }
   // Free responses include the estimated disturbance d, a constant
   // acceleration the plant adds to every u_k.
@@ -461,6 +486,8 @@ int GpMpc<Model, N, Ny>::differing_rows(const QpWorkingSet& from, const QpWorkin
   int count = 0;
   for (int l = 0; l + 1 < N; ++l)
     for (int k = 0; k < kNq; ++k) count += from.row((l + shift) * kNq + k) != to.row(l * kNq + k) ? 1 : 0;
+  for (int r = 0; r + kNq < rate_rows_; ++r)
+    count += from.row(kNq * N + r + shift * kNq) != to.row(kNq * N + r) ? 1 : 0;
   for (int start = first_state_row_; start < hard_rows_; start += N)
     for (int j = 0; j + 1 < N; ++j) count += from.row(start + j + shift) != to.row(start + j) ? 1 : 0;
   return count;
@@ -484,6 +511,7 @@ void GpMpc<Model, N, Ny>::choose_warm_start() noexcept {
   // active (U has none).
   for (int l = 0; l + 1 < N; ++l)
     for (int k = 0; k < kNq; ++k) shifted_.set_row(l * kNq + k, previous.row((l + 1) * kNq + k));
+  for (int r = 0; r + kNq < rate_rows_; ++r) shifted_.set_row(kNq * N + r, previous.row(kNq * N + r + kNq));
   for (int start = first_state_row_; start < hard_rows_; start += N)
     for (int j = 0; j + 1 < N; ++j) shifted_.set_row(start + j, previous.row(start + j + 1));
   hard_qp_.warm_start(shifted_);
@@ -624,6 +652,14 @@ const typename GpMpc<Model, N, Ny>::Result& GpMpc<Model, N, Ny>::step(double t_s
   // The torque-rate term starts from the torque applied over the last period.
   outputs_.previous_torque = result_.torque_nm;
   outputs_.has_previous_torque = have_previous_state_;
+  first_torque_min_ = s.torque_min_nm;
+  first_torque_max_ = s.torque_max_nm;
+  if (have_previous_state_ && rate_limited_) {
+    const JointVec reach = s.torque_rate_limit_nmps * s.period_s;  // inf where not limited
+    // Within the limits: the previous torque was, so the box is never empty.
+    first_torque_min_ = first_torque_min_.cwiseMax(result_.torque_nm - reach);
+    first_torque_max_ = first_torque_max_.cwiseMin(result_.torque_nm + reach);
+  }
   cost_.build(outputs_, targets_, qd, M_, V_, s.weights);
   build_rows();
   const auto after_condense = Clock::now();
@@ -644,7 +680,7 @@ const typename GpMpc<Model, N, Ny>::Result& GpMpc<Model, N, Ny>::step(double t_s
 
   const JointVec u0 = plan_.template head<kNq>();
   const JointVec tau = M_ * u0 + V_;
-  result_.torque_nm = tau.cwiseMax(s.torque_min_nm).cwiseMin(s.torque_max_nm);
+  result_.torque_nm = tau.cwiseMax(first_torque_min_).cwiseMin(first_torque_max_);
   result_.torque_clipped = (result_.torque_nm - tau).cwiseAbs().maxCoeff() > 1e-9;
   result_.planned_acceleration = u0;
   predict(plan_);
