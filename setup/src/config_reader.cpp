@@ -295,7 +295,7 @@ struct Check {
 };
 
 const std::vector<std::string> kCovarianceNames = {"full", "diagonal"};
-const std::vector<std::string> kPatternNames = {"uniform", "alternating"};
+const std::vector<std::string> kPatternNames = {"uniform", "alternating", "random"};
 const std::vector<std::string> kExtrapolationNames = {"hold_last", "revert_to_prior"};
 
 std::vector<std::string> lasa_run_names() {
@@ -558,6 +558,8 @@ void read_weights(TableReader& w, core::SkillSpec& s) {
     s.slack_linear_weight = Check{w, "slack_linear"}.non_negative_finite(*v, "weight");
   if (auto v = w.number("slack_quadratic", "quadratic weight of state-limit slacks"))
     s.slack_quadratic_weight = Check{w, "slack_quadratic"}.non_negative_finite(*v, "weight");
+  if (auto v = w.numbers("torque_rate", nq, "diag R_delta per joint, 1/(N m)^2"))
+    s.torque_rate_weight = Check{w, "torque_rate"}.all_non_negative(*v, "1/(N m)^2");
   w.finish();
 }
 
@@ -592,6 +594,12 @@ void read_limits(TableReader& l, core::SkillSpec& s, bool& beyond_actuator_limit
     if (!(s.torque_min_nm[static_cast<std::size_t>(j)] < s.torque_max_nm[static_cast<std::size_t>(j)]))
       Check{l, l.find("torque_max_nm") ? "torque_max_nm" : "torque_min_nm"}.fail(
           "joint " + std::to_string(j) + ": expected torque_min_nm < torque_max_nm");
+  if (auto v = l.numbers("torque_rate_nmps", nq, "per joint, N m/s; inf: none")) {
+    for (double x : *v)
+      if (!(x > 0.0))
+        Check{l, "torque_rate_nmps"}.fail("expected positive numbers or inf (N m/s), got " + Check::format(x));
+    s.torque_rate_limit_nmps = *v;
+  }
   if (auto v = l.numbers("joint_min_rad", nq, "per joint, rad; -inf: none")) s.joint_min_rad = *v;
   if (auto v = l.numbers("joint_max_rad", nq, "per joint, rad; inf: none")) s.joint_max_rad = *v;
   if (!s.joint_min_rad.empty() || !s.joint_max_rad.empty()) {
@@ -621,8 +629,12 @@ void read_model_error(TableReader& m, core::World& w) {
       Check{m, "relative_error"}.fail("expected a number with |e| < 1, got " + Check::format(*v));
     w.model_error.relative_error = *v;
   }
-  if (auto v = m.choice("pattern", kPatternNames))
-    w.model_error.pattern = *v == 0 ? core::ModelErrorPattern::kUniform : core::ModelErrorPattern::kAlternating;
+  if (auto v = m.choice("pattern", kPatternNames)) w.model_error.pattern = static_cast<core::ModelErrorPattern>(*v);
+  if (auto v = m.integer("seed", "the random pattern's draw")) {
+    if (*v < 0 || *v > 0xffffffffLL)
+      Check{m, "seed"}.fail("expected an integer in [0, 4294967295], got " + std::to_string(*v));
+    w.model_error.seed = static_cast<unsigned>(*v);
+  }
   m.finish();
 }
 
@@ -634,6 +646,42 @@ void read_observer(TableReader& o, core::SkillSpec& s) {
     s.disturbance_gain = *v;
   }
   o.finish();
+}
+
+// [skill.adaptive]
+void read_adaptive(TableReader& a, core::SkillSpec& s) {
+  core::ParameterEstimatorSettings& e = s.adaptive;
+  if (auto v = a.boolean("enabled")) s.adaptive_model = *v;
+  if (auto v = a.number("forgetting", "lambda in (0, 1]")) {
+    if (!(*v > 0.0 && *v <= 1.0)) Check{a, "forgetting"}.fail("expected a number in (0, 1], got " + Check::format(*v));
+    e.forgetting = *v;
+  }
+  if (auto v = a.number("torque_noise_nm", "N m"))
+    e.torque_noise_nm = Check{a, "torque_noise_nm"}.positive_finite(*v, "N m");
+  if (auto v = a.number("prior_relative", "prior std per nominal value"))
+    e.prior_relative = Check{a, "prior_relative"}.positive_finite(*v, "relative");
+  if (auto v = a.boolean("estimate_rotor")) e.estimate_rotor = *v;
+  if (auto v = a.boolean("estimate_friction")) e.estimate_friction = *v;
+  if (auto v = a.number("min_speed_radps", "rad/s"))
+    e.min_speed_radps = Check{a, "min_speed_radps"}.non_negative_finite(*v, "rad/s");
+  if (auto v = a.number("max_step_fraction", "per update, in prior stds"))
+    e.max_step_fraction = Check{a, "max_step_fraction"}.positive(*v, "prior stds");
+  if (auto v = a.number("min_mass_fraction", "of the nominal mass")) {
+    if (!(*v > 0.0 && *v <= 1.0))
+      Check{a, "min_mass_fraction"}.fail("expected a number in (0, 1], got " + Check::format(*v));
+    e.min_mass_fraction = *v;
+  }
+  if (auto v = a.number("fallback_residual_ratio", "estimate residual over nominal")) {
+    if (!(*v > 1.0) || !std::isfinite(*v))
+      Check{a, "fallback_residual_ratio"}.fail("expected a finite number > 1, got " + Check::format(*v));
+    e.fallback_residual_ratio = *v;
+  }
+  if (auto v = a.integer("warm_up_updates", "updates before a fallback")) {
+    if (*v < 0 || *v > 1000000)
+      Check{a, "warm_up_updates"}.fail("expected an integer in [0, 1000000], got " + std::to_string(*v));
+    e.warm_up_updates = static_cast<int>(*v);
+  }
+  a.finish();
 }
 
 // [skill.qp]
@@ -861,6 +909,7 @@ void read_skill(TableReader& t, SystemConfig& config, TableReader* demonstration
   if (auto st = t.table("start")) read_start(*st, s);
   if (auto m = t.table("model_error")) read_model_error(*m, config.world);
   if (auto o = t.table("observer")) read_observer(*o, s);
+  if (auto a = t.table("adaptive")) read_adaptive(*a, s);
   if (auto q = t.table("qp")) read_qp(*q, s);
   if (auto sim = t.table("sim")) read_sim(*sim, s, config.world);
   t.finish();

@@ -203,11 +203,13 @@ std::string to_toml(const SystemConfig& config) {
   number("acceleration_regularisation", s.acceleration_regularisation);
   number("slack_linear", s.slack_linear_weight);
   number("slack_quadratic", s.slack_quadratic_weight);
+  if (!s.torque_rate_weight.empty()) line("torque_rate", format_array(s.torque_rate_weight), "diag R_delta, 1/(N m)^2");
 
   out << "\n[skill.limits]\n";
   line("torque_min_nm", format_array(s.torque_min_nm));
   line("torque_max_nm", format_array(s.torque_max_nm));
   line("beyond_actuator_limits", boolean(config.beyond_actuator_limits));
+  if (!s.torque_rate_limit_nmps.empty()) line("torque_rate_nmps", format_array(s.torque_rate_limit_nmps));
   if (!s.joint_min_rad.empty()) line("joint_min_rad", format_array(s.joint_min_rad));
   if (!s.joint_max_rad.empty()) line("joint_max_rad", format_array(s.joint_max_rad));
 
@@ -218,10 +220,25 @@ std::string to_toml(const SystemConfig& config) {
   out << "\n[skill.model_error]\n";
   number("relative_error", w.model_error.relative_error);
   line("pattern", quote(core::to_string(w.model_error.pattern)));
+  line("seed", std::to_string(w.model_error.seed), "the random pattern's draw");
 
   out << "\n[skill.observer]\n";
   line("enabled", boolean(s.disturbance_observer));
   number("gain", s.disturbance_gain);
+
+  out << "\n[skill.adaptive]\n";
+  const core::ParameterEstimatorSettings& estimator = s.adaptive;
+  line("enabled", boolean(s.adaptive_model));
+  number("forgetting", estimator.forgetting);
+  number("torque_noise_nm", estimator.torque_noise_nm);
+  number("prior_relative", estimator.prior_relative);
+  line("estimate_rotor", boolean(estimator.estimate_rotor));
+  line("estimate_friction", boolean(estimator.estimate_friction));
+  number("min_speed_radps", estimator.min_speed_radps);
+  number("max_step_fraction", estimator.max_step_fraction);
+  number("min_mass_fraction", estimator.min_mass_fraction);
+  number("fallback_residual_ratio", estimator.fallback_residual_ratio);
+  line("warm_up_updates", std::to_string(estimator.warm_up_updates));
 
   out << "\n[skill.qp]\n";
   line("max_iterations", std::to_string(s.qp.max_iterations));

@@ -34,7 +34,9 @@ constexpr bool kLittleEndian = __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__;
 // and Eigen's 16-byte alignment (the default build), where they catch such
 // an addition at compile time.
 #if defined(__x86_64__) && defined(__GLIBCXX__) && EIGEN_MAX_STATIC_ALIGN_BYTES == 16
-static_assert(sizeof(core::SkillSpec) == 1504, "SkillSpec changed: write the new field into skill files");
+static_assert(sizeof(core::SkillSpec) == 1680, "SkillSpec changed: write the new field into skill files");
+static_assert(sizeof(core::ParameterEstimatorSettings) == 120,
+              "ParameterEstimatorSettings changed: write the new field into skill files");
 static_assert(sizeof(core::OutputSpec) == 160, "OutputSpec changed: write the new field into skill files");
 static_assert(sizeof(core::GpSettings) == 32, "GpSettings changed: write the new field into skill files");
 static_assert(sizeof(core::QpSettings) == 64, "QpSettings changed: write the new field into skill files");
@@ -430,6 +432,43 @@ void get(Reader& r, core::QpSettings& q) {
   q.stale_warm_start_min_drops = r.i32();
 }
 
+void put(Writer& w, const core::ParameterEstimatorSettings& a) {
+  w.f64(a.period_s);
+  w.f64(a.forgetting);
+  w.f64(a.torque_noise_nm);
+  w.f64(a.prior_relative);
+  w.f64(a.prior_floor_mass_kg);
+  w.f64(a.prior_floor_moment_kgm);
+  w.f64(a.prior_floor_inertia_kgm2);
+  w.f64(a.prior_floor_friction);
+  w.boolean(a.estimate_rotor);
+  w.boolean(a.estimate_friction);
+  w.f64(a.min_speed_radps);
+  w.f64(a.max_step_fraction);
+  w.f64(a.min_mass_fraction);
+  w.f64(a.min_second_moment_kgm2);
+  w.f64(a.fallback_residual_ratio);
+  w.i32(a.warm_up_updates);
+}
+void get(Reader& r, core::ParameterEstimatorSettings& a) {
+  a.period_s = r.f64();
+  a.forgetting = r.f64();
+  a.torque_noise_nm = r.f64();
+  a.prior_relative = r.f64();
+  a.prior_floor_mass_kg = r.f64();
+  a.prior_floor_moment_kgm = r.f64();
+  a.prior_floor_inertia_kgm2 = r.f64();
+  a.prior_floor_friction = r.f64();
+  a.estimate_rotor = r.boolean();
+  a.estimate_friction = r.boolean();
+  a.min_speed_radps = r.f64();
+  a.max_step_fraction = r.f64();
+  a.min_mass_fraction = r.f64();
+  a.min_second_moment_kgm2 = r.f64();
+  a.fallback_residual_ratio = r.f64();
+  a.warm_up_updates = r.i32();
+}
+
 // Every field of the spec, in declaration order.
 void put(Writer& w, const core::SkillSpec& s) {
   w.str(s.name);
@@ -460,6 +499,10 @@ void put(Writer& w, const core::SkillSpec& s) {
   w.boolean(s.disturbance_observer);
   w.f64(s.disturbance_gain);
   put(w, s.qp);
+  w.f64s(s.torque_rate_weight);
+  w.f64s(s.torque_rate_limit_nmps);
+  w.boolean(s.adaptive_model);
+  put(w, s.adaptive);
   w.f64s(s.q0_rad);
   w.f64s(s.qd0_radps);
 }
@@ -493,6 +536,10 @@ void get(Reader& r, core::SkillSpec& s) {
   s.disturbance_observer = r.boolean();
   s.disturbance_gain = r.f64();
   get(r, s.qp);
+  s.torque_rate_weight = r.f64s();
+  s.torque_rate_limit_nmps = r.f64s();
+  s.adaptive_model = r.boolean();
+  get(r, s.adaptive);
   s.q0_rad = r.f64s();
   s.qd0_radps = r.f64s();
 }

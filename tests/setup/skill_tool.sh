@@ -39,7 +39,7 @@ import json, sys
 info = json.load(open(sys.argv[1]))
 assert info["name"] == "planar-joint", info["name"]
 assert info["checksum_verified"] is True
-assert info["format_version"] == 1
+assert info["format_version"] == 2
 assert info["outputs"] == 2 and info["steps"] == 101, (info["outputs"], info["steps"])
 PY
 

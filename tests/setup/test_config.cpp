@@ -290,6 +290,50 @@ TEST_CASE("overrides reach the skill and the run settings", "[daemon][config]") 
   CHECK(config.run.command_channel == "ARM_COMMAND");
 }
 
+TEST_CASE("the torque-rate, adaptive-model and random model-error keys reach the skill and print back",
+          "[daemon][config]") {
+  const auto config = parse_config(std::string(kHeader) +
+                                       "[skill.weights]\ntorque_rate = [0.1, 0.2]\n"
+                                       "[skill.limits]\ntorque_rate_nmps = [500, inf]\n"
+                                       "[skill.model_error]\nrelative_error = 0.2\npattern = \"random\"\nseed = 7\n"
+                                       "[skill.adaptive]\nenabled = true\nforgetting = 0.99\nestimate_friction = true\n"
+                                       "warm_up_updates = 10\n",
+                                   "inline.toml");
+  CHECK(config.skill.torque_rate_weight == std::vector<double>{0.1, 0.2});
+  REQUIRE(config.skill.torque_rate_limit_nmps.size() == 2);
+  CHECK(config.skill.torque_rate_limit_nmps[0] == 500.0);
+  CHECK(std::isinf(config.skill.torque_rate_limit_nmps[1]));
+  CHECK(config.world.model_error.pattern == gpmpc::core::ModelErrorPattern::kRandom);
+  CHECK(config.world.model_error.seed == 7u);
+  CHECK(config.skill.adaptive_model);
+  CHECK(config.skill.adaptive.forgetting == 0.99);
+  CHECK(config.skill.adaptive.estimate_friction);
+  CHECK(config.skill.adaptive.warm_up_updates == 10);
+  // The model follows the seeded draw.
+  gpmpc::core::ModelErrorSettings drawn{0.2, gpmpc::core::ModelErrorPattern::kRandom, 7};
+  CHECK(config.skill.model.planar.link2_mass_kg ==
+        Approx(gpmpc::core::model_error_factor(drawn, 2) * config.world.planar.link2_mass_kg));
+  const auto again = parse_config(to_toml(config), "printed.toml");
+  CHECK(again.skill.torque_rate_weight == config.skill.torque_rate_weight);
+  CHECK(again.skill.torque_rate_limit_nmps[0] == 500.0);
+  CHECK(again.world.model_error.seed == 7u);
+  CHECK(again.skill.adaptive_model);
+  CHECK(again.skill.adaptive.forgetting == 0.99);
+  // A planar skill with the adaptive model runs as the chain form, which has a parameter vector.
+  const auto controller = gpmpc::core::make_skill_controller(again.skill);
+  CHECK(controller->adaptive_model().counters != nullptr);
+  CHECK(controller->adaptive_model().estimate.size() == 26);
+  const auto plain = gpmpc::core::make_skill_controller(gpmpc::setup::builtin_config("planar-joint").skill);
+  CHECK(plain->adaptive_model().counters == nullptr);
+
+  CHECK_THAT(error_of(std::string(kHeader) + "[skill.adaptive]\nforgetting = 1.5\n"),
+             Contains("skill.adaptive.forgetting") && Contains("(0, 1]"));
+  CHECK_THAT(error_of(std::string(kHeader) + "[skill.limits]\ntorque_rate_nmps = [0, 1]\n"),
+             Contains("skill.limits.torque_rate_nmps") && Contains("positive"));
+  CHECK_THAT(error_of(std::string(kHeader) + "[skill.model_error]\nseed = -1\n"), Contains("skill.model_error.seed"));
+  CHECK_THAT(error_of(std::string(kHeader) + "[skill.adaptive]\nenable = true\n"), Contains("skill.adaptive.enable"));
+}
+
 TEST_CASE("each kind of error names the file, the key and the expected form", "[daemon][config]") {
   SECTION("file missing") {
     const std::string path = "/nonexistent/gpmpc/none.toml";

@@ -143,6 +143,23 @@ void validate(const SkillSpec& s) {
     fail("duration_s / period_s must be at most ", kMaxSkillSteps, " control periods, got ", s.duration_s / s.period_s,
          " (duration_s ", s.duration_s, " s, period_s ", s.period_s, " s)");
   check_size(s.torque_weight, nq, "torque_weight", true);
+  check_size(s.torque_rate_weight, nq, "torque_rate_weight", true);
+  check_size(s.torque_rate_limit_nmps, nq, "torque_rate_limit_nmps", true);
+  for (std::size_t k = 0; k < s.torque_rate_weight.size(); ++k)
+    if (!(s.torque_rate_weight[k] >= 0.0 && std::isfinite(s.torque_rate_weight[k])))
+      fail("torque_rate_weight[", k, "] must be >= 0 and finite, got ", s.torque_rate_weight[k]);
+  for (std::size_t k = 0; k < s.torque_rate_limit_nmps.size(); ++k)
+    if (!(s.torque_rate_limit_nmps[k] > 0.0))
+      fail("torque_rate_limit_nmps[", k, "] must be > 0 (inf: none), got ", s.torque_rate_limit_nmps[k]);
+  if (s.adaptive_model) {
+    ParameterEstimatorSettings adaptive = s.adaptive;
+    adaptive.period_s = s.period_s;
+    try {
+      validate(adaptive);
+    } catch (const SetupError& e) {
+      fail("adaptive: ", e.what());
+    }
+  }
   check_size(s.torque_min_nm, nq, "torque_min_nm", false);
   check_size(s.torque_max_nm, nq, "torque_max_nm", false);
   check_size(s.joint_min_rad, nq, "joint_min_rad", true);

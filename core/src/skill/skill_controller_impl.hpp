@@ -5,10 +5,12 @@
 
 #include <cmath>
 #include <memory>
+#include <new>
 #include <optional>
 #include <utility>
 #include <vector>
 
+#include "gpmpc/core/model/joint_chain.hpp"
 #include "gpmpc/core/model/planar_two_link_arm.hpp"
 #include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/core/setup_error.hpp"
@@ -51,6 +53,8 @@ struct ArmModels<SerialArm<Nq>> {
   static SerialArm<Nq> controller(const SkillSpec& s) {
     if constexpr (Nq == kWam4Joints)
       if (s.model.kind == ArmKind::kWam4) return SerialArm<Nq>(s.model.wam4);
+    if constexpr (Nq == 2)
+      if (s.model.kind == ArmKind::kPlanar2) return SerialArm<Nq>(planar_two_link_chain(s.model.planar));
     return SerialArm<Nq>(s.model.chain);
   }
 };
@@ -110,6 +114,10 @@ class SkillControllerImpl final : public SkillController {
     s.slack_quadratic_weight = spec.slack_quadratic_weight;
     s.disturbance_observer = spec.disturbance_observer;
     s.disturbance_gain = spec.disturbance_gain;
+    s.weights.torque_rate_weight = joint_vector<kNq>(spec.torque_rate_weight, 0.0);
+    s.torque_rate_limit_nmps = joint_vector<kNq>(spec.torque_rate_limit_nmps, MpcSettings<kNq, Ny>::kInf);
+    s.adaptive_model = spec.adaptive_model;
+    s.adaptive = spec.adaptive;
     s.qp = spec.qp;
     mpc_ = std::make_unique<Mpc>(ArmModels<Model>::controller(spec), pointers, s);
 
@@ -140,6 +148,19 @@ class SkillControllerImpl final : public SkillController {
     tau = mpc_->model().gravity_torques(qf);
   }
 
+  AdaptiveModelView adaptive_model() const noexcept override {
+    AdaptiveModelView view;
+    const auto* estimator = mpc_->parameter_estimator();
+    if (estimator == nullptr) return view;
+    view.counters = &estimator->counters();
+    new (&view.estimate) Eigen::Map<const Eigen::VectorXd>(estimator->estimate().data(), estimator->estimate().size());
+    new (&view.nominal) Eigen::Map<const Eigen::VectorXd>(estimator->nominal().data(), estimator->nominal().size());
+    view.fallen_back = estimator->fallen_back();
+    view.estimate_residual = estimator->estimate_residual();
+    view.nominal_residual = estimator->nominal_residual();
+    return view;
+  }
+
   const TimeGp& gp(int output) const override { return gps_.at(static_cast<std::size_t>(output)); }
   const HorizonScheduleData& schedule(int output) const override {
     return schedules_.at(static_cast<std::size_t>(output))->data();
@@ -158,8 +179,9 @@ class SkillControllerImpl final : public SkillController {
 template <int Nq, int Ny, int N>
 std::unique_ptr<SkillController> make_shape_controller(const SkillSpec& spec,
                                                        std::vector<HorizonScheduleData>* restored) {
+  // The adaptive model needs the chain form (its parameter vector).
   if constexpr (Nq == 2)
-    if (spec.model.kind == ArmKind::kPlanar2)
+    if (spec.model.kind == ArmKind::kPlanar2 && !spec.adaptive_model)
       return std::make_unique<SkillControllerImpl<PlanarTwoLinkArm, N, Ny>>(spec, restored);
   return std::make_unique<SkillControllerImpl<SerialArm<Nq>, N, Ny>>(spec, restored);
 }

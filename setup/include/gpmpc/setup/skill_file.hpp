@@ -39,7 +39,7 @@ inline constexpr char kSkillFileMagic[8] = {'G', 'P', 'M', 'P', 'C', 'S', 'K', '
 // The payload layout this build reads and writes. Any change to the layout
 // takes the next number; a file of another version is refused, naming both
 // (train it again).
-inline constexpr std::uint32_t kSkillFileFormatVersion = 1;
+inline constexpr std::uint32_t kSkillFileFormatVersion = 2;
 // magic, version, reserved, payload size, checksum.
 inline constexpr std::size_t kSkillFileHeaderBytes = 32;
 // The largest file read (header and payload), 1 GiB: a LASA skill of the

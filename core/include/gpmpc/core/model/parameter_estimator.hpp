@@ -85,7 +85,7 @@ struct ParameterEstimatorCounters {
 };
 
 // Throws SetupError naming the first setting out of range.
-void validate(const ParameterEstimatorSettings& settings);
+inline void validate(const ParameterEstimatorSettings& settings);
 
 template <int Nq>
 class ParameterEstimator {

@@ -50,6 +50,19 @@ struct SkillStepOutput : MpcStepStatus {
   VectorView disturbance;                      // nq
 };
 
+// The adaptive model of a running skill (SkillSpec::adaptive_model), seen
+// from outside: what its estimator did and the parameters θ it holds (13
+// per joint, model/inertial_parameters.hpp). Views, valid while the
+// controller lives.
+struct AdaptiveModelView {
+  const ParameterEstimatorCounters* counters = nullptr;  // null: the skill has no adaptive model
+  Eigen::Map<const Eigen::VectorXd> estimate{nullptr, 0};
+  Eigen::Map<const Eigen::VectorXd> nominal{nullptr, 0};
+  bool fallen_back = false;        // the controller predicts with the nominal θ
+  double estimate_residual = 0.0;  // mean squared torque residuals, N²·m² (ParameterEstimator)
+  double nominal_residual = 0.0;
+};
+
 class SkillController {
  public:
   virtual ~SkillController() = default;
@@ -82,6 +95,9 @@ class SkillController {
   // Gravity torques of the controller's model (the hold mode's feed-forward), nq.
   virtual void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q,
                              Eigen::Ref<Eigen::VectorXd> tau) const noexcept = 0;
+
+  // The adaptive model's state; counters null without one.
+  virtual AdaptiveModelView adaptive_model() const noexcept { return {}; }
 
   // The GPs and schedules, per output.
   virtual const TimeGp& gp(int output) const = 0;

@@ -92,6 +92,15 @@ struct SkillSpec {
   double disturbance_gain = 0.5;
   QpSettings qp;
 
+  // Beyond the paper (MpcSettings): a cost on the torque's change and a
+  // limit on the applied torque's rate, per joint (empty: none), and the
+  // model's parameters estimated online (needs the arm as a chain; the
+  // planar arm then runs as SerialArm<2> instead of its closed form).
+  std::vector<double> torque_rate_weight;      // diag R_Δ, 1/(N·m)²
+  std::vector<double> torque_rate_limit_nmps;  // N·m/s, inf: none
+  bool adaptive_model = false;
+  ParameterEstimatorSettings adaptive;  // its period_s is the skill's
+
   // The start state: where the skill begins (the simulator starts the arm
   // there; the daemon warms its controller up on it).
   std::vector<double> q0_rad, qd0_radps;
