@@ -8,6 +8,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 gpmpc_add_component(experiment
   SOURCES
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/adaptive_trace.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/closed_loop.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/lasa_closed_loop.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/lasa_experiment.cpp

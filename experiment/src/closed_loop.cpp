@@ -14,6 +14,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+constexpr int kAdaptiveSampleEvery = 10;  // control steps between samples of the adaptive model
+
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
 double thread_cpu_us() {
@@ -35,6 +37,8 @@ ClosedLoopRun run_closed_loop(const Experiment& e, const ClosedLoopOptions& opti
   const auto setup_start = Clock::now();
   const std::unique_ptr<core::SkillController> controller = core::make_skill_controller(spec, e.hold_damping_nms);
   run.setup_s = seconds_since(setup_start);
+  run.adaptive = start_adaptive_trace(e.world, *controller);
+  run.adaptive.samples.reserve(static_cast<std::size_t>(spec.duration_s / spec.period_s / kAdaptiveSampleEvery) + 2);
 
   // The simulated arm of the simulator process, with its saturation rule.
   const std::unique_ptr<sim::SimulatedArm> arm = sim::make_simulated_arm(e.world, spec.period_s);
@@ -97,8 +101,10 @@ ClosedLoopRun run_closed_loop(const Experiment& e, const ClosedLoopOptions& opti
     r.condense_us = out.condense_us;
     r.qp_us = out.qp_us;
     r.total_us = out.total_us;
+    r.adapt_us = out.adapt_us;
     r.step_cpu_us = step_cpu_us;
     run.table.rows.push_back(std::move(r));
+    if (k % kAdaptiveSampleEvery == 0 || k == last_step) sample_adaptive_trace(run.adaptive, t, q, *controller);
     if (k < last_step) {
       for (int j = 0; j < nq; ++j) tau[static_cast<std::size_t>(j)] = out.torque_nm(j);
       sim::clip_torque(tau, torque_limits, nq, applied);
@@ -144,6 +150,7 @@ nlohmann::json make_summary(const Experiment& experiment, const RecordTable& tab
       summary["simulator"]["integrator"] = "ODE dWorldStep (gpmpc::sim::make_ode_arm)";
     // Only when set, so that the summaries of undelayed runs stay as they were.
     if (run->command_delay_substeps != 0) summary["command_delay_substeps"] = run->command_delay_substeps;
+    if (run->adaptive.enabled) summary["adaptive"] = adaptive_summary(run->adaptive);
   }
   return summary;
 }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "gpmpc/core/model/serial_arm.hpp"
 #include "gpmpc/experiment/closed_loop.hpp"
@@ -163,6 +164,9 @@ LasaRunMetrics lasa_metrics(const core::World& world, const core::SkillSpec& spe
   for (int j = 0; j < 4; ++j)
     m.mean_abs_tau_joint_nm[static_cast<std::size_t>(j)] =
         tau_joint_sum[static_cast<std::size_t>(j)] / std::max(1, skill_samples);
+  const TorqueChange change = torque_change_per_step(table);
+  m.torque_change_peak_nm = change.peak_nm;
+  m.torque_change_rms_nm = change.rms_nm;
   m.step_us_p50 = percentile_or_zero(step_us, 50.0);
   m.step_us_p90 = percentile_or_zero(step_us, 90.0);
   m.step_us_p99 = percentile_or_zero(step_us, 99.0);
@@ -177,7 +181,7 @@ LasaRunMetrics lasa_metrics(const core::World& world, const core::SkillSpec& spe
 LasaRunMetrics run_lasa_closed_loop(const core::World& world, const core::SkillSpec& spec,
                                     const core::DemonstrationStatistics& stats,
                                     const core::LasaWorkspaceMapping& mapping, std::vector<LasaTraceRow>* trace,
-                                    double hold_damping_nms, int command_delay_substeps) {
+                                    double hold_damping_nms, int command_delay_substeps, AdaptiveTrace* adaptive) {
   Experiment e;
   e.name = spec.name;
   e.world = world;
@@ -185,7 +189,9 @@ LasaRunMetrics run_lasa_closed_loop(const core::World& world, const core::SkillS
   e.hold_damping_nms = hold_damping_nms;
   ClosedLoopOptions options;
   options.command_delay_substeps = command_delay_substeps;
-  return lasa_metrics(world, spec, stats, mapping, run_closed_loop(e, options).table, trace);
+  ClosedLoopRun run = run_closed_loop(e, options);
+  if (adaptive != nullptr) *adaptive = std::move(run.adaptive);
+  return lasa_metrics(world, spec, stats, mapping, run.table, trace);
 }
 
 }  // namespace gpmpc::experiment::lasa

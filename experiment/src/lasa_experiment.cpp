@@ -67,6 +67,7 @@ json metrics_json(const LasaRunMetrics& m) {
       {"fallback_steps", m.fallback_steps},
       {"non_optimal_steps", m.non_optimal_steps},
       {"torque_clipped_steps", m.torque_clipped_steps},
+      {"torque_change_per_step_nm", {{"peak", m.torque_change_peak_nm}, {"rms", m.torque_change_rms_nm}}},
       {"step_us", {{"p50", m.step_us_p50}, {"p90", m.step_us_p90}, {"p99", m.step_us_p99}, {"max", m.step_us_max}}},
       {"step_cpu_us", {{"p50", m.step_cpu_us_p50}, {"p99", m.step_cpu_us_p99}, {"max", m.step_cpu_us_max}}}};
 }
@@ -155,6 +156,9 @@ LasaRunMetrics metrics_from_json(const json& j) {
   m.non_optimal_steps = count(j, "non_optimal_steps");
   m.torque_clipped_steps = count(j, "torque_clipped_steps");
   const json none = json::object();
+  const json& change = j.contains("torque_change_per_step_nm") ? j["torque_change_per_step_nm"] : none;
+  m.torque_change_peak_nm = number(change, "peak");
+  m.torque_change_rms_nm = number(change, "rms");
   const json& wall = j.contains("step_us") ? j["step_us"] : none;
   m.step_us_p50 = number(wall, "p50");
   m.step_us_p90 = number(wall, "p90");
@@ -567,8 +571,13 @@ int run_lasa_config(const LasaConfigRun& o) {
       std::cerr << "gpmpc-experiment lasa: " << shape << " " << key << " in process -> " << o.out_dir.string() << '\n';
       core::World world = config.world;
       if (o.plant) world.plant = *o.plant;
+      AdaptiveTrace adaptive;
       m = run_lasa_closed_loop(world, spec, stats, mapping, &trace, config.run.hold_damping_nms,
-                               o.command_delay_substeps);
+                               o.command_delay_substeps, &adaptive);
+      if (adaptive.enabled) {
+        summary["adaptive"] = adaptive_summary(adaptive);
+        write_adaptive_csv(adaptive, (o.out_dir / "adaptive.csv").string());
+      }
       summary["source"] = "in-process";
       summary["plant"] = core::to_string(world.plant);
       if (o.command_delay_substeps != 0) summary["command_delay_substeps"] = o.command_delay_substeps;

@@ -111,6 +111,20 @@ double percentile(std::vector<double> values, double p) {
   return values[index];
 }
 
+TorqueChange torque_change_per_step(const RecordTable& table) {
+  TorqueChange change;
+  double sum = 0.0;
+  long count = 0;
+  for (std::size_t k = 1; k + 1 < table.rows.size(); ++k) {
+    const Eigen::VectorXd delta = table.rows[k].tau_nm - table.rows[k - 1].tau_nm;
+    change.peak_nm = std::max(change.peak_nm, delta.cwiseAbs().maxCoeff());
+    sum += delta.squaredNorm();
+    count += delta.size();
+  }
+  if (count > 0) change.rms_nm = std::sqrt(sum / static_cast<double>(count));
+  return change;
+}
+
 json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
   const int ny = table.num_outputs();
   const int nq = table.num_joints;
@@ -257,6 +271,9 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
   for (std::size_t k = 0; k < spec.limits.size(); ++k) active[spec.limits[k].name] = limit_active[k];
   m["limit_active_steps"] = active;
   m["limit_active_tolerance"] = spec.limit_active_tolerance;
+  double abs_tau_sum = 0.0;
+  for (const StepRecord& r : table.rows) abs_tau_sum += r.tau_nm.cwiseAbs().sum();
+  m["mean_abs_tau"] = abs_tau_sum / static_cast<double>(table.rows.size() * static_cast<std::size_t>(nq));
   m["max_abs_tau"] = *std::max_element(max_abs_tau.begin(), max_abs_tau.end());
   m["max_abs_tau_per_joint"] = max_abs_tau;
   m["relaxed_steps"] = relaxed;
@@ -265,6 +282,8 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
   m["torque_clipped_steps"] = clipped;
   m["max_slack"] = max_slack;
   m["qp_iterations"] = {{"mean", iterations_sum / static_cast<double>(table.rows.size())}, {"max", iterations_max}};
+  const TorqueChange change = torque_change_per_step(table);
+  m["torque_change_per_step_nm"] = {{"peak", change.peak_nm}, {"rms", change.rms_nm}};
   m["step_us"] = timing(step_us);
   m["step_parts_us"] = {{"gp_read", timing(gp_read_us)}, {"condense", timing(condense_us)}, {"qp", timing(qp_us)}};
   return m;

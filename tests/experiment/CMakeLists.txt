@@ -9,6 +9,7 @@ gpmpc_add_test(test_experiment LABELS mpc SOURCES
   test_lcm_log_records.cpp
   test_summary_fidelity.cpp
   test_config_round_trip.cpp
+  test_adaptive_runs.cpp
   LIBRARIES gpmpc::experiment gpmpc::lcmtypes)
 target_compile_definitions(test_experiment PRIVATE GPMPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
   GPMPC_TEST_EXPERIMENT_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

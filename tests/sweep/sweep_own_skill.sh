@@ -54,9 +54,9 @@ cp "$(run_folder reach 2)/config.toml" by-hand/config.toml
 echo "ok both runs finished; each reports its weight and equals the run by hand"
 
 "$bin/gpmpc-sweep" collect reach --no-plot > collect.log 2>&1 || { cat collect.log; fail "collect"; }
-grep -q "| position_weight | status | rmse_rad.all.q1 | rmse_rad.all.q2 |" reach/results.md ||
-  { cat reach/results.md; fail "results.md does not head with the whole run's joint RMSE"; }
-grep -qE '^\| 4.0 \| ok \| 0\.0[0-9]+ \|' reach/results.md || { cat reach/results.md; fail "results.md has no row for weight 4"; }
+grep -q "| position_weight | status | mean_abs_tau | rmse_rad.all.q1 | rmse_rad.all.q2 |" reach/results.md ||
+  { cat reach/results.md; fail "results.md does not head with the mean torque and the whole run's joint RMSE"; }
+grep -qE '^\| 4.0 \| ok \| [0-9.]+ \| 0\.0[0-9]+ \|' reach/results.md || { cat reach/results.md; fail "results.md has no row for weight 4"; }
 echo "ok collect tables both runs with their whole-run RMSE"
 
 # An arm file relative to the base configuration, planned absolute.

@@ -14,7 +14,8 @@
 // branch predictors cool between steps; and once more with a pass over a
 // buffer larger than the last-level cache between steps, for the other
 // processes of the machine. Its first real steps are reported against the
-// median step.
+// median step. --beyond-paper adds the hot loop with the adaptive model
+// (its update's own time, adapt_us) and with the torque-rate cost and limit.
 #include <sched.h>
 #include <sys/resource.h>
 #include <time.h>
@@ -117,7 +118,7 @@ json timing(const std::vector<double>& v) {
 }
 
 json bench(const ex::Experiment& e, int repeats, int warmup) {
-  std::vector<double> total, gp_read, condense, qp;
+  std::vector<double> total, gp_read, condense, qp, adapt;
   double iterations = 0.0;
   int iterations_max = 0, relaxed = 0, fallback = 0;
   for (int r = 0; r < repeats; ++r) {
@@ -129,6 +130,7 @@ json bench(const ex::Experiment& e, int repeats, int warmup) {
       gp_read.push_back(s.gp_read_us);
       condense.push_back(s.condense_us);
       qp.push_back(s.qp_us);
+      adapt.push_back(s.adapt_us);
       iterations += s.qp_iterations;
       iterations_max = std::max(iterations_max, s.qp_iterations);
       relaxed += s.relaxed ? 1 : 0;
@@ -136,20 +138,34 @@ json bench(const ex::Experiment& e, int repeats, int warmup) {
     }
   }
   if (total.empty()) throw std::runtime_error("no steps left after the warm-up");
-  return json{{"configuration", e.name},
-              {"joints", core::joint_count(e.spec.model)},
-              {"outputs", e.spec.outputs.size()},
-              {"horizon", e.spec.horizon},
-              {"runs", repeats},
-              {"warmup_steps_excluded_per_run", warmup},
-              {"steps_timed", total.size()},
-              {"step_us", timing(total)},
-              {"gp_read_us", timing(gp_read)},
-              {"condense_us", timing(condense)},
-              {"qp_us", timing(qp)},
-              {"qp_iterations", {{"mean", iterations / static_cast<double>(total.size())}, {"max", iterations_max}}},
-              {"relaxed_steps", relaxed},
-              {"fallback_steps", fallback}};
+  json r{{"configuration", e.name},
+         {"joints", core::joint_count(e.spec.model)},
+         {"outputs", e.spec.outputs.size()},
+         {"horizon", e.spec.horizon},
+         {"runs", repeats},
+         {"warmup_steps_excluded_per_run", warmup},
+         {"steps_timed", total.size()},
+         {"step_us", timing(total)},
+         {"gp_read_us", timing(gp_read)},
+         {"condense_us", timing(condense)},
+         {"qp_us", timing(qp)},
+         {"qp_iterations", {{"mean", iterations / static_cast<double>(total.size())}, {"max", iterations_max}}},
+         {"relaxed_steps", relaxed},
+         {"fallback_steps", fallback}};
+  if (e.spec.adaptive_model) r["adapt_us"] = timing(adapt);  // part of gp_read_us: it runs first
+  return r;
+}
+
+// The controllers beyond the paper on the same skill: the adaptive model,
+// and the torque-rate cost (R_delta = 0.01 per joint) with a 1000 N m/s
+// limit, each against the plain controller's figures of the same process.
+json bench_beyond_paper(const ex::Experiment& e, int repeats, int warmup) {
+  ex::Experiment adaptive = e;
+  adaptive.spec.adaptive_model = true;
+  ex::Experiment rate = e;
+  rate.spec.torque_rate_weight.assign(static_cast<std::size_t>(core::joint_count(e.spec.model)), 0.01);
+  rate.spec.torque_rate_limit_nmps.assign(static_cast<std::size_t>(core::joint_count(e.spec.model)), 1000.0);
+  return json{{"adaptive_model", bench(adaptive, repeats, warmup)}, {"torque_rate", bench(rate, repeats, warmup)}};
 }
 
 // ---- periodic (cold-cache) mode ----
@@ -550,6 +566,10 @@ int main(int argc, char** argv) {
                  "not built is refused, naming the built ones")
       ->capture_default_str()
       ->check(CLI::Range(0, gpmpc::core::kMaxHorizon));
+  bool beyond_paper = false;
+  app.add_flag("--beyond-paper", beyond_paper,
+               "also time each configuration with the adaptive model, and with the torque-rate cost and limit "
+               "(hot loop, --runs runs each)");
   CLI11_PARSE(app, argc, argv);
   paced.warmup = warmup;
   paced.warm_up = warm_up == "none" ? WarmUp::kNone : warm_up == "one-step" ? WarmUp::kOneStep : WarmUp::kFull;
@@ -590,6 +610,7 @@ int main(int argc, char** argv) {
       if (r.contains("qp_us")) {
         r["qp_median_over_llt_floor"] = r["qp_us"]["median"].get<double>() / r["llt_floor_us"]["median"].get<double>();
       }
+      if (beyond_paper && repeats > 0) r["beyond_paper"] = bench_beyond_paper(e, repeats, warmup);
       if (paced.steps > 0) {
         r["period_s"] = e.spec.period_s;
         r["modes"] = paced_result["modes"];

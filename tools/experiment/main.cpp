@@ -149,6 +149,7 @@ bool run_one(const ex::Experiment& e, const fs::path& dir, bool plot, int comman
   };
   const ex::ClosedLoopRun run = ex::run_closed_loop(e, options);
   ex::write_csv(run.table, (dir / "log.csv").string());
+  if (run.adaptive.enabled) ex::write_adaptive_csv(run.adaptive, (dir / "adaptive.csv").string());
   const nlohmann::json summary = ex::make_summary(e, run.table, &run);
   write_summary(summary, dir);
   print_headline(summary);

@@ -18,6 +18,7 @@
 #include "gpmpc/core/model/damped_hold.hpp"
 #include "gpmpc/core/skill/skill_spec.hpp"
 #include "gpmpc/core/skill/world.hpp"
+#include "gpmpc/experiment/adaptive_trace.hpp"
 #include "gpmpc/experiment/metrics.hpp"
 #include "gpmpc/experiment/records.hpp"
 
@@ -57,6 +58,7 @@ struct ClosedLoopRun {
   double setup_s = 0.0;            // GP training, schedules, controller
   double run_s = 0.0;              // the loop, wall clock
   int command_delay_substeps = 0;  // the option it ran with
+  AdaptiveTrace adaptive;          // sampled every 10 steps and at the end (enabled with an adaptive model)
 };
 
 // Runs the skill from its start state for duration_s (steps 0 … duration/Δt,
@@ -68,8 +70,9 @@ ClosedLoopRun run_closed_loop(const Experiment& experiment, const ClosedLoopOpti
 void fill_reference(const Experiment& experiment, RecordTable& table);
 
 // summary.json: the description, the metrics of the table, and (when
-// given) the substep violations, run times and, when not 0, the command
-// delay (command_delay_substeps).
+// given) the substep violations, run times, when not 0 the command delay
+// (command_delay_substeps), and with an adaptive model its summary
+// ("adaptive", adaptive_summary()).
 nlohmann::json make_summary(const Experiment& experiment, const RecordTable& table, const ClosedLoopRun* run = nullptr);
 
 }  // namespace gpmpc::experiment

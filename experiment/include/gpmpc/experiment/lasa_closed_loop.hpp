@@ -48,6 +48,7 @@
 #include "gpmpc/core/model/damped_hold.hpp"
 #include "gpmpc/core/skill/lasa_skills.hpp"
 #include "gpmpc/core/skill/skill_controller.hpp"
+#include "gpmpc/experiment/adaptive_trace.hpp"
 #include "gpmpc/experiment/records.hpp"
 
 namespace gpmpc::experiment::lasa {
@@ -85,6 +86,8 @@ struct LasaRunMetrics {
   int fallback_steps = 0;
   int non_optimal_steps = 0;
   int torque_clipped_steps = 0;
+  double torque_change_peak_nm = 0.0;  // per control step (metrics.hpp, torque_change_per_step)
+  double torque_change_rms_nm = 0.0;
   int limit_active_steps = 0;
   int velocity_raised_steps = 0;
   double step_us_p50 = 0.0, step_us_p90 = 0.0, step_us_p99 = 0.0, step_us_max = 0.0;
@@ -104,12 +107,13 @@ LasaRunMetrics lasa_metrics(const core::World& world, const core::SkillSpec& spe
 // controller's fallback holding with hold_damping_nms ([run]), each command
 // acting from substep command_delay_substeps of its period
 // (ClosedLoopOptions::command_delay_substeps, gpmpc-sim's realtime delay
-// model; 0: the whole period); fills trace when given.
+// model; 0: the whole period); fills trace when given, and adaptive (the
+// adaptive model's trace, closed_loop.hpp) when given.
 LasaRunMetrics run_lasa_closed_loop(const core::World& world, const core::SkillSpec& spec,
                                     const core::DemonstrationStatistics& stats,
                                     const core::LasaWorkspaceMapping& mapping,
                                     std::vector<LasaTraceRow>* trace = nullptr,
                                     double hold_damping_nms = core::kDefaultHoldDampingNms,
-                                    int command_delay_substeps = 0);
+                                    int command_delay_substeps = 0, AdaptiveTrace* adaptive = nullptr);
 
 }  // namespace gpmpc::experiment::lasa

@@ -87,8 +87,18 @@ double wrap_to_pi(double x) noexcept;
 // Percentile by nearest rank (p in [0, 100]) of a non-empty sample.
 double percentile(std::vector<double> values, double p);
 
-// The metrics of a run. Throws std::invalid_argument when the table is
-// empty or its sizes disagree with the spec.
+// The torque's change from one control step to the next, |τ_k − τ_(k−1)|
+// over every joint, for the commands that were applied (the table's last
+// row's is recorded, not applied): its peak and RMS, N·m per step. Zero
+// for fewer than three rows.
+struct TorqueChange {
+  double peak_nm = 0.0;
+  double rms_nm = 0.0;
+};
+TorqueChange torque_change_per_step(const RecordTable& table);
+
+// The metrics of a run (torque_change_per_step_nm: {peak, rms} among them). Throws std::invalid_argument when the table
+// is empty or its sizes disagree with the spec.
 nlohmann::json compute_metrics(const MetricsSpec& spec, const RecordTable& table);
 
 }  // namespace gpmpc::experiment

@@ -39,6 +39,7 @@ struct StepRecord {
   bool torque_clipped = false;
   bool velocity_weight_raised = false;  // in process only: the protocol does not carry it
   double gp_read_us = 0.0, condense_us = 0.0, qp_us = 0.0, total_us = 0.0;
+  double adapt_us = 0.0;      // in process only: the adaptive model's update, part of gp_read_us
   double step_cpu_us = -1.0;  // the step's thread CPU time in process; < 0: not measured (LCM logs)
 };
 
