@@ -13,6 +13,14 @@ gpmpc_add_test(test_experiment LABELS mpc SOURCES
 target_compile_definitions(test_experiment PRIVATE GPMPC_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
   GPMPC_TEST_EXPERIMENT_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
+# The choice of the torque weight and the velocity multiplier
+# (experiment/weight_tuning.hpp): the search's logic on synthetic pass/fail
+# rules, the criteria and the rule on synthetic data, one small search on
+# planar-joint in closed loop.
+gpmpc_add_test(test_weight_tuning LABELS mpc lasa SOURCES
+  test_weight_tuning.cpp
+  LIBRARIES gpmpc::experiment gpmpc::setup)
+
 # The same skill through gpmpc-sim + gpmpc-daemon over LCM (tools/run-over-lcm,
 # inside a private network namespace): lock-step equal to 1e-9, real time
 # within a tolerance (skipped, never passed, after timing faults).
