@@ -63,75 +63,125 @@ void validate(const TorqueWeightSearch& search) {
     if (i > 0 && search.grid[i] <= search.grid[i - 1])
       throw std::invalid_argument("torque weight grid must be strictly ascending");
   }
-  if (search.bisection_steps < 0) throw std::invalid_argument("bisection steps must be >= 0");
+  if (search.refinement_steps < 0) throw std::invalid_argument("refinement steps must be >= 0");
+}
+
+void validate(const std::vector<TorqueWeightTrial>& trials) {
+  std::vector<double> weights;
+  for (std::size_t i = 0; i < trials.size(); ++i) {
+    const TorqueWeightTrial& t = trials[i];
+    const std::string which = "torque weight trial " + std::to_string(i);
+    if (!std::isfinite(t.weight) || t.weight < 0.0)
+      throw std::invalid_argument(which + ": weight must be finite, >= 0");
+    if (std::isnan(t.mean_abs_tau_nm) ? t.passed : !(std::isfinite(t.mean_abs_tau_nm) && t.mean_abs_tau_nm >= 0.0))
+      throw std::invalid_argument(which + ": mean |tau| must be finite and >= 0 (NaN only when failing)");
+    weights.push_back(t.weight);
+  }
+  std::sort(weights.begin(), weights.end());
+  if (std::adjacent_find(weights.begin(), weights.end()) != weights.end())
+    throw std::invalid_argument("a torque weight was tried twice");
 }
 
 const char* to_string(TorqueWeightOutcome outcome) noexcept {
   switch (outcome) {
-    case TorqueWeightOutcome::kBracketed: return "bracketed";
-    case TorqueWeightOutcome::kAllPassed: return "all passed";
+    case TorqueWeightOutcome::kInterior: return "interior";
+    case TorqueWeightOutcome::kAtEdge: return "at the edge";
     case TorqueWeightOutcome::kNonePassed: return "none passed";
   }
   return "?";
 }
 
+namespace {
+
+// One refinement step's candidates around the choice of `trials`, lower
+// side first (the header's rule); empty when none passes or every
+// candidate was tried.
+std::vector<double> refinement_candidates(const std::vector<TorqueWeightTrial>& trials) {
+  const TorqueWeightChoice choice = choose_torque_weight(trials);
+  if (std::isnan(choice.weight)) return {};
+  const double w = choice.weight;
+  std::vector<double> candidates;
+  const auto add = [&](double candidate, double lo, double hi) {
+    // Rounding can put the midpoint of adjacent doubles on an end: tried.
+    if (candidate > lo && candidate < hi) candidates.push_back(candidate);
+  };
+  if (const double lo = choice.lower_neighbour; !std::isnan(lo)) add(lo > 0.0 ? std::sqrt(w * lo) : w / 10.0, lo, w);
+  if (const double hi = choice.upper_neighbour; !std::isnan(hi)) add(w > 0.0 ? std::sqrt(w * hi) : hi / 10.0, w, hi);
+  return candidates;
+}
+
+}  // namespace
+
 std::optional<double> next_torque_weight(const TorqueWeightSearch& search,
                                          const std::vector<TorqueWeightTrial>& trials) {
   validate(search);
-  // The grid phase: ascending until the first failure.
-  std::size_t first_failure = search.grid.size();
+  validate(trials);
+  // The grid, in order.
   for (std::size_t i = 0; i < search.grid.size(); ++i) {
     if (i == trials.size()) return search.grid[i];
     if (trials[i].weight != search.grid[i])
       throw std::invalid_argument("trial " + std::to_string(i) + " is not the grid's value " +
                                   std::to_string(search.grid[i]));
-    if (!trials[i].passed) {
-      first_failure = i;
-      break;
+  }
+  // The refinement: replay each step on the trials before it.
+  std::size_t next = search.grid.size();
+  for (int step = 0; step < search.refinement_steps; ++step) {
+    const std::vector<TorqueWeightTrial> before(trials.begin(), trials.begin() + static_cast<std::ptrdiff_t>(next));
+    const std::vector<double> candidates = refinement_candidates(before);
+    if (candidates.empty()) break;  // nothing to refine: no later step would differ
+    for (const double candidate : candidates) {
+      if (next == trials.size()) return candidate;
+      if (trials[next].weight != candidate)
+        throw std::invalid_argument("trial " + std::to_string(next) + " is not refinement step " +
+                                    std::to_string(step + 1) + "'s candidate " + std::to_string(candidate));
+      ++next;
     }
   }
-  if (first_failure == search.grid.size()) return std::nullopt;  // all passed
-  if (first_failure == 0) return std::nullopt;                   // none passed
-  double lower = search.grid[first_failure - 1];
-  double upper = search.grid[first_failure];
-  if (lower <= 0.0) return std::nullopt;  // only 0 passes: no bracket in log space
-  // The bisection phase: every later trial is a midpoint and narrows the bracket.
-  const std::size_t bisection_start = first_failure + 1;
-  for (std::size_t i = bisection_start; i < trials.size(); ++i) {
-    const double midpoint = std::sqrt(lower * upper);
-    if (trials[i].weight != midpoint)
-      throw std::invalid_argument("trial " + std::to_string(i) + " is not the bisection's midpoint");
-    (trials[i].passed ? lower : upper) = midpoint;
-  }
-  if (trials.size() - bisection_start >= static_cast<std::size_t>(search.bisection_steps)) return std::nullopt;
-  return std::sqrt(lower * upper);
+  if (next != trials.size())
+    throw std::invalid_argument("trials after the end of the search, from trial " + std::to_string(next));
+  return std::nullopt;
 }
 
 TorqueWeightChoice choose_torque_weight(const std::vector<TorqueWeightTrial>& trials) {
+  validate(trials);
   TorqueWeightChoice choice;
-  for (const TorqueWeightTrial& t : trials)
-    if (!t.passed && !(t.weight >= choice.first_failing)) choice.first_failing = t.weight;
-  const bool any_failed = !std::isnan(choice.first_failing);
+  choice.tried = static_cast<int>(trials.size());
   for (const TorqueWeightTrial& t : trials) {
-    if (!t.passed) continue;
-    if (any_failed && t.weight > choice.first_failing) {
-      choice.passed_above_failure = true;
-      continue;
+    if (t.passed) {
+      ++choice.passing;
+      if (std::isnan(choice.weight) || t.mean_abs_tau_nm < choice.mean_abs_tau_nm ||
+          (t.mean_abs_tau_nm == choice.mean_abs_tau_nm && t.weight > choice.weight)) {
+        choice.weight = t.weight;
+        choice.mean_abs_tau_nm = t.mean_abs_tau_nm;
+      }
+      if (!(t.weight <= choice.largest_passing)) {
+        choice.largest_passing = t.weight;
+        choice.largest_passing_mean_abs_tau_nm = t.mean_abs_tau_nm;
+      }
+    } else if (!(t.weight >= choice.first_failing)) {
+      choice.first_failing = t.weight;
     }
-    if (std::isnan(choice.weight) || t.weight > choice.weight) choice.weight = t.weight;
   }
-  if (std::isnan(choice.weight))
-    choice.outcome = TorqueWeightOutcome::kNonePassed;
-  else
-    choice.outcome = any_failed ? TorqueWeightOutcome::kBracketed : TorqueWeightOutcome::kAllPassed;
+  choice.passed_above_failure = choice.largest_passing > choice.first_failing;
+  if (std::isnan(choice.weight)) return choice;
+  for (const TorqueWeightTrial& t : trials) {
+    if (t.weight < choice.weight && !(t.weight <= choice.lower_neighbour)) choice.lower_neighbour = t.weight;
+    if (t.weight > choice.weight && !(t.weight >= choice.upper_neighbour)) choice.upper_neighbour = t.weight;
+  }
+  const bool largest = std::isnan(choice.upper_neighbour);
+  const bool smallest_positive = std::isnan(choice.lower_neighbour) && choice.weight > 0.0;
+  choice.outcome = largest || smallest_positive ? TorqueWeightOutcome::kAtEdge : TorqueWeightOutcome::kInterior;
   return choice;
 }
 
-TorqueWeightChoice search_torque_weight(const TorqueWeightSearch& search, const std::function<bool(double)>& passes,
+TorqueWeightChoice search_torque_weight(const TorqueWeightSearch& search,
+                                        const std::function<TorqueWeightResult(double)>& run,
                                         std::vector<TorqueWeightTrial>* trials) {
   std::vector<TorqueWeightTrial> done;
-  while (const std::optional<double> weight = next_torque_weight(search, done))
-    done.push_back({*weight, passes(*weight)});
+  while (const std::optional<double> weight = next_torque_weight(search, done)) {
+    const TorqueWeightResult result = run(*weight);
+    done.push_back({*weight, result.passed, result.mean_abs_tau_nm});
+  }
   if (trials != nullptr) trials->insert(trials->end(), done.begin(), done.end());
   return choose_torque_weight(done);
 }

@@ -14,8 +14,8 @@ target_compile_definitions(test_experiment PRIVATE GPMPC_CONFIG_DIR="${PROJECT_S
   GPMPC_TEST_EXPERIMENT_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 # The choice of the torque weight and the velocity multiplier
-# (experiment/weight_tuning.hpp): the search's logic on synthetic pass/fail
-# rules, the criteria and the rule on synthetic data, one small search on
+# (experiment/weight_tuning.hpp): the search's logic on synthetic closed
+# loops (pass/fail and mean |tau| per weight), the criteria and the rule on synthetic data, one small search on
 # planar-joint in closed loop.
 gpmpc_add_test(test_weight_tuning LABELS mpc lasa SOURCES
   test_weight_tuning.cpp

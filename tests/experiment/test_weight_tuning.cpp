@@ -1,10 +1,12 @@
 // The torque weight search and the velocity multiplier rule of
-// experiment/weight_tuning.hpp: the selection logic on synthetic pass/fail
-// rules, the pass criterion and the rule on synthetic data, and one small
-// search on planar-joint in closed loop.
+// experiment/weight_tuning.hpp: the selection logic on synthetic closed
+// loops (weight → passed, mean |τ|), the pass criterion and the rule on
+// synthetic data, and one small search on planar-joint in closed loop.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 #include <stdexcept>
@@ -21,104 +23,251 @@ namespace core = gpmpc::core;
 namespace {
 
 using Outcome = ex::TorqueWeightOutcome;
+using Trials = std::vector<ex::TorqueWeightTrial>;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// A monotone rule: every weight up to the threshold passes.
-std::function<bool(double)> passes_up_to(double threshold) {
-  return [threshold](double w) { return w <= threshold; };
+// A synthetic closed loop: pass/fail and mean |τ| as functions of the weight.
+std::function<ex::TorqueWeightResult(double)> synthetic(std::function<bool(double)> passes,
+                                                        std::function<double(double)> tau) {
+  return [passes, tau](double w) { return ex::TorqueWeightResult{passes(w), tau(w)}; };
+}
+
+// Mean |τ| quadratic in log10 of the weight with its minimum at `minimum`;
+// `at_zero` for a zero weight.
+std::function<double(double)> log_bowl(double minimum, double at_zero = 100.0) {
+  return [minimum, at_zero](double w) {
+    if (w <= 0.0) return at_zero;
+    const double d = std::log10(w) - std::log10(minimum);
+    return 1.0 + d * d;
+  };
+}
+
+bool distinct_weights(const Trials& trials) {
+  std::vector<double> w;
+  for (const auto& t : trials) w.push_back(t.weight);
+  std::sort(w.begin(), w.end());
+  return std::adjacent_find(w.begin(), w.end()) == w.end();
+}
+
+// The least mean |τ| of the passing trials, by brute force.
+double least_passing_tau(const Trials& trials) {
+  double least = std::numeric_limits<double>::infinity();
+  for (const auto& t : trials)
+    if (t.passed) least = std::min(least, t.mean_abs_tau_nm);
+  return least;
 }
 
 }  // namespace
 
-TEST_CASE("torque weight search: monotone, bracketed by the grid, then bisected in log space", "[mpc]") {
-  ex::TorqueWeightSearch search;  // 0, 1e-4 … 1, three bisection steps
-  std::vector<ex::TorqueWeightTrial> trials;
-  const ex::TorqueWeightChoice choice = ex::search_torque_weight(search, passes_up_to(3e-3), &trials);
-  // The grid up to its first failure (1e-2), then three midpoints.
-  REQUIRE(trials.size() == 7);
-  CHECK(trials[0].weight == 0.0);
-  CHECK(trials[3].weight == 1e-2);
+TEST_CASE("torque weight search: the whole grid runs, without stopping at a failure", "[mpc]") {
+  ex::TorqueWeightSearch search;  // 0, 1e-4 … 1
+  search.refinement_steps = 0;
+  Trials trials;
+  // 1e-2 fails, 1e-1 passes again: pass/fail need not be monotone either.
+  ex::search_torque_weight(search, synthetic([](double w) { return w != 1e-2 && w < 0.5; }, log_bowl(1e-3)), &trials);
+  REQUIRE(trials.size() == search.grid.size());
+  for (std::size_t i = 0; i < trials.size(); ++i) CHECK(trials[i].weight == search.grid[i]);
   CHECK_FALSE(trials[3].passed);
-  CHECK(trials[4].weight == Approx(std::sqrt(1e-3 * 1e-2)));  // 3.16e-3 fails
-  CHECK_FALSE(trials[4].passed);
-  CHECK(trials[5].weight == Approx(std::sqrt(1e-3 * trials[4].weight)));  // 1.78e-3 passes
-  CHECK(trials[5].passed);
-  CHECK(trials[6].weight == Approx(std::sqrt(trials[5].weight * trials[4].weight)));  // 2.37e-3 passes
-  CHECK(trials[6].passed);
-  CHECK(choice.outcome == Outcome::kBracketed);
-  CHECK(choice.weight == trials[6].weight);
-  CHECK(choice.first_failing == trials[4].weight);
-  CHECK(choice.weight <= 3e-3);
-  CHECK(choice.first_failing > 3e-3);
-  CHECK_FALSE(choice.passed_above_failure);
+  CHECK(trials[4].passed);
+  CHECK_FALSE(trials[5].passed);
+  CHECK(trials[2].mean_abs_tau_nm == 1.0);
 }
 
-TEST_CASE("torque weight search: each bisection step halves the bracket in log space", "[mpc]") {
-  const int steps = GENERATE(0, 1, 2, 4, 6);
-  const double threshold = GENERATE(1.3e-4, 4.2e-3, 0.09);
-  CAPTURE(steps, threshold);
+TEST_CASE("torque weight search: the least torque among passing, not the largest passing weight", "[mpc]") {
+  // Mean |τ| falls to a minimum at 1e-3 and rises again; everything up to
+  // 0.2 passes. The largest passing weight (0.1 or above) costs more torque.
+  const int steps = GENERATE(0, 1, 3);
+  CAPTURE(steps);
   ex::TorqueWeightSearch search;
-  search.bisection_steps = steps;
-  std::vector<ex::TorqueWeightTrial> trials;
-  const ex::TorqueWeightChoice choice = ex::search_torque_weight(search, passes_up_to(threshold), &trials);
-  REQUIRE(choice.outcome == Outcome::kBracketed);
-  CHECK(choice.weight <= threshold);
-  CHECK(choice.first_failing > threshold);
-  // The grid's decades split 2^steps times.
-  CHECK(std::log10(choice.first_failing / choice.weight) == Approx(std::pow(0.5, steps)));
-  const std::size_t grid_runs = static_cast<std::size_t>(std::ceil(std::log10(threshold)) + 6);
-  CHECK(trials.size() == grid_runs + static_cast<std::size_t>(steps));
+  search.refinement_steps = steps;
+  Trials trials;
+  const auto tau = log_bowl(1e-3);
+  const ex::TorqueWeightChoice c =
+      ex::search_torque_weight(search, synthetic([](double w) { return w <= 0.2; }, tau), &trials);
+  CHECK(trials.size() == search.grid.size() + 2 * static_cast<std::size_t>(steps));
+  CHECK(distinct_weights(trials));
+  REQUIRE(c.outcome == Outcome::kInterior);
+  CHECK(c.weight == 1e-3);  // the minimum on a grid value: no midpoint beats it
+  CHECK(c.mean_abs_tau_nm == 1.0);
+  CHECK(c.mean_abs_tau_nm == least_passing_tau(trials));
+  CHECK(c.largest_passing >= 0.1);
+  CHECK(c.largest_passing <= 0.2);
+  CHECK(c.largest_passing_mean_abs_tau_nm > c.mean_abs_tau_nm + 0.9);
+  CHECK(c.first_failing == 1.0);
+  CHECK_FALSE(c.passed_above_failure);
+  // The neighbours close in by half a decade per step on each side.
+  CHECK(std::log10(c.weight / c.lower_neighbour) == Approx(std::pow(0.5, steps)));
+  CHECK(std::log10(c.upper_neighbour / c.weight) == Approx(std::pow(0.5, steps)));
+  CHECK(c.passing + 1 == c.tried);
+}
+
+TEST_CASE("torque weight search: refinement narrows toward the torque's minimum", "[mpc]") {
+  const double minimum = GENERATE(3e-3, 2.5e-2, 0.042);
+  const int steps = GENERATE(0, 1, 2, 3, 5);
+  CAPTURE(minimum, steps);
+  ex::TorqueWeightSearch search;
+  search.refinement_steps = steps;
+  Trials trials;
+  const ex::TorqueWeightChoice c =
+      ex::search_torque_weight(search, synthetic([](double) { return true; }, log_bowl(minimum)), &trials);
+  CHECK(trials.size() == search.grid.size() + 2 * static_cast<std::size_t>(steps));
+  CHECK(distinct_weights(trials));
+  REQUIRE(c.outcome == Outcome::kInterior);
+  CHECK(c.mean_abs_tau_nm == least_passing_tau(trials));
+  // The bracket of tried neighbours holds the minimum and halves each step.
+  CHECK(c.lower_neighbour < minimum);
+  CHECK(c.upper_neighbour > minimum);
+  CHECK(std::log10(c.upper_neighbour / c.lower_neighbour) == Approx(2.0 * std::pow(0.5, steps)));
+  CHECK(std::abs(std::log10(c.weight / minimum)) <= std::pow(0.5, steps + 1) + 1e-12);
+  // Every refinement trial lies between the grid's neighbours of the minimum.
+  for (std::size_t i = search.grid.size(); i < trials.size(); ++i) {
+    CHECK(std::abs(std::log10(trials[i].weight / minimum)) < 1.0);
+  }
+}
+
+TEST_CASE("torque weight search: the choice climbs to the pass boundary when torque falls across it", "[mpc]") {
+  const int steps = GENERATE(1, 3, 4);
+  CAPTURE(steps);
+  ex::TorqueWeightSearch search;
+  search.refinement_steps = steps;
+  Trials trials;
+  const ex::TorqueWeightChoice c = ex::search_torque_weight(
+      search, synthetic([](double w) { return w <= 2e-3; }, [](double w) { return 10.0 - std::log10(w + 1e-9); }),
+      &trials);
+  CHECK(distinct_weights(trials));
+  REQUIRE(c.outcome == Outcome::kInterior);
+  CHECK(c.weight <= 2e-3);
+  CHECK(c.upper_neighbour > 2e-3);
+  CHECK(c.weight == c.largest_passing);  // here the two rules agree
+  CHECK(c.upper_neighbour == c.first_failing);
+  CHECK(std::log10(c.upper_neighbour / c.weight) == Approx(std::pow(0.5, steps)));
 }
 
 TEST_CASE("torque weight search: nothing passes", "[mpc]") {
-  std::vector<ex::TorqueWeightTrial> trials;
-  const ex::TorqueWeightChoice choice = ex::search_torque_weight(
-      ex::TorqueWeightSearch{}, [](double) { return false; }, &trials);
-  REQUIRE(trials.size() == 1);  // the grid's first value fails: no bracket to search
-  CHECK(choice.outcome == Outcome::kNonePassed);
-  CHECK(std::isnan(choice.weight));
-  CHECK(choice.first_failing == 0.0);
+  Trials trials;
+  ex::TorqueWeightSearch search;
+  const ex::TorqueWeightChoice c =
+      ex::search_torque_weight(search, synthetic([](double) { return false; }, [](double) { return kNaN; }), &trials);
+  CHECK(trials.size() == search.grid.size());  // nothing to refine around
+  CHECK(c.outcome == Outcome::kNonePassed);
+  CHECK(std::isnan(c.weight));
+  CHECK(std::isnan(c.mean_abs_tau_nm));
+  CHECK(std::isnan(c.largest_passing));
+  CHECK(c.passing == 0);
+  CHECK(c.tried == static_cast<int>(search.grid.size()));
+  CHECK(c.first_failing == 0.0);
 }
 
 TEST_CASE("torque weight search: everything passes", "[mpc]") {
   ex::TorqueWeightSearch search;
-  std::vector<ex::TorqueWeightTrial> trials;
-  const ex::TorqueWeightChoice choice = ex::search_torque_weight(
-      search, [](double) { return true; }, &trials);
-  CHECK(trials.size() == search.grid.size());  // no failure: no bisection
-  CHECK(choice.outcome == Outcome::kAllPassed);
-  CHECK(choice.weight == search.grid.back());
-  CHECK(std::isnan(choice.first_failing));
+  Trials trials;
+  SECTION("equal torque: ties go to the larger weight") {
+    const ex::TorqueWeightChoice c =
+        ex::search_torque_weight(search, synthetic([](double) { return true; }, [](double) { return 2.0; }), &trials);
+    CHECK(c.weight == 1.0);
+    CHECK(c.outcome == Outcome::kAtEdge);
+    CHECK(std::isnan(c.upper_neighbour));
+    // Only the lower side is refined: one candidate per step.
+    CHECK(trials.size() == search.grid.size() + 3);
+    CHECK(trials.back().weight == Approx(std::pow(10.0, -0.125)));
+  }
+  SECTION("torque falling in the weight: the largest, at the edge") {
+    const ex::TorqueWeightChoice c = ex::search_torque_weight(
+        search, synthetic([](double) { return true; }, [](double w) { return 1.0 / (1.0 + w); }), &trials);
+    CHECK(c.weight == 1.0);
+    CHECK(c.outcome == Outcome::kAtEdge);
+    CHECK(std::isnan(c.first_failing));
+  }
+  CHECK(distinct_weights(trials));
 }
 
-TEST_CASE("torque weight search: only a zero weight passes", "[mpc]") {
-  std::vector<ex::TorqueWeightTrial> trials;
-  const ex::TorqueWeightChoice choice = ex::search_torque_weight(ex::TorqueWeightSearch{}, passes_up_to(0.0), &trials);
-  CHECK(trials.size() == 2);  // no bisection between 0 and 1e-4 in log space
-  CHECK(choice.outcome == Outcome::kBracketed);
-  CHECK(choice.weight == 0.0);
-  CHECK(choice.first_failing == 1e-4);
+TEST_CASE("torque weight search: a zero neighbour gives a decade step", "[mpc]") {
+  ex::TorqueWeightSearch search;
+  search.grid = {0.0, 1e-4, 1e-3};
+  Trials trials;
+  SECTION("below a positive choice: w*/10") {
+    search.refinement_steps = 1;
+    const ex::TorqueWeightChoice c =
+        ex::search_torque_weight(search, synthetic([](double) { return true; }, log_bowl(1e-4)), &trials);
+    REQUIRE(trials.size() == 5);
+    CHECK(trials[3].weight == Approx(1e-5));
+    CHECK(trials[4].weight == Approx(std::sqrt(1e-4 * 1e-3)));
+    CHECK(c.weight == 1e-4);
+    CHECK(c.lower_neighbour == trials[3].weight);
+  }
+  SECTION("above a zero choice: the neighbour over 10, the lower side has none") {
+    search.refinement_steps = 2;
+    const ex::TorqueWeightChoice c = ex::search_torque_weight(
+        search, synthetic([](double) { return true; }, [](double w) { return 1.0 + w; }), &trials);
+    REQUIRE(trials.size() == 5);
+    CHECK(trials[3].weight == Approx(1e-5));
+    CHECK(trials[4].weight == Approx(1e-6));
+    CHECK(c.weight == 0.0);
+    CHECK(c.outcome == Outcome::kInterior);  // nothing lies below 0
+  }
+}
+
+TEST_CASE("torque weight search: a candidate already tried is skipped", "[mpc]") {
+  // Adjacent doubles: the geometric midpoint rounds onto an end.
+  ex::TorqueWeightSearch search;
+  search.grid = {1.0, std::nextafter(1.0, 2.0)};
+  search.refinement_steps = 3;
+  Trials trials;
+  const ex::TorqueWeightChoice c =
+      ex::search_torque_weight(search, synthetic([](double) { return true; }, [](double w) { return w; }), &trials);
+  CHECK(trials.size() == 2);
+  CHECK(c.weight == 1.0);
 }
 
 TEST_CASE("torque weight search: the next candidate follows the trials given", "[mpc]") {
   ex::TorqueWeightSearch search;
   search.grid = {1e-3, 1e-1};
-  search.bisection_steps = 1;
+  search.refinement_steps = 1;
   CHECK(ex::next_torque_weight(search, {}) == 1e-3);
-  CHECK(ex::next_torque_weight(search, {{1e-3, true}}) == 1e-1);
-  CHECK(*ex::next_torque_weight(search, {{1e-3, true}, {1e-1, false}}) == Approx(1e-2));
-  CHECK_FALSE(ex::next_torque_weight(search, {{1e-3, true}, {1e-1, false}, {std::sqrt(1e-3 * 1e-1), true}}));
+  CHECK(ex::next_torque_weight(search, {{1e-3, false, 5.0}}) == 1e-1);  // no stop at a failure
+  // 1e-1 passes with the least torque: its lower side only.
+  const Trials grid = {{1e-3, true, 3.0}, {1e-1, true, 2.0}};
+  CHECK(*ex::next_torque_weight(search, grid) == Approx(1e-2));
+  Trials done = grid;
+  done.push_back({std::sqrt(1e-3 * 1e-1), true, 1.0});
+  CHECK_FALSE(ex::next_torque_weight(search, done));
   // Trials it did not ask for.
-  CHECK_THROWS_AS(ex::next_torque_weight(search, {{2e-3, true}}), std::invalid_argument);
-  CHECK_THROWS_AS(ex::next_torque_weight(search, {{1e-3, true}, {1e-1, false}, {5e-3, true}}), std::invalid_argument);
+  CHECK_THROWS_AS(ex::next_torque_weight(search, {{2e-3, true, 1.0}}), std::invalid_argument);
+  CHECK_THROWS_AS(ex::next_torque_weight(search, {{1e-3, true, 3.0}, {1e-1, true, 2.0}, {5e-3, true, 1.0}}),
+                  std::invalid_argument);
+  done.push_back({0.5, true, 1.0});
+  CHECK_THROWS_AS(ex::next_torque_weight(search, done), std::invalid_argument);
+  // Invalid ones.
+  CHECK_THROWS_AS(ex::next_torque_weight(search, {{1e-3, true, kNaN}}), std::invalid_argument);
 }
 
-TEST_CASE("torque weight choice: the largest pass below the smallest failure, non-monotone flagged", "[mpc]") {
-  const ex::TorqueWeightChoice c = ex::choose_torque_weight({{1e-4, true}, {1e-2, false}, {1e-3, true}, {1e-1, true}});
-  CHECK(c.outcome == Outcome::kBracketed);
-  CHECK(c.weight == 1e-3);
+TEST_CASE("torque weight choice: least mean |tau| among passing, ties to the larger weight", "[mpc]") {
+  const ex::TorqueWeightChoice c =
+      ex::choose_torque_weight({{1e-4, true, 3.0}, {1e-2, false, 0.5}, {1e-3, true, 2.0}, {1e-1, true, 2.0}});
+  CHECK(c.weight == 1e-1);  // 1e-3 ties; a failing weight's lower torque does not count
+  CHECK(c.mean_abs_tau_nm == 2.0);
+  CHECK(c.outcome == Outcome::kAtEdge);
+  CHECK(c.lower_neighbour == 1e-2);
   CHECK(c.first_failing == 1e-2);
   CHECK(c.passed_above_failure);
+  CHECK(c.passing == 3);
+  CHECK(c.tried == 4);
+  const ex::TorqueWeightChoice d = ex::choose_torque_weight({{1e-4, true, 3.0}, {1e-3, true, 1.0}, {1e-2, true, 2.0}});
+  CHECK(d.weight == 1e-3);
+  CHECK(d.outcome == Outcome::kInterior);
+  CHECK(d.largest_passing == 1e-2);
+  CHECK(d.largest_passing_mean_abs_tau_nm == 2.0);
   CHECK(ex::choose_torque_weight({}).outcome == Outcome::kNonePassed);
+  CHECK(ex::choose_torque_weight({{1e-3, false, kNaN}}).outcome == Outcome::kNonePassed);
+}
+
+TEST_CASE("torque weight choice: invalid trials are refused", "[mpc]") {
+  const double inf = std::numeric_limits<double>::infinity();
+  const Trials bad = GENERATE_COPY(Trials{{-1e-3, true, 1.0}}, Trials{{kNaN, true, 1.0}}, Trials{{inf, false, 1.0}},
+                                   Trials{{1e-3, true, kNaN}}, Trials{{1e-3, true, -1.0}}, Trials{{1e-3, false, inf}},
+                                   Trials{{1e-3, true, 1.0}, {1e-2, false, 2.0}, {1e-3, false, 3.0}});
+  CHECK_THROWS_AS(ex::choose_torque_weight(bad), std::invalid_argument);
+  CHECK_THROWS_AS(ex::validate(bad), std::invalid_argument);
 }
 
 TEST_CASE("torque weight search settings are validated", "[mpc]") {
@@ -130,8 +279,10 @@ TEST_CASE("torque weight search settings are validated", "[mpc]") {
   s.grid = {};
   CHECK_THROWS_AS(ex::validate(s), std::invalid_argument);
   s.grid = {0.0, 1e-3};
-  s.bisection_steps = -1;
+  s.refinement_steps = -1;
   CHECK_THROWS_AS(ex::validate(s), std::invalid_argument);
+  s.refinement_steps = 0;
+  CHECK_NOTHROW(ex::validate(s));
 }
 
 TEST_CASE("within-std criterion: judged where the assigned noise is smallest and the reference within limits",
@@ -203,26 +354,42 @@ TEST_CASE("velocity multiplier: exemplar velocity variance from finite differenc
   CHECK_THROWS_AS(ex::lasa_exemplar_velocity_variance(stats, mapping, 0), std::invalid_argument);
 }
 
-// planar-joint as built in, with a three-value grid and no bisection: the
-// chosen weight's run meets the criterion and the next grid value's does not.
+// planar-joint as built in, with a three-value grid and no refinement: the
+// chosen weight's run meets the criterion and has the least mean |τ| of the
+// passing runs.
 TEST_CASE("torque weight search on planar-joint in closed loop", "[mpc]") {
   const ex::Experiment e = ex::experiment_from_config(gpmpc::setup::builtin_config("planar-joint"));
   ex::TorqueWeightSearch search;
   search.grid = {0.0, 1e-4, 1e-3};
-  search.bisection_steps = 0;
+  search.refinement_steps = 0;
   std::map<double, ex::TrackingWithinStd> results;
-  const ex::TorqueWeightChoice choice = ex::search_torque_weight(search, [&](double weight) {
-    ex::Experiment run = e;
-    run.spec = ex::with_torque_weight(e.spec, weight);
-    const ex::ClosedLoopRun r = ex::run_closed_loop(run);
-    results[weight] = ex::tracking_within_noise_std(run.spec, r.table);
-    return results[weight].passed;
-  });
-  REQUIRE(choice.outcome == Outcome::kBracketed);
-  CAPTURE(choice.weight, choice.first_failing);
+  Trials trials;
+  const ex::TorqueWeightChoice choice = ex::search_torque_weight(
+      search,
+      [&](double weight) {
+        ex::Experiment run = e;
+        run.spec = ex::with_torque_weight(e.spec, weight);
+        const ex::ClosedLoopRun r = ex::run_closed_loop(run);
+        results[weight] = ex::tracking_within_noise_std(run.spec, r.table);
+        // Mean |τ| over the applied commands (every row but the last) and the joints.
+        double sum = 0.0;
+        long count = 0;
+        for (std::size_t k = 0; k + 1 < r.table.rows.size(); ++k) {
+          sum += r.table.rows[k].tau_nm.cwiseAbs().sum();
+          count += r.table.rows[k].tau_nm.size();
+        }
+        return ex::TorqueWeightResult{results[weight].passed, sum / static_cast<double>(count)};
+      },
+      &trials);
+  REQUIRE(trials.size() == 3);
+  REQUIRE(choice.outcome != Outcome::kNonePassed);
+  CAPTURE(choice.weight, choice.mean_abs_tau_nm);
   const ex::TrackingWithinStd& chosen = results.at(choice.weight);
-  const ex::TrackingWithinStd& next = results.at(choice.first_failing);
   CHECK(chosen.judged == 2 * 401);  // q1 and q2 over t ∈ [4, 8] s at 100 Hz
+  CHECK(chosen.passed);
   CHECK(chosen.fraction >= ex::kDefaultWithinStdFraction);
-  CHECK(next.fraction < ex::kDefaultWithinStdFraction);
+  for (const auto& t : trials) {
+    CHECK(t.mean_abs_tau_nm > 0.0);
+    if (t.passed) CHECK(choice.mean_abs_tau_nm <= t.mean_abs_tau_nm);
+  }
 }

@@ -8,14 +8,15 @@
 // configuration of config/lasa-gshape.toml with the shape changed, the
 // demonstrations read in place from setup::default_lasa_directory()):
 //   torque weight   the search of experiment/weight_tuning.hpp over
-//                   closed-loop runs in process: a coarse grid, ascending
-//                   to the first failure, then bisection in log space;
+//                   closed-loop runs in process: the whole coarse grid,
+//                   then a local search in log space around the passing
+//                   weight with the least mean |τ|;
 //   velocity        the rule of weight_tuning.hpp (LASA only: the planar
 //                   experiments have no exemplars), then the closed loop
 //                   with the rule's multiplier against the hand-set ×10.
 //
 //   gpmpc-tune-weights [--out FILE.md] [--json FILE] [--only NAME]...
-//                      [--grid W]... [--bisection-steps K] [--within-fraction F]
+//                      [--grid W]... [--refinement-steps K] [--within-fraction F]
 //
 // Writes the markdown report to --out (default docs/tuned-weights.md) and,
 // with --json, every number to that file; progress goes to stderr.
@@ -115,16 +116,12 @@ struct ExperimentReport {
   ex::TorqueWeightChoice choice;
   RunFigures hand;    // the hand-set torque weight, velocity ×1
   RunFigures chosen;  // the chosen torque weight, velocity ×1 (a trial's run)
-  // The passing trial with the least mean |τ|: the rule's premise (the
-  // largest passing weight gives the least torque) checked against the runs.
-  RunFigures least_torque;
-  bool any_passed = false;
   ex::VelocityMultiplier velocity;
   bool velocity_rule_applies = false;
   RunFigures hand_velocity;  // LASA: R_τ hand-set, velocity ×10
   RunFigures rule_velocity;  // LASA: R_τ hand-set, velocity × the rule's
   int simulated_runs = 0;    // every closed loop this experiment ran
-  int search_runs = 0;       // those of the torque weight search
+  int search_runs = 0;       // those the search ran (a trial at the hand-set weight reuses its run)
   double seconds = 0.0;
   std::string error;
 };
@@ -232,20 +229,21 @@ void search(ExperimentReport& r, const ex::TorqueWeightSearch& settings, const s
   r.choice = ex::search_torque_weight(
       settings,
       [&](double weight) {
-        const RunFigures f = run(weight);
-        ++r.search_runs;
-        log_run(r.name, "search", f, r.lasa);
+        RunFigures f;
+        if (weight == r.hand_torque_weight) {
+          f = r.hand;  // the closed loop is deterministic
+          log_run(r.name, "search (hand-set run)", f, r.lasa);
+        } else {
+          f = run(weight);
+          ++r.search_runs;
+          log_run(r.name, "search", f, r.lasa);
+        }
         runs[weight] = f;
-        return f.passed;
+        return ex::TorqueWeightResult{f.passed, f.mean_abs_tau_nm};
       },
       &r.trials);
   for (const auto& t : r.trials) r.trial_runs.push_back(runs.at(t.weight));
   if (!std::isnan(r.choice.weight)) r.chosen = runs.at(r.choice.weight);
-  for (const RunFigures& f : r.trial_runs) {
-    if (!f.passed || (r.any_passed && !(f.mean_abs_tau_nm < r.least_torque.mean_abs_tau_nm))) continue;
-    r.least_torque = f;
-    r.any_passed = true;
-  }
 }
 
 ExperimentReport planar_report(const std::string& name, const ex::TorqueWeightSearch& settings,
@@ -318,6 +316,27 @@ std::string cell(const std::string& text) {
 
 json nullable(double v) { return std::isnan(v) ? json(nullptr) : json(v); }
 
+// How far a run is inside its criterion: planar, the within-σn fraction
+// less the one required; LASA, the smaller relative headroom of the two
+// limits, 1 − (max error / std) / its limit and 1 − goal error / its limit.
+// Negative: the run fails by that much.
+double pass_margin(const RunFigures& f, bool lasa, double within_fraction, const ex::LasaPassCriterion& criterion) {
+  if (!lasa) return f.within_fraction - within_fraction;
+  return std::min(1.0 - f.max_error_over_std / criterion.max_err_over_std,
+                  1.0 - f.goal_error_m / criterion.max_goal_error_m);
+}
+
+// The criterion's figures of a run, as the report's cell.
+std::string criterion_text(const RunFigures& f, bool lasa, double within_fraction,
+                           const ex::LasaPassCriterion& criterion) {
+  if (!lasa)
+    return format("%.1f", 100.0 * f.within_fraction) + " % within σn (≥ " + format("%.0f", 100.0 * within_fraction) +
+           " %)";
+  return "max error / std " + format("%.3g", f.max_error_over_std) + " (≤ " + format("%g", criterion.max_err_over_std) +
+         "), goal " + format("%.3g", 1e3 * f.goal_error_m) + " mm (≤ " +
+         format("%g", 1e3 * criterion.max_goal_error_m) + ")";
+}
+
 json to_json(const RunFigures& f, bool lasa) {
   json j = {{"torque_weight", nullable(f.torque_weight)},
             {"velocity_weight", nullable(f.velocity_weight)},
@@ -346,7 +365,7 @@ json to_json(const std::vector<ExperimentReport>& reports, const ex::TorqueWeigh
   j["generated_by"] = command;
   j["seconds"] = seconds;
   j["settings"] = {{"grid", settings.grid},
-                   {"bisection_steps", settings.bisection_steps},
+                   {"refinement_steps", settings.refinement_steps},
                    {"planar_within_std_fraction", within_fraction},
                    {"lasa_max_err_over_std", criterion.max_err_over_std},
                    {"lasa_max_goal_error_m", criterion.max_goal_error_m},
@@ -361,19 +380,35 @@ json to_json(const std::vector<ExperimentReport>& reports, const ex::TorqueWeigh
       continue;
     }
     e["rmse"] = r.rmse_what;
+    e["runs"] = r.simulated_runs;
     e["simulated_runs"] = r.simulated_runs;
     e["search_runs"] = r.search_runs;
+    e["search_trials"] = r.trials.size();
     e["seconds"] = r.seconds;
-    e["torque_weight"] = {{"hand_set", r.hand_torque_weight},
-                          {"chosen", nullable(r.choice.weight)},
-                          {"first_failing", nullable(r.choice.first_failing)},
-                          {"outcome", ex::to_string(r.choice.outcome)},
-                          {"passed_above_failure", r.choice.passed_above_failure}};
+    const bool chosen = !std::isnan(r.choice.weight);
+    e["torque_weight"] = {
+        {"hand_set", r.hand_torque_weight},
+        {"chosen", nullable(r.choice.weight)},
+        {"criterion_met", chosen && r.chosen.passed},
+        {"chosen_mean_abs_tau_nm", chosen ? nullable(r.chosen.mean_abs_tau_nm) : json(nullptr)},
+        {"chosen_pass_margin",
+         chosen ? nullable(pass_margin(r.chosen, r.lasa, within_fraction, criterion)) : json(nullptr)},
+        {"hand_set_mean_abs_tau_nm", nullable(r.hand.mean_abs_tau_nm)},
+        {"hand_set_passes", r.hand.passed},
+        {"hand_set_pass_margin", nullable(pass_margin(r.hand, r.lasa, within_fraction, criterion))},
+        {"outcome", ex::to_string(r.choice.outcome)},
+        {"lower_neighbour", nullable(r.choice.lower_neighbour)},
+        {"upper_neighbour", nullable(r.choice.upper_neighbour)},
+        {"passing_trials", r.choice.passing},
+        {"largest_passing", nullable(r.choice.largest_passing)},
+        {"largest_passing_mean_abs_tau_nm", nullable(r.choice.largest_passing_mean_abs_tau_nm)},
+        {"first_failing", nullable(r.choice.first_failing)},
+        {"passed_above_failure", r.choice.passed_above_failure}};
     e["trials"] = json::array();
     for (const RunFigures& f : r.trial_runs) e["trials"].push_back(to_json(f, r.lasa));
     e["hand_set_run"] = to_json(r.hand, r.lasa);
     if (!std::isnan(r.choice.weight)) e["chosen_run"] = to_json(r.chosen, r.lasa);
-    if (r.any_passed) e["least_mean_abs_tau_passing_trial"] = to_json(r.least_torque, r.lasa);
+    if (chosen) e["least_mean_abs_tau_passing_trial"] = to_json(r.chosen, r.lasa);  // the choice, by the rule
     json v = {{"hand_set", nullable(r.hand_velocity_weight)}};
     if (r.lasa) {
       v["samples"] = r.velocity.samples;
@@ -382,11 +417,13 @@ json to_json(const std::vector<ExperimentReport>& reports, const ex::TorqueWeigh
       v["velocity_ratio_median"] = nullable(r.velocity.velocity_ratio_median);
       v["unclamped"] = nullable(r.velocity.unclamped);
       v["multiplier"] = nullable(r.velocity.multiplier);
+      v["chosen"] = nullable(r.velocity.multiplier);
       v["clamped"] = r.velocity.clamped;
       v["hand_set_run"] = to_json(r.hand_velocity, true);
       if (r.velocity_rule_applies) v["rule_run"] = to_json(r.rule_velocity, true);
     } else {
       v["multiplier"] = nullptr;
+      v["chosen"] = nullptr;
       v["note"] = "one reference with assigned noise, no exemplars: the rule has no velocity spread to measure";
     }
     e["velocity_multiplier"] = v;
@@ -429,10 +466,13 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const ex::Tor
      << "The paper sets the torque weight R_τ (1e-3 on the planar arm, 0.005 on LASA/WAM) and the\n"
      << "velocity-cost multiplier (×10 LASA, ×100 planar-task-vel100) by hand. Here they come from\n"
      << "the demonstrations (experiment/weight_tuning.hpp; the rules in tools/tune/README.md).\n\n"
-     << "**Torque weight**: the largest R_τ (least torque) whose closed loop still tracks within the\n"
-     << "demonstrations' std. The search runs the grid " << grid << " upwards to its first failing\n"
-     << "value, then " << settings.bisection_steps
-     << " bisection steps in log space between the last passing and that value.\n"
+     << "**Torque weight**: of the R_τ whose closed loop tracks within the demonstrations' std, the one\n"
+     << "with the least mean |τ| (ties: the larger R_τ). More torque cost does not give less torque\n"
+     << "here, so the largest passing R_τ is not the aim. The search runs the whole grid " << grid << ",\n"
+     << "then " << settings.refinement_steps
+     << " refinement steps in log space: each runs the geometric midpoint between the current\n"
+     << "choice and its nearest tried neighbour on each side (beside a zero neighbour the positive end\n"
+     << "over 10) and takes the choice again.\n"
      << "Pass, planar: of the (step, output) samples whose assigned noise std σn(t) is the output's\n"
      << "smallest (planar-joint: t ≥ 4 s, σn 0.05 rad; planar-task: the whole run, σn 0.025 m) and\n"
      << "whose reference lies within the output's limits, at least " << format("%.0f", 100.0 * within_fraction)
@@ -448,23 +488,36 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const ex::Tor
      << format("%g", rule.max) << "].\n\n";
 
   md << "## Torque weight\n\n"
-     << "\"least mean |τ|\": of the passing trials, the one with the least mean |τ| (its R_τ and mean |τ|,\n"
-     << "N·m): where it is not the chosen one, the premise that more torque cost gives less torque fails.\n\n"
-     << "| experiment | hand-set R_τ | chosen R_τ | outcome | smallest failing R_τ | least mean \\|τ\\| passing | "
-        "runs of the search | simulated runs in all |\n"
-     << "|---|---:|---:|---|---:|---:|---:|---:|\n";
+     << "mean |τ| in N·m. \"criterion at the choice\": the chosen run's figures against the pass limits;\n"
+     << "margin: planar, the within-σn fraction less the " << format("%.0f", 100.0 * within_fraction)
+     << " % required (points); LASA, the smaller relative headroom\n"
+     << "of the two limits (1 − figure / limit, %). Outcome: \"interior\" when tried weights lie on both\n"
+     << "sides of the choice (or it is 0), \"at the edge\" when less torque may lie beyond the weights\n"
+     << "tried. \"largest passing\": what choosing the largest passing R_τ would have given.\n\n"
+     << "| experiment | hand-set R_τ | its mean \\|τ\\| | passes | chosen R_τ | its mean \\|τ\\| | criterion at the "
+        "choice | margin | outcome (tried neighbours) | largest passing R_τ: mean \\|τ\\| | passing / trials | "
+        "simulated runs in all |\n"
+     << "|---|---:|---:|---|---:|---:|---|---:|---|---|---:|---:|\n";
   for (const ExperimentReport& r : reports) {
     if (!r.error.empty()) {
-      md << "| " << r.name << " | – | – | not run: " << cell(r.error) << " | – | – | – | – |\n";
+      md << "| " << r.name << " | – | – | – | – | – | not run: " << cell(r.error) << " | – | – | – | – | – |\n";
       continue;
     }
-    md << "| " << r.name << " | " << format("%g", r.hand_torque_weight) << " | " << format("%.4g", r.choice.weight)
-       << " | " << ex::to_string(r.choice.outcome) << (r.choice.passed_above_failure ? " (not monotone)" : "") << " | "
-       << format("%.4g", r.choice.first_failing) << " | "
-       << (r.any_passed ? "R_τ " + format("%.4g", r.least_torque.torque_weight) + ": " +
-                              format("%.3f", r.least_torque.mean_abs_tau_nm)
-                        : "–")
-       << " | " << r.search_runs << " | " << r.simulated_runs << " |\n";
+    const bool chosen = !std::isnan(r.choice.weight);
+    const double margin = pass_margin(r.chosen, r.lasa, within_fraction, criterion);
+    md << "| " << r.name << " | " << format("%g", r.hand_torque_weight) << " | "
+       << format("%.4f", r.hand.mean_abs_tau_nm) << " | " << (r.hand.passed ? "yes" : "no") << " | "
+       << format("%.4g", r.choice.weight) << " | " << (chosen ? format("%.4f", r.chosen.mean_abs_tau_nm) : "–") << " | "
+       << (chosen ? cell(criterion_text(r.chosen, r.lasa, within_fraction, criterion)) : "–") << " | "
+       << (chosen ? (r.lasa ? format("%.0f", 100.0 * margin) + " %" : format("%+.1f", 100.0 * margin)) : "–") << " | "
+       << ex::to_string(r.choice.outcome);
+    if (chosen)
+      md << " (" << format("%.4g", r.choice.lower_neighbour) << ", " << format("%.4g", r.choice.upper_neighbour) << ")";
+    md << " | "
+       << (std::isnan(r.choice.largest_passing) ? "–"
+                                                : format("%.4g", r.choice.largest_passing) + ": " +
+                                                      format("%.4f", r.choice.largest_passing_mean_abs_tau_nm))
+       << " | " << r.choice.passing << " / " << r.choice.tried << " | " << r.simulated_runs << " |\n";
   }
   md << "\n## Closed loop, hand-set against chosen\n\n"
      << "RMSE: planar-joint over its low_steady region [5, 8] s (rad, both joints together),\n"
@@ -514,31 +567,43 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const ex::Tor
      << "choice about the path, not a statistic of the demonstrations.\n\n";
 
   md << "## Search trials\n\n"
-     << "Every run of the search, in order.\n\n"
-     << "| experiment | R_τ | passes | RMSE | mean \\|τ\\| | max \\|τ\\| | max error / std | goal error (mm) | "
+     << "Every run of the search, in order: the grid, then the refinement's candidates.\n\n"
+     << "| experiment | trial | R_τ | passes | RMSE | mean \\|τ\\| | max \\|τ\\| | max error / std | goal error (mm) | "
         "within σn (%) |\n"
-     << "|---|---:|---|---:|---:|---:|---:|---:|---:|\n";
+     << "|---|---|---:|---|---:|---:|---:|---:|---:|---:|\n";
   for (const ExperimentReport& r : reports) {
-    for (const RunFigures& f : r.trial_runs) {
-      md << "| " << r.name << " | " << format("%.4g", f.torque_weight) << " | " << (f.passed ? "yes" : "no") << " | "
-         << format("%.4g", f.rmse) << " | " << format("%.3f", f.mean_abs_tau_nm) << " | "
-         << format("%.2f", f.max_abs_tau_nm) << " | " << format("%.3g", f.max_error_over_std) << " | "
+    for (std::size_t i = 0; i < r.trial_runs.size(); ++i) {
+      const RunFigures& f = r.trial_runs[i];
+      const std::string trial = std::string(i < settings.grid.size() ? "grid" : "refinement") +
+                                (f.torque_weight == r.choice.weight ? ", **chosen**" : "");
+      md << "| " << r.name << " | " << trial << " | " << format("%.4g", f.torque_weight) << " | "
+         << (f.passed ? "yes" : "no") << " | " << format("%.4g", f.rmse) << " | " << format("%.3f", f.mean_abs_tau_nm)
+         << " | " << format("%.2f", f.max_abs_tau_nm) << " | " << format("%.3g", f.max_error_over_std) << " | "
          << (r.lasa ? format("%.3g", 1e3 * f.goal_error_m) : "–") << " | "
          << (r.lasa ? "–" : format("%.1f", 100.0 * f.within_fraction)) << " |\n";
     }
   }
 
   // Generated from the figures above, so that the text says what was measured.
-  std::vector<std::string> hand_fails, more_torque, less_torque_passing, rule_rate_better, rule_rate_worse;
+  std::vector<std::string> hand_fails, none_passed, less_torque, more_torque, largest_more, at_edge, rule_rate_better,
+      rule_rate_worse;
   for (const ExperimentReport& r : reports) {
     if (!r.error.empty()) continue;
     if (!r.hand.passed) hand_fails.push_back(r.name);
-    if (!std::isnan(r.choice.weight) && r.chosen.mean_abs_tau_nm > r.hand.mean_abs_tau_nm)
-      more_torque.push_back(r.name + " (" + format("%.3f", r.chosen.mean_abs_tau_nm) + " against " +
-                            format("%.3f", r.hand.mean_abs_tau_nm) + " N·m)");
-    if (r.any_passed && r.least_torque.torque_weight != r.choice.weight)
-      less_torque_passing.push_back(r.name + " (R_τ " + format("%.4g", r.least_torque.torque_weight) + ": " +
-                                    format("%.3f", r.least_torque.mean_abs_tau_nm) + " N·m)");
+    if (std::isnan(r.choice.weight)) {
+      none_passed.push_back(r.name);
+      continue;
+    }
+    const std::string against = r.name + " (" + format("%.4f", r.chosen.mean_abs_tau_nm) + " against " +
+                                format("%.4f", r.hand.mean_abs_tau_nm) + " N·m)";
+    if (r.chosen.mean_abs_tau_nm < r.hand.mean_abs_tau_nm) less_torque.push_back(against);
+    if (r.chosen.mean_abs_tau_nm > r.hand.mean_abs_tau_nm) more_torque.push_back(against);
+    if (r.choice.largest_passing != r.choice.weight)
+      largest_more.push_back(r.name + " (R_τ " + format("%.4g", r.choice.largest_passing) + ": +" +
+                             format("%.4f", r.choice.largest_passing_mean_abs_tau_nm - r.chosen.mean_abs_tau_nm) +
+                             " N·m)");
+    if (r.choice.outcome == ex::TorqueWeightOutcome::kAtEdge)
+      at_edge.push_back(r.name + " (R_τ " + format("%.4g", r.choice.weight) + ")");
     if (r.lasa && r.velocity_rule_applies) {
       const std::string text = r.name + " (×" + format("%.3g", r.velocity.multiplier) + ": " +
                                format("%.4g", r.rule_velocity.rmse_velocity) + " against " +
@@ -550,12 +615,14 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const ex::Tor
   const auto list = [](const std::vector<std::string>& items) { return items.empty() ? "none" : join(items, "; "); };
   md << "\n## What the numbers say\n\n"
      << "- Hand-set R_τ failing the criterion: " << list(hand_fails) << ".\n"
-     << "- Chosen R_τ with a larger mean |τ| than the hand-set one: " << list(more_torque) << ".\n"
-     << "- Passing trials with less mean |τ| than the chosen one (the least of them named): "
-     << list(less_torque_passing) << ". Where this list is not empty, the largest passing weight is not the\n"
-     << "least torque: mean |τ| is not monotone in R_τ there. core/skill/lasa_skills.hpp describes one\n"
-     << "mechanism on the WAM: with a large torque cost the arm sags along its null space into postures\n"
-     << "that need more torque.\n"
+     << "- No passing R_τ: " << list(none_passed) << ".\n"
+     << "- Chosen R_τ with less mean |τ| than the hand-set one: " << list(less_torque)
+     << "; more: " << list(more_torque) << ".\n"
+     << "- Where the largest passing R_τ is not the choice, the mean |τ| it costs more: " << list(largest_more)
+     << ". Mean |τ| is not monotone in R_τ: a larger torque weight lets the error grow and then costs\n"
+     << "torque to correct it (on the WAM, core/skill/lasa_skills.hpp: the arm sags along its null space\n"
+     << "into postures that need more torque).\n"
+     << "- Choices at the edge of the weights tried (less torque may lie beyond): " << list(at_edge) << ".\n"
      << "- The rule's multiplier against the hand-set ×10, RMSE of the rate lower: " << list(rule_rate_better)
      << "; higher: " << list(rule_rate_worse) << ".\n";
   return md.str();
@@ -582,7 +649,8 @@ int main(int argc, char** argv) {
   app.add_option("--grid", settings.grid, "the coarse torque weights, ascending (repeatable)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--bisection-steps", settings.bisection_steps, "log-space bisection steps after the grid")
+  app.add_option("--refinement-steps", settings.refinement_steps,
+                 "steps of the local search in log space after the grid")
       ->capture_default_str()
       ->check(CLI::Range(0, 20));
   app.add_option("--within-fraction", within_fraction, "planar: the share of judged samples within σn to pass")

@@ -3,15 +3,27 @@
 // over closed-loop runs, the velocity-cost multiplier from the exemplars'
 // velocity spread.
 //
-// Torque weight. More torque cost means less torque and looser tracking;
-// the search looks for the largest weight whose run still tracks within
-// the demonstrations' std (a pass), assuming pass/fail is monotone in the
-// weight. Ascending through a coarse grid, it stops at the first failing
-// value; then it bisects in log space (geometric midpoints) between the
-// last passing and that first failing value for a fixed number of steps.
-// When the grid's first value fails nothing passes; when only a zero
-// weight passes there is no log-space bracket and the choice is 0. The
-// selection (next candidate, choice) is pure: it reads the trials so far.
+// Torque weight. The choice is the weight whose closed loop tracks within
+// the demonstrations' std (a pass) with the least mean |τ|. More torque
+// cost does not mean less torque: in this MPC a larger weight lets the
+// error grow and then spends more torque correcting it, so mean |τ| is
+// not monotone in the weight, and neither is assumed to be.
+//   Grid: every value of a coarse grid is run (no early stop).
+//   Choice: of the passing trials, the least mean |τ|; on a tie the larger
+//     weight. None passing: no choice (NaN).
+//   Refinement: a fixed number of steps of a local search in log space
+//     around the current choice w*: each step runs the geometric midpoint
+//     between w* and its nearest tried neighbour on each side, both
+//     computed before the step (lower side first), then the choice is
+//     taken again over all trials. Log space has no midpoint with 0: with
+//     a zero neighbour the candidate is the positive end over 10 (w*/10
+//     below a positive w*, w_hi/10 above a zero w*), one decade of the
+//     default grid. A side without a tried neighbour (beyond the grid) is
+//     not searched. A candidate equal to a tried weight (only where
+//     rounding makes the neighbours adjacent) is skipped; a step with no
+//     candidate left ends the search, as does none passing.
+// The selection (next candidate, choice) is pure and deterministic: it
+// reads the trials so far.
 //
 // Pass criteria:
 //   joint or task space with assigned noise (the planar experiments): the
@@ -58,47 +70,71 @@ namespace gpmpc::experiment {
 
 struct TorqueWeightSearch {
   std::vector<double> grid = {0.0, 1e-4, 1e-3, 1e-2, 1e-1, 1.0};  // strictly ascending, ≥ 0, 1/(N·m)²
-  int bisection_steps = 3;                                        // ≥ 0
+  int refinement_steps = 3;                                       // ≥ 0
 };
 
 // Throws std::invalid_argument for an empty, unsorted or negative grid or
-// negative bisection steps.
+// negative refinement steps.
 void validate(const TorqueWeightSearch& search);
+
+// One closed-loop run's verdict.
+struct TorqueWeightResult {
+  bool passed = false;
+  double mean_abs_tau_nm = std::numeric_limits<double>::quiet_NaN();  // the run's mean |τ|
+};
 
 struct TorqueWeightTrial {
   double weight = 0.0;
   bool passed = false;
+  // Finite and ≥ 0; NaN only on a failing trial (its torque is not compared).
+  double mean_abs_tau_nm = std::numeric_limits<double>::quiet_NaN();
 };
 
+// Throws std::invalid_argument for a weight that is negative or not
+// finite, a torque that is negative or infinite or, on a passing trial,
+// NaN, or a weight tried twice.
+void validate(const std::vector<TorqueWeightTrial>& trials);
+
 enum class TorqueWeightOutcome {
-  kBracketed,   // weight passes, first_failing (> weight) fails
-  kAllPassed,   // every weight tried passes: weight is the largest
-  kNonePassed,  // no weight passes below the smallest failing one
+  kInterior,    // tried weights on both sides of the choice, or the choice is 0 with one above
+  kAtEdge,      // the choice is the largest weight tried, or the smallest and > 0: less torque may lie beyond
+  kNonePassed,  // no weight passes
 };
 
 const char* to_string(TorqueWeightOutcome outcome) noexcept;
 
 struct TorqueWeightChoice {
   TorqueWeightOutcome outcome = TorqueWeightOutcome::kNonePassed;
-  double weight = std::numeric_limits<double>::quiet_NaN();         // the choice; NaN when none passed
+  double weight = std::numeric_limits<double>::quiet_NaN();           // the choice; NaN when none passed
+  double mean_abs_tau_nm = std::numeric_limits<double>::quiet_NaN();  // the choice's
+  int tried = 0;
+  int passing = 0;
+  // The nearest tried weights below and above the choice; NaN when none.
+  double lower_neighbour = std::numeric_limits<double>::quiet_NaN();
+  double upper_neighbour = std::numeric_limits<double>::quiet_NaN();
+  // For comparison: the largest passing weight and its mean |τ|.
+  double largest_passing = std::numeric_limits<double>::quiet_NaN();
+  double largest_passing_mean_abs_tau_nm = std::numeric_limits<double>::quiet_NaN();
   double first_failing = std::numeric_limits<double>::quiet_NaN();  // the smallest failing weight; NaN when none
   // A passing weight above first_failing was seen: pass/fail is not
-  // monotone in the weight there (the choice stays below first_failing).
+  // monotone in the weight.
   bool passed_above_failure = false;
 };
 
 // The next weight to run after `trials` (in the order this function gave
 // them), or none when the search is over. Throws std::invalid_argument
-// when the trials are not the ones it asked for.
+// for invalid trials or ones it did not ask for.
 std::optional<double> next_torque_weight(const TorqueWeightSearch& search,
                                          const std::vector<TorqueWeightTrial>& trials);
 
-// The largest passing weight below the smallest failing one, of any trials.
+// The passing trial with the least mean |τ| (ties: the larger weight), of
+// any valid trials; throws std::invalid_argument for invalid ones.
 TorqueWeightChoice choose_torque_weight(const std::vector<TorqueWeightTrial>& trials);
 
-// Runs the whole search with `passes` judging one weight; appends every
-// trial to `trials` when given.
-TorqueWeightChoice search_torque_weight(const TorqueWeightSearch& search, const std::function<bool(double)>& passes,
+// Runs the whole search with `run` judging one weight; appends every trial
+// to `trials` when given.
+TorqueWeightChoice search_torque_weight(const TorqueWeightSearch& search,
+                                        const std::function<TorqueWeightResult(double)>& run,
                                         std::vector<TorqueWeightTrial>* trials = nullptr);
 
 // The skill with every joint's torque weight set to `weight`.
