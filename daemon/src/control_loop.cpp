@@ -1,6 +1,7 @@
 #include "gpmpc/daemon/control_loop.hpp"
 
 #include <algorithm>
+#include <iterator>
 #include <cmath>
 #include <stdexcept>
 
@@ -382,6 +383,20 @@ void ControlLoop::fill_status(std::int64_t now_ns, double compute_us, bool comma
     flags |= controller_status_t::FLAG_STATE_TIMEOUT;
   if (options_.realtime) flags |= controller_status_t::FLAG_REALTIME;
   if (watchdog_cause_ == WatchdogCause::kOutOfEnvelope) flags |= controller_status_t::FLAG_OUT_OF_ENVELOPE;
+  const core::AdaptiveModelView adaptive =
+      controller_ != nullptr ? controller_->adaptive_model() : core::AdaptiveModelView{};
+  std::fill(std::begin(s.adaptive), std::end(s.adaptive), 0);
+  if (adaptive.counters != nullptr) {
+    flags |= controller_status_t::FLAG_ADAPTIVE_MODEL;
+    if (adaptive.fallen_back) flags |= controller_status_t::FLAG_ADAPTIVE_FALLBACK;
+    const core::ParameterEstimatorCounters& c = *adaptive.counters;
+    s.adaptive[controller_status_t::ADAPTIVE_UPDATES] = c.updates;
+    s.adaptive[controller_status_t::ADAPTIVE_SKIPPED_NO_EXCITATION] = c.skipped_no_excitation;
+    s.adaptive[controller_status_t::ADAPTIVE_STEPS_BOUNDED] = c.steps_bounded;
+    s.adaptive[controller_status_t::ADAPTIVE_PROJECTIONS] = c.projections;
+    s.adaptive[controller_status_t::ADAPTIVE_FALLBACKS] = c.fallbacks;
+    s.adaptive[controller_status_t::ADAPTIVE_RESETS] = c.resets;
+  }
   s.flags = flags;
   s.step_count = counters_.steps;
   s.step_time_us = compute_us;

@@ -135,6 +135,7 @@ class SpyController final : public gpmpc::core::SkillController {
     inner_->reset();
   }
   void set_hold_damping(double damping_nms) noexcept override { inner_->set_hold_damping(damping_nms); }
+  gpmpc::core::AdaptiveModelView adaptive_model() const noexcept override { return inner_->adaptive_model(); }
   void model_gravity(const Eigen::Ref<const Eigen::VectorXd>& q,
                      Eigen::Ref<Eigen::VectorXd> tau) const noexcept override {
     inner_->model_gravity(q, tau);
@@ -1320,4 +1321,32 @@ TEST_CASE("no lease: a state outside the envelope is not this loop's to answer, 
   // Nothing is left for a step to answer: the loop sleeps until the next state or period.
   CHECK_FALSE(f.loop->has_new_state());
   CHECK(f.loop->next_watchdog_ns() > f.clock.now_ns());
+}
+
+TEST_CASE("the status carries the adaptive model's counters and flags", "[daemon]") {
+  SECTION("a skill with the adaptive model") {
+    SystemConfig c = builtin_config("planar-joint");
+    c.skill.adaptive_model = true;
+    LoopFixture f(c, loop_options(false, -1.0));
+    for (int k = 0; k < 30; ++k) f.period_with_state(k);
+    const controller_status_t s = f.sink.status();
+    CHECK((s.flags & controller_status_t::FLAG_ADAPTIVE_MODEL) != 0);
+    CHECK((s.flags & controller_status_t::FLAG_ADAPTIVE_FALLBACK) == 0);
+    const auto* counters = f.loop->controller().adaptive_model().counters;
+    REQUIRE(counters != nullptr);
+    // Every state after the first gives one period's equation (|qd| = 0.2 rad/s, above the threshold).
+    CHECK(s.adaptive[controller_status_t::ADAPTIVE_UPDATES] == counters->updates);
+    CHECK(counters->updates >= 20);
+    CHECK(s.adaptive[controller_status_t::ADAPTIVE_SKIPPED_NO_EXCITATION] == counters->skipped_no_excitation);
+    CHECK(s.adaptive[controller_status_t::ADAPTIVE_RESETS] == 0);
+    CHECK(s.adaptive[6] == 0);
+    CHECK(s.adaptive[7] == 0);
+  }
+  SECTION("a skill without one") {
+    LoopFixture f;
+    for (int k = 0; k < 5; ++k) f.period_with_state(k);
+    const controller_status_t s = f.sink.status();
+    CHECK((s.flags & (controller_status_t::FLAG_ADAPTIVE_MODEL | controller_status_t::FLAG_ADAPTIVE_FALLBACK)) == 0);
+    for (std::int64_t v : s.adaptive) CHECK(v == 0);
+  }
 }

@@ -72,6 +72,7 @@ def sample_status():
         "skill_time_s": 2.75, "session_id": 0x23456789abcd, "active_skill": "reach-left",
         "skill_progress": 0.6875, "loaded_skills": 2, "request_id": 1700000000120000,
         "request_result": 3, "requests_refused": 4, "skill_switches": 6,
+        "adaptive": [1000 + 10 * i if i < 6 else 0 for i in range(8)],
     }
 
 

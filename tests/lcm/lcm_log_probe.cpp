@@ -236,6 +236,7 @@ void list_fields(const gpmpc::controller_status_t& m, FieldsFile& f) {
   f.integer("request_result", m.request_result);
   f.integer("requests_refused", m.requests_refused);
   f.integer("skill_switches", m.skill_switches);
+  f.integers("adaptive", m.adaptive);
   f.integers("mac", m.mac);
 }
 

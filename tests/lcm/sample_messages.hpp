@@ -94,6 +94,8 @@ inline gpmpc::controller_status_t sample_controller_status() {
   m.request_result = gpmpc::controller_status_t::REQUEST_UNKNOWN_SKILL;
   m.requests_refused = 4;
   m.skill_switches = 6;
+  for (int i = 0; i < 6; ++i) m.adaptive[i] = 1000 + 10 * i;  // 6 and 7 reserved, zero
+  m.adaptive[6] = m.adaptive[7] = 0;
   return m;
 }
 

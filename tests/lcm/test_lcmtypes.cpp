@@ -100,7 +100,7 @@ TEST_CASE("Encoded sizes are fixed, whatever the live joint or variable count", 
   constexpr int kArmCommandBytes = 8 + 4 * 8 + 1 + 8 * 8 + 4 + 4 + 8 + 8 + 32;
   constexpr int kSkillNameBytes = 10;  // "reach-left"
   constexpr int kControllerStatusBytes = 8 + 4 * 8 + 5 * 4 + 8 + 8 + 4 + 3 * 8 + 8 + 12 * 8 + 1 + 3 * 8 * 8 + 8 + 8 +
-                                         (4 + kSkillNameBytes + 1) + 8 + 4 + 8 + 4 + 8 + 8 + 32;
+                                         (4 + kSkillNameBytes + 1) + 8 + 4 + 8 + 4 + 8 + 8 + 8 * 8 + 32;
 
   arm_state_t state = gpmpc::test::sample_arm_state();
   arm_command_t command = gpmpc::test::sample_arm_command();
@@ -213,6 +213,7 @@ TEST_CASE("controller_status_t survives an encode/decode round trip", "[lcm]") {
   CHECK(received.request_result == sent.request_result);
   CHECK(received.requests_refused == sent.requests_refused);
   CHECK(received.skill_switches == sent.skill_switches);
+  for (int i = 0; i < 8; ++i) CHECK(received.adaptive[i] == sent.adaptive[i]);
   CHECK(encode_to_bytes(received) == bytes);
 }
 

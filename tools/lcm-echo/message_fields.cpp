@@ -117,6 +117,7 @@ void list_fields(const controller_status_t& m, FieldList& out) {
   out.integer("request_result", m.request_result);
   out.integer("requests_refused", m.requests_refused);
   out.integer("skill_switches", m.skill_switches);
+  out.integers("adaptive", m.adaptive);
   out.mac(m.mac);
 }
 
