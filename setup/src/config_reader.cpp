@@ -667,14 +667,19 @@ void read_adaptive(TableReader& a, core::SkillSpec& s) {
   if (auto v = a.number("max_step_fraction", "per update, in prior stds"))
     e.max_step_fraction = Check{a, "max_step_fraction"}.positive(*v, "prior stds");
   if (auto v = a.number("min_mass_fraction", "of the nominal mass")) {
-    if (!(*v > 0.0 && *v <= 1.0))
-      Check{a, "min_mass_fraction"}.fail("expected a number in (0, 1], got " + Check::format(*v));
+    if (!(*v > 0.0 && *v < 1.0))
+      Check{a, "min_mass_fraction"}.fail("expected a number in (0, 1), got " + Check::format(*v));
     e.min_mass_fraction = *v;
   }
   if (auto v = a.number("fallback_residual_ratio", "estimate residual over nominal")) {
     if (!(*v > 1.0) || !std::isfinite(*v))
       Check{a, "fallback_residual_ratio"}.fail("expected a finite number > 1, got " + Check::format(*v));
     e.fallback_residual_ratio = *v;
+  }
+  if (auto v = a.integer("fallback_window_updates", "updates the fallback's residuals average over")) {
+    if (*v < 1 || *v > 1000000)
+      Check{a, "fallback_window_updates"}.fail("expected an integer in [1, 1000000], got " + std::to_string(*v));
+    e.fallback_window_updates = static_cast<int>(*v);
   }
   if (auto v = a.integer("warm_up_updates", "updates before a fallback")) {
     if (*v < 0 || *v > 1000000)
@@ -994,7 +999,7 @@ SystemConfig read_document(const toml::table& root, const std::string& file) {
   } catch (const core::SetupError& e) {
     throw ConfigError(file + ": [skill] is not valid: " + e.what());
   }
-  config.warnings = start_state_warnings(config.world, config.skill);
+  config.warnings = config_warnings(config.world, config.skill);
   return config;
 }
 

@@ -1,5 +1,5 @@
 // Warnings about what loads but is probably not meant: the start state
-// outside the joint or output limits.
+// outside the joint or output limits, controller settings that interfere.
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -59,6 +59,15 @@ std::vector<std::string> start_state_warnings(const core::World& world, const co
     if (y[i] > o.max + kTolerance)
       out.push_back(at + " is above [skill.outputs] max[" + std::to_string(i) + "] = " + format(o.max) + unit);
   }
+  return out;
+}
+
+std::vector<std::string> config_warnings(const core::World& world, const core::SkillSpec& skill) {
+  std::vector<std::string> out = start_state_warnings(world, skill);
+  if (skill.adaptive_model && skill.disturbance_observer)
+    out.push_back(
+        "[skill.adaptive] with the disturbance observer: both compensate the model error, and with a large one "
+        "they can interfere (docs/beyond-the-paper.md measures it on LASA); one of them usually serves better");
   return out;
 }
 

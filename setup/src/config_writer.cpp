@@ -238,6 +238,7 @@ std::string to_toml(const SystemConfig& config) {
   number("max_step_fraction", estimator.max_step_fraction);
   number("min_mass_fraction", estimator.min_mass_fraction);
   number("fallback_residual_ratio", estimator.fallback_residual_ratio);
+  line("fallback_window_updates", std::to_string(estimator.fallback_window_updates));
   line("warm_up_updates", std::to_string(estimator.warm_up_updates));
 
   out << "\n[skill.qp]\n";

@@ -45,7 +45,7 @@ SystemConfig builtin_config(const std::string& name) {
   config.skill = entry->build(config.world);
   config.skill_base = name;
   config.source = "builtin:" + name;
-  config.warnings = start_state_warnings(config.world, config.skill);
+  config.warnings = config_warnings(config.world, config.skill);
   return config;
 }
 

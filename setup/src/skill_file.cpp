@@ -448,6 +448,7 @@ void put(Writer& w, const core::ParameterEstimatorSettings& a) {
   w.f64(a.min_mass_fraction);
   w.f64(a.min_second_moment_kgm2);
   w.f64(a.fallback_residual_ratio);
+  w.i32(a.fallback_window_updates);
   w.i32(a.warm_up_updates);
 }
 void get(Reader& r, core::ParameterEstimatorSettings& a) {
@@ -466,6 +467,7 @@ void get(Reader& r, core::ParameterEstimatorSettings& a) {
   a.min_mass_fraction = r.f64();
   a.min_second_moment_kgm2 = r.f64();
   a.fallback_residual_ratio = r.f64();
+  a.fallback_window_updates = r.i32();
   a.warm_up_updates = r.i32();
 }
 

@@ -326,6 +326,12 @@ TEST_CASE("the torque-rate, adaptive-model and random model-error keys reach the
   const auto plain = gpmpc::core::make_skill_controller(gpmpc::setup::builtin_config("planar-joint").skill);
   CHECK(plain->adaptive_model().counters == nullptr);
 
+  CHECK(config.warnings.empty());
+  const auto both = parse_config(
+      std::string(kHeader) + "[skill.adaptive]\nenabled = true\n[skill.observer]\nenabled = true\n", "both.toml");
+  REQUIRE(both.warnings.size() == 1);
+  CHECK_THAT(both.warnings[0], Contains("[skill.adaptive]") && Contains("observer") && Contains("interfere"));
+
   CHECK_THAT(error_of(std::string(kHeader) + "[skill.adaptive]\nforgetting = 1.5\n"),
              Contains("skill.adaptive.forgetting") && Contains("(0, 1]"));
   CHECK_THAT(error_of(std::string(kHeader) + "[skill.limits]\ntorque_rate_nmps = [0, 1]\n"),

@@ -149,6 +149,11 @@ struct SystemConfig {
 // sentence each; empty when the start is within every limit.
 std::vector<std::string> start_state_warnings(const core::World& world, const core::SkillSpec& skill);
 
+// What a configuration warns about: the start state's warnings, then the
+// controller's (the adaptive model together with the disturbance
+// observer, which compensate the same model error and can interfere).
+std::vector<std::string> config_warnings(const core::World& world, const core::SkillSpec& skill);
+
 // Every load or lookup failure. The message names the file (or the
 // built-in name), the key or line, and the expected form.
 class ConfigError : public std::runtime_error {

@@ -35,10 +35,16 @@
 //     (project_physical) after every update, mass at least
 //     min_mass_fraction of the nominal;
 //   - fallback: when the estimate predicts the measured torque worse than
-//     the nominal θ₀ does (exponentially weighted mean squared residuals,
-//     ratio above fallback_residual_ratio, after warm_up_updates), or
-//     anything turns non-finite, parameters() returns θ₀ until the
-//     estimate predicts better than θ₀ again.
+//     the nominal θ₀ does (mean squared a-priori residuals, exponentially
+//     weighted over about fallback_window_updates updates, ratio above
+//     fallback_residual_ratio, after warm_up_updates), or anything turns
+//     non-finite, parameters() returns θ₀ until the estimate's ratio is
+//     back below the square root of that ratio. The window is short and the
+//     band narrow on purpose: the residuals share a floor the parameters
+//     cannot explain (the mean-acceleration equation's discretisation), so
+//     with a small model error a brief transient can exceed the ratio, and
+//     a slow evidence or a return only below 1 kept the nominal model for
+//     seconds after the estimate was good again.
 //
 // Fixed sizes, no heap after construction: update() allocates nothing.
 #pragma once
@@ -71,6 +77,7 @@ struct ParameterEstimatorSettings {
   Scalar min_mass_fraction = 0.1;        // projection: mass ≥ this times the nominal
   Scalar min_second_moment_kgm2 = 1e-7;  // projection: Σ's eigenvalues ≥ this
   Scalar fallback_residual_ratio = 2.0;  // estimate worse than this times nominal: fall back
+  int fallback_window_updates = 50;      // the residuals' averaging window, updates
   int warm_up_updates = 50;              // no fallback decision before this many updates
 };
 
@@ -113,7 +120,8 @@ class ParameterEstimator {
   bool fallen_back() const noexcept { return fallen_back_; }
   const ParameterEstimatorCounters& counters() const noexcept { return counters_; }
   // Exponentially weighted mean squared torque residuals, N²·m², of the
-  // estimate (a priori, before each update) and of θ₀.
+  // estimate (a priori, before each update) and of θ₀, over about
+  // fallback_window_updates updates.
   Scalar estimate_residual() const noexcept { return estimate_residual_; }
   Scalar nominal_residual() const noexcept { return nominal_residual_; }
 

@@ -28,6 +28,7 @@ inline void validate(const ParameterEstimatorSettings& s) {
   if (!(std::isfinite(s.fallback_residual_ratio) && s.fallback_residual_ratio >= 1.0))
     refuse("fallback_residual_ratio must be >= 1");
   if (s.warm_up_updates < 0) refuse("warm_up_updates must be >= 0");
+  if (s.fallback_window_updates < 1) refuse("fallback_window_updates must be >= 1");
 }
 
 template <int Nq>
@@ -93,8 +94,9 @@ bool ParameterEstimator<Nq>::update(const JointVec& q_start, const JointVec& qd_
   arm_.inertial_regressor(q_mid, qd_mid, qdd_mean, regressor_);
 
   // A priori residuals of the estimate in use and of θ₀: the fallback's evidence.
-  // A running mean at first, then the forgetting's exponential weighting.
-  const Scalar mix = std::max(1.0 - settings_.forgetting, 1.0 / static_cast<Scalar>(data_count_ + 1));
+  // A running mean at first, then exponential weighting over the window.
+  const Scalar mix =
+      1.0 / static_cast<Scalar>(std::min<std::int64_t>(data_count_ + 1, settings_.fallback_window_updates));
   const JointVec nominal_error = tau_applied - regressor_ * nominal_;
   const JointVec estimate_error = tau_applied - regressor_ * estimate_;
   nominal_residual_ = (1.0 - mix) * nominal_residual_ + mix * nominal_error.squaredNorm() / Nq;
@@ -150,7 +152,7 @@ bool ParameterEstimator<Nq>::update(const JointVec& q_start, const JointVec& qd_
     if (worse && !fallen_back_) ++counters_.fallbacks;
     if (worse)
       fallen_back_ = true;
-    else if (estimate_residual_ <= nominal_residual_)
+    else if (estimate_residual_ <= std::sqrt(settings_.fallback_residual_ratio) * nominal_residual_)
       fallen_back_ = false;
   }
   return estimate_ != previous;
