@@ -17,6 +17,7 @@ gpmpc_add_component(experiment
     ${CMAKE_CURRENT_SOURCE_DIR}/src/paper_experiments.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/python_scripts.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/records.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/report_text.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/weight_tuning.cpp
   COMPONENTS core setup sim
   PUBLIC nlohmann_json::nlohmann_json

@@ -125,6 +125,16 @@ TorqueChange torque_change_per_step(const RecordTable& table) {
   return change;
 }
 
+double mean_abs_tau_nm(const RecordTable& table) {
+  double sum = 0.0;
+  long count = 0;
+  for (std::size_t r = 0; r + 1 < table.rows.size(); ++r) {
+    sum += table.rows[r].tau_nm.cwiseAbs().sum();
+    count += table.rows[r].tau_nm.size();
+  }
+  return count > 0 ? sum / static_cast<double>(count) : std::nan("");
+}
+
 json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
   const int ny = table.num_outputs();
   const int nq = table.num_joints;
@@ -271,9 +281,7 @@ json compute_metrics(const MetricsSpec& spec, const RecordTable& table) {
   for (std::size_t k = 0; k < spec.limits.size(); ++k) active[spec.limits[k].name] = limit_active[k];
   m["limit_active_steps"] = active;
   m["limit_active_tolerance"] = spec.limit_active_tolerance;
-  double abs_tau_sum = 0.0;
-  for (const StepRecord& r : table.rows) abs_tau_sum += r.tau_nm.cwiseAbs().sum();
-  m["mean_abs_tau"] = abs_tau_sum / static_cast<double>(table.rows.size() * static_cast<std::size_t>(nq));
+  m["mean_abs_tau"] = number_or_null(mean_abs_tau_nm(table));
   m["max_abs_tau"] = *std::max_element(max_abs_tau.begin(), max_abs_tau.end());
   m["max_abs_tau_per_joint"] = max_abs_tau;
   m["relaxed_steps"] = relaxed;

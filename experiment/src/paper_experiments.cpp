@@ -445,6 +445,37 @@ Experiment experiment_from_config(const setup::SystemConfig& config) {
   return planar_experiment(config);
 }
 
+const std::vector<std::string>& reported_planar_experiments() {
+  static const std::vector<std::string> names = {"planar-joint", "planar-task"};
+  return names;
+}
+
+const std::vector<std::string>& reported_lasa_shapes() {
+  static const std::vector<std::string> shapes = {"GShape", "Angle", "Trapezoid", "PShape"};
+  return shapes;
+}
+
+std::vector<std::string> reported_experiments() {
+  std::vector<std::string> names = reported_planar_experiments();
+  for (const std::string& shape : reported_lasa_shapes()) names.push_back(shape);
+  return names;
+}
+
+std::string lasa_shape_config_text(const std::string& shape) {
+  return "config_version = 1\n"
+         "\n"
+         "[skill]\n"
+         "base = \"lasa-wam4\"\n"
+         "\n"
+         "[demonstrations]\n"
+         "lasa_shape = \"" +
+         shape +
+         "\"\n"
+         "alignment = \"normalised\"\n"
+         "lasa_run = \"torque-cost\"\n"
+         "observer = true\n";
+}
+
 Experiment planar_joint_experiment(bool disturbance_observer) {
   return paper_experiment("planar-joint", disturbance_observer);
 }

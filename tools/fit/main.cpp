@@ -45,6 +45,7 @@
 #include "gpmpc/experiment/closed_loop.hpp"
 #include "gpmpc/experiment/lasa_closed_loop.hpp"
 #include "gpmpc/experiment/paper_experiments.hpp"
+#include "gpmpc/experiment/report_text.hpp"
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/skill_catalogue.hpp"
 #include "gpmpc/setup/skill_from_demonstrations.hpp"
@@ -58,30 +59,11 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr const char* kProgram = "gpmpc-fit-hyperparameters";
-const std::vector<std::string> kPlanarNames = {"planar-joint", "planar-task"};
-const std::vector<std::string> kLasaShapes = {"GShape", "Angle", "Trapezoid", "PShape"};
+const std::vector<std::string>& kPlanarNames = ex::reported_planar_experiments();
 
 template <typename... Args>
 void progress(const char* format, Args... args) {
-  std::fprintf(stderr, "%s: ", kProgram);
-  std::fprintf(stderr, format, args...);
-  std::fprintf(stderr, "\n");
-}
-
-// The configuration of config/lasa-gshape.toml for another shape.
-std::string lasa_config_text(const std::string& shape) {
-  return "config_version = 1\n"
-         "\n"
-         "[skill]\n"
-         "base = \"lasa-wam4\"\n"
-         "\n"
-         "[demonstrations]\n"
-         "lasa_shape = \"" +
-         shape +
-         "\"\n"
-         "alignment = \"normalised\"\n"
-         "lasa_run = \"torque-cost\"\n"
-         "observer = true\n";
+  ex::print_progress(kProgram, format, args...);
 }
 
 struct OutputFit {
@@ -171,18 +153,6 @@ core::SkillSpec with_fitted(core::SkillSpec spec, const std::vector<OutputFit>& 
   return spec;
 }
 
-// Mean over the applied commands (every row but the last, whose torque is
-// recorded but not applied) and joints of |τ|.
-double mean_abs_tau(const ex::RecordTable& table) {
-  double sum = 0.0;
-  long count = 0;
-  for (std::size_t r = 0; r + 1 < table.rows.size(); ++r) {
-    sum += table.rows[r].tau_nm.cwiseAbs().sum();
-    count += table.rows[r].tau_nm.size();
-  }
-  return count > 0 ? sum / static_cast<double>(count) : std::nan("");
-}
-
 double number(const json& j) { return j.is_number() ? j.get<double>() : std::nan(""); }
 
 // The figures of one planar run, in a fixed order.
@@ -205,7 +175,7 @@ std::vector<std::pair<Figure, double>> planar_figures(const ex::Experiment& e, c
     for (const auto& o : e.spec.outputs) add("RMSE " + o.name, "m", number(s["rmse_pos_m"][o.name]));
     add("RMSE velocity (norm)", "m/s", number(s["rmse_vel_mps"]["norm"]));
   }
-  add("mean |τ|", "N·m", mean_abs_tau(run.table));
+  add("mean |τ|", "N·m", ex::mean_abs_tau_nm(run.table));
   add("max |τ|", "N·m", number(s["max_abs_tau"]));
   add("relaxed steps", "", number(s["relaxed_steps"]));
   add("fallback steps", "", number(s["fallback_steps"]));
@@ -256,7 +226,7 @@ ExperimentReport lasa_report(const std::string& shape, const core::Hyperparamete
   ExperimentReport r;
   r.name = "lasa " + shape;
   r.source = "lasa-" + shape + ".toml (config/lasa-gshape.toml with lasa_shape = \"" + shape + "\")";
-  const setup::SystemConfig config = setup::parse_config(lasa_config_text(shape), "lasa-" + shape + ".toml");
+  const setup::SystemConfig config = setup::parse_config(ex::lasa_shape_config_text(shape), "lasa-" + shape + ".toml");
   r.outputs = fit_outputs(r.name, config.skill, options);
   if (!closed_loop) return r;
   const core::DemonstrationStatistics stats = setup::demonstration_statistics(config.demonstrations);
@@ -273,13 +243,6 @@ ExperimentReport lasa_report(const std::string& shape, const core::Hyperparamete
 
 // ---- output ---------------------------------------------------------------
 
-std::string format(const char* f, double v) {
-  if (std::isnan(v)) return "–";
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, f, v);
-  return buffer;
-}
-
 std::string change(const Figure& f) {
   if (std::isnan(f.hand) || std::isnan(f.fitted)) return "–";
   if (f.hand == f.fitted) return "same";
@@ -288,22 +251,6 @@ std::string change(const Figure& f) {
   char buffer[64];
   std::snprintf(buffer, sizeof buffer, "%+.1f %% (%s)", percent, f.fitted > f.hand ? "worse" : "better");
   return buffer;
-}
-
-// Text for a markdown table cell: '|' escaped.
-std::string cell(const std::string& text) {
-  std::string s;
-  for (char c : text) {
-    if (c == '|') s += '\\';
-    s += c;
-  }
-  return s;
-}
-
-std::string join(const std::vector<std::string>& parts, const std::string& separator) {
-  std::string s;
-  for (std::size_t i = 0; i < parts.size(); ++i) s += (i ? separator : "") + parts[i];
-  return s;
 }
 
 json to_json(const core::GpSettings& s) {
@@ -396,26 +343,30 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const core::H
   std::vector<std::string> on_bound, not_converged, failed, further, constant;
   for (const ExperimentReport& r : reports) {
     if (!r.error.empty()) {
-      md << "| " << r.name << " | – | – | – | – | – | – | – | – | – | – | – | – | – | not run: " << cell(r.error)
-         << " |\n";
+      md << "| " << r.name
+         << " | – | – | – | – | – | – | – | – | – | – | – | – | – | not run: " << ex::markdown_cell(r.error) << " |\n";
       failed.push_back(r.name + ": " + r.error);
       continue;
     }
     for (const OutputFit& o : r.outputs) {
-      md << "| " << r.name << " | " << o.name << " | " << o.samples << " | " << format("%.3g", o.target_rms) << " | "
-         << format("%.4g", o.hand.sigma_f) << " | " << format("%.4g", o.hand.length_scale_s) << " | ";
+      md << "| " << r.name << " | " << o.name << " | " << o.samples << " | " << ex::format_or_dash("%.3g", o.target_rms)
+         << " | " << ex::format_or_dash("%.4g", o.hand.sigma_f) << " | "
+         << ex::format_or_dash("%.4g", o.hand.length_scale_s) << " | ";
       if (!o.error.empty()) {
-        md << "– | – | – | – | – | – | – | – | fit failed: " << cell(o.error) << " |\n";
+        md << "– | – | – | – | – | – | – | – | fit failed: " << ex::markdown_cell(o.error) << " |\n";
         failed.push_back(r.name + " " + o.name + ": " + o.error);
         continue;
       }
       std::vector<std::string> notes = o.bound;
       if (!o.fit.converged) notes.push_back("not converged");
-      md << format("%.2f", o.fit.initial_log_likelihood) << " | " << format("%.3g", o.mean_residual_hand) << " | "
-         << format("%.4g", o.fit.settings.sigma_f) << " | " << format("%.4g", o.fit.settings.length_scale_s) << " | "
-         << format("%.2f", o.fit.log_likelihood) << " | " << format("%.3g", o.mean_residual_fitted) << " | "
-         << o.fit.iterations << " | " << o.fit.evaluations << " | " << join(notes, "; ") << " |\n";
-      if (!o.bound.empty()) on_bound.push_back(r.name + " " + o.name + " (" + join(o.bound, ", ") + ")");
+      md << ex::format_or_dash("%.2f", o.fit.initial_log_likelihood) << " | "
+         << ex::format_or_dash("%.3g", o.mean_residual_hand) << " | "
+         << ex::format_or_dash("%.4g", o.fit.settings.sigma_f) << " | "
+         << ex::format_or_dash("%.4g", o.fit.settings.length_scale_s) << " | "
+         << ex::format_or_dash("%.2f", o.fit.log_likelihood) << " | "
+         << ex::format_or_dash("%.3g", o.mean_residual_fitted) << " | " << o.fit.iterations << " | "
+         << o.fit.evaluations << " | " << ex::join_text(notes, "; ") << " |\n";
+      if (!o.bound.empty()) on_bound.push_back(r.name + " " + o.name + " (" + ex::join_text(o.bound, ", ") + ")");
       if (!o.bound.empty() && o.target_rms == 0.0) constant.push_back(r.name + " " + o.name);
       if (!o.fit.converged) not_converged.push_back(r.name + " " + o.name);
       if (o.mean_residual_fitted > o.mean_residual_hand) further.push_back(r.name + " " + o.name);
@@ -440,8 +391,9 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const core::H
        << "|---|---|---|---:|---:|---|\n";
     for (const ExperimentReport& r : reports) {
       for (const Figure& f : r.figures) {
-        md << "| " << r.name << " | " << cell(f.name) << " | " << f.unit << " | " << format("%.4g", f.hand) << " | "
-           << format("%.4g", f.fitted) << " | " << change(f) << " |\n";
+        md << "| " << r.name << " | " << ex::markdown_cell(f.name) << " | " << f.unit << " | "
+           << ex::format_or_dash("%.4g", f.hand) << " | " << ex::format_or_dash("%.4g", f.fitted) << " | " << change(f)
+           << " |\n";
         if (is_error_figure(f) && !std::isnan(f.hand) && !std::isnan(f.fitted)) {
           if (f.fitted > f.hand) worse.push_back(r.name + ": " + f.name);
           if (f.fitted < f.hand) better.push_back(r.name + ": " + f.name);
@@ -452,21 +404,22 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const core::H
   }
 
   md << "## What the numbers say\n\n";
-  md << "- Fitted values on a bound: " << (on_bound.empty() ? "none" : join(on_bound, "; ")) << ".\n";
+  md << "- Fitted values on a bound: " << (on_bound.empty() ? "none" : ex::join_text(on_bound, "; ")) << ".\n";
   if (!constant.empty())
-    md << "- Of these, the targets equal the prior mean at every sample (targets RMS 0): " << join(constant, "; ")
+    md << "- Of these, the targets equal the prior mean at every sample (targets RMS 0): "
+       << ex::join_text(constant, "; ")
        << ". There the likelihood rises as σf falls (K + D tends to D, the quadratic term is 0), so σf "
           "ends on its lower bound, and l, which then barely changes log p, ends where the optimiser leaves it; "
           "the GP mean is the prior mean with either set of values.\n";
   md << "- Fits that did not meet the gradient tolerance: "
-     << (not_converged.empty() ? "none" : join(not_converged, "; ")) << ".\n";
-  if (!failed.empty()) md << "- Failed: " << join(failed, "; ") << ".\n";
+     << (not_converged.empty() ? "none" : ex::join_text(not_converged, "; ")) << ".\n";
+  if (!failed.empty()) md << "- Failed: " << ex::join_text(failed, "; ") << ".\n";
   md << "- Outputs whose fitted GP mean lies further from the demonstrated mean than the hand-set one's: "
-     << (further.empty() ? "none" : join(further, "; ")) << ".\n";
+     << (further.empty() ? "none" : ex::join_text(further, "; ")) << ".\n";
   if (closed_loop) {
     md << "- Tracking errors (RMSE, goal error) worse with the fitted values: "
-       << (worse.empty() ? "none" : join(worse, "; ")) << ".\n";
-    md << "- Tracking errors better with the fitted values: " << (better.empty() ? "none" : join(better, "; "))
+       << (worse.empty() ? "none" : ex::join_text(worse, "; ")) << ".\n";
+    md << "- Tracking errors better with the fitted values: " << (better.empty() ? "none" : ex::join_text(better, "; "))
        << ".\n";
   } else {
     md << "- The closed loop was not run (--no-closed-loop).\n";
@@ -487,8 +440,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> only;
   bool closed_loop = true;
   core::HyperparameterFitOptions options;
-  std::vector<std::string> names = kPlanarNames;
-  for (const std::string& shape : kLasaShapes) names.push_back(shape);
+  const std::vector<std::string> names = ex::reported_experiments();
   app.add_option("--out", out, "the markdown report")->capture_default_str();
   app.add_option("--json", json_file, "also every number as JSON into this file");
   app.add_option("--only", only, "only these experiments (repeatable)")->check(CLI::IsMember(names));
@@ -501,8 +453,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100000));
   CLI11_PARSE(app, argc, argv);
 
-  std::string command = fs::path(argv[0]).filename().string();
-  for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
+  const std::string command = ex::command_line_text(argc, argv);
 
   const auto selected = [&](const std::string& name) {
     return only.empty() || std::find(only.begin(), only.end(), name) != only.end();
@@ -525,24 +476,16 @@ int main(int argc, char** argv) {
   }
 
   const std::string text = markdown(reports, options, command, closed_loop);
-  if (const fs::path parent = fs::path(out).parent_path(); !parent.empty()) fs::create_directories(parent);
-  std::ofstream md(out);
-  md << text;
-  md.close();
-  if (!md) {
-    progress("cannot write %s", out.c_str());
-    return 1;
-  }
-  progress("wrote %s", out.c_str());
-  if (!json_file.empty()) {
-    std::ofstream j(json_file);
-    j << to_json(reports, options, command).dump(2) << '\n';
-    j.close();
-    if (!j) {
-      progress("cannot write %s", json_file.c_str());
-      return 1;
+  try {
+    ex::write_text_file(out, text);
+    progress("wrote %s", out.c_str());
+    if (!json_file.empty()) {
+      ex::write_text_file(json_file, to_json(reports, options, command).dump(2) + '\n');
+      progress("wrote %s", json_file.c_str());
     }
-    progress("wrote %s", json_file.c_str());
+  } catch (const std::exception& e) {
+    progress("%s", e.what());
+    return 1;
   }
   return ok ? 0 : 1;
 }

@@ -40,6 +40,7 @@
 #include "gpmpc/experiment/closed_loop.hpp"
 #include "gpmpc/experiment/lasa_closed_loop.hpp"
 #include "gpmpc/experiment/paper_experiments.hpp"
+#include "gpmpc/experiment/report_text.hpp"
 #include "gpmpc/experiment/weight_tuning.hpp"
 #include "gpmpc/setup/config.hpp"
 #include "gpmpc/setup/demonstration_readers.hpp"
@@ -55,32 +56,13 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr const char* kProgram = "gpmpc-tune-weights";
-const std::vector<std::string> kPlanarNames = {"planar-joint", "planar-task"};
-const std::vector<std::string> kLasaShapes = {"GShape", "Angle", "Trapezoid", "PShape"};
+const std::vector<std::string>& kPlanarNames = ex::reported_planar_experiments();
 constexpr double kPlanarHandTorqueWeight = 1e-3;     // paper_skills.hpp
 constexpr double kPlanarTaskVel100Multiplier = 100;  // planar-task-vel100
 
 template <typename... Args>
 void progress(const char* format, Args... args) {
-  std::fprintf(stderr, "%s: ", kProgram);
-  std::fprintf(stderr, format, args...);
-  std::fprintf(stderr, "\n");
-}
-
-// The configuration of config/lasa-gshape.toml for another shape.
-std::string lasa_config_text(const std::string& shape) {
-  return "config_version = 1\n"
-         "\n"
-         "[skill]\n"
-         "base = \"lasa-wam4\"\n"
-         "\n"
-         "[demonstrations]\n"
-         "lasa_shape = \"" +
-         shape +
-         "\"\n"
-         "alignment = \"normalised\"\n"
-         "lasa_run = \"torque-cost\"\n"
-         "observer = true\n";
+  ex::print_progress(kProgram, format, args...);
 }
 
 const double kNaN = std::nan("");
@@ -126,16 +108,6 @@ struct ExperimentReport {
   std::string error;
 };
 
-double mean_abs_tau(const ex::RecordTable& table) {
-  double sum = 0.0;
-  long count = 0;
-  for (std::size_t r = 0; r + 1 < table.rows.size(); ++r) {
-    sum += table.rows[r].tau_nm.cwiseAbs().sum();
-    count += table.rows[r].tau_nm.size();
-  }
-  return count > 0 ? sum / static_cast<double>(count) : kNaN;
-}
-
 double number(const json& j) { return j.is_number() ? j.get<double>() : kNaN; }
 
 // The planar runners' RMSE: planar-joint over its low_steady region, the
@@ -167,7 +139,7 @@ RunFigures run_planar(const ex::Experiment& base, double torque_weight, double w
   f.passed = within.passed;
   f.rmse = planar_rmse(e, s);
   f.rmse_velocity = planar_rate_rmse(e, s);
-  f.mean_abs_tau_nm = mean_abs_tau(run.table);
+  f.mean_abs_tau_nm = ex::mean_abs_tau_nm(run.table);
   f.max_abs_tau_nm = number(s["max_abs_tau"]);
   f.within_fraction = within.fraction;
   f.judged = within.judged;
@@ -272,7 +244,7 @@ ExperimentReport lasa_report(const std::string& shape, const ex::TorqueWeightSea
   r.source = "lasa-" + shape + ".toml (config/lasa-gshape.toml with lasa_shape = \"" + shape + "\")";
   r.rmse_what = "RMSE to the exemplar mean, m";
   LasaSetup l;
-  l.config = setup::parse_config(lasa_config_text(shape), "lasa-" + shape + ".toml");
+  l.config = setup::parse_config(ex::lasa_shape_config_text(shape), "lasa-" + shape + ".toml");
   l.stats = setup::demonstration_statistics(l.config.demonstrations);
   r.hand_torque_weight = l.config.skill.torque_weight.front();
   r.hand_velocity_weight = core::kLasaVelocityWeightRaised;
@@ -298,22 +270,6 @@ ExperimentReport lasa_report(const std::string& shape, const ex::TorqueWeightSea
 
 // ---- output ---------------------------------------------------------------
 
-std::string format(const char* f, double v) {
-  if (std::isnan(v)) return "–";
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, f, v);
-  return buffer;
-}
-
-std::string cell(const std::string& text) {
-  std::string s;
-  for (char c : text) {
-    if (c == '|') s += '\\';
-    s += c;
-  }
-  return s;
-}
-
 json nullable(double v) { return std::isnan(v) ? json(nullptr) : json(v); }
 
 // How far a run is inside its criterion: planar, the within-σn fraction
@@ -330,11 +286,12 @@ double pass_margin(const RunFigures& f, bool lasa, double within_fraction, const
 std::string criterion_text(const RunFigures& f, bool lasa, double within_fraction,
                            const ex::LasaPassCriterion& criterion) {
   if (!lasa)
-    return format("%.1f", 100.0 * f.within_fraction) + " % within σn (≥ " + format("%.0f", 100.0 * within_fraction) +
-           " %)";
-  return "max error / std " + format("%.3g", f.max_error_over_std) + " (≤ " + format("%g", criterion.max_err_over_std) +
-         "), goal " + format("%.3g", 1e3 * f.goal_error_m) + " mm (≤ " +
-         format("%g", 1e3 * criterion.max_goal_error_m) + ")";
+    return ex::format_or_dash("%.1f", 100.0 * f.within_fraction) + " % within σn (≥ " +
+           ex::format_or_dash("%.0f", 100.0 * within_fraction) + " %)";
+  return "max error / std " + ex::format_or_dash("%.3g", f.max_error_over_std) + " (≤ " +
+         ex::format_or_dash("%g", criterion.max_err_over_std) + "), goal " +
+         ex::format_or_dash("%.3g", 1e3 * f.goal_error_m) + " mm (≤ " +
+         ex::format_or_dash("%g", 1e3 * criterion.max_goal_error_m) + ")";
 }
 
 json to_json(const RunFigures& f, bool lasa) {
@@ -432,22 +389,19 @@ json to_json(const std::vector<ExperimentReport>& reports, const ex::TorqueWeigh
   return j;
 }
 
-std::string join(const std::vector<std::string>& parts, const std::string& separator) {
-  std::string s;
-  for (std::size_t i = 0; i < parts.size(); ++i) s += (i ? separator : "") + parts[i];
-  return s;
-}
-
 std::string run_row(const std::string& experiment, const std::string& setting, const RunFigures& f, bool lasa) {
   std::ostringstream row;
-  row << "| " << experiment << " | " << setting << " | " << format("%.4g", f.torque_weight) << " | "
-      << format("%.3g", f.velocity_weight) << " | " << (f.passed ? "yes" : "no") << " | " << format("%.4g", f.rmse)
-      << " | " << format("%.4g", f.rmse_velocity) << " | " << format("%.3f", f.mean_abs_tau_nm) << " | "
-      << format("%.2f", f.max_abs_tau_nm) << " | ";
+  row << "| " << experiment << " | " << setting << " | " << ex::format_or_dash("%.4g", f.torque_weight) << " | "
+      << ex::format_or_dash("%.3g", f.velocity_weight) << " | " << (f.passed ? "yes" : "no") << " | "
+      << ex::format_or_dash("%.4g", f.rmse) << " | " << ex::format_or_dash("%.4g", f.rmse_velocity) << " | "
+      << ex::format_or_dash("%.3f", f.mean_abs_tau_nm) << " | " << ex::format_or_dash("%.2f", f.max_abs_tau_nm)
+      << " | ";
   if (lasa)
-    row << format("%.3g", f.max_error_over_std) << " | " << format("%.3g", 1e3 * f.goal_error_m) << " | – |";
+    row << ex::format_or_dash("%.3g", f.max_error_over_std) << " | " << ex::format_or_dash("%.3g", 1e3 * f.goal_error_m)
+        << " | – |";
   else
-    row << format("%.3g", f.max_error_over_std) << " | – | " << format("%.1f", 100.0 * f.within_fraction) << " |";
+    row << ex::format_or_dash("%.3g", f.max_error_over_std) << " | – | "
+        << ex::format_or_dash("%.1f", 100.0 * f.within_fraction) << " |";
   return row.str();
 }
 
@@ -456,13 +410,14 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const ex::Tor
                      const ex::VelocityMultiplierRule& rule, const std::string& command, double seconds) {
   std::ostringstream md;
   std::string grid;
-  for (std::size_t i = 0; i < settings.grid.size(); ++i) grid += (i ? ", " : "") + format("%g", settings.grid[i]);
+  for (std::size_t i = 0; i < settings.grid.size(); ++i)
+    grid += (i ? ", " : "") + ex::format_or_dash("%g", settings.grid[i]);
   int runs = 0;
   for (const ExperimentReport& r : reports) runs += r.simulated_runs;
   md << "# Torque weight and velocity multiplier chosen from the demonstrations\n\n"
      << "Generated by `" << command << "` (the executable in build/bin/, the source\n"
      << "tools/tune/main.cpp), run in the project's folder. Do not edit by hand: run it again.\n"
-     << "It ran " << runs << " closed loops in " << format("%.0f", seconds) << " s.\n\n"
+     << "It ran " << runs << " closed loops in " << ex::format_or_dash("%.0f", seconds) << " s.\n\n"
      << "The paper sets the torque weight R_τ (1e-3 on the planar arm, 0.005 on LASA/WAM) and the\n"
      << "velocity-cost multiplier (×10 LASA, ×100 planar-task-vel100) by hand. Here they come from\n"
      << "the demonstrations (experiment/weight_tuning.hpp; the rules in tools/tune/README.md).\n\n"
@@ -475,21 +430,21 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const ex::Tor
      << "over 10) and takes the choice again.\n"
      << "Pass, planar: of the (step, output) samples whose assigned noise std σn(t) is the output's\n"
      << "smallest (planar-joint: t ≥ 4 s, σn 0.05 rad; planar-task: the whole run, σn 0.025 m) and\n"
-     << "whose reference lies within the output's limits, at least " << format("%.0f", 100.0 * within_fraction)
-     << " % have |y − y_ref| ≤ σn(t).\n"
-     << "Pass, LASA: max error / exemplar std ≤ " << format("%g", criterion.max_err_over_std) << " and goal error ≤ "
-     << format("%g", 1e3 * criterion.max_goal_error_m)
+     << "whose reference lies within the output's limits, at least "
+     << ex::format_or_dash("%.0f", 100.0 * within_fraction) << " % have |y − y_ref| ≤ σn(t).\n"
+     << "Pass, LASA: max error / exemplar std ≤ " << ex::format_or_dash("%g", criterion.max_err_over_std)
+     << " and goal error ≤ " << ex::format_or_dash("%g", 1e3 * criterion.max_goal_error_m)
      << " mm (the paper's Fig. 4 claims), the runner's figures (experiment/lasa_closed_loop.hpp).\n\n"
      << "**Velocity multiplier** (LASA): per sample of the demonstrations' time axis and plane axis,\n"
      << "r_p = (GP position variance + σn²) / exemplar position variance and r_v = (GP velocity\n"
      << "variance + σn²/l²) / exemplar velocity variance (variance across exemplars of their\n"
      << "finite-difference velocities); the multiplier is the median of r_v / r_p over the samples where\n"
-     << "neither exemplar variance is at its floor, clamped to [" << format("%g", rule.min) << ", "
-     << format("%g", rule.max) << "].\n\n";
+     << "neither exemplar variance is at its floor, clamped to [" << ex::format_or_dash("%g", rule.min) << ", "
+     << ex::format_or_dash("%g", rule.max) << "].\n\n";
 
   md << "## Torque weight\n\n"
      << "mean |τ| in N·m. \"criterion at the choice\": the chosen run's figures against the pass limits;\n"
-     << "margin: planar, the within-σn fraction less the " << format("%.0f", 100.0 * within_fraction)
+     << "margin: planar, the within-σn fraction less the " << ex::format_or_dash("%.0f", 100.0 * within_fraction)
      << " % required (points); LASA, the smaller relative headroom\n"
      << "of the two limits (1 − figure / limit, %). Outcome: \"interior\" when tried weights lie on both\n"
      << "sides of the choice (or it is 0), \"at the edge\" when less torque may lie beyond the weights\n"
@@ -500,23 +455,29 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const ex::Tor
      << "|---|---:|---:|---|---:|---:|---|---:|---|---|---:|---:|\n";
   for (const ExperimentReport& r : reports) {
     if (!r.error.empty()) {
-      md << "| " << r.name << " | – | – | – | – | – | not run: " << cell(r.error) << " | – | – | – | – | – |\n";
+      md << "| " << r.name << " | – | – | – | – | – | not run: " << ex::markdown_cell(r.error)
+         << " | – | – | – | – | – |\n";
       continue;
     }
     const bool chosen = !std::isnan(r.choice.weight);
     const double margin = pass_margin(r.chosen, r.lasa, within_fraction, criterion);
-    md << "| " << r.name << " | " << format("%g", r.hand_torque_weight) << " | "
-       << format("%.4f", r.hand.mean_abs_tau_nm) << " | " << (r.hand.passed ? "yes" : "no") << " | "
-       << format("%.4g", r.choice.weight) << " | " << (chosen ? format("%.4f", r.chosen.mean_abs_tau_nm) : "–") << " | "
-       << (chosen ? cell(criterion_text(r.chosen, r.lasa, within_fraction, criterion)) : "–") << " | "
-       << (chosen ? (r.lasa ? format("%.0f", 100.0 * margin) + " %" : format("%+.1f", 100.0 * margin)) : "–") << " | "
-       << ex::to_string(r.choice.outcome);
+    md << "| " << r.name << " | " << ex::format_or_dash("%g", r.hand_torque_weight) << " | "
+       << ex::format_or_dash("%.4f", r.hand.mean_abs_tau_nm) << " | " << (r.hand.passed ? "yes" : "no") << " | "
+       << ex::format_or_dash("%.4g", r.choice.weight) << " | "
+       << (chosen ? ex::format_or_dash("%.4f", r.chosen.mean_abs_tau_nm) : "–") << " | "
+       << (chosen ? ex::markdown_cell(criterion_text(r.chosen, r.lasa, within_fraction, criterion)) : "–") << " | "
+       << (chosen ? (r.lasa ? ex::format_or_dash("%.0f", 100.0 * margin) + " %"
+                            : ex::format_or_dash("%+.1f", 100.0 * margin))
+                  : "–")
+       << " | " << ex::to_string(r.choice.outcome);
     if (chosen)
-      md << " (" << format("%.4g", r.choice.lower_neighbour) << ", " << format("%.4g", r.choice.upper_neighbour) << ")";
+      md << " (" << ex::format_or_dash("%.4g", r.choice.lower_neighbour) << ", "
+         << ex::format_or_dash("%.4g", r.choice.upper_neighbour) << ")";
     md << " | "
-       << (std::isnan(r.choice.largest_passing) ? "–"
-                                                : format("%.4g", r.choice.largest_passing) + ": " +
-                                                      format("%.4f", r.choice.largest_passing_mean_abs_tau_nm))
+       << (std::isnan(r.choice.largest_passing)
+               ? "–"
+               : ex::format_or_dash("%.4g", r.choice.largest_passing) + ": " +
+                     ex::format_or_dash("%.4f", r.choice.largest_passing_mean_abs_tau_nm))
        << " | " << r.choice.passing << " / " << r.choice.tried << " | " << r.simulated_runs << " |\n";
   }
   md << "\n## Closed loop, hand-set against chosen\n\n"
@@ -549,15 +510,16 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const ex::Tor
       md << "| " << r.name << " | "
          << (std::isnan(r.hand_velocity_weight)
                  ? "–"
-                 : "×1; ×" + format("%g", r.hand_velocity_weight) + " in planar-task-vel100")
+                 : "×1; ×" + ex::format_or_dash("%g", r.hand_velocity_weight) + " in planar-task-vel100")
          << " | none: no exemplars | – | – | – | – | – |\n";
       continue;
     }
-    md << "| " << r.name << " | ×" << format("%g", r.hand_velocity_weight) << " | "
-       << format("%.3g", r.velocity.multiplier) << (r.velocity.clamped ? " (clamped)" : "") << " | "
-       << format("%.3g", r.velocity.unclamped) << " | " << format("%.3g", r.velocity.position_ratio_median) << " | "
-       << format("%.3g", r.velocity.velocity_ratio_median) << " | " << r.velocity.samples << " | " << r.velocity.floored
-       << " |\n";
+    md << "| " << r.name << " | ×" << ex::format_or_dash("%g", r.hand_velocity_weight) << " | "
+       << ex::format_or_dash("%.3g", r.velocity.multiplier) << (r.velocity.clamped ? " (clamped)" : "") << " | "
+       << ex::format_or_dash("%.3g", r.velocity.unclamped) << " | "
+       << ex::format_or_dash("%.3g", r.velocity.position_ratio_median) << " | "
+       << ex::format_or_dash("%.3g", r.velocity.velocity_ratio_median) << " | " << r.velocity.samples << " | "
+       << r.velocity.floored << " |\n";
   }
   md << "\nThe planar experiments track one reference with a noise std assigned per region: there is no\n"
      << "spread of demonstrated velocities, so the rule has nothing to measure and gives no multiplier.\n"
@@ -576,11 +538,12 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const ex::Tor
       const RunFigures& f = r.trial_runs[i];
       const std::string trial = std::string(i < settings.grid.size() ? "grid" : "refinement") +
                                 (f.torque_weight == r.choice.weight ? ", **chosen**" : "");
-      md << "| " << r.name << " | " << trial << " | " << format("%.4g", f.torque_weight) << " | "
-         << (f.passed ? "yes" : "no") << " | " << format("%.4g", f.rmse) << " | " << format("%.3f", f.mean_abs_tau_nm)
-         << " | " << format("%.2f", f.max_abs_tau_nm) << " | " << format("%.3g", f.max_error_over_std) << " | "
-         << (r.lasa ? format("%.3g", 1e3 * f.goal_error_m) : "–") << " | "
-         << (r.lasa ? "–" : format("%.1f", 100.0 * f.within_fraction)) << " |\n";
+      md << "| " << r.name << " | " << trial << " | " << ex::format_or_dash("%.4g", f.torque_weight) << " | "
+         << (f.passed ? "yes" : "no") << " | " << ex::format_or_dash("%.4g", f.rmse) << " | "
+         << ex::format_or_dash("%.3f", f.mean_abs_tau_nm) << " | " << ex::format_or_dash("%.2f", f.max_abs_tau_nm)
+         << " | " << ex::format_or_dash("%.3g", f.max_error_over_std) << " | "
+         << (r.lasa ? ex::format_or_dash("%.3g", 1e3 * f.goal_error_m) : "–") << " | "
+         << (r.lasa ? "–" : ex::format_or_dash("%.1f", 100.0 * f.within_fraction)) << " |\n";
     }
   }
 
@@ -594,25 +557,27 @@ std::string markdown(const std::vector<ExperimentReport>& reports, const ex::Tor
       none_passed.push_back(r.name);
       continue;
     }
-    const std::string against = r.name + " (" + format("%.4f", r.chosen.mean_abs_tau_nm) + " against " +
-                                format("%.4f", r.hand.mean_abs_tau_nm) + " N·m)";
+    const std::string against = r.name + " (" + ex::format_or_dash("%.4f", r.chosen.mean_abs_tau_nm) + " against " +
+                                ex::format_or_dash("%.4f", r.hand.mean_abs_tau_nm) + " N·m)";
     if (r.chosen.mean_abs_tau_nm < r.hand.mean_abs_tau_nm) less_torque.push_back(against);
     if (r.chosen.mean_abs_tau_nm > r.hand.mean_abs_tau_nm) more_torque.push_back(against);
     if (r.choice.largest_passing != r.choice.weight)
-      largest_more.push_back(r.name + " (R_τ " + format("%.4g", r.choice.largest_passing) + ": +" +
-                             format("%.4f", r.choice.largest_passing_mean_abs_tau_nm - r.chosen.mean_abs_tau_nm) +
-                             " N·m)");
+      largest_more.push_back(
+          r.name + " (R_τ " + ex::format_or_dash("%.4g", r.choice.largest_passing) + ": +" +
+          ex::format_or_dash("%.4f", r.choice.largest_passing_mean_abs_tau_nm - r.chosen.mean_abs_tau_nm) + " N·m)");
     if (r.choice.outcome == ex::TorqueWeightOutcome::kAtEdge)
-      at_edge.push_back(r.name + " (R_τ " + format("%.4g", r.choice.weight) + ")");
+      at_edge.push_back(r.name + " (R_τ " + ex::format_or_dash("%.4g", r.choice.weight) + ")");
     if (r.lasa && r.velocity_rule_applies) {
-      const std::string text = r.name + " (×" + format("%.3g", r.velocity.multiplier) + ": " +
-                               format("%.4g", r.rule_velocity.rmse_velocity) + " against " +
-                               format("%.4g", r.hand_velocity.rmse_velocity) + " m/s)";
+      const std::string text = r.name + " (×" + ex::format_or_dash("%.3g", r.velocity.multiplier) + ": " +
+                               ex::format_or_dash("%.4g", r.rule_velocity.rmse_velocity) + " against " +
+                               ex::format_or_dash("%.4g", r.hand_velocity.rmse_velocity) + " m/s)";
       if (r.rule_velocity.rmse_velocity < r.hand_velocity.rmse_velocity) rule_rate_better.push_back(text);
       if (r.rule_velocity.rmse_velocity > r.hand_velocity.rmse_velocity) rule_rate_worse.push_back(text);
     }
   }
-  const auto list = [](const std::vector<std::string>& items) { return items.empty() ? "none" : join(items, "; "); };
+  const auto list = [](const std::vector<std::string>& items) {
+    return items.empty() ? "none" : ex::join_text(items, "; ");
+  };
   md << "\n## What the numbers say\n\n"
      << "- Hand-set R_τ failing the criterion: " << list(hand_fails) << ".\n"
      << "- No passing R_τ: " << list(none_passed) << ".\n"
@@ -641,8 +606,7 @@ int main(int argc, char** argv) {
   double within_fraction = ex::kDefaultWithinStdFraction;
   ex::LasaPassCriterion criterion;
   ex::VelocityMultiplierRule rule;
-  std::vector<std::string> names = kPlanarNames;
-  for (const std::string& shape : kLasaShapes) names.push_back(shape);
+  const std::vector<std::string> names = ex::reported_experiments();
   app.add_option("--out", out, "the markdown report")->capture_default_str();
   app.add_option("--json", json_file, "also every number as JSON into this file");
   app.add_option("--only", only, "only these experiments (repeatable)")->check(CLI::IsMember(names));
@@ -664,8 +628,7 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  std::string command = fs::path(argv[0]).filename().string();
-  for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
+  const std::string command = ex::command_line_text(argc, argv);
 
   const auto selected = [&](const std::string& name) {
     return only.empty() || std::find(only.begin(), only.end(), name) != only.end();
@@ -693,24 +656,17 @@ int main(int argc, char** argv) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   const std::string text = markdown(reports, settings, within_fraction, criterion, rule, command, seconds);
-  if (const fs::path parent = fs::path(out).parent_path(); !parent.empty()) fs::create_directories(parent);
-  std::ofstream md(out);
-  md << text;
-  md.close();
-  if (!md) {
-    progress("cannot write %s", out.c_str());
-    return 1;
-  }
-  progress("wrote %s (%.0f s)", out.c_str(), seconds);
-  if (!json_file.empty()) {
-    std::ofstream j(json_file);
-    j << to_json(reports, settings, within_fraction, criterion, rule, command, seconds).dump(2) << '\n';
-    j.close();
-    if (!j) {
-      progress("cannot write %s", json_file.c_str());
-      return 1;
+  try {
+    ex::write_text_file(out, text);
+    progress("wrote %s (%.0f s)", out.c_str(), seconds);
+    if (!json_file.empty()) {
+      ex::write_text_file(
+          json_file, to_json(reports, settings, within_fraction, criterion, rule, command, seconds).dump(2) + '\n');
+      progress("wrote %s", json_file.c_str());
     }
-    progress("wrote %s", json_file.c_str());
+  } catch (const std::exception& e) {
+    progress("%s", e.what());
+    return 1;
   }
   return ok ? 0 : 1;
 }

@@ -96,6 +96,9 @@ struct TorqueChange {
   double rms_nm = 0.0;
 };
 TorqueChange torque_change_per_step(const RecordTable& table);
+// Mean |τ| over the joints and the applied commands (every row but the
+// last), N·m; NaN for fewer than two rows.
+double mean_abs_tau_nm(const RecordTable& table);
 
 // The metrics of a run (torque_change_per_step_nm: {peak, rms} among them). Throws std::invalid_argument when the table
 // is empty or its sizes disagree with the spec.

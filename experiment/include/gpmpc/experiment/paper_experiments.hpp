@@ -32,6 +32,14 @@ Experiment experiment_from_config(const setup::SystemConfig& config);
 
 // planar-joint (IV.A.1): regions static [0, 2), middle [2, 4), low [4, 8],
 // low_steady [5, 8] s; joint errors wrapped to (−π, π].
+// The paper's experiments the tools' reports cover: its planar
+// configurations and the four LASA shapes it names, and a LASA shape's
+// configuration as config/lasa-gshape.toml gives GShape's.
+const std::vector<std::string>& reported_planar_experiments();
+const std::vector<std::string>& reported_lasa_shapes();
+std::vector<std::string> reported_experiments();  // the planar ones, then the shapes
+std::string lasa_shape_config_text(const std::string& shape);
+
 Experiment planar_joint_experiment(bool disturbance_observer);
 
 // planar-task (velocity_weight = 1) and planar-task-vel100 (100, the GP
