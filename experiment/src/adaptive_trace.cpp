@@ -52,16 +52,12 @@ std::unique_ptr<ArmDynamicsComparison> make_dynamics_comparison(const core::Worl
     case core::ArmKind::kWam4:
       return std::make_unique<SerialArmComparison<4>>(core::SerialArm<4>(core::wam4_parameters(world.wam4)));
     case core::ArmKind::kChain:
-      switch (world.chain.num_joints()) {
-        case 2: return std::make_unique<SerialArmComparison<2>>(core::SerialArm<2>(world.chain));
-        case 3: return std::make_unique<SerialArmComparison<3>>(core::SerialArm<3>(world.chain));
-        case 4: return std::make_unique<SerialArmComparison<4>>(core::SerialArm<4>(world.chain));
-        default: break;
-      }
-      break;
+      return core::with_serial_arm(world.chain, [](auto arm) -> std::unique_ptr<ArmDynamicsComparison> {
+        using Arm = decltype(arm);
+        return std::make_unique<SerialArmComparison<Arm::kNq>>(std::move(arm));
+      });
   }
-  throw core::SetupError("adaptive trace: no parameter vector for an arm of " +
-                         std::to_string(core::joint_count(world)) + " joints");
+  throw core::SetupError("adaptive trace: unknown arm kind");
 }
 
 AdaptiveTrace start_adaptive_trace(const core::World& world, const core::SkillController& controller) {

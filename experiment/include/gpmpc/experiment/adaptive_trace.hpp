@@ -45,7 +45,7 @@ class ArmDynamicsComparison {
                       double& mass_matrix_error, double& gravity_error) = 0;
 };
 
-// Throws core::SetupError for a chain of a joint count no controller has.
+// Throws core::SetupError for a chain of a joint count SerialArm is not built for.
 std::unique_ptr<ArmDynamicsComparison> make_dynamics_comparison(const core::World& world);
 
 struct AdaptiveTrace {
